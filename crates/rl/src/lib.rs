@@ -1,0 +1,38 @@
+//! The RL and WGAIL core on libtorch, with no ROS in it.
+//!
+//! So far this holds device selection; PPO, the discriminator and the weight
+//! estimator build on it.
+
+pub use tch::Device;
+
+/// Where training runs: the first CUDA device when one is usable, else the CPU.
+/// `WGAIL_DEVICE=cpu` forces the CPU.
+pub fn training_device() -> Device {
+    match std::env::var("WGAIL_DEVICE").as_deref() {
+        Ok("cpu") => Device::Cpu,
+        _ => Device::cuda_if_available(),
+    }
+}
+
+/// A one-line description of the libtorch this process runs on.
+pub fn torch_summary() -> String {
+    let device = training_device();
+    format!(
+        "libtorch via tch, CUDA available: {}, training device: {device:?}",
+        tch::Cuda::is_available()
+    )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use tch::{Kind, Tensor};
+
+    #[test]
+    fn libtorch_computes_on_the_training_device() {
+        let device = training_device();
+        let a = Tensor::from_slice(&[1.0f32, 2.0, 3.0, 4.0]).reshape([2, 2]).to_device(device);
+        let product = a.matmul(&a).to_device(Device::Cpu).to_kind(Kind::Float);
+        assert_eq!(Vec::<f32>::try_from(product.flatten(0, 1)).unwrap(), vec![7.0, 10.0, 15.0, 22.0]);
+    }
+}

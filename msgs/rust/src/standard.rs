@@ -1,0 +1,128 @@
+//! The standard ROS 2 interfaces the stack uses. Definitions: `msgs/rust/upstream/`.
+
+pub mod builtin_interfaces {
+    use serde::{Deserialize, Serialize};
+
+    /// `builtin_interfaces/msg/Time`.
+    #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, PartialOrd, Ord, Serialize, Deserialize)]
+    pub struct Time {
+        pub sec: i32,
+        pub nanosec: u32,
+    }
+    crate::ros_message!(Time, "builtin_interfaces", "Time");
+
+    impl Time {
+        /// From nanoseconds since the epoch (or since sim start, for sim time).
+        pub fn from_nanos(nanos: u64) -> Self {
+            Time { sec: (nanos / 1_000_000_000) as i32, nanosec: (nanos % 1_000_000_000) as u32 }
+        }
+
+        pub fn as_nanos(self) -> i64 {
+            i64::from(self.sec) * 1_000_000_000 + i64::from(self.nanosec)
+        }
+
+        /// The wall-clock time now.
+        pub fn now() -> Self {
+            let since_epoch = std::time::SystemTime::now()
+                .duration_since(std::time::UNIX_EPOCH)
+                .unwrap_or_default();
+            Time::from_nanos(since_epoch.as_nanos() as u64)
+        }
+    }
+}
+
+pub mod std_msgs {
+    use super::builtin_interfaces::Time;
+    use serde::{Deserialize, Serialize};
+
+    /// `std_msgs/msg/Header`.
+    #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+    pub struct Header {
+        pub stamp: Time,
+        pub frame_id: String,
+    }
+    crate::ros_message!(Header, "std_msgs", "Header");
+
+    /// `std_msgs/msg/MultiArrayDimension`.
+    #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+    pub struct MultiArrayDimension {
+        pub label: String,
+        pub size: u32,
+        pub stride: u32,
+    }
+    crate::ros_message!(MultiArrayDimension, "std_msgs", "MultiArrayDimension");
+
+    /// `std_msgs/msg/MultiArrayLayout`.
+    #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+    pub struct MultiArrayLayout {
+        pub dim: Vec<MultiArrayDimension>,
+        pub data_offset: u32,
+    }
+    crate::ros_message!(MultiArrayLayout, "std_msgs", "MultiArrayLayout");
+
+    /// `std_msgs/msg/Float64MultiArray`: the command type of ros2_control's forward controllers.
+    #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+    pub struct Float64MultiArray {
+        pub layout: MultiArrayLayout,
+        pub data: Vec<f64>,
+    }
+    crate::ros_message!(Float64MultiArray, "std_msgs", "Float64MultiArray");
+
+    impl Float64MultiArray {
+        /// A flat vector, with the empty layout ros2_control's forward controllers expect.
+        pub fn from_vec(data: Vec<f64>) -> Self {
+            Float64MultiArray { layout: MultiArrayLayout::default(), data }
+        }
+    }
+}
+
+pub mod sensor_msgs {
+    use super::std_msgs::Header;
+    use serde::{Deserialize, Serialize};
+
+    /// `sensor_msgs/msg/JointState`.
+    #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+    pub struct JointState {
+        pub header: Header,
+        pub name: Vec<String>,
+        pub position: Vec<f64>,
+        pub velocity: Vec<f64>,
+        pub effort: Vec<f64>,
+    }
+    crate::ros_message!(JointState, "sensor_msgs", "JointState");
+}
+
+pub mod rosgraph_msgs {
+    use super::builtin_interfaces::Time;
+    use serde::{Deserialize, Serialize};
+
+    /// `rosgraph_msgs/msg/Clock`: sim time on `/clock`.
+    #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+    pub struct Clock {
+        pub clock: Time,
+    }
+    crate::ros_message!(Clock, "rosgraph_msgs", "Clock");
+}
+
+pub mod std_srvs {
+    use serde::{Deserialize, Serialize};
+
+    /// `std_srvs/srv/Trigger` request. The definition is empty; rosidl gives empty structures
+    /// this one placeholder byte, so the wire format matches other ROS 2 implementations.
+    #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+    pub struct TriggerRequest {
+        pub structure_needs_at_least_one_member: u8,
+    }
+
+    /// `std_srvs/srv/Trigger` response.
+    #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+    pub struct TriggerResponse {
+        pub success: bool,
+        pub message: String,
+    }
+
+    crate::ros_service!(
+        /// `std_srvs/srv/Trigger`.
+        Trigger, TriggerRequest, TriggerResponse, "std_srvs", "Trigger"
+    );
+}

@@ -1,0 +1,147 @@
+//! The `wgail_msgs` interfaces. Definitions: `msgs/msg/` and `msgs/srv/`; the topics and
+//! services that carry them: `msgs/README.md`.
+
+use serde::{Deserialize, Serialize};
+
+use crate::std_msgs::Header;
+use crate::{ros_message, ros_service};
+
+/// `wgail_msgs/msg/DemoWeight`: one demonstration's weights, summarised over its pairs.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct DemoWeight {
+    pub demo_id: String,
+    pub operator_name: String,
+    pub steps: u32,
+    pub mean_weight: f64,
+    pub min_weight: f64,
+    pub max_weight: f64,
+}
+ros_message!(DemoWeight, "wgail_msgs", "DemoWeight");
+
+/// `wgail_msgs/msg/DemoWeights`: every demonstration's learned weight, on `/wgail/demo_weights`.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct DemoWeights {
+    pub header: Header,
+    pub iteration: u64,
+    pub env_steps: u64,
+    pub beta: f64,
+    pub demos: Vec<DemoWeight>,
+}
+ros_message!(DemoWeights, "wgail_msgs", "DemoWeights");
+
+/// `wgail_msgs/msg/EnvSpec`: what an environment offers.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct EnvSpec {
+    pub header: Header,
+    pub task: String,
+    pub mode: String,
+    pub num_envs: u32,
+    pub observation_names: Vec<String>,
+    pub action_names: Vec<String>,
+    pub action_low: Vec<f64>,
+    pub action_high: Vec<f64>,
+    pub reward_term_names: Vec<String>,
+    pub control_period_s: f64,
+    pub max_episode_steps: u32,
+}
+ros_message!(EnvSpec, "wgail_msgs", "EnvSpec");
+
+/// `wgail_msgs/msg/Observation`: the observation an environment copy is in now.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct Observation {
+    pub header: Header,
+    pub env_index: u32,
+    pub demo_id: String,
+    pub step: u64,
+    pub values: Vec<f64>,
+}
+ros_message!(Observation, "wgail_msgs", "Observation");
+
+/// `wgail_msgs/msg/StepRecord`: one control step, the source of truth for (s, a) pairs.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct StepRecord {
+    pub header: Header,
+    pub env_index: u32,
+    pub demo_id: String,
+    pub step: u64,
+    pub observation: Vec<f64>,
+    pub action_commanded: Vec<f64>,
+    pub action_applied: Vec<f64>,
+    pub reward: f64,
+    pub reward_terms: Vec<f64>,
+    pub x_position: f64,
+    pub terminated: bool,
+    pub truncated: bool,
+}
+ros_message!(StepRecord, "wgail_msgs", "StepRecord");
+
+/// `wgail_msgs/msg/EpisodeEvent`: the start, end or abort of a demonstration.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct EpisodeEvent {
+    pub header: Header,
+    pub kind: u8,
+    pub demo_id: String,
+    pub operator_name: String,
+    pub has_confidence: bool,
+    pub confidence: f64,
+    pub note: String,
+}
+ros_message!(EpisodeEvent, "wgail_msgs", "EpisodeEvent");
+
+impl EpisodeEvent {
+    pub const START: u8 = 0;
+    pub const END: u8 = 1;
+    pub const ABORT: u8 = 2;
+
+    /// The confidence, when the event carries one.
+    pub fn confidence(&self) -> Option<f64> {
+        self.has_confidence.then_some(self.confidence)
+    }
+}
+
+/// `wgail_msgs/srv/Reset` request.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct ResetRequest {
+    pub env_indices: Vec<u32>,
+    pub seeds: Vec<u64>,
+    pub demo_ids: Vec<String>,
+}
+
+/// `wgail_msgs/srv/Reset` response.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct ResetResponse {
+    pub success: bool,
+    pub message: String,
+    pub observation_dim: u32,
+    pub observations: Vec<f64>,
+}
+
+ros_service!(
+    /// `wgail_msgs/srv/Reset`: resets environment copies and starts new episodes.
+    Reset, ResetRequest, ResetResponse, "wgail_msgs", "Reset"
+);
+
+/// `wgail_msgs/srv/Step` request.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct StepRequest {
+    pub env_indices: Vec<u32>,
+    pub actions: Vec<f64>,
+}
+
+/// `wgail_msgs/srv/Step` response.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct StepResponse {
+    pub success: bool,
+    pub message: String,
+    pub observation_dim: u32,
+    pub observations: Vec<f64>,
+    pub rewards: Vec<f64>,
+    pub x_positions: Vec<f64>,
+    pub terminated: Vec<bool>,
+    pub truncated: Vec<bool>,
+}
+
+ros_service!(
+    /// `wgail_msgs/srv/Step`: advances environment copies by one control step (lockstep mode).
+    Step, StepRequest, StepResponse, "wgail_msgs", "Step"
+);
