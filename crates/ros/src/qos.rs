@@ -1,0 +1,43 @@
+//! The QoS of each kind of topic. Matching is what matters: a reliable reader never matches a
+//! best-effort writer, so these are the one source both sides use.
+
+use ros2_client::{
+    qos::{Durability, History, Reliability, WhenFull},
+    QosProfile,
+};
+
+fn reliable() -> Reliability {
+    Reliability::Reliable { when_full: WhenFull::DEFAULT }
+}
+
+/// Latched state, such as `/wgail/demo_weights` and `<ns>/env_spec`: reliable,
+/// transient-local, keep last 1, so a late subscriber gets the latest value.
+pub fn latched() -> QosProfile {
+    QosProfile::publisher_default()
+        .reliability(reliable())
+        .durability(Durability::TransientLocal)
+        .history(History::KeepLast { depth: 1 })
+}
+
+/// A stream where every message counts (step records, episode events, commands):
+/// reliable, volatile, with a deep history.
+pub fn reliable_stream(depth: usize) -> QosProfile {
+    QosProfile::publisher_default()
+        .reliability(reliable())
+        .durability(Durability::Volatile)
+        .history(History::KeepLast { depth })
+}
+
+/// Sensor-style data where the latest sample beats a retransmitted old one (`/clock`, joint
+/// states): best effort, keep last 5, like rclcpp's `SensorDataQoS`.
+pub fn sensor_data() -> QosProfile {
+    QosProfile::publisher_default()
+        .reliability(Reliability::BestEffort)
+        .durability(Durability::Volatile)
+        .history(History::KeepLast { depth: 5 })
+}
+
+/// The QoS of `/wgail/demo_weights`.
+pub fn demo_weights() -> QosProfile {
+    latched()
+}
