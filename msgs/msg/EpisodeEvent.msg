@@ -1,6 +1,6 @@
 # Delimits a demonstration: one episode, from reset to terminated, truncated or abort.
 # Published by whoever starts the demonstration (an operator). Topic <ns>/episode_events,
-# reliable, keep-all.
+# reliable.
 uint8 START=0
 uint8 END=1
 uint8 ABORT=2

@@ -25,9 +25,9 @@ pub fn python_peer(script: &str) -> Command {
     command
 }
 
-/// A Cyclone DDS peer, kept on loopback by `tests/python/cyclone-loopback.xml`.
+/// A Cyclone DDS peer, kept on loopback by `configs/cyclonedds-loopback.xml`.
 pub fn cyclone_peer() -> Command {
-    let config = repo_root().join("tests/python/cyclone-loopback.xml");
+    let config = repo_root().join("configs/cyclonedds-loopback.xml");
     let mut command = python_peer("cyclone_peer.py");
     command.env("CYCLONEDDS_URI", format!("file://{}", config.display()));
     command

@@ -1,1 +1,43 @@
-fn main() {}
+//! `wgail`: the command-line face of wgail-ros.
+
+mod doctor;
+mod msgs;
+
+use clap::{Parser, Subcommand};
+
+/// Learn robot policies from imperfect demonstrations (WGAIL), on ROS 2.
+#[derive(Parser)]
+#[command(name = "wgail", version)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Check that libtorch, MuJoCo, the task models and DDS work on this machine.
+    Doctor(doctor::Args),
+    /// Inspect the wgail_msgs interfaces and the standard ones the stack uses.
+    #[command(subcommand)]
+    Msgs(msgs::Command),
+}
+
+fn main() -> std::process::ExitCode {
+    tracing_subscriber::fmt()
+        .with_env_filter(
+            tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| wgail_ros::DEFAULT_LOG_FILTER.into()),
+        )
+        .with_writer(std::io::stderr)
+        .init();
+    let result = match Cli::parse().command {
+        Command::Doctor(args) => doctor::run(args),
+        Command::Msgs(command) => msgs::run(command),
+    };
+    match result {
+        Ok(()) => std::process::ExitCode::SUCCESS,
+        Err(err) => {
+            eprintln!("wgail: error: {err:#}");
+            std::process::ExitCode::FAILURE
+        }
+    }
+}

@@ -4,6 +4,7 @@
 //! Field order is the wire order: CDR has no field names, so each struct must list its fields
 //! exactly as its definition does. `tests/drift.rs` checks that against the definition files.
 
+pub mod cdr;
 pub mod definitions;
 pub mod idl;
 mod standard;

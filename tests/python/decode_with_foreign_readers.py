@@ -1,0 +1,47 @@
+"""Decodes CDR payloads with the schema text wgail-msgs generates, using two readers nobody
+here wrote: mcap-ros2-support's dynamic decoder and rosbags' type system.
+
+stdin: a JSON list of {"type": "pkg/msg/Name", "schema": "<ros2msg text>", "payload_hex": "..."}
+stdout: a JSON list of {"mcap_ros2": {...}, "rosbags": {...}}, one per input, fields as dicts.
+"""
+
+import dataclasses
+import json
+import sys
+
+import numpy as np
+from mcap_ros2._dynamic import generate_dynamic
+from rosbags.typesys import Stores, get_typestore, get_types_from_msg
+
+
+def plain(value):
+    """Turns either reader's message objects into JSON-able dicts and lists."""
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    if isinstance(value, (list, tuple)):
+        return [plain(v) for v in value]
+    if isinstance(value, (bool, int, float, str)) or value is None:
+        return value
+    if dataclasses.is_dataclass(value):  # rosbags; its __msgtype__ and UPPERCASE constants are no fields
+        return {f.name: plain(getattr(value, f.name)) for f in dataclasses.fields(value) if f.name[0].islower()}
+    if hasattr(value, "__slots__"):  # mcap_ros2
+        return {name: plain(getattr(value, name)) for name in value.__slots__}
+    raise TypeError(f"cannot convert {type(value)}")
+
+
+def main() -> int:
+    results = []
+    for case in json.load(sys.stdin):
+        name, schema, payload = case["type"], case["schema"], bytes.fromhex(case["payload_hex"])
+        short = name.replace("/msg/", "/")
+        mcap_decoded = generate_dynamic(short, schema)[short](payload)
+        typestore = get_typestore(Stores.EMPTY)
+        typestore.register(get_types_from_msg(schema, name))
+        rosbags_decoded = typestore.deserialize_cdr(payload, name)
+        results.append({"mcap_ros2": plain(mcap_decoded), "rosbags": plain(rosbags_decoded)})
+    json.dump(results, sys.stdout)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

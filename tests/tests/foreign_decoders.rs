@@ -1,0 +1,111 @@
+//! The schema text and CDR bytes wgail-msgs produces are what ROS 2 tools expect: Python
+//! `mcap-ros2-support` and `rosbags` decode them, from the schema text alone, to the same values.
+
+use std::io::Write;
+use std::process::Stdio;
+
+use serde_json::{json, Value};
+use wgail_msgs::builtin_interfaces::Time;
+use wgail_msgs::rosgraph_msgs::Clock;
+use wgail_msgs::sensor_msgs::JointState;
+use wgail_msgs::std_msgs::{Float64MultiArray, Header, MultiArrayDimension, MultiArrayLayout};
+use wgail_msgs::*;
+use wgail_tests::python_peer;
+
+fn header(sec: i32) -> Header {
+    Header { stamp: Time { sec, nanosec: 500_000_000 }, frame_id: "sim0".into() }
+}
+
+/// One case: the Rust value (as JSON, the form both readers are compared in) and its bytes.
+fn case<T: RosMessage>(message: T) -> (Value, Value) {
+    let input = json!({
+        "type": T::type_name(),
+        "schema": definitions::schema_text(&T::type_name()).unwrap(),
+        "payload_hex": cdr::encode(&message).unwrap().iter().map(|b| format!("{b:02x}")).collect::<String>(),
+    });
+    (input, serde_json::to_value(&message).unwrap())
+}
+
+#[test]
+fn mcap_ros2_and_rosbags_decode_every_message_type_the_stack_records() {
+    let cases = vec![
+        case(DemoWeights {
+            header: header(10),
+            iteration: 3,
+            env_steps: 250_000,
+            beta: 1.0,
+            demos: vec![
+                DemoWeight { demo_id: "ckpt1-0000abcd".into(), operator_name: "ckpt1".into(), steps: 1000, mean_weight: 0.25, min_weight: 0.125, max_weight: 2.5 },
+                DemoWeight { demo_id: "ckpt3-ffff0000".into(), operator_name: "ckpt3".into(), steps: 17, mean_weight: 1.5, min_weight: 1.0, max_weight: 3.0 },
+            ],
+        }),
+        case(EnvSpec {
+            header: header(0),
+            task: "HalfCheetah-v5".into(),
+            mode: "streaming".into(),
+            num_envs: 1,
+            observation_names: vec!["rootz".into(), "rooty".into()],
+            action_names: vec!["bthigh".into()],
+            action_low: vec![-1.0],
+            action_high: vec![1.0],
+            reward_term_names: vec!["reward_forward".into(), "reward_ctrl".into()],
+            control_period_s: 0.05,
+            max_episode_steps: 1000,
+        }),
+        case(StepRecord {
+            header: header(11),
+            env_index: 2,
+            demo_id: "ckpt2-12345678".into(),
+            step: 999,
+            observation: vec![0.1, -0.2, 0.3],
+            action_commanded: vec![1.5, -0.5],
+            action_applied: vec![1.0, -0.5],
+            reward: -0.75,
+            reward_terms: vec![0.25, -1.0],
+            x_position: 12.5,
+            terminated: false,
+            truncated: true,
+        }),
+        case(EpisodeEvent {
+            header: header(12),
+            kind: EpisodeEvent::ABORT,
+            demo_id: "ckpt1-noisy-0badf00d".into(),
+            operator_name: "ckpt1-noisy".into(),
+            has_confidence: true,
+            confidence: 0.2,
+            note: "operator let go".into(),
+        }),
+        case(Observation { header: header(13), env_index: 0, demo_id: String::new(), step: 0, values: vec![] }),
+        case(JointState {
+            header: header(14),
+            name: vec!["bthigh".into(), "bshin".into()],
+            position: vec![0.5, -0.25],
+            velocity: vec![1.0, 2.0],
+            effort: vec![],
+        }),
+        case(Float64MultiArray {
+            layout: MultiArrayLayout { dim: vec![MultiArrayDimension { label: "action".into(), size: 2, stride: 2 }], data_offset: 0 },
+            data: vec![0.5, -1.0],
+        }),
+        case(Clock { clock: Time { sec: 5, nanosec: 7 } }),
+    ];
+    let (inputs, expected): (Vec<Value>, Vec<Value>) = cases.into_iter().unzip();
+
+    let mut child = python_peer("decode_with_foreign_readers.py")
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    child.stdin.take().unwrap().write_all(serde_json::to_string(&inputs).unwrap().as_bytes()).unwrap();
+    let output = child.wait_with_output().unwrap();
+    assert!(output.status.success(), "foreign decoders failed:\n{}", String::from_utf8_lossy(&output.stderr));
+    let decoded: Vec<Value> = serde_json::from_slice(&output.stdout).unwrap();
+
+    assert_eq!(decoded.len(), expected.len());
+    for ((decoded, expected), input) in decoded.iter().zip(&expected).zip(&inputs) {
+        for reader in ["mcap_ros2", "rosbags"] {
+            assert_eq!(&decoded[reader], expected, "{reader} decoded {} differently", input["type"]);
+        }
+    }
+}
