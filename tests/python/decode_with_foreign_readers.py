@@ -1,8 +1,11 @@
-"""Decodes CDR payloads with the schema text wgail-msgs generates, using two readers nobody
-here wrote: mcap-ros2-support's dynamic decoder and rosbags' type system.
+"""Decodes what wgail-ros writes with readers nobody here wrote: mcap-ros2-support and rosbags.
 
-stdin: a JSON list of {"type": "pkg/msg/Name", "schema": "<ros2msg text>", "payload_hex": "..."}
-stdout: a JSON list of {"mcap_ros2": {...}, "rosbags": {...}}, one per input, fields as dicts.
+  decode_with_foreign_readers.py payloads
+      stdin: a JSON list of {"type": "pkg/msg/Name", "schema": "<ros2msg text>", "payload_hex": "..."}
+      stdout: a JSON list of {"mcap_ros2": {...}, "rosbags": {...}}, one per input.
+  decode_with_foreign_readers.py mcap FILE
+      stdout: a JSON list of {"topic", "schema", "log_time", "publish_time", "message"}, one per
+      message of the MCAP file, decoded by mcap-ros2-support's reader.
 """
 
 import dataclasses
@@ -29,7 +32,7 @@ def plain(value):
     raise TypeError(f"cannot convert {type(value)}")
 
 
-def main() -> int:
+def decode_payloads() -> int:
     results = []
     for case in json.load(sys.stdin):
         name, schema, payload = case["type"], case["schema"], bytes.fromhex(case["payload_hex"])
@@ -41,6 +44,31 @@ def main() -> int:
         results.append({"mcap_ros2": plain(mcap_decoded), "rosbags": plain(rosbags_decoded)})
     json.dump(results, sys.stdout)
     return 0
+
+
+def read_mcap(path: str) -> int:
+    from mcap_ros2.reader import read_ros2_messages
+
+    rows = []
+    for message in read_ros2_messages(path):
+        rows.append({
+            "topic": message.channel.topic,
+            "schema": message.schema.name,
+            "log_time": message.log_time_ns,
+            "publish_time": message.publish_time_ns,
+            "message": plain(message.ros_msg),
+        })
+    json.dump(rows, sys.stdout)
+    return 0
+
+
+def main() -> int:
+    if sys.argv[1:2] == ["payloads"]:
+        return decode_payloads()
+    if sys.argv[1:2] == ["mcap"] and len(sys.argv) == 3:
+        return read_mcap(sys.argv[2])
+    print(__doc__, file=sys.stderr)
+    return 2
 
 
 if __name__ == "__main__":

@@ -1,6 +1,8 @@
-//! The schema text and CDR bytes wgail-msgs produces are what ROS 2 tools expect: Python
-//! `mcap-ros2-support` and `rosbags` decode them, from the schema text alone, to the same values.
+//! The schema text and CDR bytes wgail-msgs produces, and the MCAP files wgail-bag writes, are
+//! what ROS 2 tools expect: Python `mcap-ros2-support` and `rosbags` decode them, from the
+//! schema text alone, to the same values.
 
+use std::collections::BTreeMap;
 use std::io::Write;
 use std::process::Stdio;
 
@@ -10,6 +12,7 @@ use wgail_msgs::rosgraph_msgs::Clock;
 use wgail_msgs::sensor_msgs::JointState;
 use wgail_msgs::std_msgs::{Float64MultiArray, Header, MultiArrayDimension, MultiArrayLayout};
 use wgail_msgs::*;
+use wgail_bag::{Ros2McapWriter, Stamps};
 use wgail_tests::python_peer;
 
 fn header(sec: i32) -> Header {
@@ -92,6 +95,7 @@ fn mcap_ros2_and_rosbags_decode_every_message_type_the_stack_records() {
     let (inputs, expected): (Vec<Value>, Vec<Value>) = cases.into_iter().unzip();
 
     let mut child = python_peer("decode_with_foreign_readers.py")
+        .arg("payloads")
         .stdin(Stdio::piped())
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
@@ -107,5 +111,45 @@ fn mcap_ros2_and_rosbags_decode_every_message_type_the_stack_records() {
         for reader in ["mcap_ros2", "rosbags"] {
             assert_eq!(&decoded[reader], expected, "{reader} decoded {} differently", input["type"]);
         }
+    }
+}
+
+#[test]
+fn mcap_ros2_reads_every_message_of_an_mcap_file_we_write() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("demo.mcap");
+    let mut writer = Ros2McapWriter::new(std::io::BufWriter::new(std::fs::File::create(&path).unwrap())).unwrap();
+    let qos = BTreeMap::from([("offered_qos_profiles".to_string(), String::new())]);
+    let records = writer.add_channel::<StepRecord>("/sim0/step_record", &qos).unwrap();
+    let events = writer.add_channel::<EpisodeEvent>("/sim0/episode_events", &qos).unwrap();
+    let mut expected = Vec::new();
+    let start = EpisodeEvent { header: header(1), kind: EpisodeEvent::START, demo_id: "ckpt2-00c0ffee".into(), operator_name: "ckpt2".into(), ..Default::default() };
+    writer.write(events, Stamps { log_time: 1_000, publish_time: 900 }, &start).unwrap();
+    expected.push(json!({"topic": "/sim0/episode_events", "schema": "wgail_msgs/msg/EpisodeEvent", "log_time": 1_000, "publish_time": 900, "message": serde_json::to_value(&start).unwrap()}));
+    for step in 0..300u64 {
+        let record = StepRecord {
+            header: header(2 + step as i32),
+            demo_id: "ckpt2-00c0ffee".into(),
+            step,
+            observation: vec![step as f64 * 0.5; 17],
+            action_commanded: vec![0.25; 6],
+            action_applied: vec![0.25; 6],
+            reward: step as f64,
+            x_position: -(step as f64),
+            truncated: step == 299,
+            ..Default::default()
+        };
+        let stamps = Stamps { log_time: 2_000 + step, publish_time: 1_500 + step };
+        writer.write(records, stamps, &record).unwrap();
+        expected.push(json!({"topic": "/sim0/step_record", "schema": "wgail_msgs/msg/StepRecord", "log_time": stamps.log_time, "publish_time": stamps.publish_time, "message": serde_json::to_value(&record).unwrap()}));
+    }
+    writer.finish().unwrap().flush().unwrap();
+
+    let output = python_peer("decode_with_foreign_readers.py").arg("mcap").arg(&path).output().unwrap();
+    assert!(output.status.success(), "mcap-ros2-support failed:\n{}", String::from_utf8_lossy(&output.stderr));
+    let decoded: Vec<Value> = serde_json::from_slice(&output.stdout).unwrap();
+    assert_eq!(decoded.len(), expected.len());
+    for (decoded, expected) in decoded.iter().zip(&expected) {
+        assert_eq!(decoded, expected);
     }
 }

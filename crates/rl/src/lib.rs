@@ -1,7 +1,9 @@
 //! The RL and WGAIL core on libtorch, with no ROS in it.
 //!
-//! So far this holds device selection; PPO, the discriminator and the weight
-//! estimator build on it.
+//! So far this holds device selection and the rollout-time MLP; PPO, the discriminator and
+//! the weight estimator build on them.
+
+pub mod inference;
 
 pub use tch::Device;
 

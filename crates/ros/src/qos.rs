@@ -19,8 +19,9 @@ pub fn latched() -> QosProfile {
         .history(History::KeepLast { depth: 1 })
 }
 
-/// A stream where every message counts (step records, episode events, commands):
-/// reliable, volatile, with a deep history.
+/// A stream of messages: reliable, volatile, keep last `depth`. Depths, as `msgs/README.md`
+/// lists them: 1000 for step records (every one counts), 100 for episode events, 10 for
+/// observations, commands, joint states and `/clock`.
 pub fn reliable_stream(depth: usize) -> QosProfile {
     QosProfile::publisher_default()
         .reliability(reliable())
@@ -28,8 +29,8 @@ pub fn reliable_stream(depth: usize) -> QosProfile {
         .history(History::KeepLast { depth })
 }
 
-/// Sensor-style data where the latest sample beats a retransmitted old one (`/clock`, joint
-/// states): best effort, keep last 5, like rclcpp's `SensorDataQoS`.
+/// For a subscriber that wants only the latest sample, never a retransmitted old one:
+/// best effort, keep last 5, like rclcpp's `SensorDataQoS`. It matches reliable publishers.
 pub fn sensor_data() -> QosProfile {
     QosProfile::publisher_default()
         .reliability(Reliability::BestEffort)
