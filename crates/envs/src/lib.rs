@@ -1,11 +1,24 @@
-//! MuJoCo environments for wgail-ros, with no ROS in them.
+//! MuJoCo environments for wgail-ros, with Gymnasium 1.4.0's default semantics and no ROS.
 //!
-//! This crate so far locates and loads the task models; the Gymnasium-exact
-//! environments build on it.
+//! - [`Env`]: one environment. `reset` takes a seed, `step` takes an action and returns the
+//!   reward, its terms, the x-position and the terminated/truncated flags, and the physics
+//!   state can be set.
+//! - [`VecEnv`]: many copies stepped in parallel across the cores, with same-step auto-reset.
+//!
+//! Tasks: HalfCheetah-v5, Hopper-v5, Walker2d-v5, Ant-v5, and InvertedPendulum-v5 as a fast
+//! smoke task. The test suite checks them against Gymnasium's own environments.
 
+mod env;
 mod models;
+mod spec;
+mod tasks;
+mod vector;
 
+pub use env::{Env, EnvError, StepInfo, MAX_REWARD_TERMS};
 pub use models::{load_model, model_path, models_dir, ModelError, Task};
+pub use spec::{EnvSpec, JointInfo, MAX_EPISODE_STEPS};
+pub use tasks::{reset_noise, ResetNoise};
+pub use vector::{VecEnv, VecStep};
 
 /// The version of the libmujoco this process runs on, e.g. `"3.17.0"`.
 pub fn mujoco_version() -> &'static str {

@@ -1,0 +1,92 @@
+//! What an environment offers: dimensions, names, bounds and timing.
+
+use mujoco_rs::wrappers::mj_model::MjtObjBase;
+use mujoco_rs::wrappers::MjModel;
+
+use crate::models::Task;
+use crate::tasks;
+
+/// Gymnasium's `TimeLimit` for every task here.
+pub const MAX_EPISODE_STEPS: u32 = 1000;
+
+/// The description of an environment, as the sim node publishes it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct EnvSpec {
+    pub task: Task,
+    pub observation_names: Vec<String>,
+    pub action_names: Vec<String>,
+    pub action_low: Vec<f64>,
+    pub action_high: Vec<f64>,
+    pub reward_term_names: Vec<String>,
+    /// Simulated seconds per control step: the model timestep times the frame skip.
+    pub control_period_s: f64,
+    pub frame_skip: u32,
+    pub max_episode_steps: u32,
+    /// Names of the hinge and slide joints, with their qpos and qvel addresses.
+    pub joints: Vec<JointInfo>,
+}
+
+/// A one-dof joint (hinge or slide), for `sensor_msgs/JointState`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct JointInfo {
+    pub name: String,
+    pub qpos_index: usize,
+    pub qvel_index: usize,
+}
+
+impl EnvSpec {
+    pub fn observation_dim(&self) -> usize {
+        self.observation_names.len()
+    }
+
+    pub fn action_dim(&self) -> usize {
+        self.action_names.len()
+    }
+
+    pub(crate) fn from_model(task: Task, model: &MjModel) -> Self {
+        let raw = model.ffi();
+        let name = |kind: MjtObjBase, id: usize, fallback: &str| -> String {
+            model.id_to_name(kind, id).filter(|n| !n.is_empty()).map_or_else(|| format!("{fallback}{id}"), str::to_owned)
+        };
+        let (mut qpos_names, mut qvel_names, mut joints) = (Vec::new(), Vec::new(), Vec::new());
+        for joint in 0..raw.njnt as usize {
+            let joint_name = name(MjtObjBase::mjOBJ_JOINT, joint, "joint");
+            let qpos_index = model.jnt_qposadr()[joint] as usize;
+            let qvel_index = model.jnt_dofadr()[joint] as usize;
+            let (positions, velocities): (&[&str], &[&str]) = match model.jnt_type()[joint] as i32 {
+                0 => (&["x", "y", "z", "qw", "qx", "qy", "qz"], &["vx", "vy", "vz", "wx", "wy", "wz"]),
+                1 => (&["qw", "qx", "qy", "qz"], &["wx", "wy", "wz"]),
+                _ => {
+                    joints.push(JointInfo { name: joint_name.clone(), qpos_index, qvel_index });
+                    (&["pos"], &["vel"])
+                }
+            };
+            qpos_names.extend(positions.iter().map(|p| format!("{joint_name}:{p}")));
+            qvel_names.extend(velocities.iter().map(|v| format!("{joint_name}:{v}")));
+        }
+        let mut observation_names: Vec<String> = qpos_names[tasks::skipped_qpos(task)..].to_vec();
+        observation_names.extend(qvel_names);
+        if task == Task::Ant {
+            for body in 1..raw.nbody as usize {
+                let body_name = name(MjtObjBase::mjOBJ_BODY, body, "body");
+                observation_names.extend((0..6).map(|k| format!("{body_name}:cfrc_ext{k}")));
+            }
+        }
+        let nu = raw.nu as usize;
+        let action_names = (0..nu).map(|a| name(MjtObjBase::mjOBJ_ACTUATOR, a, "actuator")).collect();
+        let ranges = model.actuator_ctrlrange();
+        let frame_skip = tasks::frame_skip(task);
+        EnvSpec {
+            task,
+            observation_names,
+            action_names,
+            action_low: ranges.iter().map(|r| r[0]).collect(),
+            action_high: ranges.iter().map(|r| r[1]).collect(),
+            reward_term_names: tasks::reward_term_names(task).iter().map(|s| s.to_string()).collect(),
+            control_period_s: raw.opt.timestep * f64::from(frame_skip),
+            frame_skip,
+            max_episode_steps: MAX_EPISODE_STEPS,
+            joints,
+        }
+    }
+}

@@ -1,0 +1,187 @@
+//! The rules of each task, transcribed from Gymnasium 1.4.0's `*_v5.py` with their defaults:
+//! observation layout, reset noise, health and termination, and reward terms.
+
+use mujoco_rs::wrappers::{MjData, MjModel};
+use rand::RngExt;
+use rand_chacha::ChaCha8Rng;
+use rand_distr::{Distribution, StandardNormal};
+
+use crate::env::MAX_REWARD_TERMS;
+use crate::models::Task;
+
+type Data = MjData<Box<MjModel>>;
+
+/// Gymnasium's frame skip for the task.
+pub(crate) fn frame_skip(task: Task) -> u32 {
+    match task {
+        Task::HalfCheetah | Task::Ant => 5,
+        Task::Hopper | Task::Walker2d => 4,
+        Task::InvertedPendulum => 2,
+    }
+}
+
+/// The labels of the reward terms, as Gymnasium's `info` keys.
+pub(crate) fn reward_term_names(task: Task) -> &'static [&'static str] {
+    match task {
+        Task::HalfCheetah => &["reward_forward", "reward_ctrl"],
+        Task::Hopper | Task::Walker2d => &["reward_forward", "reward_ctrl", "reward_survive"],
+        Task::Ant => &["reward_forward", "reward_ctrl", "reward_contact", "reward_survive"],
+        Task::InvertedPendulum => &["reward_survive"],
+    }
+}
+
+/// Noise added to one coordinate of the initial state at reset.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum ResetNoise {
+    /// Uniform on [-scale, scale).
+    Uniform(f64),
+    /// scale × standard normal.
+    Normal(f64),
+}
+
+impl ResetNoise {
+    pub(crate) fn sample(self, rng: &mut ChaCha8Rng) -> f64 {
+        match self {
+            ResetNoise::Uniform(scale) => rng.random_range(-scale..scale),
+            ResetNoise::Normal(scale) => {
+                let z: f64 = StandardNormal.sample(rng);
+                scale * z
+            }
+        }
+    }
+}
+
+/// The (qpos, qvel) reset noise of each task.
+pub fn reset_noise(task: Task) -> (ResetNoise, ResetNoise) {
+    match task {
+        Task::HalfCheetah => (ResetNoise::Uniform(0.1), ResetNoise::Normal(0.1)),
+        Task::Hopper | Task::Walker2d => (ResetNoise::Uniform(5e-3), ResetNoise::Uniform(5e-3)),
+        Task::Ant => (ResetNoise::Uniform(0.1), ResetNoise::Normal(0.1)),
+        Task::InvertedPendulum => (ResetNoise::Uniform(0.01), ResetNoise::Uniform(0.01)),
+    }
+}
+
+/// How many qpos entries the observation leaves out (the root's x, and y for Ant).
+pub(crate) fn skipped_qpos(task: Task) -> usize {
+    match task {
+        Task::HalfCheetah | Task::Hopper | Task::Walker2d => 1,
+        Task::Ant => 2,
+        Task::InvertedPendulum => 0,
+    }
+}
+
+/// Whether the observation clips joint velocities to [-10, 10].
+fn clips_qvel(task: Task) -> bool {
+    matches!(task, Task::Hopper | Task::Walker2d)
+}
+
+/// Ant's contact forces enter the observation and cost clipped to [-1, 1].
+const ANT_CONTACT_FORCE_RANGE: (f64, f64) = (-1.0, 1.0);
+
+/// Writes the observation: qpos (less the skipped root coordinates), qvel, and for Ant the
+/// clipped external contact forces of every body but the world.
+pub(crate) fn observe(task: Task, data: &Data, observation: &mut [f64]) {
+    let qpos = &data.qpos()[skipped_qpos(task)..];
+    let qvel = data.qvel();
+    let (pos_part, rest) = observation.split_at_mut(qpos.len());
+    pos_part.copy_from_slice(qpos);
+    let (vel_part, rest) = rest.split_at_mut(qvel.len());
+    if clips_qvel(task) {
+        for (o, v) in vel_part.iter_mut().zip(qvel) {
+            *o = v.clamp(-10.0, 10.0);
+        }
+    } else {
+        vel_part.copy_from_slice(qvel);
+    }
+    if task == Task::Ant {
+        let (low, high) = ANT_CONTACT_FORCE_RANGE;
+        for (o, f) in rest.iter_mut().zip(data.cfrc_ext()[1..].iter().flatten()) {
+            *o = f.clamp(low, high);
+        }
+    }
+}
+
+/// The position whose change is the forward velocity: qpos[0] for the planar tasks, and the
+/// main body's (body 1) xy for Ant.
+pub(crate) fn root_xy(task: Task, data: &Data) -> [f64; 2] {
+    match task {
+        Task::Ant => {
+            let [x, y, _] = data.xpos()[1];
+            [x, y]
+        }
+        _ => [data.qpos()[0], 0.0],
+    }
+}
+
+pub(crate) struct Outcome {
+    pub reward: f64,
+    pub reward_terms: [f64; MAX_REWARD_TERMS],
+    pub terminated: bool,
+}
+
+fn sum_of_squares(values: impl IntoIterator<Item = f64>) -> f64 {
+    values.into_iter().map(|v| v * v).sum()
+}
+
+/// Reward, reward terms and termination after a step.
+pub(crate) fn outcome(task: Task, data: &Data, action: &[f64], x_velocity: f64, observation: &[f64]) -> Outcome {
+    let control = sum_of_squares(action.iter().copied());
+    match task {
+        Task::HalfCheetah => {
+            let forward = 1.0 * x_velocity;
+            let ctrl_cost = 0.1 * control;
+            Outcome { reward: forward - ctrl_cost, reward_terms: [forward, -ctrl_cost, 0.0, 0.0], terminated: false }
+        }
+        Task::Hopper | Task::Walker2d => {
+            let healthy = if task == Task::Hopper { hopper_is_healthy(data) } else { walker2d_is_healthy(data) };
+            let forward = 1.0 * x_velocity;
+            let survive = if healthy { 1.0 } else { 0.0 };
+            let ctrl_cost = 1e-3 * control;
+            Outcome {
+                reward: forward + survive - ctrl_cost,
+                reward_terms: [forward, -ctrl_cost, survive, 0.0],
+                terminated: !healthy,
+            }
+        }
+        Task::Ant => {
+            let healthy = ant_is_healthy(data);
+            let forward = x_velocity * 1.0;
+            let survive = if healthy { 1.0 } else { 0.0 };
+            let ctrl_cost = 0.5 * control;
+            let (low, high) = ANT_CONTACT_FORCE_RANGE;
+            let contact_cost = 5e-4 * sum_of_squares(data.cfrc_ext().iter().flatten().map(|f| f.clamp(low, high)));
+            Outcome {
+                reward: forward + survive - (ctrl_cost + contact_cost),
+                reward_terms: [forward, -ctrl_cost, -contact_cost, survive],
+                terminated: !healthy,
+            }
+        }
+        Task::InvertedPendulum => {
+            let terminated = observation.iter().any(|o| !o.is_finite()) || observation[1].abs() > 0.2;
+            let survive = if terminated { 0.0 } else { 1.0 };
+            Outcome { reward: survive, reward_terms: [survive, 0.0, 0.0, 0.0], terminated }
+        }
+    }
+}
+
+/// Hopper-v5: z > 0.7, |angle| < 0.2, and every state entry past qpos[0..2] within (-100, 100).
+fn hopper_is_healthy(data: &Data) -> bool {
+    let (qpos, qvel) = (data.qpos(), data.qvel());
+    let (z, angle) = (qpos[1], qpos[2]);
+    let state_ok = qpos[2..].iter().chain(qvel).all(|s| -100.0 < *s && *s < 100.0);
+    state_ok && 0.7 < z && z < f64::INFINITY && -0.2 < angle && angle < 0.2
+}
+
+/// Walker2d-v5: 0.8 < z < 2.0 and -1 < angle < 1.
+fn walker2d_is_healthy(data: &Data) -> bool {
+    let qpos = data.qpos();
+    let (z, angle) = (qpos[1], qpos[2]);
+    0.8 < z && z < 2.0 && -1.0 < angle && angle < 1.0
+}
+
+/// Ant-v5: a finite state and 0.2 ≤ z ≤ 1.0 (inclusive, unlike the planar tasks).
+fn ant_is_healthy(data: &Data) -> bool {
+    let (qpos, qvel) = (data.qpos(), data.qvel());
+    let finite = qpos.iter().chain(qvel).all(|s| s.is_finite());
+    finite && (0.2..=1.0).contains(&qpos[2])
+}
