@@ -9,11 +9,13 @@
 //! smoke task. The test suite checks them against Gymnasium's own environments.
 
 mod env;
+mod logging;
 mod models;
 mod spec;
 mod tasks;
 mod vector;
 
+pub use logging::route_mujoco_messages_to_log;
 pub use env::{Env, EnvError, StepInfo, MAX_REWARD_TERMS};
 pub use models::{load_model, model_path, models_dir, ModelError, Task};
 pub use spec::{EnvSpec, JointInfo, MAX_EPISODE_STEPS};

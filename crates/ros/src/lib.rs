@@ -13,7 +13,7 @@ pub use dds::{DdsConfig, DdsError, Network};
 /// The log filter nodes start with when `RUST_LOG` is unset. RustDDS logs, at length, every
 /// interface it skips (such as `lo`, which has no MULTICAST flag) and every multicast group it
 /// cannot leave, so it is silent unless asked: `RUST_LOG=rustdds=warn` shows it.
-pub const DEFAULT_LOG_FILTER: &str = "info,rustdds=off,ros2_client=error";
+pub const DEFAULT_LOG_FILTER: &str = "info,rustdds=off,ros2_client=error,mujoco=warn";
 
 use ros2_client::{MessageTypeName, Name, Node, Publisher, QosProfile, Subscription};
 use rustdds::Topic;
