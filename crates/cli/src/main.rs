@@ -25,12 +25,7 @@ enum Command {
 fn main() -> std::process::ExitCode {
     // SAFETY: first thing in main, before any thread touches MuJoCo.
     unsafe { wgail_envs::route_mujoco_messages_to_log() };
-    tracing_subscriber::fmt()
-        .with_env_filter(
-            tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| wgail_ros::DEFAULT_LOG_FILTER.into()),
-        )
-        .with_writer(std::io::stderr)
-        .init();
+    wgail_ros::init_logging();
     let result = match Cli::parse().command {
         Command::Doctor(args) => doctor::run(args),
         Command::Msgs(command) => msgs::run(command),

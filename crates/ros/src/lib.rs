@@ -4,10 +4,12 @@
 //! Nodes stay thin adapters: the logic lives in ROS-free libraries, and this crate is the only
 //! place that knows how ros2-client is set up.
 
+mod args;
 mod dds;
 pub mod qos;
 pub mod topics;
 
+pub use args::DdsArgs;
 pub use dds::{DdsConfig, DdsError, Network};
 
 /// The log filter nodes start with when `RUST_LOG` is unset. RustDDS logs, at length, every
@@ -15,9 +17,29 @@ pub use dds::{DdsConfig, DdsError, Network};
 /// cannot leave, so it is silent unless asked: `RUST_LOG=rustdds=warn` shows it.
 pub const DEFAULT_LOG_FILTER: &str = "info,rustdds=off,ros2_client=error,mujoco=warn";
 
-use ros2_client::{MessageTypeName, Name, Node, Publisher, QosProfile, Subscription};
+/// Logs to stderr, filtered by `RUST_LOG` or else [`DEFAULT_LOG_FILTER`].
+pub fn init_logging() {
+    tracing_subscriber::fmt()
+        .with_env_filter(tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| DEFAULT_LOG_FILTER.into()))
+        .with_writer(std::io::stderr)
+        .init();
+}
+
+/// Completes on SIGINT or SIGTERM, so a node can finish what it holds and exit 0.
+pub async fn shutdown_signal() {
+    use tokio::signal::unix::{signal, SignalKind};
+    let mut terminate = signal(SignalKind::terminate()).expect("installing the SIGTERM handler");
+    tokio::select! {
+        _ = tokio::signal::ctrl_c() => {}
+        _ = terminate.recv() => {}
+    }
+}
+
+use ros2_client::{
+    Client, MessageTypeName, Name, Node, Publisher, QosProfile, Server, ServiceMapping, ServiceTypeName, Subscription,
+};
 use rustdds::Topic;
-use wgail_msgs::RosMessage;
+use wgail_msgs::{RosMessage, RosService};
 
 /// Splits a topic name such as `/wgail/demo_weights` or `sim0/step_record` into a ROS [`Name`].
 pub fn ros_name(topic: &str) -> Result<Name, DdsError> {
@@ -57,6 +79,36 @@ pub fn subscription<T: RosMessage>(
     let topic = topic::<T>(node, name, qos)?;
     node.create_subscription(&topic, Some(qos.clone()))
         .map_err(|e| DdsError::create(format!("subscription to {name}"), e))
+}
+
+/// How requests and replies are matched on the wire: rmw_cyclonedds' convention, which the
+/// test suite checks against a Cyclone DDS peer.
+pub const SERVICE_MAPPING: ServiceMapping = ServiceMapping::Cyclone;
+
+fn service_type_name<S: RosService>() -> ServiceTypeName {
+    ServiceTypeName::new(S::PACKAGE, S::NAME)
+}
+
+/// Creates a server of service `S` on `name`.
+pub fn server<S: RosService>(node: &mut Node, name: &str) -> Result<Server<S::Request, S::Response>, DdsError>
+where
+    S::Request: ros2_client::Message,
+    S::Response: ros2_client::Message,
+{
+    let qos = qos::services();
+    node.create_server(SERVICE_MAPPING, &ros_name(name)?, &service_type_name::<S>(), qos.clone(), qos)
+        .map_err(|e| DdsError::create(format!("server of {name}"), e))
+}
+
+/// Creates a client of service `S` on `name`.
+pub fn client<S: RosService>(node: &mut Node, name: &str) -> Result<Client<S::Request, S::Response>, DdsError>
+where
+    S::Request: ros2_client::Message,
+    S::Response: ros2_client::Message,
+{
+    let qos = qos::services();
+    node.create_client(SERVICE_MAPPING, &ros_name(name)?, &service_type_name::<S>(), qos.clone(), qos)
+        .map_err(|e| DdsError::create(format!("client of {name}"), e))
 }
 
 #[cfg(test)]

@@ -42,3 +42,9 @@ pub fn sensor_data() -> QosProfile {
 pub fn demo_weights() -> QosProfile {
     latched()
 }
+
+/// Service requests and replies: reliable, volatile, keep last 10, like rclcpp's
+/// `ServicesQoS`.
+pub fn services() -> QosProfile {
+    reliable_stream(10)
+}

@@ -25,6 +25,7 @@ pub mod sim {
     pub const COMMAND: &str = "command";
     pub const EPISODE_EVENTS: &str = "episode_events";
     pub const JOINT_STATES: &str = "joint_states";
+    pub const STATUS: &str = "status";
     pub const RESET: &str = "reset";
     pub const STEP: &str = "step";
 }

@@ -75,6 +75,22 @@ pub struct StepRecord {
 }
 ros_message!(StepRecord, "wgail_msgs", "StepRecord");
 
+/// `wgail_msgs/msg/SimStatus`: a sim node's counters, bad input included.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct SimStatus {
+    pub header: Header,
+    pub mode: String,
+    pub steps: u64,
+    pub episodes: u64,
+    pub commands_received: u64,
+    pub commands_rejected: u64,
+    pub commands_clipped: u64,
+    pub command_timeouts: u64,
+    pub requests_rejected: u64,
+    pub real_time_factor: f64,
+}
+ros_message!(SimStatus, "wgail_msgs", "SimStatus");
+
 /// `wgail_msgs/msg/EpisodeEvent`: the start, end or abort of a demonstration.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct EpisodeEvent {

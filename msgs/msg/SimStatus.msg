@@ -1,0 +1,12 @@
+# The counters of a sim node (or robot bridge), once a second on <ns>/status.
+# Bad input is never silent: every rejected or clipped command and request is counted here.
+std_msgs/Header header
+string mode                  # "streaming" or "lockstep"
+uint64 steps                 # control steps taken, over all copies
+uint64 episodes              # episodes started
+uint64 commands_received
+uint64 commands_rejected     # wrong length, NaN or inf: ignored, the previous command holds
+uint64 commands_clipped      # values out of bounds: clipped to the action bounds
+uint64 command_timeouts      # steps that applied the zero action, no fresh command having come
+uint64 requests_rejected     # reset or step requests answered with success false
+float64 real_time_factor     # sim time over wall time in the last period (streaming)

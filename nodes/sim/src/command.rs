@@ -1,0 +1,178 @@
+//! The documented rules for commands from outside: what is rejected, what is clipped, and what
+//! is applied when no fresh command came.
+//!
+//! - A command of the wrong length, or with a NaN or infinite value, is **rejected**: it is
+//!   ignored and counted, and the previous command holds.
+//! - A value outside the action bounds is **clipped** to them, and the command counted as clipped.
+//!   The step record keeps both: the command as received and the action as applied.
+//! - A command is held for at most the timeout (sim time); after that, or before the first
+//!   command of an episode, the **zero action** is applied and the step counted as a timeout.
+
+use wgail_msgs::SimStatus;
+
+/// Counters of bad or missing input, and of work done; published as `SimStatus`.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct Counters {
+    pub steps: u64,
+    pub episodes: u64,
+    pub commands_received: u64,
+    pub commands_rejected: u64,
+    pub commands_clipped: u64,
+    pub command_timeouts: u64,
+    pub requests_rejected: u64,
+}
+
+impl Counters {
+    pub fn write_into(&self, status: &mut SimStatus) {
+        status.steps = self.steps;
+        status.episodes = self.episodes;
+        status.commands_received = self.commands_received;
+        status.commands_rejected = self.commands_rejected;
+        status.commands_clipped = self.commands_clipped;
+        status.command_timeouts = self.command_timeouts;
+        status.requests_rejected = self.requests_rejected;
+    }
+}
+
+/// Why a command or an action row was not taken.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Rejection {
+    WrongLength { expected: usize, got: usize },
+    NotFinite { index: usize, value: f64 },
+}
+
+impl std::fmt::Display for Rejection {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Rejection::WrongLength { expected, got } => write!(f, "{got} values, the action has {expected}"),
+            Rejection::NotFinite { index, value } => write!(f, "value [{index}] is {value}, not a finite number"),
+        }
+    }
+}
+
+/// The action bounds of an environment, and the clipping rule.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ActionBounds {
+    pub low: Vec<f64>,
+    pub high: Vec<f64>,
+}
+
+impl ActionBounds {
+    pub fn dim(&self) -> usize {
+        self.low.len()
+    }
+
+    /// Checks `action` and writes it, clipped to the bounds, into `applied`. Returns whether any
+    /// value was clipped.
+    pub fn admit(&self, action: &[f64], applied: &mut Vec<f64>) -> Result<bool, Rejection> {
+        if action.len() != self.dim() {
+            return Err(Rejection::WrongLength { expected: self.dim(), got: action.len() });
+        }
+        if let Some(index) = action.iter().position(|a| !a.is_finite()) {
+            return Err(Rejection::NotFinite { index, value: action[index] });
+        }
+        applied.clear();
+        let mut clipped = false;
+        for ((a, low), high) in action.iter().zip(&self.low).zip(&self.high) {
+            let c = a.clamp(*low, *high);
+            clipped |= c != *a;
+            applied.push(c);
+        }
+        Ok(clipped)
+    }
+}
+
+/// The command a streaming sim holds between steps.
+#[derive(Debug, Clone)]
+pub struct CommandHold {
+    bounds: ActionBounds,
+    timeout_s: f64,
+    commanded: Vec<f64>,
+    applied: Vec<f64>,
+    received_at: Option<f64>,
+    zero: Vec<f64>,
+}
+
+impl CommandHold {
+    pub fn new(bounds: ActionBounds, timeout_s: f64) -> Self {
+        let zero = vec![0.0; bounds.dim()];
+        CommandHold { bounds, timeout_s, commanded: Vec::new(), applied: Vec::new(), received_at: None, zero }
+    }
+
+    /// Takes a command received at sim time `now`.
+    pub fn offer(&mut self, command: &[f64], now: f64, counters: &mut Counters) -> Result<(), Rejection> {
+        counters.commands_received += 1;
+        let mut applied = Vec::with_capacity(self.bounds.dim());
+        match self.bounds.admit(command, &mut applied) {
+            Ok(clipped) => {
+                counters.commands_clipped += u64::from(clipped);
+                self.commanded.clear();
+                self.commanded.extend_from_slice(command);
+                self.applied = applied;
+                self.received_at = Some(now);
+                Ok(())
+            }
+            Err(rejection) => {
+                counters.commands_rejected += 1;
+                Err(rejection)
+            }
+        }
+    }
+
+    /// Forgets the held command, as at the start of an episode.
+    pub fn clear(&mut self) {
+        self.received_at = None;
+    }
+
+    /// The (commanded, applied) action for a step at sim time `now`: the held command while it
+    /// is fresh, else the zero action, counted as a timeout.
+    pub fn action_at(&self, now: f64, counters: &mut Counters) -> (&[f64], &[f64]) {
+        match self.received_at {
+            Some(at) if now - at <= self.timeout_s => (&self.commanded, &self.applied),
+            _ => {
+                counters.command_timeouts += 1;
+                (&self.zero, &self.zero)
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn bounds() -> ActionBounds {
+        ActionBounds { low: vec![-1.0, -0.5], high: vec![1.0, 0.5] }
+    }
+
+    #[test]
+    fn clips_out_of_bounds_values_and_rejects_bad_commands() {
+        let mut applied = Vec::new();
+        assert_eq!(bounds().admit(&[0.5, 0.25], &mut applied), Ok(false));
+        assert_eq!(applied, [0.5, 0.25]);
+        assert_eq!(bounds().admit(&[3.0, -0.75], &mut applied), Ok(true));
+        assert_eq!(applied, [1.0, -0.5]);
+        assert_eq!(bounds().admit(&[0.0], &mut applied), Err(Rejection::WrongLength { expected: 2, got: 1 }));
+        let err = bounds().admit(&[0.0, f64::INFINITY], &mut applied).unwrap_err();
+        assert_eq!(err.to_string(), "value [1] is inf, not a finite number");
+    }
+
+    #[test]
+    fn holds_a_command_until_the_timeout_then_applies_zero() {
+        let mut counters = Counters::default();
+        let mut hold = CommandHold::new(bounds(), 0.1);
+        assert_eq!(hold.action_at(0.0, &mut counters).1, [0.0, 0.0], "no command yet");
+        hold.offer(&[2.0, 0.1], 0.0, &mut counters).unwrap();
+        assert!(hold.offer(&[f64::NAN, 0.0], 0.01, &mut counters).is_err());
+        let (commanded, applied) = hold.action_at(0.05, &mut counters);
+        assert_eq!((commanded, applied), (&[2.0, 0.1][..], &[1.0, 0.1][..]), "the rejected command changed nothing");
+        assert_eq!(hold.action_at(0.2, &mut counters).1, [0.0, 0.0], "stale");
+        hold.offer(&[0.5, 0.5], 0.3, &mut counters).unwrap();
+        hold.clear();
+        assert_eq!(hold.action_at(0.3, &mut counters).1, [0.0, 0.0], "cleared at reset");
+        assert_eq!(
+            counters,
+            Counters { commands_received: 3, commands_rejected: 1, commands_clipped: 1, command_timeouts: 3, ..Default::default() }
+        );
+    }
+}

@@ -1,0 +1,246 @@
+//! The ROS 2 adapter: topics and services around the streaming and lockstep sims.
+
+use std::future::Future;
+use std::time::{Duration, Instant};
+
+use anyhow::{Context as _, Result};
+use ros2_client::{Node, NodeName, NodeOptions, Publisher};
+use tokio::time::MissedTickBehavior;
+use wgail_msgs::builtin_interfaces::Time;
+use wgail_msgs::rosgraph_msgs::Clock;
+use wgail_msgs::sensor_msgs::JointState;
+use wgail_msgs::std_msgs::{Float64MultiArray, Header};
+use wgail_msgs::{EnvSpec, Observation, Reset, SimStatus, Step, StepRecord};
+use wgail_ros::topics::{self, sim as leaf};
+use wgail_ros::qos;
+
+use crate::args::{Mode, SimArgs};
+use crate::command::Counters;
+use crate::copy::EnvCopy;
+use crate::lockstep::LockstepSim;
+use crate::streaming::StreamingSim;
+
+/// Warns at most once a second, saying how many warnings it held back.
+struct RateLimitedWarning {
+    last: Option<Instant>,
+    held_back: u64,
+}
+
+impl RateLimitedWarning {
+    fn new() -> Self {
+        RateLimitedWarning { last: None, held_back: 0 }
+    }
+
+    fn warn(&mut self, message: impl FnOnce() -> String) {
+        if self.last.is_some_and(|at| at.elapsed() < Duration::from_secs(1)) {
+            self.held_back += 1;
+            return;
+        }
+        tracing::warn!("{} ({} similar warnings held back)", message(), self.held_back);
+        self.last = Some(Instant::now());
+        self.held_back = 0;
+    }
+}
+
+struct Outputs {
+    step_record: Publisher<StepRecord>,
+    status: Publisher<SimStatus>,
+    status_message: SimStatus,
+    last_status: (Instant, f64),
+}
+
+impl Outputs {
+    async fn publish_records(&self, records: Vec<StepRecord>) {
+        for record in records {
+            let _ = self.step_record.async_publish(record).await;
+        }
+    }
+
+    /// Publishes the counters, with the real-time factor achieved since the last status.
+    async fn publish_status(&mut self, counters: &Counters, sim_time_s: f64) {
+        let (at, sim_then) = self.last_status;
+        let wall = at.elapsed().as_secs_f64();
+        self.status_message.real_time_factor = if wall > 0.0 { (sim_time_s - sim_then) / wall } else { 0.0 };
+        self.last_status = (Instant::now(), sim_time_s);
+        self.status_message.header.stamp = Time::now();
+        counters.write_into(&mut self.status_message);
+        let _ = self.status.async_publish(self.status_message.clone()).await;
+    }
+}
+
+fn env_spec_message(copy: &EnvCopy, args: &SimArgs) -> EnvSpec {
+    let spec = copy.env().spec();
+    EnvSpec {
+        header: Header { stamp: Time::now(), frame_id: String::new() },
+        task: spec.task.id().to_owned(),
+        mode: args.mode.as_str().to_owned(),
+        num_envs: args.num_envs,
+        observation_names: spec.observation_names.clone(),
+        action_names: spec.action_names.clone(),
+        action_low: spec.action_low.clone(),
+        action_high: spec.action_high.clone(),
+        reward_term_names: spec.reward_term_names.clone(),
+        control_period_s: spec.control_period_s,
+        max_episode_steps: spec.max_episode_steps,
+    }
+}
+
+/// Runs the sim node until `shutdown` completes.
+pub async fn run(args: SimArgs, shutdown: impl Future<Output = ()>) -> Result<()> {
+    args.validate().map_err(anyhow::Error::msg)?;
+    let context = args.dds.config()?.context()?;
+    let mut node = context
+        .new_node(NodeName::new(&args.namespace, "wgail_sim").map_err(|e| anyhow::anyhow!("--namespace: {e:?}"))?, NodeOptions::new())
+        .context("creating the sim node")?;
+    tokio::spawn(node.spinner().context("starting the spinner")?.spin());
+    let name = |l: &str| topics::under(&args.namespace, l);
+    let outputs = Outputs {
+        step_record: wgail_ros::publisher(&mut node, &name(leaf::STEP_RECORD), &qos::reliable_stream(1000))?,
+        status: wgail_ros::publisher(&mut node, &name(leaf::STATUS), &qos::reliable_stream(10))?,
+        status_message: SimStatus { mode: args.mode.as_str().to_owned(), ..Default::default() },
+        last_status: (Instant::now(), 0.0),
+    };
+    let env_spec = wgail_ros::publisher::<EnvSpec>(&mut node, &name(leaf::ENV_SPEC), &qos::latched())?;
+    match args.mode {
+        Mode::Streaming => {
+            let sim = StreamingSim::new(args.task, args.seed, args.command_timeout, args.auto_reset)?;
+            let _ = env_spec.async_publish(env_spec_message(sim.copy(), &args)).await;
+            tracing::info!("{} streaming on {} at {}x real time", args.task, args.namespace, args.real_time_factor);
+            run_streaming(sim, &args, &mut node, outputs, shutdown).await
+        }
+        Mode::Lockstep => {
+            let sim = LockstepSim::new(args.task, args.num_envs, args.seed)?;
+            let _ = env_spec.async_publish(env_spec_message(&sim.copies()[0], &args)).await;
+            tracing::info!("{} in lockstep on {} with {} copies", args.task, args.namespace, args.num_envs);
+            run_lockstep(sim, &args, &mut node, outputs, shutdown).await
+        }
+    }
+}
+
+/// Commands and reset requests waiting at one tick are taken at most this many at a time, so a
+/// flood cannot stall the control loop.
+const MAX_INPUTS_PER_TICK: usize = 256;
+
+async fn run_streaming(
+    mut sim: StreamingSim,
+    args: &SimArgs,
+    node: &mut Node,
+    mut outputs: Outputs,
+    shutdown: impl Future<Output = ()>,
+) -> Result<()> {
+    let name = |l: &str| topics::under(&args.namespace, l);
+    let commands = wgail_ros::subscription::<Float64MultiArray>(node, &name(leaf::COMMAND), &qos::reliable_stream(10))?;
+    let resets = wgail_ros::server::<Reset>(node, &name(leaf::RESET))?;
+    let observation = wgail_ros::publisher::<Observation>(node, &name(leaf::OBSERVATION), &qos::reliable_stream(10))?;
+    let joint_states = wgail_ros::publisher::<JointState>(node, &name(leaf::JOINT_STATES), &qos::reliable_stream(10))?;
+    let clock = wgail_ros::publisher::<Clock>(node, topics::CLOCK, &qos::reliable_stream(10))?;
+
+    let period = sim.copy().env().spec().control_period_s / args.real_time_factor;
+    let mut ticks = tokio::time::interval(Duration::from_secs_f64(period));
+    ticks.set_missed_tick_behavior(MissedTickBehavior::Delay);
+    let mut status_ticks = tokio::time::interval(Duration::from_secs(1));
+    let mut bad_input = RateLimitedWarning::new();
+    tokio::pin!(shutdown);
+    let _ = observation.async_publish(sim.copy().observation_msg()).await;
+    loop {
+        tokio::select! {
+            _ = &mut shutdown => break,
+            _ = status_ticks.tick() => outputs.publish_status(&sim.counters, sim.copy().sim_time_s()).await,
+            _ = ticks.tick() => {
+                for _ in 0..MAX_INPUTS_PER_TICK {
+                    match commands.take() {
+                        Ok(Some((command, _))) => {
+                            if let Err(rejection) = sim.command(&command.data) {
+                                bad_input.warn(|| format!("rejected a command on {}: {rejection}", name(leaf::COMMAND)));
+                            }
+                        }
+                        Ok(None) => break,
+                        Err(e) => {
+                            sim.counters.commands_received += 1;
+                            sim.counters.commands_rejected += 1;
+                            bad_input.warn(|| format!("dropped an undecodable command on {}: {e:?}", name(leaf::COMMAND)));
+                        }
+                    }
+                }
+                for _ in 0..MAX_INPUTS_PER_TICK {
+                    match resets.receive_request() {
+                        Ok(Some((id, request))) => {
+                            let response = sim.reset(&request);
+                            if !response.success {
+                                bad_input.warn(|| format!("rejected a reset: {}", response.message));
+                            }
+                            let _ = resets.async_send_response(id, response).await;
+                            let _ = observation.async_publish(sim.copy().observation_msg()).await;
+                        }
+                        Ok(None) => break,
+                        Err(e) => {
+                            sim.counters.requests_rejected += 1;
+                            bad_input.warn(|| format!("dropped an undecodable reset request: {e:?}"));
+                        }
+                    }
+                }
+                if let Some(record) = sim.tick() {
+                    outputs.publish_records(vec![record]).await;
+                    let copy = sim.copy();
+                    let _ = observation.async_publish(copy.observation_msg()).await;
+                    let _ = joint_states.async_publish(copy.joint_state_msg()).await;
+                    let now = Time::from_nanos((copy.sim_time_s() * 1e9).round() as u64);
+                    let _ = clock.async_publish(Clock { clock: now }).await;
+                }
+            }
+        }
+    }
+    outputs.publish_status(&sim.counters, sim.copy().sim_time_s()).await;
+    Ok(())
+}
+
+async fn run_lockstep(
+    mut sim: LockstepSim,
+    args: &SimArgs,
+    node: &mut Node,
+    mut outputs: Outputs,
+    shutdown: impl Future<Output = ()>,
+) -> Result<()> {
+    let name = |l: &str| topics::under(&args.namespace, l);
+    let resets = wgail_ros::server::<Reset>(node, &name(leaf::RESET))?;
+    let steps = wgail_ros::server::<Step>(node, &name(leaf::STEP))?;
+    let mut status_ticks = tokio::time::interval(Duration::from_secs(1));
+    let mut bad_input = RateLimitedWarning::new();
+    tokio::pin!(shutdown);
+    loop {
+        tokio::select! {
+            _ = &mut shutdown => break,
+            _ = status_ticks.tick() => outputs.publish_status(&sim.counters, sim.copies()[0].sim_time_s()).await,
+            request = resets.async_receive_request() => match request {
+                Ok((id, request)) => {
+                    let response = sim.reset(&request);
+                    if !response.success {
+                        bad_input.warn(|| format!("rejected a reset: {}", response.message));
+                    }
+                    let _ = resets.async_send_response(id, response).await;
+                }
+                Err(e) => {
+                    sim.counters.requests_rejected += 1;
+                    bad_input.warn(|| format!("dropped an undecodable reset request: {e:?}"));
+                }
+            },
+            request = steps.async_receive_request() => match request {
+                Ok((id, request)) => {
+                    let mut records = Vec::with_capacity(sim.copies().len());
+                    let response = sim.step(&request, &mut records);
+                    if !response.success {
+                        bad_input.warn(|| format!("rejected a step: {}", response.message));
+                    }
+                    let _ = steps.async_send_response(id, response).await;
+                    outputs.publish_records(records).await;
+                }
+                Err(e) => {
+                    sim.counters.requests_rejected += 1;
+                    bad_input.warn(|| format!("dropped an undecodable step request: {e:?}"));
+                }
+            },
+        }
+    }
+    outputs.publish_status(&sim.counters, sim.copies()[0].sim_time_s()).await;
+    Ok(())
+}
