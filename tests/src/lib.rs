@@ -25,10 +25,11 @@ pub fn python_peer(script: &str) -> Command {
     command
 }
 
-/// A Cyclone DDS peer, kept on loopback by `configs/cyclonedds-loopback.xml`.
-pub fn cyclone_peer() -> Command {
+/// A Python peer in `tests/python/` that uses Cyclone DDS, kept on loopback by
+/// `configs/cyclonedds-loopback.xml`.
+pub fn cyclone_peer(script: &str) -> Command {
     let config = repo_root().join("configs/cyclonedds-loopback.xml");
-    let mut command = python_peer("cyclone_peer.py");
+    let mut command = python_peer(script);
     command.env("CYCLONEDDS_URI", format!("file://{}", config.display()));
     command
 }

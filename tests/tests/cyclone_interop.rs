@@ -62,7 +62,7 @@ async fn a_late_cyclone_subscriber_gets_the_latest_demo_weights_with_every_field
     publisher.async_publish(latest.clone()).await.unwrap();
 
     // The peer starts only now, so it can get the message only through transient-local.
-    let mut peer = cyclone_peer();
+    let mut peer = cyclone_peer("cyclone_peer.py");
     peer.args(["echo-demo-weights", "--domain", &WEIGHTS_DOMAIN.to_string(), "--timeout", "30"]);
     let finished = tokio::task::spawn_blocking(move || {
         BoundedChild::spawn(peer, "Cyclone DemoWeights subscriber").wait(Duration::from_secs(45))
@@ -84,7 +84,7 @@ async fn a_cyclone_joint_state_reaches_a_rust_subscriber_intact() {
     let subscription =
         wgail_ros::subscription::<JointState>(&mut node, "/joint_states", &qos::reliable_stream(10)).unwrap();
 
-    let mut peer = cyclone_peer();
+    let mut peer = cyclone_peer("cyclone_peer.py");
     peer.args(["publish-joint-state", "--domain", &JOINT_STATE_DOMAIN.to_string(), "--timeout", "30"]);
     let _peer = BoundedChild::spawn(peer, "Cyclone JointState publisher");
 
