@@ -20,6 +20,13 @@ enum Command {
     /// Inspect the wgail_msgs interfaces and the standard ones the stack uses.
     #[command(subcommand)]
     Msgs(msgs::Command),
+    /// Run the sim node: one MuJoCo environment over ROS 2, streaming or in lockstep.
+    Sim(wgail_sim_node::SimArgs),
+}
+
+/// Runs a node's future on a multi-threaded runtime until it ends.
+fn run_node(node: impl std::future::Future<Output = anyhow::Result<()>>) -> anyhow::Result<()> {
+    tokio::runtime::Builder::new_multi_thread().enable_all().build()?.block_on(node)
 }
 
 fn main() -> std::process::ExitCode {
@@ -29,6 +36,7 @@ fn main() -> std::process::ExitCode {
     let result = match Cli::parse().command {
         Command::Doctor(args) => doctor::run(args),
         Command::Msgs(command) => msgs::run(command),
+        Command::Sim(args) => run_node(wgail_sim_node::run(args, wgail_ros::shutdown_signal())),
     };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,

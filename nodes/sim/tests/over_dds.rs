@@ -163,3 +163,39 @@ async fn streaming_steps_at_its_rate_takes_commands_and_counts_bad_ones() {
     drop(stop);
     node_task.await.unwrap().unwrap();
 }
+
+/// A bounded flood of bad commands (2,000 NaN commands, sent as fast as DDS takes them) does
+/// not slow the sim: it keeps its real-time factor and counts what it rejects.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_flood_of_bad_commands_does_not_stall_the_sim() {
+    let domain = 75;
+    let mut args = sim_args(Mode::Streaming, Task::HalfCheetah, domain, 1);
+    args.real_time_factor = 10.0;
+    args.auto_reset = true;
+    let (stop, node_task) = start_node(args);
+    let (_context, mut node) = client_node(domain);
+    let status = wgail_ros::subscription::<SimStatus>(&mut node, &name(leaf::STATUS), &qos::reliable_stream(10)).unwrap();
+    let commands = wgail_ros::publisher::<Float64MultiArray>(&mut node, &name(leaf::COMMAND), &qos::reliable_stream(10)).unwrap();
+    tokio::time::timeout(LIMIT, commands.wait_for_subscription(&node)).await.expect("the sim never subscribed");
+
+    let flood_started = std::time::Instant::now();
+    for _ in 0..2000 {
+        let _ = commands.async_publish(Float64MultiArray::from_vec(vec![f64::NAN; 6])).await;
+        if flood_started.elapsed() > Duration::from_secs(10) {
+            break;
+        }
+    }
+    // The first status published wholly after the flood shows the rate the sim kept meanwhile.
+    let mut stream = Box::pin(status.async_stream());
+    let mut reports = Vec::new();
+    while reports.len() < 3 {
+        let (s, _) = tokio::time::timeout(LIMIT, stream.next()).await.expect("no status").unwrap().unwrap();
+        reports.push(s);
+    }
+    let during = &reports[1];
+    println!("after the flood: {during:?}");
+    assert!(during.commands_rejected > 0 && during.commands_rejected == during.commands_received);
+    assert!(during.real_time_factor > 7.0, "the sim slowed to {}x under the flood (asked 10x)", during.real_time_factor);
+    drop(stop);
+    node_task.await.unwrap().unwrap();
+}

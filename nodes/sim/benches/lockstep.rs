@@ -1,0 +1,86 @@
+//! Lockstep over ROS 2: env steps/s and round-trip latency, one copy per request and batched,
+//! beside the in-process env in the same run. Node and client share this machine, on loopback.
+//!
+//!   cargo bench -p wgail-sim-node --bench lockstep -- [--seconds S]
+
+use std::time::{Duration, Instant};
+
+use ros2_client::{NodeName, NodeOptions};
+use tokio::sync::oneshot;
+use wgail_envs::{Task, VecEnv};
+use wgail_msgs::{Reset, ResetRequest, Step, StepRequest};
+use wgail_ros::topics::{self, sim as leaf};
+use wgail_ros::{DdsArgs, DdsConfig};
+use wgail_sim_node::{Mode, SimArgs};
+
+const DOMAIN: u16 = 90;
+
+async fn over_ros(task: Task, copies: u32, seconds: f64) -> (f64, f64) {
+    let args = SimArgs {
+        task,
+        mode: Mode::Lockstep,
+        namespace: format!("/bench{copies}"),
+        num_envs: copies,
+        real_time_factor: 1.0,
+        command_timeout: 0.5,
+        auto_reset: false,
+        seed: 0,
+        dds: DdsArgs { domain: Some(DOMAIN), loopback: true },
+    };
+    let namespace = args.namespace.clone();
+    let (stop, stopped) = oneshot::channel::<()>();
+    let node_task = tokio::spawn(wgail_sim_node::run(args, async move {
+        let _ = stopped.await;
+    }));
+    let context = DdsConfig::loopback(DOMAIN).context().unwrap();
+    let mut node = context.new_node(NodeName::new("/bench", &format!("client{copies}")).unwrap(), NodeOptions::new()).unwrap();
+    tokio::spawn(node.spinner().unwrap().spin());
+    let reset = wgail_ros::client::<Reset>(&mut node, &topics::under(&namespace, leaf::RESET)).unwrap();
+    let step = wgail_ros::client::<Step>(&mut node, &topics::under(&namespace, leaf::STEP)).unwrap();
+    reset.wait_for_service(&node).await;
+    step.wait_for_service(&node).await;
+    let act_dim = VecEnv::new(task, 1, 1).unwrap().spec().action_dim();
+    let request = StepRequest { env_indices: vec![], actions: vec![0.0; copies as usize * act_dim] };
+    let (start, mut round_trips) = (Instant::now(), 0u64);
+    while start.elapsed() < Duration::from_secs_f64(seconds) {
+        reset.async_call_service(ResetRequest::default()).await.unwrap();
+        for _ in 0..100 {
+            let response = step.async_call_service(request.clone()).await.unwrap();
+            assert!(response.success, "{}", response.message);
+            round_trips += 1;
+        }
+    }
+    let elapsed = start.elapsed().as_secs_f64();
+    let _ = stop.send(());
+    node_task.await.unwrap().unwrap();
+    (round_trips as f64 * f64::from(copies) / elapsed, elapsed / round_trips as f64 * 1e6)
+}
+
+fn in_process(task: Task, copies: usize, seconds: f64) -> f64 {
+    let mut env = VecEnv::new(task, copies, 1).unwrap();
+    let actions = vec![0.0; copies * env.spec().action_dim()];
+    env.reset(Some(0));
+    let (start, mut steps) = (Instant::now(), 0u64);
+    while start.elapsed() < Duration::from_secs_f64(seconds) {
+        for _ in 0..100 {
+            env.step(&actions).unwrap();
+        }
+        steps += 100 * copies as u64;
+    }
+    steps as f64 / start.elapsed().as_secs_f64()
+}
+
+#[tokio::main(flavor = "multi_thread", worker_threads = 2)]
+async fn main() {
+    let args: Vec<String> = std::env::args().collect();
+    let seconds = args.iter().position(|a| a == "--seconds").map_or(3.0, |i| args[i + 1].parse().unwrap());
+    let task = Task::HalfCheetah;
+    println!("| setup | env steps/s | round trip (µs) |");
+    println!("|---|---:|---:|");
+    println!("| in-process VecEnv, 1 copy | {:.0} | - |", in_process(task, 1, seconds));
+    println!("| in-process VecEnv, 8 copies, 1 thread | {:.0} | - |", in_process(task, 8, seconds));
+    for copies in [1, 8, 32] {
+        let (steps_per_s, round_trip_us) = over_ros(task, copies, seconds).await;
+        println!("| lockstep over ROS 2, {copies} {} per request | {steps_per_s:.0} | {round_trip_us:.0} |", if copies == 1 { "copy" } else { "copies" });
+    }
+}
