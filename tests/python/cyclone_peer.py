@@ -14,56 +14,15 @@ import argparse
 import json
 import sys
 import time
-from dataclasses import asdict, dataclass
+from dataclasses import asdict
 
 from cyclonedds.core import Policy, Qos
 from cyclonedds.domain import DomainParticipant
-from cyclonedds.idl import IdlStruct
-from cyclonedds.idl.types import float64, int32, sequence, uint32, uint64
 from cyclonedds.pub import DataWriter
 from cyclonedds.sub import DataReader
 from cyclonedds.topic import Topic
 from cyclonedds.util import duration
-
-
-@dataclass
-class Time(IdlStruct, typename="builtin_interfaces::msg::dds_::Time_"):
-    sec: int32
-    nanosec: uint32
-
-
-@dataclass
-class Header(IdlStruct, typename="std_msgs::msg::dds_::Header_"):
-    stamp: Time
-    frame_id: str
-
-
-@dataclass
-class DemoWeight(IdlStruct, typename="wgail_msgs::msg::dds_::DemoWeight_"):
-    demo_id: str
-    operator_name: str
-    steps: uint32
-    mean_weight: float64
-    min_weight: float64
-    max_weight: float64
-
-
-@dataclass
-class DemoWeights(IdlStruct, typename="wgail_msgs::msg::dds_::DemoWeights_"):
-    header: Header
-    iteration: uint64
-    env_steps: uint64
-    beta: float64
-    demos: sequence[DemoWeight]
-
-
-@dataclass
-class JointState(IdlStruct, typename="sensor_msgs::msg::dds_::JointState_"):
-    header: Header
-    name: sequence[str]
-    position: sequence[float64]
-    velocity: sequence[float64]
-    effort: sequence[float64]
+from ros_types import DemoWeights, Header, JointState, Time
 
 
 # The JointState the Rust test expects, field for field.

@@ -16,142 +16,29 @@ import json
 import os
 import sys
 import time
-from dataclasses import asdict, dataclass
+from dataclasses import asdict
 
 from cyclonedds.core import Policy, Qos
 from cyclonedds.domain import DomainParticipant
-from cyclonedds.idl import IdlStruct
-from cyclonedds.idl.types import float64, int32, int64, sequence, uint8, uint32, uint64
 from cyclonedds.pub import DataWriter
 from cyclonedds.sub import DataReader
 from cyclonedds.topic import Topic
 from cyclonedds.util import duration
+from ros_types import (
+    EnvSpec,
+    Float64MultiArray,
+    MultiArrayLayout,
+    ResetRequest,
+    ResetResponse,
+    SimStatus,
+    StepRecord,
+    StepRequest,
+    StepResponse,
+    Undecodable,
+)
 
 RELIABLE = Qos(Policy.Reliability.Reliable(duration(seconds=1)), Policy.History.KeepLast(10))
 LATCHED = Qos(Policy.Reliability.Reliable(duration(seconds=1)), Policy.Durability.TransientLocal, Policy.History.KeepLast(1))
-
-
-@dataclass
-class Time(IdlStruct, typename="builtin_interfaces::msg::dds_::Time_"):
-    sec: int32
-    nanosec: uint32
-
-
-@dataclass
-class Header(IdlStruct, typename="std_msgs::msg::dds_::Header_"):
-    stamp: Time
-    frame_id: str
-
-
-@dataclass
-class ResetRequest(IdlStruct, typename="wgail_msgs::srv::dds_::Reset_Request_"):
-    client_guid: uint64
-    sequence: int64
-    env_indices: sequence[uint32]
-    seeds: sequence[uint64]
-    demo_ids: sequence[str]
-
-
-@dataclass
-class ResetResponse(IdlStruct, typename="wgail_msgs::srv::dds_::Reset_Response_"):
-    client_guid: uint64
-    sequence: int64
-    success: bool
-    message: str
-    observation_dim: uint32
-    observations: sequence[float64]
-
-
-@dataclass
-class StepRequest(IdlStruct, typename="wgail_msgs::srv::dds_::Step_Request_"):
-    client_guid: uint64
-    sequence: int64
-    env_indices: sequence[uint32]
-    actions: sequence[float64]
-
-
-@dataclass
-class StepResponse(IdlStruct, typename="wgail_msgs::srv::dds_::Step_Response_"):
-    client_guid: uint64
-    sequence: int64
-    success: bool
-    message: str
-    observation_dim: uint32
-    observations: sequence[float64]
-    rewards: sequence[float64]
-    x_positions: sequence[float64]
-    terminated: sequence[bool]
-    truncated: sequence[bool]
-
-
-@dataclass
-class MultiArrayDimension(IdlStruct, typename="std_msgs::msg::dds_::MultiArrayDimension_"):
-    label: str
-    size: uint32
-    stride: uint32
-
-
-@dataclass
-class MultiArrayLayout(IdlStruct, typename="std_msgs::msg::dds_::MultiArrayLayout_"):
-    dim: sequence[MultiArrayDimension]
-    data_offset: uint32
-
-
-@dataclass
-class Float64MultiArray(IdlStruct, typename="std_msgs::msg::dds_::Float64MultiArray_"):
-    layout: MultiArrayLayout
-    data: sequence[float64]
-
-
-@dataclass
-class Undecodable(IdlStruct, typename="std_msgs::msg::dds_::Float64MultiArray_"):
-    """Claims to be a Float64MultiArray but carries one byte: a malformed command."""
-    junk: uint8
-
-
-@dataclass
-class EnvSpec(IdlStruct, typename="wgail_msgs::msg::dds_::EnvSpec_"):
-    header: Header
-    task: str
-    mode: str
-    num_envs: uint32
-    observation_names: sequence[str]
-    action_names: sequence[str]
-    action_low: sequence[float64]
-    action_high: sequence[float64]
-    reward_term_names: sequence[str]
-    control_period_s: float64
-    max_episode_steps: uint32
-
-
-@dataclass
-class StepRecord(IdlStruct, typename="wgail_msgs::msg::dds_::StepRecord_"):
-    header: Header
-    env_index: uint32
-    demo_id: str
-    step: uint64
-    observation: sequence[float64]
-    action_commanded: sequence[float64]
-    action_applied: sequence[float64]
-    reward: float64
-    reward_terms: sequence[float64]
-    x_position: float64
-    terminated: bool
-    truncated: bool
-
-
-@dataclass
-class SimStatus(IdlStruct, typename="wgail_msgs::msg::dds_::SimStatus_"):
-    header: Header
-    mode: str
-    steps: uint64
-    episodes: uint64
-    commands_received: uint64
-    commands_rejected: uint64
-    commands_clipped: uint64
-    command_timeouts: uint64
-    requests_rejected: uint64
-    real_time_factor: float64
 
 
 def take_one(reader, deadline, accept=lambda s: True):
