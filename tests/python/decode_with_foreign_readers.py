@@ -3,6 +3,9 @@
   decode_with_foreign_readers.py payloads
       stdin: a JSON list of {"type": "pkg/msg/Name", "schema": "<ros2msg text>", "payload_hex": "..."}
       stdout: a JSON list of {"mcap_ros2": {...}, "rosbags": {...}}, one per input.
+  decode_with_foreign_readers.py rosbags DIR
+      stdout: a JSON list of {"topic", "log_time", "message"}, one per message of the rosbag2
+      directory, read and deserialized by rosbags from the bag's own schemas.
   decode_with_foreign_readers.py mcap FILE
       stdout: a JSON list of {"topic", "schema", "log_time", "publish_time", "message"}, one per
       message of the MCAP file, decoded by mcap-ros2-support's reader.
@@ -62,9 +65,25 @@ def read_mcap(path: str) -> int:
     return 0
 
 
+def read_rosbags(path: str) -> int:
+    from pathlib import Path
+
+    from rosbags.highlevel import AnyReader
+
+    rows = []
+    with AnyReader([Path(path)]) as reader:
+        for connection, timestamp, rawdata in reader.messages():
+            message = reader.deserialize(rawdata, connection.msgtype)
+            rows.append({"topic": connection.topic, "log_time": timestamp, "message": plain(message)})
+    json.dump(rows, sys.stdout)
+    return 0
+
+
 def main() -> int:
     if sys.argv[1:2] == ["payloads"]:
         return decode_payloads()
+    if sys.argv[1:2] == ["rosbags"] and len(sys.argv) == 3:
+        return read_rosbags(sys.argv[2])
     if sys.argv[1:2] == ["mcap"] and len(sys.argv) == 3:
         return read_mcap(sys.argv[2])
     print(__doc__, file=sys.stderr)

@@ -12,7 +12,8 @@ use wgail_msgs::rosgraph_msgs::Clock;
 use wgail_msgs::sensor_msgs::JointState;
 use wgail_msgs::std_msgs::{Float64MultiArray, Header, MultiArrayDimension, MultiArrayLayout};
 use wgail_msgs::*;
-use wgail_bag::{Ros2McapWriter, Stamps};
+use wgail_bag::qos::{Durability, History, Reliability};
+use wgail_bag::{BagWriter, QosProfile, Ros2McapWriter, SplitPolicy, Stamps};
 use wgail_tests::python_peer;
 
 fn header(sec: i32) -> Header {
@@ -151,5 +152,52 @@ fn mcap_ros2_reads_every_message_of_an_mcap_file_we_write() {
     assert_eq!(decoded.len(), expected.len());
     for (decoded, expected) in decoded.iter().zip(&expected) {
         assert_eq!(decoded, expected);
+    }
+}
+
+/// A bag directory split into several files: rosbags opens it and deserializes every message
+/// (which it does only when metadata.yaml's QoS agrees with the channels'), and
+/// mcap-ros2-support reads every file, each of which starts with the carried env spec.
+#[test]
+fn rosbags_reads_a_split_bag_directory_and_every_file_stands_alone() {
+    let dir = tempfile::tempdir().unwrap();
+    let bag_dir = dir.path().join("demo_bag");
+    let split = SplitPolicy { max_file_bytes: Some(64 * 1024), max_file_duration_ns: None };
+    let mut bag = BagWriter::create(&bag_dir, split).unwrap();
+    let latched = QosProfile::new(Reliability::Reliable, Durability::TransientLocal, History::KeepLast, 1);
+    let stream = QosProfile::new(Reliability::Reliable, Durability::Volatile, History::KeepLast, 1000);
+    let spec_topic = bag.add_topic::<EnvSpec>("/sim0/env_spec", &[latched]).unwrap();
+    let record_topic = bag.add_topic::<StepRecord>("/sim0/step_record", &[stream]).unwrap();
+    let spec = EnvSpec { task: "Hopper-v5".into(), mode: "streaming".into(), num_envs: 1, control_period_s: 0.008, ..Default::default() };
+    let spec_stamps = Stamps { log_time: 1_000, publish_time: 1_000 };
+    bag.write(spec_topic, spec_stamps, &spec).unwrap();
+    bag.carry(spec_topic, vec![(spec_stamps, wgail_msgs::cdr::encode(&spec).unwrap())]);
+    let records = 3000u64;
+    for step in 0..records {
+        // Varied values, so zstd cannot shrink the chunks to nothing and the bag splits.
+        let observation: Vec<f64> = (0..11).map(|k| ((step * 31 + k * 7) % 1000) as f64 / 7.0).collect();
+        let record = StepRecord { demo_id: "ckpt1-00000001".into(), step, observation, action_applied: vec![0.5; 3], ..Default::default() };
+        bag.write(record_topic, Stamps { log_time: 2_000 + step, publish_time: 2_000 + step }, &record).unwrap();
+    }
+    let info = bag.finish().unwrap();
+    let files = info.relative_file_paths.len();
+    assert!(files >= 3, "expected the bag to split, got {files} file(s)");
+    assert_eq!(info.message_count, 1 + records + (files as u64 - 1), "records, the spec, and one carried spec per later file");
+
+    let output = python_peer("decode_with_foreign_readers.py").arg("rosbags").arg(&bag_dir).output().unwrap();
+    assert!(output.status.success(), "rosbags failed:\n{}", String::from_utf8_lossy(&output.stderr));
+    let rows: Vec<Value> = serde_json::from_slice(&output.stdout).unwrap();
+    assert_eq!(rows.len() as u64, info.message_count, "rosbags read a different number of messages");
+    let steps: Vec<u64> = rows.iter().filter(|r| r["topic"] == "/sim0/step_record").map(|r| r["message"]["step"].as_u64().unwrap()).collect();
+    assert_eq!(steps, (0..records).collect::<Vec<_>>());
+    let first_record = rows.iter().find(|r| r["topic"] == "/sim0/step_record").unwrap();
+    assert_eq!(first_record["message"]["observation"][1], json!(1.0));
+
+    for file in &info.relative_file_paths {
+        let output = python_peer("decode_with_foreign_readers.py").arg("mcap").arg(bag_dir.join(file)).output().unwrap();
+        assert!(output.status.success(), "{file}: {}", String::from_utf8_lossy(&output.stderr));
+        let rows: Vec<Value> = serde_json::from_slice(&output.stdout).unwrap();
+        assert_eq!(rows[0]["topic"], "/sim0/env_spec", "{file} does not open with the env spec");
+        assert_eq!(rows[0]["message"]["task"], "Hopper-v5");
     }
 }

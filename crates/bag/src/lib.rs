@@ -1,9 +1,16 @@
 //! The demonstration bag format, with no ROS in it.
 //!
-//! So far this writes MCAP files in the layout rosbag2 uses: profile `ros2`, one `ros2msg`
-//! schema per type (the text `wgail_msgs::definitions::schema_text` generates), `cdr` messages,
-//! and zstd-compressed chunks. The bag directory, `metadata.yaml` and the readers build on it.
+//! A bag is a rosbag2 directory: `metadata.yaml` (format version 9) and `.mcap` files with
+//! profile `ros2`, one `ros2msg` schema per type (the text `wgail_msgs::definitions::schema_text`
+//! generates), `cdr` messages and zstd-compressed chunks, split by size or duration.
 
+mod bag_writer;
+mod error;
 mod mcap_writer;
+pub mod metadata;
+pub mod qos;
 
-pub use mcap_writer::{BagError, ChannelId, Ros2McapWriter, Stamps};
+pub use bag_writer::{BagWriter, SplitPolicy, TopicId};
+pub use error::BagError;
+pub use mcap_writer::{ChannelId, Ros2McapWriter, Stamps};
+pub use qos::QosProfile;

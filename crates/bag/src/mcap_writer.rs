@@ -7,6 +7,8 @@ use mcap::records::MessageHeader;
 use mcap::{Compression, WriteOptions};
 use wgail_msgs::{cdr, definitions, RosMessage};
 
+use crate::BagError;
+
 /// A channel (one topic of one type) in the file being written.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct ChannelId(u16);
@@ -20,15 +22,6 @@ pub struct Stamps {
     pub publish_time: u64,
 }
 
-#[derive(Debug, thiserror::Error)]
-pub enum BagError {
-    #[error("MCAP: {0}")]
-    Mcap(#[from] mcap::McapError),
-    #[error(transparent)]
-    Definition(#[from] definitions::DefinitionError),
-    #[error(transparent)]
-    Cdr(#[from] cdr::CdrError),
-}
 
 /// Writes ROS 2 messages into an MCAP file with the `ros2` profile.
 pub struct Ros2McapWriter<W: Write + Seek> {
@@ -41,11 +34,16 @@ impl<W: Write + Seek> Ros2McapWriter<W> {
     pub const CHUNK_SIZE: u64 = 768 * 1024;
 
     pub fn new(output: W) -> Result<Self, BagError> {
+        Self::with_chunk_size(output, Self::CHUNK_SIZE)
+    }
+
+    /// Chunks of at most `chunk_size` bytes before compression.
+    pub fn with_chunk_size(output: W, chunk_size: u64) -> Result<Self, BagError> {
         let options = WriteOptions::new()
             .profile("ros2")
             .library(concat!("wgail-bag ", env!("CARGO_PKG_VERSION")))
             .compression(Some(Compression::Zstd))
-            .chunk_size(Some(Self::CHUNK_SIZE));
+            .chunk_size(Some(chunk_size));
         Ok(Ros2McapWriter { writer: options.create(output)?, sequence: 0 })
     }
 
@@ -58,8 +56,24 @@ impl<W: Write + Seek> Ros2McapWriter<W> {
     ) -> Result<ChannelId, BagError> {
         let type_name = T::type_name();
         let schema = definitions::schema_text(&type_name)?;
-        let schema_id = self.writer.add_schema(&type_name, "ros2msg", schema.as_bytes())?;
+        self.add_channel_raw(topic, &type_name, &schema, metadata)
+    }
+
+    /// Adds `topic` of the type named `type_name` (`pkg/msg/Name`) with its ros2msg schema text.
+    pub fn add_channel_raw(
+        &mut self,
+        topic: &str,
+        type_name: &str,
+        schema_text: &str,
+        metadata: &BTreeMap<String, String>,
+    ) -> Result<ChannelId, BagError> {
+        let schema_id = self.writer.add_schema(type_name, "ros2msg", schema_text.as_bytes())?;
         Ok(ChannelId(self.writer.add_channel(schema_id, topic, "cdr", metadata)?))
+    }
+
+    /// Ends the open chunk and writes it out, so a crash loses nothing written before.
+    pub fn flush(&mut self) -> Result<(), BagError> {
+        Ok(self.writer.flush()?)
     }
 
     /// Writes an already serialized CDR payload, as it came off the wire.
