@@ -26,8 +26,8 @@ pub enum BagError {
     NoDemonstrations(PathBuf),
     #[error("{}: demonstration {demo_id} has no actions (an episode start, but no step records)", path.display())]
     DemoWithoutActions { path: PathBuf, demo_id: String },
-    #[error("{}: demonstration {demo_id} step {step}: observation has {got} values, earlier ones had {expected}", path.display())]
-    ObservationDimChanged { path: PathBuf, demo_id: String, step: u64, expected: usize, got: usize },
+    #[error("{}: demonstration {demo_id} step {step}: {what} has {got} values, earlier ones had {expected}", path.display())]
+    DimensionChanged { path: PathBuf, demo_id: String, step: u64, what: &'static str, expected: usize, got: usize },
     #[error("{}: already exists and is not empty; choose a new bag directory", .0.display())]
     OutputExists(PathBuf),
 }

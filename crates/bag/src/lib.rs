@@ -5,12 +5,16 @@
 //! generates), `cdr` messages and zstd-compressed chunks, split by size or duration.
 
 mod bag_writer;
+mod dataset;
 mod error;
 mod mcap_writer;
+mod reader;
 pub mod metadata;
 pub mod qos;
 
 pub use bag_writer::{BagWriter, SplitPolicy, TopicId};
+pub use dataset::{Dataset, Demonstration};
+pub use reader::{Bag, BagMessage, ReadMode};
 pub use error::BagError;
 pub use mcap_writer::{ChannelId, Ros2McapWriter, Stamps};
 pub use qos::QosProfile;

@@ -1,0 +1,153 @@
+//! The trainer's dataset: demonstrations as (observation, action) sequences, read from bags.
+//!
+//! Pairs come from the sim's step records (`wgail_msgs/msg/StepRecord`), ordered by their step
+//! index: each record holds the observation the action was chosen from and the action as
+//! applied. Episode events (`wgail_msgs/msg/EpisodeEvent`) name each demonstration's operator
+//! and optional confidence, and mark aborted ones, which are kept.
+
+use std::collections::BTreeMap;
+use std::path::PathBuf;
+
+use wgail_msgs::{cdr, definitions, EpisodeEvent, RosMessage, StepRecord};
+
+use crate::reader::{Bag, BagMessage, ReadMode};
+use crate::BagError;
+
+/// One demonstration: one episode of one operator.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Demonstration {
+    pub demo_id: String,
+    pub operator_name: String,
+    pub confidence: Option<f64>,
+    pub aborted: bool,
+    pub source_bag: PathBuf,
+    /// The step index of each pair, ascending.
+    pub steps: Vec<u64>,
+    /// Row-major, one observation per pair.
+    pub observations: Vec<f64>,
+    /// Row-major, one action per pair.
+    pub actions: Vec<f64>,
+}
+
+impl Demonstration {
+    pub fn len(&self) -> usize {
+        self.steps.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.steps.is_empty()
+    }
+}
+
+#[derive(Debug, Clone, Default)]
+pub struct Dataset {
+    pub demonstrations: Vec<Demonstration>,
+    pub observation_dim: usize,
+    pub action_dim: usize,
+    /// What was left out or guessed, in salvage mode or otherwise; never silent.
+    pub warnings: Vec<String>,
+}
+
+impl Dataset {
+    /// Reads the demonstrations of every bag (a directory or a single `.mcap`).
+    pub fn read(bags: &[PathBuf], mode: ReadMode) -> Result<Dataset, BagError> {
+        let mut dataset = Dataset::default();
+        for path in bags {
+            let bag = Bag::open(path)?;
+            let messages = bag.read_messages(mode, &mut dataset.warnings)?;
+            dataset.add_bag(&bag, &messages, mode)?;
+        }
+        Ok(dataset)
+    }
+
+    pub fn pairs(&self) -> usize {
+        self.demonstrations.iter().map(Demonstration::len).sum()
+    }
+
+    fn add_bag(&mut self, bag: &Bag, messages: &[BagMessage], mode: ReadMode) -> Result<(), BagError> {
+        let mut meta: BTreeMap<String, (String, Option<f64>, bool)> = BTreeMap::new();
+        let mut records: BTreeMap<String, BTreeMap<u64, StepRecord>> = BTreeMap::new();
+        let mut unnamed = 0usize;
+        for (index, message) in messages.iter().enumerate() {
+            if message.type_name == EpisodeEvent::type_name() {
+                let event: EpisodeEvent = decode(bag, message, index)?;
+                let entry = meta.entry(event.demo_id.clone()).or_insert((event.operator_name.clone(), event.confidence(), false));
+                entry.2 |= event.kind == EpisodeEvent::ABORT;
+            } else if message.type_name == StepRecord::type_name() {
+                let record: StepRecord = decode(bag, message, index)?;
+                if record.demo_id.is_empty() {
+                    unnamed += 1;
+                } else {
+                    records.entry(record.demo_id.clone()).or_default().insert(record.step, record);
+                }
+            }
+        }
+        if unnamed > 0 {
+            self.warnings.push(format!("{}: left out {unnamed} step records that belong to no named demonstration", bag.path.display()));
+        }
+        if records.is_empty() && meta.is_empty() {
+            return Err(BagError::NoDemonstrations(bag.path.clone()));
+        }
+        for (demo_id, (operator, _, _)) in &meta {
+            if !records.contains_key(demo_id) {
+                let error = BagError::DemoWithoutActions { path: bag.path.clone(), demo_id: demo_id.clone() };
+                match mode {
+                    ReadMode::Strict => return Err(error),
+                    ReadMode::Salvage => self.warnings.push(format!("left out: {error} (operator {operator})")),
+                }
+            }
+        }
+        for (demo_id, steps) in records {
+            let (operator_name, confidence, aborted) = meta.get(&demo_id).cloned().unwrap_or_else(|| {
+                self.warnings.push(format!("{}: demonstration {demo_id} has no episode events; its operator is unknown", bag.path.display()));
+                (String::new(), None, false)
+            });
+            let mut demo = Demonstration {
+                demo_id: demo_id.clone(),
+                operator_name,
+                confidence,
+                aborted,
+                source_bag: bag.path.clone(),
+                steps: Vec::with_capacity(steps.len()),
+                observations: Vec::new(),
+                actions: Vec::new(),
+            };
+            for (step, record) in steps {
+                self.check_dim(bag, &demo_id, step, "observation", record.observation.len())?;
+                self.check_dim(bag, &demo_id, step, "action", record.action_applied.len())?;
+                demo.steps.push(step);
+                demo.observations.extend_from_slice(&record.observation);
+                demo.actions.extend_from_slice(&record.action_applied);
+            }
+            self.demonstrations.push(demo);
+        }
+        Ok(())
+    }
+
+    fn check_dim(&mut self, bag: &Bag, demo_id: &str, step: u64, what: &'static str, got: usize) -> Result<(), BagError> {
+        let expected = if what == "observation" { &mut self.observation_dim } else { &mut self.action_dim };
+        if *expected == 0 {
+            *expected = got;
+        }
+        if *expected == got {
+            Ok(())
+        } else {
+            Err(BagError::DimensionChanged { path: bag.path.clone(), demo_id: demo_id.into(), step, what, expected: *expected, got })
+        }
+    }
+}
+
+/// Decodes a message whose schema must be wgail-msgs' own.
+fn decode<T: RosMessage>(bag: &Bag, message: &BagMessage, index: usize) -> Result<T, BagError> {
+    let ours = definitions::schema_text(&T::type_name())?;
+    if message.schema_text.trim_end() != ours {
+        return Err(BagError::SchemaMismatch { path: bag.path.clone(), topic: message.topic.clone(), type_name: message.type_name.clone() });
+    }
+    cdr::decode(&message.data).map_err(|e| BagError::BadMessage {
+        path: bag.path.clone(),
+        topic: message.topic.clone(),
+        type_name: message.type_name.clone(),
+        index,
+        message: e.to_string(),
+    })
+}

@@ -1,0 +1,114 @@
+//! Reading bags: a rosbag2 directory through its `metadata.yaml`, or a single `.mcap` file.
+
+use std::path::{Path, PathBuf};
+
+use mcap::read::Options as McapOptions;
+
+use crate::metadata::{BagInfo, MetadataFile};
+use crate::BagError;
+
+/// How to treat damage.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum ReadMode {
+    /// Any damage is an error that names the file.
+    #[default]
+    Strict,
+    /// Read what can be read: a file cut short (e.g. by a crash) yields the messages of its
+    /// complete chunks, and bad demonstrations are left out. Every loss is reported as a warning.
+    Salvage,
+}
+
+/// One message as stored: its topic, type, stamps and CDR payload.
+#[derive(Debug, Clone, PartialEq)]
+pub struct BagMessage {
+    pub topic: String,
+    pub type_name: String,
+    pub schema_text: String,
+    pub log_time: u64,
+    pub publish_time: u64,
+    pub data: Vec<u8>,
+}
+
+/// An opened bag.
+#[derive(Debug, Clone)]
+pub struct Bag {
+    pub path: PathBuf,
+    /// The directory's `metadata.yaml`; `None` for a single `.mcap` file.
+    pub info: Option<BagInfo>,
+    pub files: Vec<PathBuf>,
+}
+
+impl Bag {
+    pub fn open(path: impl AsRef<Path>) -> Result<Bag, BagError> {
+        let path = path.as_ref().to_path_buf();
+        if path.is_dir() {
+            let metadata_path = path.join("metadata.yaml");
+            if !metadata_path.is_file() {
+                return Err(BagError::MissingMetadata(path));
+            }
+            let text = std::fs::read_to_string(&metadata_path).map_err(BagError::io(&metadata_path))?;
+            let file: MetadataFile = serde_saphyr::from_str(&text)
+                .map_err(|e| BagError::BadMetadata { path: metadata_path.clone(), message: e.to_string() })?;
+            let info = file.rosbag2_bagfile_information;
+            if info.storage_identifier != "mcap" {
+                let message = format!("storage_identifier is '{}'; only mcap bags are read", info.storage_identifier);
+                return Err(BagError::BadMetadata { path: metadata_path, message });
+            }
+            let files: Vec<PathBuf> = info.relative_file_paths.iter().map(|f| path.join(f)).collect();
+            if let Some(missing) = files.iter().find(|f| !f.is_file()) {
+                let message = format!("lists {}, which is missing", missing.display());
+                return Err(BagError::BadMetadata { path: metadata_path, message });
+            }
+            Ok(Bag { path, info: Some(info), files })
+        } else if path.is_file() {
+            Ok(Bag { files: vec![path.clone()], path, info: None })
+        } else {
+            Err(BagError::Io { path, source: std::io::Error::from(std::io::ErrorKind::NotFound) })
+        }
+    }
+
+    /// Every message, in log-time order. In salvage mode, losses go to `warnings`.
+    pub fn read_messages(&self, mode: ReadMode, warnings: &mut Vec<String>) -> Result<Vec<BagMessage>, BagError> {
+        let mut messages = Vec::new();
+        for file in &self.files {
+            read_file(file, mode, &mut messages, warnings)?;
+        }
+        messages.sort_by_key(|m| m.log_time);
+        Ok(messages)
+    }
+}
+
+fn read_file(path: &Path, mode: ReadMode, out: &mut Vec<BagMessage>, warnings: &mut Vec<String>) -> Result<(), BagError> {
+    let bytes = std::fs::read(path).map_err(BagError::io(path))?;
+    let corrupt = |e: mcap::McapError| BagError::Corrupt { path: path.to_path_buf(), message: e.to_string() };
+    let options = match mode {
+        ReadMode::Strict => enumset::EnumSet::empty(),
+        ReadMode::Salvage => enumset::EnumSet::only(McapOptions::IgnoreEndMagic),
+    };
+    let stream = mcap::MessageStream::new_with_options(&bytes, options).map_err(corrupt)?;
+    let before = out.len();
+    for message in stream {
+        match message {
+            Ok(message) => {
+                let (type_name, schema_text) = match &message.channel.schema {
+                    Some(schema) => (schema.name.clone(), String::from_utf8_lossy(&schema.data).into_owned()),
+                    None => (String::new(), String::new()),
+                };
+                out.push(BagMessage {
+                    topic: message.channel.topic.clone(),
+                    type_name,
+                    schema_text,
+                    log_time: message.log_time,
+                    publish_time: message.publish_time,
+                    data: message.data.into_owned(),
+                });
+            }
+            Err(e) if mode == ReadMode::Salvage => {
+                warnings.push(format!("{}: read {} messages, then stopped: {e}", path.display(), out.len() - before));
+                break;
+            }
+            Err(e) => return Err(corrupt(e)),
+        }
+    }
+    Ok(())
+}

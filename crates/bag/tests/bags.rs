@@ -1,0 +1,200 @@
+//! Bags written and read back: demonstrations, splitting, and every kind of bad bag.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use wgail_bag::qos::{Durability, History, Reliability};
+use wgail_bag::{BagError, BagWriter, Dataset, QosProfile, ReadMode, Ros2McapWriter, SplitPolicy, Stamps, TopicId};
+use wgail_msgs::sensor_msgs::JointState;
+use wgail_msgs::{EnvSpec, EpisodeEvent, StepRecord};
+
+fn qos() -> [QosProfile; 1] {
+    [QosProfile::new(Reliability::Reliable, Durability::Volatile, History::KeepLast, 100)]
+}
+
+struct Recording {
+    bag: BagWriter,
+    events: TopicId,
+    records: TopicId,
+    clock: u64,
+}
+
+impl Recording {
+    fn new(dir: &Path, split: SplitPolicy) -> Self {
+        let mut bag = BagWriter::create(dir, split).unwrap();
+        let spec = bag.add_topic::<EnvSpec>("/sim0/env_spec", &qos()).unwrap();
+        let events = bag.add_topic::<EpisodeEvent>("/sim0/episode_events", &qos()).unwrap();
+        let records = bag.add_topic::<StepRecord>("/sim0/step_record", &qos()).unwrap();
+        bag.write(spec, Stamps { log_time: 1, publish_time: 1 }, &EnvSpec { task: "Hopper-v5".into(), ..Default::default() }).unwrap();
+        Recording { bag, events, records, clock: 10 }
+    }
+
+    fn stamps(&mut self) -> Stamps {
+        self.clock += 1;
+        Stamps { log_time: self.clock, publish_time: self.clock }
+    }
+
+    fn event(&mut self, kind: u8, demo_id: &str, operator: &str, confidence: Option<f64>) {
+        let event = EpisodeEvent {
+            kind,
+            demo_id: demo_id.into(),
+            operator_name: operator.into(),
+            has_confidence: confidence.is_some(),
+            confidence: confidence.unwrap_or(0.0),
+            ..Default::default()
+        };
+        let stamps = self.stamps();
+        self.bag.write(self.events, stamps, &event).unwrap();
+        // The open demonstration's start goes into every later file.
+        let carried = if kind == EpisodeEvent::START { vec![(stamps, wgail_msgs::cdr::encode(&event).unwrap())] } else { vec![] };
+        self.bag.carry(self.events, carried);
+    }
+
+    fn steps(&mut self, demo_id: &str, count: u64, obs_dim: usize) {
+        for step in 0..count {
+            let record = StepRecord {
+                demo_id: demo_id.into(),
+                step,
+                observation: (0..obs_dim).map(|k| (step * 10 + k as u64) as f64 + ((step * 7919) % 113) as f64 / 113.0).collect(),
+                action_applied: vec![step as f64 * 0.01; 3],
+                ..Default::default()
+            };
+            let stamps = self.stamps();
+            self.bag.write(self.records, stamps, &record).unwrap();
+        }
+    }
+
+    fn demo(&mut self, demo_id: &str, operator: &str, confidence: Option<f64>, steps: u64, end: u8) {
+        self.event(EpisodeEvent::START, demo_id, operator, confidence);
+        self.steps(demo_id, steps, 11);
+        self.event(end, demo_id, operator, confidence);
+    }
+}
+
+fn two_demo_bag(dir: &Path, split: SplitPolicy) -> PathBuf {
+    let path = dir.join("two_demos");
+    let mut rec = Recording::new(&path, split);
+    rec.demo("ckpt1-00000001", "ckpt1", Some(0.2), 400, EpisodeEvent::END);
+    rec.demo("ckpt3-00000002", "ckpt3", None, 300, EpisodeEvent::ABORT);
+    rec.bag.finish().unwrap();
+    path
+}
+
+#[test]
+fn demonstrations_read_back_with_their_operators_across_split_files() {
+    let dir = tempfile::tempdir().unwrap();
+    let split = SplitPolicy { max_file_bytes: Some(16 * 1024), max_file_duration_ns: None };
+    let path = two_demo_bag(dir.path(), split);
+    let files = std::fs::read_dir(&path).unwrap().filter(|e| e.as_ref().unwrap().path().extension().is_some_and(|x| x == "mcap")).count();
+    assert!(files > 2, "the bag should have split, has {files} file(s)");
+
+    let dataset = Dataset::read(&[path.clone()], ReadMode::Strict).unwrap();
+    assert_eq!((dataset.observation_dim, dataset.action_dim, dataset.pairs()), (11, 3, 700));
+    let [first, second] = &dataset.demonstrations[..] else { panic!("{:?}", dataset.demonstrations.len()) };
+    assert_eq!((first.demo_id.as_str(), first.operator_name.as_str(), first.confidence, first.aborted), ("ckpt1-00000001", "ckpt1", Some(0.2), false));
+    assert_eq!((second.operator_name.as_str(), second.confidence, second.aborted), ("ckpt3", None, true));
+    assert_eq!(first.steps, (0..400).collect::<Vec<_>>());
+    assert_eq!(&first.observations[11..13], &[10.0 + 7919.0 % 113.0 / 113.0, 11.0 + 7919.0 % 113.0 / 113.0]);
+    assert_eq!(first.source_bag, path);
+    assert!(dataset.warnings.is_empty(), "{:?}", dataset.warnings);
+}
+
+#[test]
+fn a_single_mcap_file_is_a_bag_too() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = two_demo_bag(dir.path(), SplitPolicy::default());
+    let dataset = Dataset::read(&[path.join("two_demos_0.mcap")], ReadMode::Strict).unwrap();
+    assert_eq!(dataset.demonstrations.len(), 2);
+}
+
+#[test]
+fn a_directory_without_metadata_is_named() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = two_demo_bag(dir.path(), SplitPolicy::default());
+    std::fs::remove_file(path.join("metadata.yaml")).unwrap();
+    let err = Dataset::read(&[path.clone()], ReadMode::Strict).unwrap_err();
+    assert!(matches!(&err, BagError::MissingMetadata(p) if p == &path), "{err}");
+    assert!(err.to_string().contains("no metadata.yaml"));
+}
+
+#[test]
+fn a_truncated_file_is_an_error_or_salvaged_on_request() {
+    let dir = tempfile::tempdir().unwrap();
+    let split = SplitPolicy { max_file_bytes: Some(64 * 1024), max_file_duration_ns: None };
+    let path = two_demo_bag(dir.path(), split);
+    let file = path.join("two_demos_0.mcap");
+    let bytes = std::fs::read(&file).unwrap();
+    std::fs::write(&file, &bytes[..bytes.len() * 6 / 10]).unwrap();
+
+    let err = Dataset::read(&[path.clone()], ReadMode::Strict).unwrap_err();
+    assert!(matches!(&err, BagError::Corrupt { path: p, .. } if p == &file), "{err}");
+    assert!(err.to_string().contains("two_demos_0.mcap: not a valid MCAP file"), "{err}");
+
+    let salvaged = Dataset::read(&[path], ReadMode::Salvage).unwrap();
+    assert!(salvaged.pairs() > 0 && salvaged.pairs() < 700, "{}", salvaged.pairs());
+    assert!(salvaged.warnings.iter().any(|w| w.contains("two_demos_0.mcap: read")), "{:?}", salvaged.warnings);
+}
+
+#[test]
+fn a_foreign_schema_for_a_known_type_is_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("foreign.mcap");
+    let mut writer = Ros2McapWriter::new(std::io::BufWriter::new(std::fs::File::create(&file).unwrap())).unwrap();
+    let channel = writer.add_channel_raw("/sim0/step_record", "wgail_msgs/msg/StepRecord", "float64 x\n", &BTreeMap::new()).unwrap();
+    writer.write_serialized(channel, Stamps { log_time: 1, publish_time: 1 }, &[0, 1, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0]).unwrap();
+    writer.finish().unwrap();
+    let err = Dataset::read(&[file], ReadMode::Strict).unwrap_err();
+    assert!(err.to_string().contains("topic /sim0/step_record has type wgail_msgs/msg/StepRecord with a schema that differs"), "{err}");
+}
+
+#[test]
+fn a_bag_of_other_types_holds_no_demonstrations() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("joints");
+    let mut bag = BagWriter::create(&path, SplitPolicy::default()).unwrap();
+    let topic = bag.add_topic::<JointState>("/joint_states", &qos()).unwrap();
+    bag.write(topic, Stamps { log_time: 1, publish_time: 1 }, &JointState::default()).unwrap();
+    bag.finish().unwrap();
+    let err = Dataset::read(&[path], ReadMode::Strict).unwrap_err();
+    assert!(err.to_string().contains("holds no demonstrations"), "{err}");
+}
+
+#[test]
+fn a_demonstration_without_actions_is_an_error_or_left_out_with_a_warning() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("empty_demo");
+    let mut rec = Recording::new(&path, SplitPolicy::default());
+    rec.demo("ckpt1-00000001", "ckpt1", None, 5, EpisodeEvent::END);
+    rec.event(EpisodeEvent::START, "ckpt2-00000002", "ckpt2", None);
+    rec.event(EpisodeEvent::ABORT, "ckpt2-00000002", "ckpt2", None);
+    rec.bag.finish().unwrap();
+    let err = Dataset::read(&[path.clone()], ReadMode::Strict).unwrap_err();
+    assert!(err.to_string().contains("demonstration ckpt2-00000002 has no actions"), "{err}");
+    let salvaged = Dataset::read(&[path], ReadMode::Salvage).unwrap();
+    assert_eq!(salvaged.demonstrations.len(), 1);
+    assert!(salvaged.warnings.iter().any(|w| w.contains("ckpt2-00000002")));
+}
+
+#[test]
+fn an_observation_dimension_that_changes_is_named() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("dims");
+    let mut rec = Recording::new(&path, SplitPolicy::default());
+    rec.demo("ckpt1-00000001", "ckpt1", None, 5, EpisodeEvent::END);
+    rec.event(EpisodeEvent::START, "ckpt1-00000002", "ckpt1", None);
+    rec.steps("ckpt1-00000002", 3, 12);
+    rec.bag.finish().unwrap();
+    let err = Dataset::read(&[path], ReadMode::Strict).unwrap_err();
+    assert!(
+        err.to_string().ends_with("demonstration ckpt1-00000002 step 0: observation has 12 values, earlier ones had 11"),
+        "{err}"
+    );
+}
+
+#[test]
+fn an_existing_bag_is_never_overwritten() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = two_demo_bag(dir.path(), SplitPolicy::default());
+    let err = BagWriter::create(&path, SplitPolicy::default()).err().unwrap();
+    assert!(err.to_string().contains("already exists and is not empty"), "{err}");
+}
