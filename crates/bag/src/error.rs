@@ -12,6 +12,8 @@ pub enum BagError {
     Cdr(#[from] wgail_msgs::cdr::CdrError),
     #[error("{}: {source}", path.display())]
     Io { path: PathBuf, source: std::io::Error },
+    #[error("{}: no such bag (neither a bag directory nor an .mcap file)", .0.display())]
+    NotFound(PathBuf),
     #[error("{}: no metadata.yaml; a rosbag2 bag is a directory with metadata.yaml and .mcap files (or pass a single .mcap file)", .0.display())]
     MissingMetadata(PathBuf),
     #[error("{}: bad metadata.yaml: {message}", path.display())]

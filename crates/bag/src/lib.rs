@@ -9,12 +9,14 @@ mod dataset;
 mod error;
 mod mcap_writer;
 mod reader;
+mod summary;
 pub mod metadata;
 pub mod qos;
 
 pub use bag_writer::{BagWriter, SplitPolicy, TopicId};
 pub use dataset::{Dataset, Demonstration};
 pub use reader::{Bag, BagMessage, ReadMode};
+pub use summary::{BagSummary, OperatorSummary, TopicSummary};
 pub use error::BagError;
 pub use mcap_writer::{ChannelId, Ros2McapWriter, Stamps};
 pub use qos::QosProfile;

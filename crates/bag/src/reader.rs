@@ -63,7 +63,7 @@ impl Bag {
         } else if path.is_file() {
             Ok(Bag { files: vec![path.clone()], path, info: None })
         } else {
-            Err(BagError::Io { path, source: std::io::Error::from(std::io::ErrorKind::NotFound) })
+            Err(BagError::NotFound(path))
         }
     }
 

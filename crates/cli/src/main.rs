@@ -1,5 +1,6 @@
 //! `wgail`: the command-line face of wgail-ros.
 
+mod bag;
 mod doctor;
 mod msgs;
 
@@ -20,6 +21,9 @@ enum Command {
     /// Inspect the wgail_msgs interfaces and the standard ones the stack uses.
     #[command(subcommand)]
     Msgs(msgs::Command),
+    /// Look into demonstration bags.
+    #[command(subcommand)]
+    Bag(bag::Command),
     /// Run the sim node: one MuJoCo environment over ROS 2, streaming or in lockstep.
     Sim(wgail_sim_node::SimArgs),
 }
@@ -36,6 +40,7 @@ fn main() -> std::process::ExitCode {
     let result = match Cli::parse().command {
         Command::Doctor(args) => doctor::run(args),
         Command::Msgs(command) => msgs::run(command),
+        Command::Bag(command) => bag::run(command),
         Command::Sim(args) => run_node(wgail_sim_node::run(args, wgail_ros::shutdown_signal())),
     };
     match result {

@@ -57,3 +57,45 @@ fn help_describes_the_commands() {
     assert!(help.starts_with("Learn robot policies from imperfect demonstrations"), "{help}");
     assert!(help.contains("doctor") && help.contains("msgs"));
 }
+
+#[test]
+fn bag_info_shows_topics_and_demonstrations_per_operator() {
+    use wgail_bag::qos::{Durability, History, Reliability};
+    use wgail_bag::{BagWriter, QosProfile, SplitPolicy, Stamps};
+    use wgail_msgs::{EpisodeEvent, StepRecord};
+
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("bag");
+    let mut bag = BagWriter::create(&path, SplitPolicy::default()).unwrap();
+    let qos = [QosProfile::new(Reliability::Reliable, Durability::Volatile, History::KeepLast, 10)];
+    let events = bag.add_topic::<EpisodeEvent>("/sim0/episode_events", &qos).unwrap();
+    let records = bag.add_topic::<StepRecord>("/sim0/step_record", &qos).unwrap();
+    let mut t = 0u64;
+    for (demo, operator, kind) in [("good-00000001", "good", EpisodeEvent::END), ("poor-00000002", "poor", EpisodeEvent::ABORT)] {
+        let mut event = EpisodeEvent { kind: EpisodeEvent::START, demo_id: demo.into(), operator_name: operator.into(), ..Default::default() };
+        t += 1;
+        bag.write(events, Stamps { log_time: t * 1_000_000, publish_time: 0 }, &event).unwrap();
+        for step in 0..4 {
+            t += 1;
+            let record = StepRecord { demo_id: demo.into(), step, observation: vec![0.0; 2], action_applied: vec![0.0], ..Default::default() };
+            bag.write(records, Stamps { log_time: t * 1_000_000, publish_time: 0 }, &record).unwrap();
+        }
+        event.kind = kind;
+        t += 1;
+        bag.write(events, Stamps { log_time: t * 1_000_000, publish_time: 0 }, &event).unwrap();
+    }
+    bag.finish().unwrap();
+
+    let output = wgail(&["bag", "info", path.to_str().unwrap()]);
+    let text = stdout(&output);
+    assert!(output.status.success(), "{text}{}", String::from_utf8_lossy(&output.stderr));
+    assert!(text.contains("messages:  12"), "{text}");
+    assert!(text.contains("duration:  0.011 s"), "{text}");
+    assert!(text.lines().any(|l| l.starts_with("/sim0/step_record") && l.contains("wgail_msgs/msg/StepRecord") && l.ends_with(" 8")), "{text}");
+    assert!(text.lines().any(|l| l.starts_with("good") && l.split_whitespace().collect::<Vec<_>>() == ["good", "1", "0", "4"]), "{text}");
+    assert!(text.lines().any(|l| l.starts_with("poor") && l.split_whitespace().collect::<Vec<_>>() == ["poor", "1", "1", "4"]), "{text}");
+
+    let output = wgail(&["bag", "info", dir.path().join("nope").to_str().unwrap()]);
+    assert!(!output.status.success());
+    assert!(String::from_utf8_lossy(&output.stderr).contains("nope: no such bag"), "{}", String::from_utf8_lossy(&output.stderr));
+}

@@ -1,0 +1,35 @@
+//! `wgail bag`: look into demonstration bags.
+
+use std::path::PathBuf;
+
+use anyhow::Result;
+use clap::Subcommand;
+use wgail_bag::{BagSummary, ReadMode};
+
+#[derive(Subcommand)]
+pub enum Command {
+    /// Topics, message counts, demonstrations per operator, and durations of each bag.
+    Info {
+        /// Bag directories (with metadata.yaml) or single .mcap files.
+        #[arg(required = true)]
+        bags: Vec<PathBuf>,
+        /// Read what can be read of damaged bags, and say what was left out.
+        #[arg(long)]
+        salvage: bool,
+    },
+}
+
+pub fn run(command: Command) -> Result<()> {
+    match command {
+        Command::Info { bags, salvage } => {
+            let mode = if salvage { ReadMode::Salvage } else { ReadMode::Strict };
+            for (i, bag) in bags.iter().enumerate() {
+                if i > 0 {
+                    println!();
+                }
+                print!("{}", BagSummary::of(bag, mode)?);
+            }
+        }
+    }
+    Ok(())
+}
