@@ -7,6 +7,7 @@
 mod args;
 mod dds;
 pub mod qos;
+pub mod raw;
 pub mod topics;
 
 pub use args::DdsArgs;
