@@ -1,0 +1,151 @@
+//! The recording itself, off the DDS threads: a writer thread owns the bag, so disk I/O never
+//! blocks a subscription. Subscriptions hand messages over a bounded queue; when it is full the
+//! message is dropped and counted, never silently.
+
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::mpsc::{sync_channel, Receiver, SyncSender, TrySendError};
+use std::sync::Arc;
+use std::thread::JoinHandle;
+use std::time::{Duration, Instant};
+
+use wgail_bag::{BagError, BagWriter, QosProfile, Stamps, TopicId};
+use wgail_msgs::{cdr, EnvSpec, EpisodeEvent, RosMessage};
+
+/// What the writer thread is told.
+enum Event {
+    Topic { index: usize, name: String, type_name: String, qos: QosProfile },
+    Message { index: usize, stamps: Stamps, payload: Vec<u8> },
+    Finish,
+}
+
+/// Counts shared between the subscriptions and the writer thread.
+#[derive(Debug, Default)]
+pub struct Counts {
+    pub received: AtomicU64,
+    pub written: AtomicU64,
+    pub dropped: AtomicU64,
+}
+
+/// The summary a finished recording prints.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RecordingSummary {
+    pub received: u64,
+    pub written: u64,
+    pub dropped: u64,
+    pub files: usize,
+}
+
+/// The handle subscriptions use to hand messages to the writer thread.
+#[derive(Clone)]
+pub struct Recorder {
+    queue: SyncSender<Event>,
+    counts: Arc<Counts>,
+}
+
+pub struct WriterThread {
+    handle: JoinHandle<Result<usize, BagError>>,
+    recorder: Recorder,
+}
+
+/// Starts the writer thread on a new bag directory.
+pub fn start(bag: BagWriter, queue_capacity: usize, flush_interval: Duration) -> WriterThread {
+    let (queue, events) = sync_channel(queue_capacity);
+    let counts = Arc::new(Counts::default());
+    let thread_counts = Arc::clone(&counts);
+    let handle = std::thread::Builder::new()
+        .name("bag-writer".into())
+        .spawn(move || write_loop(bag, events, flush_interval, &thread_counts))
+        .expect("starting the bag writer thread");
+    WriterThread { handle, recorder: Recorder { queue, counts } }
+}
+
+impl Recorder {
+    /// Declares topic `index` (once its publishers' QoS is known).
+    pub fn add_topic(&self, index: usize, name: &str, type_name: &str, qos: QosProfile) {
+        let _ = self.queue.send(Event::Topic { index, name: name.into(), type_name: type_name.into(), qos });
+    }
+
+    /// Hands over one message; never blocks. Returns false if the queue was full and the
+    /// message was dropped (and counted).
+    pub fn offer(&self, index: usize, stamps: Stamps, payload: Vec<u8>) -> bool {
+        self.counts.received.fetch_add(1, Ordering::Relaxed);
+        match self.queue.try_send(Event::Message { index, stamps, payload }) {
+            Ok(()) => true,
+            Err(TrySendError::Full(_)) | Err(TrySendError::Disconnected(_)) => {
+                self.counts.dropped.fetch_add(1, Ordering::Relaxed);
+                false
+            }
+        }
+    }
+
+    pub fn counts(&self) -> &Counts {
+        &self.counts
+    }
+}
+
+impl WriterThread {
+    pub fn recorder(&self) -> Recorder {
+        self.recorder.clone()
+    }
+
+    /// Writes what is queued, closes the last file, writes `metadata.yaml`.
+    pub fn finish(self) -> Result<RecordingSummary, BagError> {
+        let _ = self.recorder.queue.send(Event::Finish);
+        let files = self.handle.join().expect("the bag writer thread panicked")?;
+        let counts = &self.recorder.counts;
+        Ok(RecordingSummary {
+            received: counts.received.load(Ordering::Relaxed),
+            written: counts.written.load(Ordering::Relaxed),
+            dropped: counts.dropped.load(Ordering::Relaxed),
+            files,
+        })
+    }
+}
+
+fn write_loop(mut bag: BagWriter, events: Receiver<Event>, flush_interval: Duration, counts: &Counts) -> Result<usize, BagError> {
+    let mut topics: Vec<Option<(TopicId, String)>> = Vec::new();
+    let mut last_flush = Instant::now();
+    loop {
+        let event = match events.recv_timeout(flush_interval) {
+            Ok(event) => Some(event),
+            Err(std::sync::mpsc::RecvTimeoutError::Timeout) => None,
+            Err(std::sync::mpsc::RecvTimeoutError::Disconnected) => Some(Event::Finish),
+        };
+        match event {
+            Some(Event::Topic { index, name, type_name, qos }) => {
+                let id = bag.add_topic_named(&name, &type_name, &[qos])?;
+                if topics.len() <= index {
+                    topics.resize(index + 1, None);
+                }
+                topics[index] = Some((id, type_name));
+            }
+            Some(Event::Message { index, stamps, payload }) => {
+                let Some(Some((id, type_name))) = topics.get(index) else { continue };
+                bag.write_serialized(*id, stamps, &payload)?;
+                counts.written.fetch_add(1, Ordering::Relaxed);
+                carry_for_split(&mut bag, *id, type_name, stamps, payload);
+            }
+            Some(Event::Finish) => break,
+            None => {}
+        }
+        if last_flush.elapsed() >= flush_interval {
+            bag.flush()?;
+            last_flush = Instant::now();
+        }
+    }
+    let info = bag.finish()?;
+    Ok(info.relative_file_paths.len())
+}
+
+/// Keeps what every new file must repeat: the latest env spec, and the open demonstration's start.
+fn carry_for_split(bag: &mut BagWriter, id: TopicId, type_name: &str, stamps: Stamps, payload: Vec<u8>) {
+    if type_name == EnvSpec::type_name() {
+        bag.carry(id, vec![(stamps, payload)]);
+    } else if type_name == EpisodeEvent::type_name() {
+        match cdr::decode::<EpisodeEvent>(&payload) {
+            Ok(event) if event.kind == EpisodeEvent::START => bag.carry(id, vec![(stamps, payload)]),
+            Ok(_) => bag.carry(id, Vec::new()),
+            Err(_) => {}
+        }
+    }
+}
