@@ -24,6 +24,8 @@ pub struct BagMessage {
     pub topic: String,
     pub type_name: String,
     pub schema_text: String,
+    /// The channel's `offered_qos_profiles` (YAML), empty when it has none.
+    pub offered_qos: String,
     pub log_time: u64,
     pub publish_time: u64,
     pub data: Vec<u8>,
@@ -78,7 +80,7 @@ impl Bag {
     }
 }
 
-fn read_file(path: &Path, mode: ReadMode, out: &mut Vec<BagMessage>, warnings: &mut Vec<String>) -> Result<(), BagError> {
+pub(crate) fn read_file(path: &Path, mode: ReadMode, out: &mut Vec<BagMessage>, warnings: &mut Vec<String>) -> Result<(), BagError> {
     let bytes = std::fs::read(path).map_err(BagError::io(path))?;
     let corrupt = |e: mcap::McapError| BagError::Corrupt { path: path.to_path_buf(), message: e.to_string() };
     let options = match mode {
@@ -98,6 +100,7 @@ fn read_file(path: &Path, mode: ReadMode, out: &mut Vec<BagMessage>, warnings: &
                     topic: message.channel.topic.clone(),
                     type_name,
                     schema_text,
+                    offered_qos: message.channel.metadata.get("offered_qos_profiles").cloned().unwrap_or_default(),
                     log_time: message.log_time,
                     publish_time: message.publish_time,
                     data: message.data.into_owned(),

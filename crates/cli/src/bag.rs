@@ -4,7 +4,7 @@ use std::path::PathBuf;
 
 use anyhow::Result;
 use clap::Subcommand;
-use wgail_bag::{BagSummary, ReadMode};
+use wgail_bag::{recover, BagSummary, ReadMode};
 
 #[derive(Subcommand)]
 pub enum Command {
@@ -16,6 +16,15 @@ pub enum Command {
         /// Read what can be read of damaged bags, and say what was left out.
         #[arg(long)]
         salvage: bool,
+    },
+    /// Rewrite a crashed recording (a bag directory or .mcap file with no summary) into a
+    /// valid bag holding every message that was flushed.
+    Recover {
+        /// The crashed bag directory or .mcap file.
+        crashed: PathBuf,
+        /// The new bag directory to write.
+        #[arg(long, short)]
+        output: PathBuf,
     },
 }
 
@@ -29,6 +38,13 @@ pub fn run(command: Command) -> Result<()> {
                 }
                 print!("{}", BagSummary::of(bag, mode)?);
             }
+        }
+        Command::Recover { crashed, output } => {
+            let summary = recover(&crashed, &output)?;
+            for warning in &summary.warnings {
+                println!("warning: {warning}");
+            }
+            println!("recovered {} messages from {} file(s) into {}", summary.messages, summary.files_read, output.display());
         }
     }
     Ok(())

@@ -1,0 +1,113 @@
+//! The recorder binary under signals: SIGTERM finishes the bag and exits 0; after SIGKILL,
+//! `wgail bag recover` rewrites every flushed message into a bag that all three readers read.
+
+use std::path::Path;
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+use ros2_client::{NodeName, NodeOptions, Publisher};
+use serde_json::Value;
+use wgail_bag::{recover, Bag, Dataset, ReadMode};
+use wgail_msgs::StepRecord;
+use wgail_ros::{qos, DdsConfig};
+use wgail_tests::python_peer;
+
+fn spawn_recorder(output: &Path, domain: u16, namespace: &str) -> Child {
+    Command::new(env!("CARGO_BIN_EXE_wgail-recorder"))
+        .args(["--output", output.to_str().unwrap(), "--namespace", namespace, "--domain", &domain.to_string(), "--loopback"])
+        .args(["--flush-interval", "0.2", "--discovery-timeout", "3"])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::null())
+        .spawn()
+        .expect("start wgail-recorder")
+}
+
+/// Publishes step records of one demonstration for `seconds`, at most 2,000 of them.
+async fn publish_records(publisher: &Publisher<StepRecord>, seconds: f64) -> u64 {
+    let started = Instant::now();
+    let mut step = 0;
+    while started.elapsed().as_secs_f64() < seconds && step < 2000 {
+        let record = StepRecord { demo_id: "op-00000001".into(), step, observation: vec![step as f64; 4], action_applied: vec![0.5], ..Default::default() };
+        publisher.async_publish(record).await.unwrap();
+        step += 1;
+        tokio::time::sleep(Duration::from_millis(2)).await;
+    }
+    step
+}
+
+fn wait_exit(child: &mut Child, limit: Duration) -> std::process::ExitStatus {
+    let started = Instant::now();
+    loop {
+        if let Some(status) = child.try_wait().unwrap() {
+            return status;
+        }
+        if started.elapsed() > limit {
+            let _ = child.kill();
+            panic!("the recorder did not exit within {limit:?}");
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn sigterm_finishes_the_bag_and_exits_zero() {
+    let (domain, ns) = (77, "/sigterm");
+    let dir = tempfile::tempdir().unwrap();
+    let bag_dir = dir.path().join("bag");
+    let context = DdsConfig::loopback(domain).context().unwrap();
+    let mut node = context.new_node(NodeName::new("/sigterm_test", "publisher").unwrap(), NodeOptions::new()).unwrap();
+    tokio::spawn(node.spinner().unwrap().spin());
+    let publisher = wgail_ros::publisher::<StepRecord>(&mut node, &format!("{ns}/step_record"), &qos::reliable_stream(1000)).unwrap();
+    let mut recorder = spawn_recorder(&bag_dir, domain, ns);
+    tokio::time::timeout(Duration::from_secs(30), publisher.wait_for_subscription(&node)).await.expect("the recorder never subscribed");
+    let sent = publish_records(&publisher, 1.0).await;
+    tokio::time::sleep(Duration::from_millis(500)).await;
+
+    let term = Command::new("kill").args(["-TERM", &recorder.id().to_string()]).status().unwrap();
+    assert!(term.success());
+    let status = wait_exit(&mut recorder, Duration::from_secs(20));
+    assert!(status.success(), "exit status {status}");
+    let summary = std::io::read_to_string(recorder.stdout.take().unwrap()).unwrap();
+    assert!(summary.contains("0 dropped"), "{summary}");
+
+    let bag = Bag::open(&bag_dir).expect("metadata.yaml written");
+    let info = bag.info.unwrap();
+    assert_eq!(info.message_count, sent, "{summary}");
+    let dataset = Dataset::read(&[bag_dir], ReadMode::Strict).unwrap();
+    assert_eq!(dataset.pairs() as u64, sent);
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn after_sigkill_every_flushed_message_is_recovered() {
+    let (domain, ns) = (78, "/sigkill");
+    let dir = tempfile::tempdir().unwrap();
+    let crashed = dir.path().join("crashed");
+    let context = DdsConfig::loopback(domain).context().unwrap();
+    let mut node = context.new_node(NodeName::new("/sigkill_test", "publisher").unwrap(), NodeOptions::new()).unwrap();
+    tokio::spawn(node.spinner().unwrap().spin());
+    let publisher = wgail_ros::publisher::<StepRecord>(&mut node, &format!("{ns}/step_record"), &qos::reliable_stream(1000)).unwrap();
+    let mut recorder = spawn_recorder(&crashed, domain, ns);
+    tokio::time::timeout(Duration::from_secs(30), publisher.wait_for_subscription(&node)).await.expect("the recorder never subscribed");
+    let sent = publish_records(&publisher, 1.5).await;
+    // More than one flush interval (0.2 s) passes after the last message before the kill.
+    tokio::time::sleep(Duration::from_millis(600)).await;
+    recorder.kill().unwrap();
+    let _ = recorder.wait();
+    assert!(!crashed.join("metadata.yaml").exists(), "a killed recorder cannot have finished the bag");
+    assert!(Bag::open(&crashed).is_err());
+
+    let recovered = dir.path().join("recovered");
+    let summary = recover(&crashed, &recovered).unwrap();
+    // Everything was flushed before the kill, so nothing is lost.
+    assert_eq!(summary.messages, sent, "{summary:?}");
+    let dataset = Dataset::read(&[recovered.clone()], ReadMode::Strict).unwrap();
+    assert_eq!(dataset.pairs() as u64, sent);
+
+    let output = python_peer("decode_with_foreign_readers.py").arg("rosbags").arg(&recovered).output().unwrap();
+    assert!(output.status.success(), "rosbags: {}", String::from_utf8_lossy(&output.stderr));
+    assert_eq!(serde_json::from_slice::<Vec<Value>>(&output.stdout).unwrap().len() as u64, sent);
+    let file = Bag::open(&recovered).unwrap().files[0].clone();
+    let output = python_peer("decode_with_foreign_readers.py").arg("mcap").arg(&file).output().unwrap();
+    assert!(output.status.success(), "mcap-ros2-support: {}", String::from_utf8_lossy(&output.stderr));
+    assert_eq!(serde_json::from_slice::<Vec<Value>>(&output.stdout).unwrap().len() as u64, sent);
+}
