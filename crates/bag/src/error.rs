@@ -30,6 +30,8 @@ pub enum BagError {
     DemoWithoutActions { path: PathBuf, demo_id: String },
     #[error("{}: demonstration {demo_id} step {step}: {what} has {got} values, earlier ones had {expected}", path.display())]
     DimensionChanged { path: PathBuf, demo_id: String, step: u64, what: &'static str, expected: usize, got: usize },
+    #[error("{}, line {line}: {message}", path.display())]
+    BadWeights { path: PathBuf, line: usize, message: String },
     #[error("{}: already exists and is not empty; choose a new bag directory", .0.display())]
     OutputExists(PathBuf),
 }

@@ -6,10 +6,8 @@
 
 use std::path::{Path, PathBuf};
 
-use crate::bag_writer::{BagWriter, SplitPolicy, TopicId};
-use crate::mcap_writer::Stamps;
-use crate::qos::QosProfile;
 use crate::reader::{read_file, BagMessage, ReadMode};
+use crate::rewrite::write_bag;
 use crate::BagError;
 
 #[derive(Debug, Clone, PartialEq)]
@@ -48,27 +46,6 @@ pub fn recover(crashed: &Path, output: &Path) -> Result<RecoverSummary, BagError
         read_file(file, ReadMode::Salvage, &mut messages, &mut warnings)?;
     }
     messages.sort_by_key(|m| m.log_time);
-    let mut bag = BagWriter::create(output, SplitPolicy::default())?;
-    let mut topics: Vec<(String, String, TopicId)> = Vec::new();
-    for message in &messages {
-        let id = match topics.iter().find(|(t, ty, _)| *t == message.topic && *ty == message.type_name) {
-            Some((_, _, id)) => *id,
-            None => {
-                let qos: Vec<QosProfile> = if message.offered_qos.is_empty() {
-                    Vec::new()
-                } else {
-                    serde_saphyr::from_str(&message.offered_qos).unwrap_or_else(|e| {
-                        warnings.push(format!("{}: unreadable offered_qos_profiles, left out: {e}", message.topic));
-                        Vec::new()
-                    })
-                };
-                let id = bag.add_topic_named(&message.topic, &message.type_name, &qos)?;
-                topics.push((message.topic.clone(), message.type_name.clone(), id));
-                id
-            }
-        };
-        bag.write_serialized(id, Stamps { log_time: message.log_time, publish_time: message.publish_time }, &message.data)?;
-    }
-    let info = bag.finish()?;
-    Ok(RecoverSummary { files_read: files.len(), messages: info.message_count, warnings })
+    let messages_written = write_bag(&messages, output, &mut warnings)?;
+    Ok(RecoverSummary { files_read: files.len(), messages: messages_written, warnings })
 }

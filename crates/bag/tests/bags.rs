@@ -198,3 +198,53 @@ fn an_existing_bag_is_never_overwritten() {
     let err = BagWriter::create(&path, SplitPolicy::default()).err().unwrap();
     assert!(err.to_string().contains("already exists and is not empty"), "{err}");
 }
+
+#[test]
+fn merge_joins_bags_and_filter_keeps_or_drops_demonstrations() {
+    use wgail_bag::weights::{BagRef, DatasetRef, PairWeight, WeightsFile};
+    use wgail_bag::{filter, merge, Selection};
+
+    let dir = tempfile::tempdir().unwrap();
+    let first = two_demo_bag(dir.path(), SplitPolicy::default());
+    let second = dir.path().join("third_demo");
+    let mut rec = Recording::new(&second, SplitPolicy::default());
+    rec.demo("ckpt2-00000003", "ckpt2", None, 50, EpisodeEvent::END);
+    rec.bag.finish().unwrap();
+
+    let merged = dir.path().join("merged");
+    merge(&[first, second], &merged).unwrap();
+    let dataset = Dataset::read(&[merged.clone()], ReadMode::Strict).unwrap();
+    let ids: Vec<&str> = dataset.demonstrations.iter().map(|d| d.demo_id.as_str()).collect();
+    assert_eq!(ids, ["ckpt1-00000001", "ckpt2-00000003", "ckpt3-00000002"]);
+    assert_eq!(dataset.pairs(), 750);
+
+    let dropped = dir.path().join("dropped");
+    let summary = filter(&merged, &dropped, &Selection::Drop(["ckpt1-00000001".to_string()].into())).unwrap();
+    assert_eq!(summary.dropped.len(), 1);
+    let left = Dataset::read(&[dropped], ReadMode::Strict).unwrap();
+    assert_eq!(left.demonstrations.len(), 2);
+    assert!(left.demonstrations.iter().all(|d| d.demo_id != "ckpt1-00000001"));
+
+    // By learned weight: the weights file the trainer writes, filtered by mean weight.
+    let weights = WeightsFile {
+        dataset: DatasetRef { bags: vec![BagRef { path: "merged".into(), sha256: wgail_bag::weights::bag_sha256(&merged).unwrap() }], run: "test".into() },
+        pairs: [("ckpt1-00000001", 0.2), ("ckpt2-00000003", 0.9), ("ckpt3-00000002", 1.7)]
+            .iter()
+            .flat_map(|(id, w)| (0..3).map(move |step| PairWeight { demo_id: id.to_string(), operator_name: String::new(), bag: "merged".into(), step, weight: *w }))
+            .collect(),
+    };
+    let weights_path = dir.path().join("weights.jsonl");
+    weights.write(&weights_path).unwrap();
+    let read_back = WeightsFile::read(&weights_path).unwrap();
+    assert_eq!(read_back, weights);
+    let keep: std::collections::BTreeSet<String> = read_back.mean_weights().into_iter().filter(|(_, w)| *w >= 0.5).map(|(id, _)| id).collect();
+    let curated = dir.path().join("curated");
+    filter(&merged, &curated, &Selection::Keep(keep)).unwrap();
+    let curated = Dataset::read(&[curated], ReadMode::Strict).unwrap();
+    let ids: Vec<&str> = curated.demonstrations.iter().map(|d| d.demo_id.as_str()).collect();
+    assert_eq!(ids, ["ckpt2-00000003", "ckpt3-00000002"]);
+
+    std::fs::write(&weights_path, "{\"dataset\": {\"bags\": [], \"run\": \"x\"}}\n{\"demo_id\": 3}\n").unwrap();
+    let err = WeightsFile::read(&weights_path).unwrap_err();
+    assert!(err.to_string().contains("weights.jsonl, line 2: "), "{err}");
+}
