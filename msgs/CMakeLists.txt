@@ -11,6 +11,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/EnvSpec.msg"
   "msg/EpisodeEvent.msg"
   "msg/Observation.msg"
+  "msg/RecorderStatus.msg"
   "msg/SimStatus.msg"
   "msg/StepRecord.msg"
   "srv/Reset.srv"

@@ -24,6 +24,8 @@ enum Command {
     /// Look into demonstration bags.
     #[command(subcommand)]
     Bag(bag::Command),
+    /// Run the recorder node: record demonstrations into a rosbag2 MCAP bag.
+    Record(wgail_recorder_node::RecorderArgs),
     /// Run the sim node: one MuJoCo environment over ROS 2, streaming or in lockstep.
     Sim(wgail_sim_node::SimArgs),
 }
@@ -41,6 +43,14 @@ fn main() -> std::process::ExitCode {
         Command::Doctor(args) => doctor::run(args),
         Command::Msgs(command) => msgs::run(command),
         Command::Bag(command) => bag::run(command),
+        Command::Record(args) => run_node(async {
+            let summary = wgail_recorder_node::run(args, wgail_ros::shutdown_signal()).await?;
+            println!(
+                "recorded {} of {} messages received into {} file(s); {} dropped",
+                summary.written, summary.received, summary.files, summary.dropped
+            );
+            Ok(())
+        }),
         Command::Sim(args) => run_node(wgail_sim_node::run(args, wgail_ros::shutdown_signal())),
     };
     match result {

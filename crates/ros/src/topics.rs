@@ -2,6 +2,8 @@
 
 /// Every demonstration's learned weight (`wgail_msgs/msg/DemoWeights`).
 pub const DEMO_WEIGHTS: &str = "/wgail/demo_weights";
+/// The recorder's counters (`wgail_msgs/msg/RecorderStatus`).
+pub const RECORDER_STATUS: &str = "/wgail/recorder_status";
 /// Sim time (`rosgraph_msgs/msg/Clock`).
 pub const CLOCK: &str = "/clock";
 

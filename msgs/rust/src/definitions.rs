@@ -39,6 +39,7 @@ pub const INTERFACE_FILES: &[InterfaceFile] = &[
     interface_file!("wgail_msgs", Msg, "EnvSpec", "msg/EnvSpec.msg"),
     interface_file!("wgail_msgs", Msg, "EpisodeEvent", "msg/EpisodeEvent.msg"),
     interface_file!("wgail_msgs", Msg, "Observation", "msg/Observation.msg"),
+    interface_file!("wgail_msgs", Msg, "RecorderStatus", "msg/RecorderStatus.msg"),
     interface_file!("wgail_msgs", Msg, "SimStatus", "msg/SimStatus.msg"),
     interface_file!("wgail_msgs", Msg, "StepRecord", "msg/StepRecord.msg"),
     interface_file!("wgail_msgs", Srv, "Reset", "srv/Reset.srv"),

@@ -75,6 +75,18 @@ pub struct StepRecord {
 }
 ros_message!(StepRecord, "wgail_msgs", "StepRecord");
 
+/// `wgail_msgs/msg/RecorderStatus`: the recorder's counters, drops included.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct RecorderStatus {
+    pub header: Header,
+    pub bag: String,
+    pub topics: u32,
+    pub messages_received: u64,
+    pub messages_written: u64,
+    pub messages_dropped: u64,
+}
+ros_message!(RecorderStatus, "wgail_msgs", "RecorderStatus");
+
 /// `wgail_msgs/msg/SimStatus`: a sim node's counters, bad input included.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct SimStatus {

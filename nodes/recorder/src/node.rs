@@ -68,6 +68,38 @@ async fn record_topic(context: Context, index: usize, topic: String, type_name: 
     }
 }
 
+/// Publishes the counters once a second on `/wgail/recorder_status`, until dropped.
+async fn publish_status(context: &Context, recorder: Recorder, bag: String, topics: u32) {
+    use std::sync::atomic::Ordering;
+    use wgail_msgs::{builtin_interfaces::Time, std_msgs::Header, RecorderStatus};
+    let node = ros2_client::NodeName::new("/wgail", "recorder").ok().and_then(|name| context.new_node(name, ros2_client::NodeOptions::new()).ok());
+    let Some(mut node) = node else {
+        tracing::warn!("no status topic: the recorder's ROS node could not be created");
+        return std::future::pending().await;
+    };
+    let publisher = match wgail_ros::publisher::<RecorderStatus>(&mut node, wgail_ros::topics::RECORDER_STATUS, &wgail_ros::qos::reliable_stream(10)) {
+        Ok(publisher) => publisher,
+        Err(e) => {
+            tracing::warn!("no status topic: {e}");
+            return std::future::pending().await;
+        }
+    };
+    let mut ticks = tokio::time::interval(Duration::from_secs(1));
+    loop {
+        ticks.tick().await;
+        let counts = recorder.counts();
+        let status = RecorderStatus {
+            header: Header { stamp: Time::now(), frame_id: String::new() },
+            bag: bag.clone(),
+            topics,
+            messages_received: counts.received.load(Ordering::Relaxed),
+            messages_written: counts.written.load(Ordering::Relaxed),
+            messages_dropped: counts.dropped.load(Ordering::Relaxed),
+        };
+        let _ = publisher.async_publish(status).await;
+    }
+}
+
 /// Records until `shutdown` completes, then finishes the bag and returns the summary.
 pub async fn run(args: RecorderArgs, shutdown: impl Future<Output = ()>) -> Result<RecordingSummary> {
     let topics = args.topic_list().map_err(anyhow::Error::msg)?;
@@ -85,7 +117,12 @@ pub async fn run(args: RecorderArgs, shutdown: impl Future<Output = ()>) -> Resu
         .map(|(index, (topic, type_name))| tokio::spawn(record_topic(context.clone(), index, topic, type_name, timeout, writer.recorder())))
         .collect();
     tracing::info!("recording into {}", args.output.display());
-    shutdown.await;
+    let status = publish_status(&context, writer.recorder(), args.output.display().to_string(), tasks.len() as u32);
+    tokio::pin!(status);
+    tokio::select! {
+        _ = shutdown => {}
+        _ = &mut status => {}
+    }
     for task in &tasks {
         task.abort();
     }

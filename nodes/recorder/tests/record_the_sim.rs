@@ -9,7 +9,7 @@ use tokio::sync::oneshot;
 use wgail_bag::{Dataset, ReadMode};
 use wgail_envs::Task;
 use wgail_msgs::std_msgs::Float64MultiArray;
-use wgail_msgs::{EpisodeEvent, Reset, ResetRequest};
+use wgail_msgs::{EpisodeEvent, RecorderStatus, Reset, ResetRequest};
 use wgail_recorder_node::RecorderArgs;
 use wgail_ros::topics::{self, sim as leaf};
 use wgail_ros::{qos, DdsArgs, DdsConfig};
@@ -52,6 +52,7 @@ async fn a_recorded_demonstration_reads_back_and_rosbags_reads_the_bag() {
     let events = wgail_ros::publisher::<EpisodeEvent>(&mut node, &topics::under(NS, leaf::EPISODE_EVENTS), &qos::reliable_stream(100)).unwrap();
     let commands = wgail_ros::publisher::<Float64MultiArray>(&mut node, &topics::under(NS, leaf::COMMAND), &qos::reliable_stream(10)).unwrap();
     let reset = wgail_ros::client::<Reset>(&mut node, &topics::under(NS, leaf::RESET)).unwrap();
+    let status = wgail_ros::subscription::<RecorderStatus>(&mut node, topics::RECORDER_STATUS, &qos::reliable_stream(10)).unwrap();
 
     let recorder = RecorderArgs {
         output: bag_dir.clone(),
@@ -81,6 +82,15 @@ async fn a_recorded_demonstration_reads_back_and_rosbags_reads_the_bag() {
     }
     events.async_publish(EpisodeEvent { kind: EpisodeEvent::END, ..start }).await.unwrap();
     tokio::time::sleep(Duration::from_millis(500)).await;
+    // The status topic shows the recording's progress, drops included.
+    let progress = loop {
+        let (s, _) = tokio::time::timeout(LIMIT, status.async_take()).await.expect("no recorder status").unwrap();
+        if s.messages_written > 50 {
+            break s;
+        }
+    };
+    assert_eq!((progress.topics, progress.messages_dropped), (6, 0), "{progress:?}");
+    assert!(progress.bag.ends_with("demo"));
 
     let _ = stop_recorder.send(());
     let summary = recorder_task.await.unwrap().unwrap();
