@@ -4,11 +4,19 @@
 //! index: each record holds the observation the action was chosen from and the action as
 //! applied. Episode events (`wgail_msgs/msg/EpisodeEvent`) name each demonstration's operator
 //! and optional confidence, and mark aborted ones, which are kept.
+//!
+//! **Fallback pairing.** A robot bridge that publishes no step records still gives observations
+//! (`wgail_msgs/msg/Observation`) and commands (`std_msgs/msg/Float64MultiArray`). Then each
+//! command is paired with the latest observation logged before it; when several commands
+//! follow one observation, the last one before the next observation is the pair's action.
+//! This rests on receive times, not on what the robot applied, so it is used only where a bag
+//! has no step records, and a warning says so.
 
 use std::collections::BTreeMap;
 use std::path::PathBuf;
 
-use wgail_msgs::{cdr, definitions, EpisodeEvent, RosMessage, StepRecord};
+use wgail_msgs::std_msgs::Float64MultiArray;
+use wgail_msgs::{cdr, definitions, EpisodeEvent, Observation, RosMessage, StepRecord};
 
 use crate::reader::{Bag, BagMessage, ReadMode};
 use crate::BagError;
@@ -68,6 +76,8 @@ impl Dataset {
         let mut meta: BTreeMap<String, (String, Option<f64>, bool)> = BTreeMap::new();
         let mut records: BTreeMap<String, BTreeMap<u64, StepRecord>> = BTreeMap::new();
         let mut unnamed = 0usize;
+        let mut observations: Vec<Observation> = Vec::new();
+        let mut commands: Vec<(usize, Vec<f64>)> = Vec::new();
         for (index, message) in messages.iter().enumerate() {
             if message.type_name == EpisodeEvent::type_name() {
                 let event: EpisodeEvent = decode(bag, message, index)?;
@@ -80,7 +90,22 @@ impl Dataset {
                 } else {
                     records.entry(record.demo_id.clone()).or_default().insert(record.step, record);
                 }
+            } else if message.type_name == Observation::type_name() {
+                observations.push(decode(bag, message, index)?);
+            } else if message.type_name == Float64MultiArray::type_name() {
+                // Remember which observation was the latest when the command arrived.
+                let command: Float64MultiArray = decode(bag, message, index)?;
+                if let Some(latest) = observations.len().checked_sub(1) {
+                    commands.push((latest, command.data));
+                }
             }
+        }
+        if records.is_empty() && !commands.is_empty() {
+            let paired = pair_commands_with_observations(&observations, commands, &mut records);
+            self.warnings.push(format!(
+                "{}: no step records; paired {paired} commands with the latest observation before each (fallback pairing, by receive time)",
+                bag.path.display()
+            ));
         }
         if unnamed > 0 {
             self.warnings.push(format!("{}: left out {unnamed} step records that belong to no named demonstration", bag.path.display()));
@@ -150,4 +175,35 @@ fn decode<T: RosMessage>(bag: &Bag, message: &BagMessage, index: usize) -> Resul
         index,
         message: e.to_string(),
     })
+}
+
+/// Fallback pairing: one pair per observation, whose action is the last command logged after it
+/// and before the next observation. Returns the number of pairs made.
+fn pair_commands_with_observations(
+    observations: &[Observation],
+    commands: Vec<(usize, Vec<f64>)>,
+    records: &mut BTreeMap<String, BTreeMap<u64, StepRecord>>,
+) -> usize {
+    let mut last_command: BTreeMap<usize, Vec<f64>> = BTreeMap::new();
+    for (observation, data) in commands {
+        last_command.insert(observation, data);
+    }
+    let mut paired = 0;
+    for (index, action) in last_command {
+        let observation = &observations[index];
+        if observation.demo_id.is_empty() {
+            continue;
+        }
+        let record = StepRecord {
+            demo_id: observation.demo_id.clone(),
+            step: observation.step,
+            observation: observation.values.clone(),
+            action_commanded: action.clone(),
+            action_applied: action,
+            ..Default::default()
+        };
+        records.entry(record.demo_id.clone()).or_default().insert(record.step, record);
+        paired += 1;
+    }
+    paired
 }

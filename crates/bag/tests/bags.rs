@@ -248,3 +248,40 @@ fn merge_joins_bags_and_filter_keeps_or_drops_demonstrations() {
     let err = WeightsFile::read(&weights_path).unwrap_err();
     assert!(err.to_string().contains("weights.jsonl, line 2: "), "{err}");
 }
+
+/// A bridge that publishes no step records: commands pair with the latest observation before
+/// them, and a warning says the fallback was used.
+#[test]
+fn without_step_records_commands_pair_with_the_latest_observation() {
+    use wgail_msgs::std_msgs::Float64MultiArray;
+    use wgail_msgs::Observation;
+
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("bridge");
+    let mut bag = BagWriter::create(&path, SplitPolicy::default()).unwrap();
+    let events = bag.add_topic::<EpisodeEvent>("/robot/episode_events", &qos()).unwrap();
+    let observations = bag.add_topic::<Observation>("/robot/observation", &qos()).unwrap();
+    let commands = bag.add_topic::<Float64MultiArray>("/robot/command", &qos()).unwrap();
+    let mut t = 0;
+    let mut at = || {
+        t += 10;
+        Stamps { log_time: t, publish_time: t }
+    };
+    let start = EpisodeEvent { kind: EpisodeEvent::START, demo_id: "arm-00000001".into(), operator_name: "alice".into(), ..Default::default() };
+    bag.write(events, at(), &start).unwrap();
+    bag.write(commands, at(), &Float64MultiArray::from_vec(vec![9.0])).unwrap(); // before any observation: no pair
+    for step in 0..3u64 {
+        let observation = Observation { demo_id: "arm-00000001".into(), step, values: vec![step as f64, 1.0], ..Default::default() };
+        bag.write(observations, at(), &observation).unwrap();
+        bag.write(commands, at(), &Float64MultiArray::from_vec(vec![step as f64 * 10.0])).unwrap();
+        bag.write(commands, at(), &Float64MultiArray::from_vec(vec![step as f64 * 10.0 + 1.0])).unwrap();
+    }
+    bag.finish().unwrap();
+
+    let dataset = Dataset::read(&[path], ReadMode::Strict).unwrap();
+    let demo = &dataset.demonstrations[0];
+    assert_eq!((demo.operator_name.as_str(), demo.steps.clone()), ("alice", vec![0, 1, 2]));
+    assert_eq!(demo.observations, [0.0, 1.0, 1.0, 1.0, 2.0, 1.0]);
+    assert_eq!(demo.actions, [1.0, 11.0, 21.0], "the last command before the next observation");
+    assert!(dataset.warnings.iter().any(|w| w.contains("fallback pairing")), "{:?}", dataset.warnings);
+}
