@@ -20,7 +20,7 @@ impl DdsArgs {
         let from_env = DdsConfig::from_env()?;
         let domain_id = self.domain.unwrap_or(from_env.domain_id);
         if domain_id > DdsConfig::MAX_DOMAIN_ID {
-            return Err(DdsError::BadDomainId(domain_id.to_string()));
+            return Err(DdsError::BadDomainArg(domain_id));
         }
         Ok(if self.loopback { DdsConfig::loopback(domain_id) } else { DdsConfig { domain_id, ..from_env } })
     }

@@ -25,6 +25,8 @@ pub struct DdsConfig {
 pub enum DdsError {
     #[error("ROS_DOMAIN_ID='{0}' is not a domain id (an integer from 0 to 232)")]
     BadDomainId(String),
+    #[error("--domain {0} is not a domain id (an integer from 0 to 232)")]
+    BadDomainArg(u16),
     #[error("WGAIL_DDS_INTERFACES entry '{0}' is not an IP address")]
     BadInterface(String),
     #[error("bad ROS name '{name}': {reason}")]

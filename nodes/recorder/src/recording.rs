@@ -9,6 +9,8 @@ use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
 use wgail_bag::{BagError, BagWriter, QosProfile, Stamps, TopicId};
+#[cfg(test)]
+use wgail_bag::SplitPolicy;
 use wgail_msgs::{cdr, EnvSpec, EpisodeEvent, RosMessage};
 
 /// What the writer thread is told.
@@ -120,10 +122,12 @@ fn write_loop(mut bag: BagWriter, events: Receiver<Event>, flush_interval: Durat
                 topics[index] = Some((id, type_name));
             }
             Some(Event::Message { index, stamps, payload }) => {
-                let Some(Some((id, type_name))) = topics.get(index) else { continue };
-                bag.write_serialized(*id, stamps, &payload)?;
-                counts.written.fetch_add(1, Ordering::Relaxed);
-                carry_for_split(&mut bag, *id, type_name, stamps, payload);
+                // A topic's declaration always precedes its messages on the queue.
+                if let Some(Some((id, type_name))) = topics.get(index) {
+                    bag.write_serialized(*id, stamps, &payload)?;
+                    counts.written.fetch_add(1, Ordering::Relaxed);
+                    carry_for_split(&mut bag, *id, type_name, stamps, payload);
+                }
             }
             Some(Event::Finish) => break,
             None => {}
@@ -146,6 +150,45 @@ fn carry_for_split(bag: &mut BagWriter, id: TopicId, type_name: &str, stamps: St
             Ok(event) if event.kind == EpisodeEvent::START => bag.carry(id, vec![(stamps, payload)]),
             Ok(_) => bag.carry(id, Vec::new()),
             Err(_) => {}
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use wgail_bag::qos::{Durability, History, Reliability};
+    use wgail_bag::{Bag, ReadMode};
+    use wgail_msgs::StepRecord;
+
+    /// Every file of a split recording opens with the env spec and the open demonstration's start.
+    #[test]
+    fn every_split_file_repeats_the_env_spec_and_the_open_start() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("split");
+        let split = SplitPolicy { max_file_bytes: Some(32 * 1024), max_file_duration_ns: None };
+        let writer = start(BagWriter::create(&path, split).unwrap(), 100_000, Duration::from_millis(50));
+        let recorder = writer.recorder();
+        let qos = QosProfile::new(Reliability::Reliable, Durability::Volatile, History::KeepLast, 10);
+        recorder.add_topic(0, "/sim0/env_spec", "wgail_msgs/msg/EnvSpec", qos);
+        recorder.add_topic(1, "/sim0/episode_events", "wgail_msgs/msg/EpisodeEvent", qos);
+        recorder.add_topic(2, "/sim0/step_record", "wgail_msgs/msg/StepRecord", qos);
+        let stamps = |t: u64| Stamps { log_time: t, publish_time: t };
+        recorder.offer(0, stamps(1), cdr::encode(&EnvSpec { task: "Hopper-v5".into(), ..Default::default() }).unwrap());
+        let start_event = EpisodeEvent { kind: EpisodeEvent::START, demo_id: "op-00000001".into(), ..Default::default() };
+        recorder.offer(1, stamps(2), cdr::encode(&start_event).unwrap());
+        for step in 0..3000u64 {
+            let observation = (0..11).map(|k| ((step * 13 + k) % 997) as f64 / 3.0).collect();
+            let record = StepRecord { demo_id: "op-00000001".into(), step, observation, ..Default::default() };
+            recorder.offer(2, stamps(10 + step), cdr::encode(&record).unwrap());
+        }
+        let summary = writer.finish().unwrap();
+        assert!(summary.files > 2, "{summary:?}");
+        assert_eq!(summary.dropped, 0);
+        for file in Bag::open(&path).unwrap().files {
+            let messages = Bag::open(&file).unwrap().read_messages(ReadMode::Strict, &mut Vec::new()).unwrap();
+            let types: Vec<&str> = messages.iter().take(2).map(|m| m.type_name.as_str()).collect();
+            assert_eq!(types, ["wgail_msgs/msg/EnvSpec", "wgail_msgs/msg/EpisodeEvent"], "{}", file.display());
         }
     }
 }

@@ -111,4 +111,20 @@ async fn a_recorded_demonstration_reads_back_and_rosbags_reads_the_bag() {
     let rows: Vec<Value> = serde_json::from_slice(&output.stdout).unwrap();
     assert_eq!(rows.len() as u64, summary.written, "rosbags read a different number of messages");
     assert!(rows.iter().any(|r| r["topic"] == format!("{NS}/env_spec") && r["message"]["task"] == "InvertedPendulum-v5"));
+
+    // mcap-ros2-support (on Python mcap) decodes every message of every file, with the values
+    // the dataset read: the demonstration's step records, in order.
+    let mut decoded = Vec::new();
+    for file in wgail_bag::Bag::open(&bag_dir).unwrap().files {
+        let output = python_peer("decode_with_foreign_readers.py").arg("mcap").arg(&file).output().unwrap();
+        assert!(output.status.success(), "mcap-ros2-support failed:\n{}", String::from_utf8_lossy(&output.stderr));
+        decoded.extend(serde_json::from_slice::<Vec<Value>>(&output.stdout).unwrap());
+    }
+    assert_eq!(decoded.len() as u64, summary.written);
+    let observations: Vec<Vec<f64>> = decoded
+        .iter()
+        .filter(|r| r["topic"] == format!("{NS}/step_record") && r["message"]["demo_id"] == demo_id)
+        .map(|r| r["message"]["observation"].as_array().unwrap().iter().map(|v| v.as_f64().unwrap()).collect())
+        .collect();
+    assert_eq!(observations.concat(), demo.observations, "mcap-ros2-support decoded other values than the dataset holds");
 }
