@@ -78,7 +78,12 @@ impl Dataset {
         let mut unnamed = 0usize;
         let mut observations: Vec<Observation> = Vec::new();
         let mut commands: Vec<(usize, Vec<f64>)> = Vec::new();
+        let mut unknown: BTreeMap<(String, String), usize> = BTreeMap::new();
         for (index, message) in messages.iter().enumerate() {
+            if definitions::message_file(&message.type_name).is_err() {
+                *unknown.entry((message.topic.clone(), message.type_name.clone())).or_default() += 1;
+                continue;
+            }
             if message.type_name == EpisodeEvent::type_name() {
                 let event: EpisodeEvent = decode(bag, message, index)?;
                 let entry = meta.entry(event.demo_id.clone()).or_insert((event.operator_name.clone(), event.confidence(), false));
@@ -106,6 +111,13 @@ impl Dataset {
                 "{}: no step records; paired {paired} commands with the latest observation before each (fallback pairing, by receive time)",
                 bag.path.display()
             ));
+        }
+        for ((topic, type_name), count) in unknown {
+            let error = BagError::UnknownType { path: bag.path.clone(), topic, type_name };
+            match mode {
+                ReadMode::Strict => return Err(error),
+                ReadMode::Salvage => self.warnings.push(format!("left out {count} messages: {error}")),
+            }
         }
         if unnamed > 0 {
             self.warnings.push(format!("{}: left out {unnamed} step records that belong to no named demonstration", bag.path.display()));

@@ -22,6 +22,8 @@ pub enum BagError {
     Corrupt { path: PathBuf, message: String },
     #[error("{}: topic {topic} has type {type_name} with a schema that differs from wgail-msgs' definition", path.display())]
     SchemaMismatch { path: PathBuf, topic: String, type_name: String },
+    #[error("{}: topic {topic} has type '{type_name}', which wgail-msgs does not define; --salvage reads the rest", path.display())]
+    UnknownType { path: PathBuf, topic: String, type_name: String },
     #[error("{}: message {index} on {topic} does not decode as {type_name}: {message}", path.display())]
     BadMessage { path: PathBuf, topic: String, type_name: String, index: usize, message: String },
     #[error("{}: holds no demonstrations (no wgail_msgs/msg/StepRecord messages)", .0.display())]

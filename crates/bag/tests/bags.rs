@@ -285,3 +285,21 @@ fn without_step_records_commands_pair_with_the_latest_observation() {
     assert_eq!(demo.actions, [1.0, 11.0, 21.0], "the last command before the next observation");
     assert!(dataset.warnings.iter().any(|w| w.contains("fallback pairing")), "{:?}", dataset.warnings);
 }
+
+#[test]
+fn a_type_wgail_msgs_does_not_define_is_an_error_unless_salvaging() {
+    let dir = tempfile::tempdir().unwrap();
+    // A camera topic beside one step record.
+    let file = dir.path().join("foreign.mcap");
+    let mut writer = Ros2McapWriter::new(std::io::BufWriter::new(std::fs::File::create(&file).unwrap())).unwrap();
+    let channel = writer.add_channel_raw("/camera/image", "sensor_msgs/msg/Image", "uint32 height\n", &BTreeMap::new()).unwrap();
+    writer.write_serialized(channel, Stamps { log_time: 1, publish_time: 1 }, &[0, 1, 0, 0, 1, 0, 0, 0]).unwrap();
+    let records = writer.add_channel::<StepRecord>("/sim0/step_record", &BTreeMap::new()).unwrap();
+    writer.write(records, Stamps { log_time: 2, publish_time: 2 }, &StepRecord { demo_id: "x-00000001".into(), observation: vec![0.0; 11], action_applied: vec![0.0; 3], ..Default::default() }).unwrap();
+    writer.finish().unwrap();
+    let err = Dataset::read(&[file.clone()], ReadMode::Strict).unwrap_err();
+    assert!(err.to_string().contains("topic /camera/image has type 'sensor_msgs/msg/Image', which wgail-msgs does not define"), "{err}");
+    let salvaged = Dataset::read(&[file], ReadMode::Salvage).unwrap();
+    assert_eq!(salvaged.pairs(), 1);
+    assert!(salvaged.warnings.iter().any(|w| w.contains("left out 1 messages")), "{:?}", salvaged.warnings);
+}
