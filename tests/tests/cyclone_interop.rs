@@ -3,7 +3,7 @@
 
 use std::time::Duration;
 
-use ros2_client::{Context, Node, NodeName, NodeOptions};
+use ros2_client::{Context, Node};
 use wgail_msgs::builtin_interfaces::Time;
 use wgail_msgs::sensor_msgs::JointState;
 use wgail_msgs::std_msgs::Header;
@@ -16,12 +16,7 @@ const WEIGHTS_DOMAIN: u16 = 61;
 const JOINT_STATE_DOMAIN: u16 = 62;
 
 fn spinning_node(context: &Context, name: &str) -> Node {
-    assert!(DdsConfig::loopback(0).is_loopback_only());
-    let mut node = context
-        .new_node(NodeName::new("/wgail_tests", name).unwrap(), NodeOptions::new())
-        .unwrap();
-    tokio::spawn(node.spinner().unwrap().spin());
-    node
+    wgail_ros::spinning_node(context, "/wgail_tests", name).unwrap()
 }
 
 fn demo_weights(iteration: u64) -> DemoWeights {

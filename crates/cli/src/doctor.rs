@@ -3,7 +3,6 @@
 use std::time::{Duration, Instant};
 
 use anyhow::{bail, Context as _, Result};
-use ros2_client::{NodeName, NodeOptions};
 use wgail_msgs::{std_msgs::Header, DemoWeight, DemoWeights};
 use wgail_ros::{qos, topics, DdsConfig};
 
@@ -71,8 +70,9 @@ fn check_dds(domain: u16) -> Result<String> {
     runtime.block_on(async {
         // Two participants, as two nodes of the stack would be.
         let (publishing, subscribing) = (config.context()?, config.context()?);
-        let mut publishing_node = spinning_node(&publishing, "doctor_publisher")?;
-        let mut subscribing_node = spinning_node(&subscribing, "doctor_subscriber")?;
+        let pid = std::process::id();
+        let mut publishing_node = wgail_ros::spinning_node(&publishing, "/wgail", &format!("doctor_publisher_{pid}"))?;
+        let mut subscribing_node = wgail_ros::spinning_node(&subscribing, "/wgail", &format!("doctor_subscriber_{pid}"))?;
         let publisher =
             wgail_ros::publisher::<DemoWeights>(&mut publishing_node, topics::DEMO_WEIGHTS, &qos::demo_weights())?;
         let subscription =
@@ -100,11 +100,3 @@ fn check_dds(domain: u16) -> Result<String> {
     })
 }
 
-fn spinning_node(context: &ros2_client::Context, name: &str) -> Result<ros2_client::Node> {
-    let name = format!("{name}_{}", std::process::id());
-    let mut node = context
-        .new_node(NodeName::new("/wgail", &name)?, NodeOptions::new())
-        .with_context(|| format!("creating ROS 2 node {name}"))?;
-    tokio::spawn(node.spinner()?.spin());
-    Ok(node)
-}

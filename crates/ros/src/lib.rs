@@ -53,6 +53,19 @@ pub fn ros_name(topic: &str) -> Result<Name, DdsError> {
     Name::new(namespace, base).map_err(|e| bad(&format!("{e:?}")))
 }
 
+/// Creates the node `<namespace>/<name>` and spins it on the current tokio runtime, which
+/// discovery, services and graph events need.
+pub fn spinning_node(context: &ros2_client::Context, namespace: &str, name: &str) -> Result<Node, DdsError> {
+    let node_name = ros2_client::NodeName::new(namespace, name)
+        .map_err(|e| DdsError::BadName { name: format!("{namespace}/{name}"), reason: format!("{e:?}") })?;
+    let mut node = context
+        .new_node(node_name, ros2_client::NodeOptions::new())
+        .map_err(|e| DdsError::create(format!("node {namespace}/{name}"), e))?;
+    let spinner = node.spinner().map_err(|e| DdsError::create(format!("spinner of {namespace}/{name}"), e))?;
+    tokio::spawn(spinner.spin());
+    Ok(node)
+}
+
 /// The ROS 2 type name of a message type, as ros2-client wants it.
 pub fn message_type_name<T: RosMessage>() -> MessageTypeName {
     MessageTypeName::new(T::PACKAGE, T::NAME)

@@ -7,7 +7,6 @@
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
-use ros2_client::{NodeName, NodeOptions};
 use wgail_bag::qos::{Durability, History, Reliability};
 use wgail_bag::{BagWriter, QosProfile, SplitPolicy, Stamps};
 use wgail_msgs::sensor_msgs::JointState;
@@ -73,12 +72,11 @@ async fn live(seconds: f64) {
     let dir = tempfile::tempdir().unwrap();
     let bag_dir = dir.path().join("live");
     let context = DdsConfig::loopback(domain).context().unwrap();
-    let mut node = context.new_node(NodeName::new("/bench", "load").unwrap(), NodeOptions::new()).unwrap();
-    tokio::spawn(node.spinner().unwrap().spin());
+    let mut node = wgail_ros::spinning_node(&context, "/bench", "load").unwrap();
     let joints = wgail_ros::publisher::<JointState>(&mut node, "/bench/joint_states", &qos::reliable_stream(100)).unwrap();
     let observations = wgail_ros::publisher::<Observation>(&mut node, "/bench/observation", &qos::reliable_stream(100)).unwrap();
     let commands = wgail_ros::publisher::<Float64MultiArray>(&mut node, "/bench/command", &qos::reliable_stream(100)).unwrap();
-    let mut recorder = Command::new(env!("CARGO_BIN_EXE_wgail-recorder"))
+    let recorder = Command::new(env!("CARGO_BIN_EXE_wgail-recorder"))
         .args(["--output", bag_dir.to_str().unwrap(), "--namespace", "/bench", "--domain", &domain.to_string(), "--loopback"])
         .args(["--discovery-timeout", "3"])
         .stdout(Stdio::piped())

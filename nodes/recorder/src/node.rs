@@ -72,10 +72,12 @@ async fn record_topic(context: Context, index: usize, topic: String, type_name: 
 async fn publish_status(context: &Context, recorder: Recorder, bag: String, topics: u32) {
     use std::sync::atomic::Ordering;
     use wgail_msgs::{builtin_interfaces::Time, std_msgs::Header, RecorderStatus};
-    let node = ros2_client::NodeName::new("/wgail", "recorder").ok().and_then(|name| context.new_node(name, ros2_client::NodeOptions::new()).ok());
-    let Some(mut node) = node else {
-        tracing::warn!("no status topic: the recorder's ROS node could not be created");
-        return std::future::pending().await;
+    let mut node = match wgail_ros::spinning_node(context, "/wgail", "recorder") {
+        Ok(node) => node,
+        Err(e) => {
+            tracing::warn!("no status topic: {e}");
+            return std::future::pending().await;
+        }
     };
     let publisher = match wgail_ros::publisher::<RecorderStatus>(&mut node, wgail_ros::topics::RECORDER_STATUS, &wgail_ros::qos::reliable_stream(10)) {
         Ok(publisher) => publisher,

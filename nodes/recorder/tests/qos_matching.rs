@@ -4,7 +4,6 @@
 
 use std::time::Duration;
 
-use ros2_client::{NodeName, NodeOptions};
 use tokio::sync::oneshot;
 use wgail_bag::qos::{Durability, Reliability};
 use wgail_bag::Bag;
@@ -19,8 +18,7 @@ async fn best_effort_and_transient_local_publishers_are_matched_and_recorded() {
     let dir = tempfile::tempdir().unwrap();
     let bag_dir = dir.path().join("qos");
     let context = DdsConfig::loopback(domain).context().unwrap();
-    let mut node = context.new_node(NodeName::new("/qos_test", "publisher").unwrap(), NodeOptions::new()).unwrap();
-    tokio::spawn(node.spinner().unwrap().spin());
+    let mut node = wgail_ros::spinning_node(&context, "/qos_test", "publisher").unwrap();
     let joints = wgail_ros::publisher::<JointState>(&mut node, "/qos/joint_states", &qos::sensor_data()).unwrap();
     let spec = wgail_ros::publisher::<EnvSpec>(&mut node, "/qos/env_spec", &qos::latched()).unwrap();
     // Published before the recorder exists: only a transient-local subscription can get it.

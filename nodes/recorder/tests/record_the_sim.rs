@@ -3,7 +3,6 @@
 
 use std::time::Duration;
 
-use ros2_client::{NodeName, NodeOptions};
 use serde_json::Value;
 use tokio::sync::oneshot;
 use wgail_bag::{Dataset, ReadMode};
@@ -47,8 +46,7 @@ async fn a_recorded_demonstration_reads_back_and_rosbags_reads_the_bag() {
     let sim_task = tokio::spawn(wgail_sim_node::run(sim, sim_stopped));
 
     let context = DdsConfig::loopback(DOMAIN).context().unwrap();
-    let mut node = context.new_node(NodeName::new("/rec_test", "operator").unwrap(), NodeOptions::new()).unwrap();
-    tokio::spawn(node.spinner().unwrap().spin());
+    let mut node = wgail_ros::spinning_node(&context, "/rec_test", "operator").unwrap();
     let events = wgail_ros::publisher::<EpisodeEvent>(&mut node, &topics::under(NS, leaf::EPISODE_EVENTS), &qos::reliable_stream(100)).unwrap();
     let commands = wgail_ros::publisher::<Float64MultiArray>(&mut node, &topics::under(NS, leaf::COMMAND), &qos::reliable_stream(10)).unwrap();
     let reset = wgail_ros::client::<Reset>(&mut node, &topics::under(NS, leaf::RESET)).unwrap();

@@ -5,7 +5,7 @@ use std::path::Path;
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
-use ros2_client::{NodeName, NodeOptions, Publisher};
+use ros2_client::Publisher;
 use serde_json::Value;
 use wgail_bag::{recover, Bag, Dataset, ReadMode};
 use wgail_msgs::StepRecord;
@@ -55,8 +55,7 @@ async fn sigterm_finishes_the_bag_and_exits_zero() {
     let dir = tempfile::tempdir().unwrap();
     let bag_dir = dir.path().join("bag");
     let context = DdsConfig::loopback(domain).context().unwrap();
-    let mut node = context.new_node(NodeName::new("/sigterm_test", "publisher").unwrap(), NodeOptions::new()).unwrap();
-    tokio::spawn(node.spinner().unwrap().spin());
+    let mut node = wgail_ros::spinning_node(&context, "/sigterm_test", "publisher").unwrap();
     let publisher = wgail_ros::publisher::<StepRecord>(&mut node, &format!("{ns}/step_record"), &qos::reliable_stream(1000)).unwrap();
     let mut recorder = spawn_recorder(&bag_dir, domain, ns);
     tokio::time::timeout(Duration::from_secs(30), publisher.wait_for_subscription(&node)).await.expect("the recorder never subscribed");
@@ -83,8 +82,7 @@ async fn after_sigkill_every_flushed_message_is_recovered() {
     let dir = tempfile::tempdir().unwrap();
     let crashed = dir.path().join("crashed");
     let context = DdsConfig::loopback(domain).context().unwrap();
-    let mut node = context.new_node(NodeName::new("/sigkill_test", "publisher").unwrap(), NodeOptions::new()).unwrap();
-    tokio::spawn(node.spinner().unwrap().spin());
+    let mut node = wgail_ros::spinning_node(&context, "/sigkill_test", "publisher").unwrap();
     let publisher = wgail_ros::publisher::<StepRecord>(&mut node, &format!("{ns}/step_record"), &qos::reliable_stream(1000)).unwrap();
     let mut recorder = spawn_recorder(&crashed, domain, ns);
     tokio::time::timeout(Duration::from_secs(30), publisher.wait_for_subscription(&node)).await.expect("the recorder never subscribed");

@@ -5,7 +5,6 @@
 
 use std::time::{Duration, Instant};
 
-use ros2_client::{NodeName, NodeOptions};
 use tokio::sync::oneshot;
 use wgail_envs::{Task, VecEnv};
 use wgail_msgs::{Reset, ResetRequest, Step, StepRequest};
@@ -33,8 +32,7 @@ async fn over_ros(task: Task, copies: u32, seconds: f64) -> (f64, f64) {
         let _ = stopped.await;
     }));
     let context = DdsConfig::loopback(DOMAIN).context().unwrap();
-    let mut node = context.new_node(NodeName::new("/bench", &format!("client{copies}")).unwrap(), NodeOptions::new()).unwrap();
-    tokio::spawn(node.spinner().unwrap().spin());
+    let mut node = wgail_ros::spinning_node(&context, "/bench", &format!("client{copies}")).unwrap();
     let reset = wgail_ros::client::<Reset>(&mut node, &topics::under(&namespace, leaf::RESET)).unwrap();
     let step = wgail_ros::client::<Step>(&mut node, &topics::under(&namespace, leaf::STEP)).unwrap();
     reset.wait_for_service(&node).await;

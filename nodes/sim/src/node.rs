@@ -3,8 +3,8 @@
 use std::future::Future;
 use std::time::{Duration, Instant};
 
-use anyhow::{Context as _, Result};
-use ros2_client::{Node, NodeName, NodeOptions, Publisher};
+use anyhow::Result;
+use ros2_client::{Node, Publisher};
 use tokio::time::MissedTickBehavior;
 use wgail_msgs::builtin_interfaces::Time;
 use wgail_msgs::rosgraph_msgs::Clock;
@@ -89,10 +89,7 @@ fn env_spec_message(copy: &EnvCopy, args: &SimArgs) -> EnvSpec {
 pub async fn run(args: SimArgs, shutdown: impl Future<Output = ()>) -> Result<()> {
     args.validate().map_err(anyhow::Error::msg)?;
     let context = args.dds.config()?.context()?;
-    let mut node = context
-        .new_node(NodeName::new(&args.namespace, "wgail_sim").map_err(|e| anyhow::anyhow!("--namespace: {e:?}"))?, NodeOptions::new())
-        .context("creating the sim node")?;
-    tokio::spawn(node.spinner().context("starting the spinner")?.spin());
+    let mut node = wgail_ros::spinning_node(&context, &args.namespace, "wgail_sim")?;
     let name = |l: &str| topics::under(&args.namespace, l);
     let outputs = Outputs {
         step_record: wgail_ros::publisher(&mut node, &name(leaf::STEP_RECORD), &qos::reliable_stream(1000))?,

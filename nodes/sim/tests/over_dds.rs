@@ -3,7 +3,7 @@
 use std::time::Duration;
 
 use futures::StreamExt;
-use ros2_client::{Context, Node, NodeName, NodeOptions};
+use ros2_client::{Context, Node};
 use tokio::sync::oneshot;
 use wgail_envs::{Env, Task};
 use wgail_msgs::std_msgs::Float64MultiArray;
@@ -39,8 +39,7 @@ fn start_node(args: SimArgs) -> (oneshot::Sender<()>, tokio::task::JoinHandle<an
 
 fn client_node(domain: u16) -> (Context, Node) {
     let context = DdsConfig::loopback(domain).context().unwrap();
-    let mut node = context.new_node(NodeName::new("/sim_test_client", "client").unwrap(), NodeOptions::new()).unwrap();
-    tokio::spawn(node.spinner().unwrap().spin());
+    let node = wgail_ros::spinning_node(&context, "/sim_test_client", "client").unwrap();
     (context, node)
 }
 
