@@ -29,6 +29,8 @@ pub struct Demonstration {
     pub confidence: Option<f64>,
     pub aborted: bool,
     pub source_bag: PathBuf,
+    /// Sim time from the first pair's stamp to the last's, in seconds.
+    pub duration_s: f64,
     /// The step index of each pair, ascending.
     pub steps: Vec<u64>,
     /// Row-major, one observation per pair.
@@ -145,10 +147,15 @@ impl Dataset {
                 confidence,
                 aborted,
                 source_bag: bag.path.clone(),
+                duration_s: 0.0,
                 steps: Vec::with_capacity(steps.len()),
                 observations: Vec::new(),
                 actions: Vec::new(),
             };
+            let stamps: Vec<i64> = steps.values().map(|r| r.header.stamp.as_nanos()).collect();
+            if let (Some(first), Some(last)) = (stamps.iter().min(), stamps.iter().max()) {
+                demo.duration_s = (last - first) as f64 * 1e-9;
+            }
             for (step, record) in steps {
                 self.check_dim(bag, &demo_id, step, "observation", record.observation.len())?;
                 self.check_dim(bag, &demo_id, step, "action", record.action_applied.len())?;
@@ -207,6 +214,7 @@ fn pair_commands_with_observations(
             continue;
         }
         let record = StepRecord {
+            header: observation.header.clone(),
             demo_id: observation.demo_id.clone(),
             step: observation.step,
             observation: observation.values.clone(),

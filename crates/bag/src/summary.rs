@@ -20,6 +20,8 @@ pub struct OperatorSummary {
     pub demonstrations: usize,
     pub aborted: usize,
     pub pairs: usize,
+    /// Sim seconds of demonstration, summed over the operator's demonstrations.
+    pub duration_s: f64,
 }
 
 #[derive(Debug, Clone, PartialEq)]
@@ -56,6 +58,7 @@ impl BagSummary {
                     entry.demonstrations += 1;
                     entry.aborted += usize::from(demo.aborted);
                     entry.pairs += demo.len();
+                    entry.duration_s += demo.duration_s;
                 }
                 warnings.extend(dataset.warnings);
             }
@@ -87,10 +90,10 @@ impl fmt::Display for BagSummary {
         if self.operators.is_empty() {
             writeln!(f, "\nno demonstrations")?;
         } else {
-            writeln!(f, "\n{:<24} {:>14} {:>8} {:>10}", "operator", "demonstrations", "aborted", "pairs")?;
+            writeln!(f, "\n{:<24} {:>14} {:>8} {:>10} {:>14}", "operator", "demonstrations", "aborted", "pairs", "sim seconds")?;
             for (operator, o) in &self.operators {
                 let name = if operator.is_empty() { "(unknown)" } else { operator };
-                writeln!(f, "{:<24} {:>14} {:>8} {:>10}", name, o.demonstrations, o.aborted, o.pairs)?;
+                writeln!(f, "{:<24} {:>14} {:>8} {:>10} {:>14.2}", name, o.demonstrations, o.aborted, o.pairs, o.duration_s)?;
             }
         }
         for warning in &self.warnings {

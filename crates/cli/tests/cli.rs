@@ -77,7 +77,8 @@ fn bag_info_shows_topics_and_demonstrations_per_operator() {
         bag.write(events, Stamps { log_time: t * 1_000_000, publish_time: 0 }, &event).unwrap();
         for step in 0..4 {
             t += 1;
-            let record = StepRecord { demo_id: demo.into(), step, observation: vec![0.0; 2], action_applied: vec![0.0], ..Default::default() };
+            let header = wgail_msgs::std_msgs::Header { stamp: wgail_msgs::builtin_interfaces::Time::from_nanos(step * 50_000_000), frame_id: String::new() };
+            let record = StepRecord { header, demo_id: demo.into(), step, observation: vec![0.0; 2], action_applied: vec![0.0], ..Default::default() };
             bag.write(records, Stamps { log_time: t * 1_000_000, publish_time: 0 }, &record).unwrap();
         }
         event.kind = kind;
@@ -92,8 +93,8 @@ fn bag_info_shows_topics_and_demonstrations_per_operator() {
     assert!(text.contains("messages:  12"), "{text}");
     assert!(text.contains("duration:  0.011 s"), "{text}");
     assert!(text.lines().any(|l| l.starts_with("/sim0/step_record") && l.contains("wgail_msgs/msg/StepRecord") && l.ends_with(" 8")), "{text}");
-    assert!(text.lines().any(|l| l.starts_with("good") && l.split_whitespace().collect::<Vec<_>>() == ["good", "1", "0", "4"]), "{text}");
-    assert!(text.lines().any(|l| l.starts_with("poor") && l.split_whitespace().collect::<Vec<_>>() == ["poor", "1", "1", "4"]), "{text}");
+    assert!(text.lines().any(|l| l.starts_with("good") && l.split_whitespace().collect::<Vec<_>>() == ["good", "1", "0", "4", "0.15"]), "{text}");
+    assert!(text.lines().any(|l| l.starts_with("poor") && l.split_whitespace().collect::<Vec<_>>() == ["poor", "1", "1", "4", "0.15"]), "{text}");
 
     let output = wgail(&["bag", "info", dir.path().join("nope").to_str().unwrap()]);
     assert!(!output.status.success());
