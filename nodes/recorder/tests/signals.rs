@@ -76,8 +76,10 @@ async fn sigterm_finishes_the_bag_and_exits_zero() {
     assert_eq!(dataset.pairs() as u64, sent);
 }
 
+/// SIGKILL while messages are still arriving: every message delivered more than a flush interval
+/// (plus a margin) before the kill is recovered, and the recovered bag reads in all three readers.
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
-async fn after_sigkill_every_flushed_message_is_recovered() {
+async fn after_sigkill_mid_recording_every_flushed_message_is_recovered() {
     let (domain, ns) = (78, "/sigkill");
     let dir = tempfile::tempdir().unwrap();
     let crashed = dir.path().join("crashed");
@@ -86,26 +88,46 @@ async fn after_sigkill_every_flushed_message_is_recovered() {
     let publisher = wgail_ros::publisher::<StepRecord>(&mut node, &format!("{ns}/step_record"), &qos::reliable_stream(1000)).unwrap();
     let mut recorder = spawn_recorder(&crashed, domain, ns);
     tokio::time::timeout(Duration::from_secs(30), publisher.wait_for_subscription(&node)).await.expect("the recorder never subscribed");
-    let sent = publish_records(&publisher, 1.5).await;
-    // More than one flush interval (0.2 s) passes after the last message before the kill.
-    tokio::time::sleep(Duration::from_millis(600)).await;
+
+    // Publish for 1.5 s, and kill the recorder at 1.0 s, in the middle of the stream.
+    let publishing = tokio::spawn(async move {
+        let started = Instant::now();
+        let mut sent_at = Vec::new();
+        let mut step = 0u64;
+        while started.elapsed().as_secs_f64() < 1.5 && step < 2000 {
+            let record = StepRecord { demo_id: "op-00000001".into(), step, observation: vec![step as f64; 4], action_applied: vec![0.5], ..Default::default() };
+            let _ = publisher.async_publish(record).await;
+            sent_at.push(started.elapsed());
+            step += 1;
+            tokio::time::sleep(Duration::from_millis(2)).await;
+        }
+        sent_at
+    });
+    tokio::time::sleep(Duration::from_millis(1000)).await;
     recorder.kill().unwrap();
+    let killed_at = Duration::from_millis(1000);
     let _ = recorder.wait();
+    let sent_at = publishing.await.unwrap();
     assert!(!crashed.join("metadata.yaml").exists(), "a killed recorder cannot have finished the bag");
     assert!(Bag::open(&crashed).is_err());
 
     let recovered = dir.path().join("recovered");
     let summary = recover(&crashed, &recovered).unwrap();
-    // Everything was flushed before the kill, so nothing is lost.
-    assert_eq!(summary.messages, sent, "{summary:?}");
     let dataset = Dataset::read(&[recovered.clone()], ReadMode::Strict).unwrap();
-    assert_eq!(dataset.pairs() as u64, sent);
+    let steps = &dataset.demonstrations[0].steps;
+    assert_eq!(steps.len() as u64, summary.messages);
+    // Flushed every 0.2 s: whatever was sent 0.5 s before the kill was on disk.
+    let surely_flushed = sent_at.iter().filter(|t| **t + Duration::from_millis(500) < killed_at).count() as u64;
+    assert!(surely_flushed > 100, "too few messages before the kill: {surely_flushed}");
+    assert!(steps.len() as u64 >= surely_flushed, "recovered {} of the {surely_flushed} flushed messages", steps.len());
+    assert_eq!(*steps, (0..steps.len() as u64).collect::<Vec<_>>(), "a gap in what was recovered");
+    assert!((steps.len()) < sent_at.len(), "the kill should have cut the stream");
 
     let output = python_peer("decode_with_foreign_readers.py").arg("rosbags").arg(&recovered).output().unwrap();
     assert!(output.status.success(), "rosbags: {}", String::from_utf8_lossy(&output.stderr));
-    assert_eq!(serde_json::from_slice::<Vec<Value>>(&output.stdout).unwrap().len() as u64, sent);
+    assert_eq!(serde_json::from_slice::<Vec<Value>>(&output.stdout).unwrap().len() as u64, summary.messages);
     let file = Bag::open(&recovered).unwrap().files[0].clone();
     let output = python_peer("decode_with_foreign_readers.py").arg("mcap").arg(&file).output().unwrap();
     assert!(output.status.success(), "mcap-ros2-support: {}", String::from_utf8_lossy(&output.stderr));
-    assert_eq!(serde_json::from_slice::<Vec<Value>>(&output.stdout).unwrap().len() as u64, sent);
+    assert_eq!(serde_json::from_slice::<Vec<Value>>(&output.stdout).unwrap().len() as u64, summary.messages);
 }
