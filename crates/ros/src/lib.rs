@@ -13,6 +13,12 @@ pub mod topics;
 pub use args::DdsArgs;
 pub use dds::{DdsConfig, DdsError, Network};
 
+use ros2_client::{
+    Client, MessageTypeName, Name, Node, Publisher, QosProfile, Server, ServiceMapping, ServiceTypeName, Subscription,
+};
+use rustdds::Topic;
+use wgail_msgs::{RosMessage, RosService};
+
 /// The log filter nodes start with when `RUST_LOG` is unset. RustDDS logs, at length, every
 /// interface it skips (such as `lo`, which has no MULTICAST flag) and every multicast group it
 /// cannot leave, so it is silent unless asked: `RUST_LOG=rustdds=warn` shows it.
@@ -35,12 +41,6 @@ pub async fn shutdown_signal() {
         _ = terminate.recv() => {}
     }
 }
-
-use ros2_client::{
-    Client, MessageTypeName, Name, Node, Publisher, QosProfile, Server, ServiceMapping, ServiceTypeName, Subscription,
-};
-use rustdds::Topic;
-use wgail_msgs::{RosMessage, RosService};
 
 /// Splits a topic name such as `/wgail/demo_weights` or `sim0/step_record` into a ROS [`Name`].
 pub fn ros_name(topic: &str) -> Result<Name, DdsError> {
