@@ -4,7 +4,7 @@
 use std::collections::BTreeMap;
 use std::fs::File;
 use std::io::{BufWriter, Seek, SeekFrom, Write};
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::Arc;
 
@@ -91,10 +91,6 @@ impl BagWriter {
         }
         std::fs::create_dir_all(&dir).map_err(BagError::io(&dir))?;
         Ok(BagWriter { dir, split, topics: Vec::new(), open: None, closed: Vec::new() })
-    }
-
-    pub fn dir(&self) -> &Path {
-        &self.dir
     }
 
     /// Adds a topic of message type `T`, with the QoS its publishers offered.

@@ -12,7 +12,7 @@
 //! This rests on receive times, not on what the robot applied, so it is used only where a bag
 //! has no step records, and a warning says so.
 
-use std::collections::BTreeMap;
+use std::collections::{BTreeMap, BTreeSet};
 use std::path::PathBuf;
 
 use wgail_msgs::std_msgs::Float64MultiArray;
@@ -81,27 +81,28 @@ impl Dataset {
         let mut observations: Vec<Observation> = Vec::new();
         let mut commands: Vec<(usize, Vec<f64>)> = Vec::new();
         let mut unknown: BTreeMap<(String, String), usize> = BTreeMap::new();
+        let mut checked = BTreeSet::new();
         for (index, message) in messages.iter().enumerate() {
             if definitions::message_file(&message.type_name).is_err() {
                 *unknown.entry((message.topic.clone(), message.type_name.clone())).or_default() += 1;
                 continue;
             }
             if message.type_name == EpisodeEvent::type_name() {
-                let event: EpisodeEvent = decode(bag, message, index)?;
+                let event: EpisodeEvent = decode(bag, message, index, &mut checked)?;
                 let entry = meta.entry(event.demo_id.clone()).or_insert((event.operator_name.clone(), event.confidence(), false));
                 entry.2 |= event.kind == EpisodeEvent::ABORT;
             } else if message.type_name == StepRecord::type_name() {
-                let record: StepRecord = decode(bag, message, index)?;
+                let record: StepRecord = decode(bag, message, index, &mut checked)?;
                 if record.demo_id.is_empty() {
                     unnamed += 1;
                 } else {
                     records.entry(record.demo_id.clone()).or_default().insert(record.step, record);
                 }
             } else if message.type_name == Observation::type_name() {
-                observations.push(decode(bag, message, index)?);
+                observations.push(decode(bag, message, index, &mut checked)?);
             } else if message.type_name == Float64MultiArray::type_name() {
                 // Remember which observation was the latest when the command arrived.
-                let command: Float64MultiArray = decode(bag, message, index)?;
+                let command: Float64MultiArray = decode(bag, message, index, &mut checked)?;
                 if let Some(latest) = observations.len().checked_sub(1) {
                     commands.push((latest, command.data));
                 }
@@ -181,11 +182,18 @@ impl Dataset {
     }
 }
 
-/// Decodes a message whose schema must be wgail-msgs' own.
-fn decode<T: RosMessage>(bag: &Bag, message: &BagMessage, index: usize) -> Result<T, BagError> {
-    let ours = definitions::schema_text(&T::type_name())?;
-    if message.schema_text.trim_end() != ours {
-        return Err(BagError::SchemaMismatch { path: bag.path.clone(), topic: message.topic.clone(), type_name: message.type_name.clone() });
+/// Decodes a message whose schema must be wgail-msgs' own; each topic's schema is compared once.
+fn decode<T: RosMessage>(
+    bag: &Bag,
+    message: &BagMessage,
+    index: usize,
+    checked: &mut BTreeSet<String>,
+) -> Result<T, BagError> {
+    if !checked.contains(&message.topic) {
+        if message.schema_text.trim_end() != definitions::schema_text(&T::type_name())? {
+            return Err(BagError::SchemaMismatch { path: bag.path.clone(), topic: message.topic.clone(), type_name: message.type_name.clone() });
+        }
+        checked.insert(message.topic.clone());
     }
     cdr::decode(&message.data).map_err(|e| BagError::BadMessage {
         path: bag.path.clone(),

@@ -26,6 +26,8 @@ pub enum BagError {
     UnknownType { path: PathBuf, topic: String, type_name: String },
     #[error("{}: message {index} on {topic} does not decode as {type_name}: {message}", path.display())]
     BadMessage { path: PathBuf, topic: String, type_name: String, index: usize, message: String },
+    #[error("{}: holds no .mcap files to recover", .0.display())]
+    NothingToRecover(PathBuf),
     #[error("{}: holds no demonstrations (no wgail_msgs/msg/StepRecord messages)", .0.display())]
     NoDemonstrations(PathBuf),
     #[error("{}: demonstration {demo_id} has no actions (an episode start, but no step records)", path.display())]

@@ -32,7 +32,7 @@ fn crashed_files(path: &Path) -> Result<Vec<PathBuf>, BagError> {
         .collect();
     files.sort();
     if files.is_empty() {
-        return Err(BagError::NoDemonstrations(path.to_path_buf()));
+        return Err(BagError::NothingToRecover(path.to_path_buf()));
     }
     Ok(files)
 }

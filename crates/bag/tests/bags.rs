@@ -303,3 +303,10 @@ fn a_type_wgail_msgs_does_not_define_is_an_error_unless_salvaging() {
     assert_eq!(salvaged.pairs(), 1);
     assert!(salvaged.warnings.iter().any(|w| w.contains("left out 1 messages")), "{:?}", salvaged.warnings);
 }
+
+#[test]
+fn recovering_a_directory_without_mcap_files_says_so() {
+    let dir = tempfile::tempdir().unwrap();
+    let err = wgail_bag::recover(dir.path(), &dir.path().join("out")).unwrap_err();
+    assert!(err.to_string().ends_with("holds no .mcap files to recover"), "{err}");
+}

@@ -133,15 +133,6 @@ impl Env {
         self.data.qvel()
     }
 
-    pub fn data(&self) -> &MjData<Box<MjModel>> {
-        &self.data
-    }
-
-    /// Steps elapsed in this episode.
-    pub fn elapsed_steps(&self) -> u32 {
-        self.elapsed_steps
-    }
-
     /// Writes the current observation into `observation`.
     pub fn observe(&self, observation: &mut [f64]) -> Result<(), EnvError> {
         self.check_observation_len(observation)?;

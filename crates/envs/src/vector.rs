@@ -60,10 +60,6 @@ impl VecEnv {
         self.envs[0].spec()
     }
 
-    pub fn envs(&self) -> &[Env] {
-        &self.envs
-    }
-
     /// Resets every copy; with a seed, copy `i` is seeded `seed + i` (Gymnasium's rule).
     /// Returns the first observations, row-major.
     pub fn reset(&mut self, seed: Option<u64>) -> &[f64] {
