@@ -4,9 +4,11 @@
 //! clamps it to the ctrlrange inside the actuator model, while the control cost sees the raw
 //! action), `mj_step` frame-skip times, then `mj_rnePostConstraint` so `cfrc_ext` is current.
 
+use mujoco_rs::wrappers::mj_data::MjtState;
 use mujoco_rs::wrappers::{MjData, MjModel};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
 
 use crate::models::{load_model, ModelError, Task};
 use crate::spec::EnvSpec;
@@ -49,7 +51,26 @@ pub enum EnvError {
     EpisodeOver { task: Task },
     #[error("{task}: observation buffer has {got} slots, the observation has {expected}")]
     ObservationDim { task: Task, expected: usize, got: usize },
+    #[error("{task}: snapshot is of {snapshot_task} with {got} physics values; this env needs {expected}")]
+    SnapshotMismatch { task: Task, snapshot_task: Task, expected: usize, got: usize },
+    #[error("{task}: snapshot holds {got} env copies (or a mismatched observation block); this vector env has {expected}")]
+    SnapshotCopies { task: Task, expected: usize, got: usize },
 }
+
+/// Everything that decides an env's future given the same actions: MuJoCo's full integration
+/// state (which includes the solver's warm start, unlike qpos/qvel alone), the reset-noise
+/// stream, and the episode clock. Restoring it continues bit for bit.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct EnvSnapshot {
+    pub task: Task,
+    pub physics: Vec<f64>,
+    pub rng: ChaCha8Rng,
+    pub elapsed_steps: u32,
+    pub episode_over: bool,
+    pub root_xy_before_step: [f64; 2],
+}
+
+const FULL_STATE: u32 = MjtState::mjSTATE_INTEGRATION as u32;
 
 /// A MuJoCo environment for one task.
 pub struct Env {
@@ -61,6 +82,9 @@ pub struct Env {
     rng: ChaCha8Rng,
     elapsed_steps: u32,
     episode_over: bool,
+    /// The root's xy as the next step will read it before moving. For Ant this is `xpos`, which
+    /// MuJoCo leaves one substep stale after `mj_step`; keeping it explicit lets a snapshot hold it.
+    root_xy_before_step: [f64; 2],
 }
 
 impl Env {
@@ -80,6 +104,7 @@ impl Env {
             rng: ChaCha8Rng::seed_from_u64(0),
             elapsed_steps: 0,
             episode_over: true,
+            root_xy_before_step: [0.0; 2],
         };
         env.reset(Some(0));
         Ok(env)
@@ -123,6 +148,47 @@ impl Env {
         self.data.qpos_mut().copy_from_slice(qpos);
         self.data.qvel_mut().copy_from_slice(qvel);
         self.data.forward();
+        self.root_xy_before_step = tasks::root_xy(self.task, &self.data);
+    }
+
+    pub fn snapshot(&self) -> EnvSnapshot {
+        let mut physics = vec![0.0; self.data.model().state_size(FULL_STATE)];
+        self.data.read_state_into(FULL_STATE, &mut physics);
+        EnvSnapshot {
+            task: self.task,
+            physics,
+            rng: self.rng.clone(),
+            elapsed_steps: self.elapsed_steps,
+            episode_over: self.episode_over,
+            root_xy_before_step: self.root_xy_before_step,
+        }
+    }
+
+    /// Whether `snapshot` was taken from an env of this task.
+    pub fn check_snapshot(&self, snapshot: &EnvSnapshot) -> Result<(), EnvError> {
+        let expected = self.data.model().state_size(FULL_STATE);
+        if snapshot.task != self.task || snapshot.physics.len() != expected {
+            return Err(EnvError::SnapshotMismatch {
+                task: self.task,
+                snapshot_task: snapshot.task,
+                expected,
+                got: snapshot.physics.len(),
+            });
+        }
+        Ok(())
+    }
+
+    pub fn restore(&mut self, snapshot: &EnvSnapshot) -> Result<(), EnvError> {
+        self.check_snapshot(snapshot)?;
+        self.data.set_state(&snapshot.physics, FULL_STATE).expect("the state has the model's size");
+        // mj_setState leaves derived quantities stale and `observe` reads some of them; the next
+        // step recomputes them all except the root position it reads first, which is restored.
+        self.data.forward();
+        self.rng = snapshot.rng.clone();
+        self.elapsed_steps = snapshot.elapsed_steps;
+        self.episode_over = snapshot.episode_over;
+        self.root_xy_before_step = snapshot.root_xy_before_step;
+        Ok(())
     }
 
     pub fn qpos(&self) -> &[f64] {
@@ -156,13 +222,14 @@ impl Env {
         if self.episode_over {
             return Err(EnvError::EpisodeOver { task: self.task });
         }
-        let root_before = tasks::root_xy(self.task, &self.data);
+        let root_before = self.root_xy_before_step;
         self.data.ctrl_mut().copy_from_slice(action);
         for _ in 0..self.spec.frame_skip {
             self.data.step();
         }
         self.data.rne_post_constraint();
         let root_after = tasks::root_xy(self.task, &self.data);
+        self.root_xy_before_step = root_after;
         let x_velocity = (root_after[0] - root_before[0]) / self.spec.control_period_s;
 
         tasks::observe(self.task, &self.data, observation);

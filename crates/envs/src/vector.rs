@@ -10,7 +10,9 @@
 
 use rayon::prelude::*;
 
-use crate::env::{Env, EnvError, StepInfo};
+use serde::{Deserialize, Serialize};
+
+use crate::env::{Env, EnvError, EnvSnapshot, StepInfo};
 use crate::models::Task;
 use crate::spec::EnvSpec;
 
@@ -22,6 +24,13 @@ pub struct VecStep {
     /// Row-major like `observations`; row `i` is valid where `infos[i].done()`.
     pub final_observations: Vec<f64>,
     pub infos: Vec<StepInfo>,
+}
+
+/// Every copy's [`EnvSnapshot`] plus the observations to act on next.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct VecEnvSnapshot {
+    pub envs: Vec<EnvSnapshot>,
+    pub observations: Vec<f64>,
 }
 
 pub struct VecEnv {
@@ -69,6 +78,37 @@ impl VecEnv {
             env.observe(row).expect("row has the observation's length");
         }
         &self.last.observations
+    }
+
+    /// The observations to act on next: after `reset`, `step` or `restore`.
+    pub fn observations(&self) -> &[f64] {
+        &self.last.observations
+    }
+
+    pub fn snapshot(&self) -> VecEnvSnapshot {
+        VecEnvSnapshot {
+            envs: self.envs.iter().map(Env::snapshot).collect(),
+            observations: self.last.observations.clone(),
+        }
+    }
+
+    pub fn restore(&mut self, snapshot: &VecEnvSnapshot) -> Result<(), EnvError> {
+        let task = self.spec().task;
+        if snapshot.envs.len() != self.envs.len() {
+            return Err(EnvError::SnapshotCopies { task, expected: self.envs.len(), got: snapshot.envs.len() });
+        }
+        // Check every copy first, so a refused snapshot leaves this env untouched.
+        for (env, saved) in self.envs.iter().zip(&snapshot.envs) {
+            env.check_snapshot(saved)?;
+        }
+        if snapshot.observations.len() != self.last.observations.len() {
+            return Err(EnvError::SnapshotCopies { task, expected: self.envs.len(), got: snapshot.envs.len() });
+        }
+        for (env, saved) in self.envs.iter_mut().zip(&snapshot.envs) {
+            env.restore(saved)?;
+        }
+        self.last.observations.copy_from_slice(&snapshot.observations);
+        Ok(())
     }
 
     /// Steps every copy with its row of `actions` (row-major, `num_envs × action_dim`).

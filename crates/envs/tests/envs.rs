@@ -172,3 +172,58 @@ fn the_vector_env_matches_lone_envs_including_auto_resets() {
     let err = vector.step(&[0.0; 2]).unwrap_err();
     assert!(matches!(err, EnvError::ActionDim { expected: 9, got: 2, .. }));
 }
+
+/// A deterministic, state-dependent action sequence, so trajectories diverge if anything differs.
+fn wobble(step: usize, observation: &[f64], action: &mut [f64]) {
+    for (j, a) in action.iter_mut().enumerate() {
+        *a = ((step * 7 + j * 3) as f64 * 0.37).sin() * 0.9 + 0.05 * observation[j % observation.len()];
+    }
+}
+
+fn run_vec(env: &mut VecEnv, steps: usize) -> Vec<f64> {
+    let act_dim = env.spec().action_dim();
+    let mut actions = vec![0.0; env.num_envs() * act_dim];
+    let mut trace = Vec::new();
+    for step in 0..steps {
+        let observations = env.observations().to_vec();
+        let obs_dim = env.spec().observation_dim();
+        for (row, chunk) in actions.chunks_mut(act_dim).enumerate() {
+            wobble(step, &observations[row * obs_dim..(row + 1) * obs_dim], chunk);
+        }
+        let out = env.step(&actions).unwrap();
+        trace.extend_from_slice(&out.observations);
+        trace.extend(out.infos.iter().map(|i| i.reward));
+    }
+    trace
+}
+
+#[test]
+fn a_restored_snapshot_continues_bit_for_bit_through_contacts_and_auto_resets() {
+    // Hopper falls and auto-resets within a few hundred steps, so the reset-noise stream is covered.
+    for task in [Task::Hopper, Task::Ant] {
+        let mut original = VecEnv::new(task, 3, 1).unwrap();
+        original.reset(Some(11));
+        run_vec(&mut original, 150);
+        let snapshot = original.snapshot();
+        let json = serde_json::to_string(&snapshot).unwrap();
+        let expected = run_vec(&mut original, 400);
+
+        let mut resumed = VecEnv::new(task, 3, 1).unwrap();
+        resumed.reset(Some(999));
+        resumed.restore(&serde_json::from_str(&json).unwrap()).unwrap();
+        let actual = run_vec(&mut resumed, 400);
+        let first_difference = actual.iter().zip(&expected).position(|(a, e)| a.to_bits() != e.to_bits());
+        assert_eq!(first_difference, None, "{task}: resumed trajectory differs (of {} values)", expected.len());
+    }
+}
+
+#[test]
+fn a_snapshot_of_another_task_or_size_is_refused() {
+    let mut hopper = VecEnv::new(Task::Hopper, 2, 1).unwrap();
+    let cheetah = VecEnv::new(Task::HalfCheetah, 2, 1).unwrap();
+    let err = hopper.restore(&cheetah.snapshot()).unwrap_err();
+    assert!(matches!(err, EnvError::SnapshotMismatch { .. }), "{err}");
+    assert!(err.to_string().contains("HalfCheetah-v5"), "{err}");
+    let three = VecEnv::new(Task::Hopper, 3, 1).unwrap();
+    assert!(matches!(hopper.restore(&three.snapshot()).unwrap_err(), EnvError::SnapshotCopies { .. }));
+}
