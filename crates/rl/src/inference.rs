@@ -3,7 +3,7 @@
 //! tch network after each update.
 
 use nalgebra::{DMatrix, DVector};
-use tch::{nn, Device, Kind, Tensor};
+use tch::{Device, Kind, Tensor};
 
 /// A frozen copy of a tanh MLP: `tanh` after every layer but the last, which is linear.
 #[derive(Debug, Clone, PartialEq)]
@@ -11,25 +11,21 @@ pub struct MlpSnapshot {
     layers: Vec<(DMatrix<f32>, DVector<f32>)>,
 }
 
-fn to_vec_f32(tensor: &Tensor) -> Vec<f32> {
+pub(crate) fn to_vec_f32(tensor: &Tensor) -> Vec<f32> {
     let flat = tensor.detach().to_device(Device::Cpu).to_kind(Kind::Float).flatten(0, -1);
     Vec::<f32>::try_from(flat).expect("a float tensor converts to Vec<f32>")
 }
 
 impl MlpSnapshot {
-    /// Copies the weights of `layers`, input layer first.
-    pub fn from_linears(layers: &[&nn::Linear]) -> Self {
+    /// Copies `(weight [out, in], bias [out])` pairs, input layer first.
+    pub fn from_weights(layers: &[(Tensor, Tensor)]) -> Self {
         let layers = layers
             .iter()
-            .map(|linear| {
-                let (outputs, inputs) = linear.ws.size2().expect("a Linear's weight is 2-D");
+            .map(|(weight, bias)| {
+                let (outputs, inputs) = weight.size2().expect("a layer's weight is 2-D");
                 // tch stores [out, in] row-major; nalgebra is column-major.
-                let weight = DMatrix::from_row_slice(outputs as usize, inputs as usize, &to_vec_f32(&linear.ws));
-                let bias = match &linear.bs {
-                    Some(bs) => DVector::from_vec(to_vec_f32(bs)),
-                    None => DVector::zeros(outputs as usize),
-                };
-                (weight, bias)
+                let weight = DMatrix::from_row_slice(outputs as usize, inputs as usize, &to_vec_f32(weight));
+                (weight, DVector::from_vec(to_vec_f32(bias)))
             })
             .collect();
         MlpSnapshot { layers }
@@ -61,7 +57,7 @@ impl MlpSnapshot {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use tch::nn::Module;
+    use tch::nn::{self, Module};
 
     #[test]
     fn matches_the_tch_network_it_was_copied_from() {
@@ -71,7 +67,8 @@ mod tests {
         let l1 = nn::linear(&root / "l1", 17, 64, Default::default());
         let l2 = nn::linear(&root / "l2", 64, 64, Default::default());
         let l3 = nn::linear(&root / "l3", 64, 6, Default::default());
-        let snapshot = MlpSnapshot::from_linears(&[&l1, &l2, &l3]);
+        let weights = |l: &nn::Linear| (l.ws.shallow_clone(), l.bs.as_ref().unwrap().shallow_clone());
+        let snapshot = MlpSnapshot::from_weights(&[weights(&l1), weights(&l2), weights(&l3)]);
         assert_eq!((snapshot.input_dim(), snapshot.output_dim()), (17, 6));
 
         let input = Tensor::randn([17], (Kind::Float, Device::Cpu));

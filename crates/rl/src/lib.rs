@@ -1,9 +1,20 @@
 //! The RL and WGAIL core on libtorch, with no ROS in it.
 //!
-//! So far this holds device selection and the rollout-time MLP; PPO, the discriminator and
-//! the weight estimator build on them.
+//! - [`ppo`]: PPO on the vectorized env with a pluggable reward;
+//! - [`checkpoint`]: everything a run needs to resume exactly;
+//! - [`eval`]: the project's one evaluation protocol;
+//! - [`policy`]: a trained policy frozen for acting (rollouts, operators, the policy node).
 
+pub mod adam;
+pub mod checkpoint;
+pub mod eval;
+pub mod gae;
 pub mod inference;
+pub mod nets;
+pub mod normalize;
+pub mod policy;
+pub mod ppo;
+pub mod train;
 
 pub use tch::Device;
 

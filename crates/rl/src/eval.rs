@@ -1,0 +1,72 @@
+//! The one evaluation protocol of the project, used for experts, the trainer and the demo:
+//! the deterministic (mean) action, `episodes` episodes from the fixed seeds
+//! `EVAL_SEED_BASE + k`, reporting each episode's return and its final x-position (x of the
+//! root at the episode's last step). A run's "final" figure is the mean over its last
+//! [`FINAL_EVALUATIONS`] evaluations (the paper uses its last 50).
+
+use serde::{Deserialize, Serialize};
+use wgail_envs::{Env, EnvError};
+
+use crate::policy::PolicySnapshot;
+
+/// Far from the training seeds (which start at the run's seed), so evaluation never replays a
+/// training episode's start.
+pub const EVAL_SEED_BASE: u64 = 1_000_000;
+pub const DEFAULT_EVAL_EPISODES: usize = 5;
+pub const FINAL_EVALUATIONS: usize = 10;
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Evaluation {
+    /// Env steps of training when the evaluation ran.
+    pub env_steps: u64,
+    pub returns: Vec<f64>,
+    pub final_x: Vec<f64>,
+    pub lengths: Vec<u32>,
+}
+
+fn mean(values: &[f64]) -> f64 {
+    values.iter().sum::<f64>() / values.len().max(1) as f64
+}
+
+impl Evaluation {
+    pub fn mean_return(&self) -> f64 {
+        mean(&self.returns)
+    }
+
+    pub fn mean_final_x(&self) -> f64 {
+        mean(&self.final_x)
+    }
+}
+
+pub fn evaluate(policy: &PolicySnapshot, env: &mut Env, episodes: usize, env_steps: u64) -> Result<Evaluation, EnvError> {
+    let mut evaluation = Evaluation { env_steps, returns: vec![], final_x: vec![], lengths: vec![] };
+    let mut observation = vec![0.0; env.spec().observation_dim()];
+    for k in 0..episodes {
+        env.reset(Some(EVAL_SEED_BASE + k as u64));
+        env.observe(&mut observation)?;
+        let (mut total, mut length) = (0.0, 0u32);
+        let final_x = loop {
+            let action = policy.mean_action(&observation);
+            let info = env.step(&action, &mut observation)?;
+            total += info.reward;
+            length += 1;
+            if info.done() {
+                break info.x_position;
+            }
+        };
+        evaluation.returns.push(total);
+        evaluation.final_x.push(final_x);
+        evaluation.lengths.push(length);
+    }
+    Ok(evaluation)
+}
+
+/// Mean return and mean final x over the last [`FINAL_EVALUATIONS`] evaluations.
+pub fn final_figures(evaluations: &[Evaluation]) -> Option<(f64, f64)> {
+    let last = &evaluations[evaluations.len().saturating_sub(FINAL_EVALUATIONS)..];
+    (!last.is_empty()).then(|| {
+        let returns: Vec<f64> = last.iter().map(Evaluation::mean_return).collect();
+        let xs: Vec<f64> = last.iter().map(Evaluation::mean_final_x).collect();
+        (mean(&returns), mean(&xs))
+    })
+}

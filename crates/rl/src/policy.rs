@@ -1,0 +1,55 @@
+//! A trained policy, frozen for acting: what rollouts, evaluation, operators and the policy
+//! node run. It needs no libtorch at run time beyond loading.
+
+use nalgebra::DVector;
+use rand::{Rng, RngExt};
+use rand_distr::StandardNormal;
+
+use crate::inference::MlpSnapshot;
+use crate::normalize::ObservationNormalizer;
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct PolicySnapshot {
+    pub mean: MlpSnapshot,
+    pub log_std: Vec<f32>,
+    pub normalizer: ObservationNormalizer,
+    pub action_low: Vec<f64>,
+    pub action_high: Vec<f64>,
+}
+
+impl PolicySnapshot {
+    pub fn observation_dim(&self) -> usize {
+        self.mean.input_dim()
+    }
+
+    pub fn action_dim(&self) -> usize {
+        self.mean.output_dim()
+    }
+
+    fn mean_of_normalized(&self, normalized: &[f32]) -> DVector<f32> {
+        self.mean.forward(normalized)
+    }
+
+    /// The deterministic action for a raw observation, clipped to the action bounds.
+    pub fn mean_action(&self, observation: &[f64]) -> Vec<f64> {
+        let mean = self.mean_of_normalized(&self.normalizer.normalize(observation));
+        self.clip(mean.iter().map(|&m| m as f64))
+    }
+
+    /// A sample `mean + std·ε` for an already normalized observation, unclipped (the log-prob
+    /// is of this sample); the caller clips it for the env with [`PolicySnapshot::clip`].
+    pub fn sample_normalized<R: Rng>(&self, normalized: &[f32], rng: &mut R, out: &mut [f32]) {
+        let mean = self.mean_of_normalized(normalized);
+        for ((o, m), log_std) in out.iter_mut().zip(mean.iter()).zip(&self.log_std) {
+            let noise: f32 = rng.sample(StandardNormal);
+            *o = m + log_std.exp() * noise;
+        }
+    }
+
+    pub fn clip(&self, action: impl Iterator<Item = f64>) -> Vec<f64> {
+        action
+            .zip(self.action_low.iter().zip(&self.action_high))
+            .map(|(a, (lo, hi))| a.clamp(*lo, *hi))
+            .collect()
+    }
+}

@@ -1,0 +1,175 @@
+//! The training loop around [`Ppo`]: rollouts and updates until the step budget, evaluations
+//! on their interval, JSONL metrics, and resumable checkpoints. Progress display and plots are
+//! the caller's, through the per-iteration report.
+
+use std::io::{BufRead, BufWriter, Write};
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+use std::time::Instant;
+
+use serde::{Deserialize, Serialize};
+
+use crate::checkpoint::{self, CheckpointError, Provenance};
+use crate::eval::Evaluation;
+use crate::ppo::{Counters, EpisodeStats, Ppo, RewardSource, UpdateStats};
+
+pub const METRICS_FILE: &str = "metrics.jsonl";
+pub const CHECKPOINTS_DIR: &str = "checkpoints";
+
+#[derive(Debug, thiserror::Error)]
+pub enum TrainError {
+    #[error(transparent)]
+    Checkpoint(#[from] CheckpointError),
+    #[error(transparent)]
+    Env(#[from] wgail_envs::EnvError),
+    #[error("{path}: {source}")]
+    Io { path: PathBuf, source: std::io::Error },
+}
+
+/// One line of `metrics.jsonl`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct MetricsRow {
+    pub env_steps: u64,
+    pub update: u64,
+    /// Training episodes that ended in this rollout, with their mean return and final x.
+    pub episodes: usize,
+    pub episode_return: Option<f64>,
+    pub episode_final_x: Option<f64>,
+    pub eval_return: Option<f64>,
+    pub eval_final_x: Option<f64>,
+    #[serde(flatten)]
+    pub update_stats: UpdateStats,
+    pub steps_per_s: f64,
+    pub rollout_s: f64,
+    pub update_s: f64,
+}
+
+pub struct IterationReport<'a> {
+    pub counters: &'a Counters,
+    pub total_steps: u64,
+    pub row: &'a MetricsRow,
+    pub episodes: &'a [EpisodeStats],
+    pub evaluation: Option<&'a Evaluation>,
+}
+
+pub struct TrainOptions {
+    /// A resumable checkpoint every this many env steps (and always at the end).
+    pub checkpoint_interval_steps: u64,
+    /// When set (by a signal handler, say), training stops after the current iteration and
+    /// writes a resumable checkpoint.
+    pub stop: Arc<AtomicBool>,
+}
+
+impl TrainOptions {
+    pub fn new(checkpoint_interval_steps: u64) -> Self {
+        TrainOptions { checkpoint_interval_steps, stop: Arc::default() }
+    }
+}
+
+pub fn checkpoint_dir(run: &Path, env_steps: u64) -> PathBuf {
+    run.join(CHECKPOINTS_DIR).join(format!("step-{env_steps:09}"))
+}
+
+fn mean(values: impl ExactSizeIterator<Item = f64>) -> Option<f64> {
+    let n = values.len();
+    (n > 0).then(|| values.sum::<f64>() / n as f64)
+}
+
+/// Keeps only the metrics rows up to `env_steps`, so a run resumed from a checkpoint does not
+/// repeat the rows an interrupted run wrote after it.
+fn truncate_metrics(path: &Path, env_steps: u64) -> Result<(), TrainError> {
+    let io = |source| TrainError::Io { path: path.to_owned(), source };
+    if !path.exists() {
+        return Ok(());
+    }
+    let kept: Vec<String> = std::io::BufReader::new(std::fs::File::open(path).map_err(io)?)
+        .lines()
+        .collect::<Result<Vec<_>, _>>()
+        .map_err(io)?
+        .into_iter()
+        .filter(|line| serde_json::from_str::<MetricsRow>(line).is_ok_and(|row| row.env_steps <= env_steps))
+        .collect();
+    let mut text = kept.join("\n");
+    if !text.is_empty() {
+        text.push('\n');
+    }
+    std::fs::write(path, text).map_err(io)
+}
+
+/// Trains until the step budget or a stop request; `run` holds the metrics and checkpoints.
+pub fn train(
+    ppo: &mut Ppo,
+    reward: &mut dyn RewardSource,
+    run: &Path,
+    provenance: &Provenance,
+    options: &TrainOptions,
+    mut on_iteration: impl FnMut(&IterationReport),
+) -> Result<(), TrainError> {
+    std::fs::create_dir_all(run).map_err(|source| TrainError::Io { path: run.to_owned(), source })?;
+    let metrics_path = run.join(METRICS_FILE);
+    truncate_metrics(&metrics_path, ppo.counters.env_steps)?;
+    let io = |source| TrainError::Io { path: metrics_path.clone(), source };
+    let file = std::fs::OpenOptions::new().create(true).append(true).open(&metrics_path).map_err(io)?;
+    let mut metrics = BufWriter::new(file);
+
+    let interval = ppo.config.eval_interval_steps.max(1);
+    while !ppo.is_done() {
+        let started = Instant::now();
+        let before = ppo.counters.env_steps;
+        let rollout = ppo.collect_rollout()?;
+        let rollout_s = started.elapsed().as_secs_f64();
+        let update_stats = ppo.update(&rollout, reward);
+        let update_s = started.elapsed().as_secs_f64() - rollout_s;
+        let steps = ppo.counters.env_steps;
+        let evaluation = (steps / interval > before / interval || ppo.is_done()).then(|| ppo.evaluate()).transpose()?.cloned();
+        let episodes = &rollout.finished_episodes;
+        let row = MetricsRow {
+            env_steps: steps,
+            update: ppo.counters.updates,
+            episodes: episodes.len(),
+            episode_return: mean(episodes.iter().map(|e| e.episode_return)),
+            episode_final_x: mean(episodes.iter().map(|e| e.final_x)),
+            eval_return: evaluation.as_ref().map(Evaluation::mean_return),
+            eval_final_x: evaluation.as_ref().map(Evaluation::mean_final_x),
+            update_stats,
+            steps_per_s: rollout.len() as f64 / (rollout_s + update_s),
+            rollout_s,
+            update_s,
+        };
+        serde_json::to_writer(&mut metrics, &row).map_err(|e| io(e.into()))?;
+        metrics.write_all(b"\n").and_then(|_| metrics.flush()).map_err(io)?;
+
+        let every = options.checkpoint_interval_steps.max(1);
+        let stopping = options.stop.load(Ordering::SeqCst);
+        if steps / every > before / every || ppo.is_done() || stopping {
+            checkpoint::save(ppo, &checkpoint_dir(run, steps), provenance, true)?;
+        }
+        on_iteration(&IterationReport {
+            counters: &ppo.counters,
+            total_steps: ppo.config.total_steps,
+            row: &row,
+            episodes,
+            evaluation: evaluation.as_ref(),
+        });
+        if stopping {
+            break;
+        }
+    }
+    Ok(())
+}
+
+/// Reads a run's metrics, for plots and tables.
+pub fn read_metrics(path: &Path) -> Result<Vec<MetricsRow>, TrainError> {
+    let io = |source| TrainError::Io { path: path.to_owned(), source };
+    let text = std::fs::read_to_string(path).map_err(io)?;
+    text.lines()
+        .enumerate()
+        .filter(|(_, line)| !line.trim().is_empty())
+        .map(|(i, line)| {
+            serde_json::from_str(line).map_err(|e| {
+                io(std::io::Error::new(std::io::ErrorKind::InvalidData, format!("line {}: {e}", i + 1)))
+            })
+        })
+        .collect()
+}

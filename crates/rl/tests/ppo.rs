@@ -1,0 +1,190 @@
+//! PPO end to end on real MuJoCo envs: determinism, exact resume, checkpoint errors, learning.
+
+use std::path::Path;
+
+use wgail_envs::Task;
+use wgail_rl::checkpoint::{self, CheckpointError, Provenance};
+use wgail_rl::ppo::{EnvReward, Ppo, PpoConfig};
+use wgail_rl::train::{self, read_metrics, TrainOptions};
+use wgail_rl::Device;
+
+fn small(task: Task, seed: u64, total_steps: u64) -> PpoConfig {
+    PpoConfig {
+        task,
+        seed,
+        total_steps,
+        num_envs: 2,
+        steps_per_env: 64,
+        minibatch_size: 32,
+        epochs: 2,
+        eval_interval_steps: 256,
+        eval_episodes: 1,
+        ..PpoConfig::default()
+    }
+}
+
+fn run(ppo: &mut Ppo, dir: &Path) {
+    train::train(ppo, &mut EnvReward, dir, &Provenance::default(), &TrainOptions::new(256), |_| {}).unwrap();
+}
+
+/// The first differing index, without printing thousands of values.
+fn first_difference(a: &[f32], b: &[f32]) -> Option<usize> {
+    (a.len() != b.len()).then_some(a.len().min(b.len())).or_else(|| a.iter().zip(b).position(|(x, y)| x.to_bits() != y.to_bits()))
+}
+
+fn resume_error(dir: &Path) -> CheckpointError {
+    match checkpoint::resume(dir, Device::Cpu, None) {
+        Ok(_) => panic!("{} resumed", dir.display()),
+        Err(err) => err,
+    }
+}
+
+fn params(ppo: &Ppo) -> Vec<f32> {
+    ppo.net.params_to_vec()
+}
+
+#[test]
+fn a_seed_fixes_the_run_and_another_seed_changes_it() {
+    tch::set_num_threads(1);
+    let dirs = [tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap()];
+    let mut runs: Vec<Ppo> = [1, 1, 2].iter().map(|&seed| Ppo::new(small(Task::Hopper, seed, 512), Device::Cpu).unwrap()).collect();
+    for (ppo, dir) in runs.iter_mut().zip(&dirs) {
+        run(ppo, dir.path());
+    }
+    assert_eq!(first_difference(&params(&runs[0]), &params(&runs[1])), None);
+    assert!(first_difference(&params(&runs[0]), &params(&runs[2])).is_some());
+    let metrics = |d: &tempfile::TempDir| std::fs::read_to_string(d.path().join(train::METRICS_FILE)).unwrap();
+    let strip_timing = |text: String| -> Vec<(u64, Option<f64>, f64)> {
+        read_metrics_text(&text).into_iter().map(|r| (r.env_steps, r.episode_return, r.update_stats.policy_loss)).collect()
+    };
+    assert_eq!(strip_timing(metrics(&dirs[0])), strip_timing(metrics(&dirs[1])));
+}
+
+fn read_metrics_text(text: &str) -> Vec<train::MetricsRow> {
+    text.lines().map(|l| serde_json::from_str(l).unwrap()).collect()
+}
+
+#[test]
+fn a_resumed_run_ends_exactly_where_an_uninterrupted_one_does() {
+    tch::set_num_threads(1);
+    // Hopper terminates often, so episodes and the reward normalizer's returns span the cut.
+    let straight_dir = tempfile::tempdir().unwrap();
+    let mut straight = Ppo::new(small(Task::Hopper, 5, 1024), Device::Cpu).unwrap();
+    run(&mut straight, straight_dir.path());
+
+    // Stopped at 384 steps, between the 256-step checkpoints, as a signal would stop it.
+    let cut_dir = tempfile::tempdir().unwrap();
+    let mut first_part = Ppo::new(small(Task::Hopper, 5, 1024), Device::Cpu).unwrap();
+    let options = TrainOptions::new(256);
+    let stop = options.stop.clone();
+    train::train(&mut first_part, &mut EnvReward, cut_dir.path(), &Provenance::default(), &options, |report| {
+        if report.counters.env_steps >= 256 {
+            stop.store(true, std::sync::atomic::Ordering::SeqCst);
+        }
+    })
+    .unwrap();
+    assert_eq!(first_part.counters.env_steps, 384, "the stop request is honoured after one more iteration");
+    drop(first_part);
+    let (mut resumed, _) = checkpoint::resume(&train::checkpoint_dir(cut_dir.path(), 384), Device::Cpu, None).unwrap();
+    run(&mut resumed, cut_dir.path());
+
+    assert_eq!(first_difference(&params(&resumed), &params(&straight)), None, "parameters differ after resuming");
+    assert_eq!(resumed.adam.steps, straight.adam.steps);
+    assert_eq!(resumed.rng, straight.rng);
+    assert_eq!(resumed.env.snapshot(), straight.env.snapshot());
+    assert_eq!(resumed.evaluations, straight.evaluations);
+    let rows = |d: &Path| -> Vec<(u64, Option<f64>, f64)> {
+        read_metrics(&d.join(train::METRICS_FILE)).unwrap().into_iter().map(|r| (r.env_steps, r.episode_return, r.update_stats.value_loss)).collect()
+    };
+    assert_eq!(rows(cut_dir.path()), rows(straight_dir.path()), "the metrics of the resumed run differ");
+}
+
+#[test]
+fn a_policy_export_acts_like_the_trained_policy_but_cannot_resume() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut ppo = Ppo::new(small(Task::HalfCheetah, 3, 256), Device::Cpu).unwrap();
+    run(&mut ppo, dir.path());
+    let export = dir.path().join("policy");
+    checkpoint::save(&ppo, &export, &Provenance { git_commit: Some("abc".into()), ..Default::default() }, false).unwrap();
+    let loaded = checkpoint::load_policy(&export).unwrap();
+    assert_eq!(&loaded.policy, ppo.policy());
+    assert_eq!(loaded.task, Task::HalfCheetah);
+    assert_eq!(loaded.provenance.git_commit.as_deref(), Some("abc"));
+    let err = resume_error(&export);
+    assert!(matches!(err, CheckpointError::NotResumable { .. }), "{err}");
+}
+
+#[test]
+fn corrupt_or_mismatched_checkpoints_get_errors_that_name_the_file() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut ppo = Ppo::new(small(Task::HalfCheetah, 3, 128), Device::Cpu).unwrap();
+    run(&mut ppo, dir.path());
+    let good = train::checkpoint_dir(dir.path(), 128);
+    let copy = |name: &str| {
+        let target = dir.path().join(name);
+        std::fs::create_dir_all(&target).unwrap();
+        for file in ["state.json", "tensors.safetensors"] {
+            std::fs::copy(good.join(file), target.join(file)).unwrap();
+        }
+        target
+    };
+
+    let garbage = copy("garbage");
+    std::fs::write(garbage.join("state.json"), b"{ not json").unwrap();
+    let err = checkpoint::load_policy(&garbage).unwrap_err();
+    assert!(matches!(err, CheckpointError::State { .. }) && err.to_string().contains("garbage/state.json"), "{err}");
+
+    let foreign = copy("foreign");
+    let state = std::fs::read_to_string(foreign.join("state.json")).unwrap();
+    std::fs::write(foreign.join("state.json"), state.replace("wgail-ppo-checkpoint/1", "other/7")).unwrap();
+    let err = checkpoint::load_policy(&foreign).unwrap_err();
+    assert!(err.to_string().contains("\"other/7\""), "{err}");
+
+    let truncated = copy("truncated");
+    let bytes = std::fs::read(truncated.join("tensors.safetensors")).unwrap();
+    std::fs::write(truncated.join("tensors.safetensors"), &bytes[..bytes.len() / 2]).unwrap();
+    let err = resume_error(&truncated);
+    assert!(matches!(err, CheckpointError::Tensors { .. }) && err.to_string().contains("truncated/tensors.safetensors"), "{err}");
+
+    let resized = copy("resized");
+    let state = std::fs::read_to_string(resized.join("state.json")).unwrap();
+    let mut json: serde_json::Value = serde_json::from_str(&state).unwrap();
+    json["architecture"]["hidden"] = serde_json::json!([32, 32]);
+    std::fs::write(resized.join("state.json"), json.to_string()).unwrap();
+    let err = checkpoint::load_policy(&resized).unwrap_err();
+    assert!(matches!(err, CheckpointError::TensorSize { name: "params", .. }), "{err}");
+
+    let other_task = copy("other-task");
+    let mut json: serde_json::Value = serde_json::from_str(&state).unwrap();
+    json["config"]["task"] = serde_json::json!("Hopper-v5");
+    std::fs::write(other_task.join("state.json"), json.to_string()).unwrap();
+    let err = resume_error(&other_task);
+    assert!(matches!(err, CheckpointError::Mismatch { .. }), "{err}");
+
+    let missing = dir.path().join("missing");
+    let err = checkpoint::load_policy(&missing).unwrap_err();
+    assert!(err.to_string().contains("missing/state.json"), "{err}");
+}
+
+#[test]
+fn ppo_learns_to_balance_the_inverted_pendulum() {
+    tch::set_num_threads(1);
+    let dir = tempfile::tempdir().unwrap();
+    let config = PpoConfig {
+        task: Task::InvertedPendulum,
+        seed: 1,
+        total_steps: 16_384 * 2,
+        num_envs: 4,
+        steps_per_env: 512,
+        eval_interval_steps: 8_192,
+        eval_episodes: 3,
+        ..PpoConfig::default()
+    };
+    let mut ppo = Ppo::new(config, Device::Cpu).unwrap();
+    let first = ppo.evaluate().unwrap().mean_return();
+    run(&mut ppo, dir.path());
+    let last = ppo.evaluations.last().unwrap().mean_return();
+    // An untrained policy falls within about 10 steps; balancing earns 1 per step, up to 1000.
+    assert!(first < 30.0, "the untrained policy already balances ({first})");
+    assert!(last > 200.0, "PPO did not learn: eval return {first} -> {last}");
+}
