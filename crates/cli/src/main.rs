@@ -3,6 +3,7 @@
 mod bag;
 mod doctor;
 mod msgs;
+mod ppo;
 
 use clap::{Parser, Subcommand};
 
@@ -28,6 +29,9 @@ enum Command {
     Record(wgail_recorder_node::RecorderArgs),
     /// Run the sim node: one MuJoCo environment over ROS 2, streaming or in lockstep.
     Sim(wgail_sim_node::SimArgs),
+    /// Train and evaluate PPO policies on the env reward (the experts behind the operators).
+    #[command(subcommand)]
+    Ppo(ppo::Command),
 }
 
 /// Runs a node's future on a multi-threaded runtime until it ends.
@@ -52,6 +56,7 @@ fn main() -> std::process::ExitCode {
             Ok(())
         }),
         Command::Sim(args) => run_node(wgail_sim_node::run(args, wgail_ros::shutdown_signal())),
+        Command::Ppo(command) => ppo::run(command),
     };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,

@@ -26,14 +26,13 @@ impl Adam {
         }
     }
 
-    /// One step on `params` from its current gradient.
-    pub fn step(&mut self, params: &mut Tensor, learning_rate: f64) {
-        let grad = params.grad();
+    /// One step on `params` from `grad`.
+    pub fn step(&mut self, params: &mut Tensor, grad: &Tensor, learning_rate: f64) {
         self.steps += 1;
         let bias_correction1 = 1.0 - self.beta1.powi(self.steps as i32);
         let bias_correction2_sqrt = (1.0 - self.beta2.powi(self.steps as i32)).sqrt();
         tch::no_grad(|| {
-            let _ = self.first_moment.lerp_(&grad, 1.0 - self.beta1);
+            let _ = self.first_moment.lerp_(grad, 1.0 - self.beta1);
             let _ = self.second_moment.lerp_(&grad.square(), 1.0 - self.beta2);
             let denominator = self.second_moment.sqrt() / bias_correction2_sqrt + self.epsilon;
             let _ = params.g_sub_(&(&self.first_moment / denominator * (learning_rate / bias_correction1)));
@@ -43,8 +42,7 @@ impl Adam {
 
 /// Scales the gradient so its global L2 norm is at most `max_norm`, as
 /// `torch.nn.utils.clip_grad_norm_`; returns the norm before clipping. No host sync is needed.
-pub fn clip_grad_norm(params: &Tensor, max_norm: f64) -> Tensor {
-    let mut grad = params.grad();
+pub fn clip_grad_norm(grad: &mut Tensor, max_norm: f64) -> Tensor {
     let norm = grad.norm();
     let scale = (max_norm / (&norm + 1e-6)).clamp_max(1.0);
     tch::no_grad(|| {
@@ -74,7 +72,8 @@ mod tests {
         for _ in 0..50 {
             ours.zero_grad();
             loss_of(&ours).backward();
-            adam.step(&mut ours, 3e-2);
+            let grad = ours.grad();
+            adam.step(&mut ours, &grad, 3e-2);
             reference.zero_grad();
             loss_of(&theirs).backward();
             reference.step();
@@ -88,10 +87,11 @@ mod tests {
     fn clipping_caps_the_global_norm_and_leaves_small_gradients_alone() {
         let params = Tensor::from_slice(&[3.0f32, 4.0]).set_requires_grad(true);
         (&params * &params * 0.5).sum(Kind::Float).backward(); // gradient = params, norm 5
-        let norm = clip_grad_norm(&params, 0.5);
+        let mut grad = params.grad();
+        let norm = clip_grad_norm(&mut grad, 0.5);
         assert!((norm.double_value(&[]) - 5.0).abs() < 1e-6);
-        assert!((params.grad().norm().double_value(&[]) - 0.5).abs() < 1e-5);
-        let norm = clip_grad_norm(&params, 10.0);
+        assert!((params.grad().norm().double_value(&[]) - 0.5).abs() < 1e-5, "clipped in place");
+        let norm = clip_grad_norm(&mut grad, 10.0);
         assert!((norm.double_value(&[]) - 0.5).abs() < 1e-5, "a small gradient is unchanged");
     }
 }

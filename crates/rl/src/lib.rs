@@ -14,6 +14,7 @@ pub mod nets;
 pub mod normalize;
 pub mod policy;
 pub mod ppo;
+pub mod ppo_loss;
 pub mod train;
 
 pub use tch::Device;

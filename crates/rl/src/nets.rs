@@ -70,26 +70,80 @@ impl Layout {
     }
 }
 
-fn mlp_forward(slots: &[LayerSlot], flat: &Tensor, input: &Tensor) -> Tensor {
-    let last = slots.len() - 1;
-    slots.iter().enumerate().fold(input.shallow_clone(), |x, (i, slot)| {
-        let y = x.linear(&slot.weight(flat), Some(slot.bias(flat)));
-        if i < last {
-            y.tanh()
-        } else {
-            y
-        }
-    })
+/// One dense layer as views into a flat tensor (parameters or their gradient). Made once: the
+/// views share the flat tensor's storage, so in-place optimizer steps show through them.
+struct DenseViews {
+    weight: Tensor,
+    bias: Tensor,
 }
 
-const LOG_2PI: f64 = 1.837_877_066_409_345_3;
+fn dense_views(slots: &[LayerSlot], flat: &Tensor) -> Vec<DenseViews> {
+    slots.iter().map(|slot| DenseViews { weight: slot.weight(flat), bias: slot.bias(flat) }).collect()
+}
+
+/// What an MLP's backward pass needs from its forward pass: the input and each hidden layer's
+/// tanh output.
+pub struct MlpTrace {
+    input: Tensor,
+    hidden: Vec<Tensor>,
+}
+
+fn mlp_forward(layers: &[DenseViews], input: &Tensor) -> (Tensor, MlpTrace) {
+    let mut hidden = Vec::with_capacity(layers.len() - 1);
+    let mut x = input.shallow_clone();
+    for (i, layer) in layers.iter().enumerate() {
+        let y = layer.bias.addmm(&x, &layer.weight.tr());
+        if i + 1 == layers.len() {
+            return (y, MlpTrace { input: input.shallow_clone(), hidden });
+        }
+        x = y.tanh();
+        hidden.push(x.shallow_clone());
+    }
+    unreachable!("an MLP has at least one layer")
+}
+
+/// Writes the parameter gradient of `Σ d_output · output` into `gradients`, layer by layer:
+/// `dW = dᵀ·x`, `db = Σ d`, then `d ← tanh'(d·W)` for the layer below.
+fn mlp_backward(layers: &[DenseViews], gradients: &[DenseViews], trace: &MlpTrace, d_output: Tensor) {
+    let mut d = d_output;
+    for i in (0..layers.len()).rev() {
+        let below = if i == 0 { &trace.input } else { &trace.hidden[i - 1] };
+        let _ = d.tr().mm_out(&gradients[i].weight, below);
+        let _ = d.sum_intlist_out(&gradients[i].bias, 0, false, Kind::Float);
+        if i > 0 {
+            d = Tensor::tanh_backward(&d.mm(&layers[i].weight), below);
+        }
+    }
+}
+
+pub(crate) const LOG_2PI: f64 = 1.837_877_066_409_345_3;
 
 /// A Gaussian policy with a state-independent log-std, and a value net; both tanh MLPs.
+///
+/// Gradients are computed by hand ([`ActorCritic::backward`]) rather than by autograd: for
+/// networks this small, libtorch's per-node bookkeeping costs more than the arithmetic. A test
+/// checks them against autograd.
 pub struct ActorCritic {
     pub arch: Architecture,
     pub layout: Layout,
-    /// Every parameter, with `requires_grad`.
+    /// Every parameter, in [`Layout`] order.
     pub params: Tensor,
+    /// The gradient of the last [`ActorCritic::backward`], shaped like `params`.
+    pub grad: Tensor,
+    policy: Vec<DenseViews>,
+    value: Vec<DenseViews>,
+    log_std: Tensor,
+    policy_grad: Vec<DenseViews>,
+    value_grad: Vec<DenseViews>,
+    log_std_grad: Tensor,
+}
+
+/// The forward pass of both networks on one batch, kept for the backward pass.
+pub struct Forward {
+    pub mean: Tensor,
+    pub value: Tensor,
+    policy: MlpTrace,
+    value_trace: MlpTrace,
 }
 
 impl ActorCritic {
@@ -107,39 +161,77 @@ impl ActorCritic {
                 slot.weight(&params).copy_(&weight);
             }
         }
-        let params = params.set_requires_grad(true);
-        ActorCritic { arch, layout, params }
+        let grad = params.zeros_like();
+        let log_std_of = |flat: &Tensor| flat.narrow(0, layout.log_std_offset, arch.action_dim as i64);
+        ActorCritic {
+            policy: dense_views(&layout.policy, &params),
+            value: dense_views(&layout.value, &params),
+            log_std: log_std_of(&params),
+            policy_grad: dense_views(&layout.policy, &grad),
+            value_grad: dense_views(&layout.value, &grad),
+            log_std_grad: log_std_of(&grad),
+            arch,
+            layout,
+            params,
+            grad,
+        }
     }
 
     /// The policy's mean action for normalized observations `[batch, obs_dim]`.
     pub fn mean(&self, observations: &Tensor) -> Tensor {
-        mlp_forward(&self.layout.policy, &self.params, observations)
+        mlp_forward(&self.policy, observations).0
     }
 
-    pub fn log_std(&self) -> Tensor {
-        self.params.narrow(0, self.layout.log_std_offset, self.arch.action_dim as i64)
+    pub fn log_std(&self) -> &Tensor {
+        &self.log_std
     }
 
     /// `[batch]` state values.
     pub fn value(&self, observations: &Tensor) -> Tensor {
-        mlp_forward(&self.layout.value, &self.params, observations).squeeze_dim(-1)
+        mlp_forward(&self.value, observations).0.squeeze_dim(-1)
     }
 
     /// `log π(a|s)` summed over action dimensions, `[batch]`.
     pub fn log_prob(&self, observations: &Tensor, actions: &Tensor) -> Tensor {
-        gaussian_log_prob(&self.mean(observations), &self.log_std(), actions)
+        gaussian_log_prob(&self.mean(observations), &self.log_std, actions)
     }
 
     /// The entropy of the Gaussian, which does not depend on the state.
     pub fn entropy(&self) -> Tensor {
-        (self.log_std() + 0.5 * (1.0 + LOG_2PI)).sum(Kind::Float)
+        (&self.log_std + 0.5 * (1.0 + LOG_2PI)).sum(Kind::Float)
+    }
+
+    /// Both networks on one batch, keeping what [`ActorCritic::backward`] needs.
+    pub fn forward(&self, observations: &Tensor) -> Forward {
+        let (mean, policy) = mlp_forward(&self.policy, observations);
+        let (value, value_trace) = mlp_forward(&self.value, observations);
+        Forward { mean, value: value.squeeze_dim(-1), policy, value_trace }
+    }
+
+    /// Fills [`ActorCritic::grad`] with the gradient of a loss, given the loss's derivatives with
+    /// respect to the policy mean `[batch, act]`, the log-std `[act]` and the value `[batch]`.
+    pub fn backward(&mut self, forward: &Forward, d_mean: Tensor, d_log_std: &Tensor, d_value: Tensor) {
+        mlp_backward(&self.policy, &self.policy_grad, &forward.policy, d_mean);
+        mlp_backward(&self.value, &self.value_grad, &forward.value_trace, d_value.unsqueeze(-1));
+        self.log_std_grad.copy_(d_log_std);
+    }
+
+    /// The forward pass on a copy of the parameters that tracks gradients: (mean, value,
+    /// log-std, the copy). For checking the hand-written gradients against autograd.
+    #[cfg(test)]
+    pub(crate) fn autograd_copy(&self, observations: &Tensor) -> (Tensor, Tensor, Tensor, Tensor) {
+        let leaf = self.params.copy().set_requires_grad(true);
+        let (mean, _) = mlp_forward(&dense_views(&self.layout.policy, &leaf), observations);
+        let (value, _) = mlp_forward(&dense_views(&self.layout.value, &leaf), observations);
+        let log_std = leaf.narrow(0, self.layout.log_std_offset, self.arch.action_dim as i64);
+        (mean, value.squeeze_dim(-1), log_std, leaf)
     }
 
     /// A nalgebra copy of the policy for rollouts and for nodes that only act.
     pub fn policy_snapshot(&self) -> (MlpSnapshot, Vec<f32>) {
         let layers: Vec<(Tensor, Tensor)> =
-            self.layout.policy.iter().map(|slot| (slot.weight(&self.params), slot.bias(&self.params))).collect();
-        (MlpSnapshot::from_weights(&layers), crate::inference::to_vec_f32(&self.log_std()))
+            self.policy.iter().map(|layer| (layer.weight.shallow_clone(), layer.bias.shallow_clone())).collect();
+        (MlpSnapshot::from_weights(&layers), crate::inference::to_vec_f32(&self.log_std))
     }
 
     /// Every parameter, in layout order, for checkpoints.
@@ -147,9 +239,9 @@ impl ActorCritic {
         crate::inference::to_vec_f32(&self.params)
     }
 
-    pub fn load_params(&mut self, values: &[f32]) {
-        let source = Tensor::from_slice(values).to_device(self.params.device());
-        tch::no_grad(|| self.params.copy_(&source));
+    /// Overwrites the parameters in place (the views stay valid).
+    pub fn load_params(&mut self, values: &Tensor) {
+        self.params.copy_(&values.view([-1]).to_device(self.params.device()));
     }
 }
 
@@ -177,8 +269,8 @@ mod tests {
     #[test]
     fn log_prob_matches_the_closed_form_and_the_snapshot_matches_the_mean() {
         tch::manual_seed(3);
-        let net = ActorCritic::new(arch(), Device::Cpu);
-        tch::no_grad(|| net.log_std().copy_(&Tensor::from_slice(&[0.3f32, -0.7])));
+        let mut net = ActorCritic::new(arch(), Device::Cpu);
+        net.log_std.copy_(&Tensor::from_slice(&[0.3f32, -0.7]));
         let obs = Tensor::from_slice(&[0.1f32, -0.2, 0.3, 0.4, -0.5]).view([1, 5]);
         let action = Tensor::from_slice(&[0.5f32, -1.0]).view([1, 2]);
         let mean: Vec<f32> = crate::inference::to_vec_f32(&net.mean(&obs));
@@ -196,17 +288,25 @@ mod tests {
     }
 
     #[test]
-    fn initial_actions_are_near_zero_and_gradients_reach_every_layer() {
+    fn initial_actions_are_near_zero_and_the_hand_gradient_matches_autograd() {
         tch::manual_seed(1);
         let mut net = ActorCritic::new(arch(), Device::Cpu);
+        tch::no_grad(|| net.log_std.copy_(&Tensor::from_slice(&[0.2f32, -0.4])));
         let obs = Tensor::randn([16, 5], (Kind::Float, Device::Cpu));
         assert!(net.mean(&obs).abs().max().double_value(&[]) < 0.1);
-        let loss = net.value(&obs).sum(Kind::Float) + net.log_prob(&obs, &Tensor::ones([16, 2], (Kind::Float, Device::Cpu))).sum(Kind::Float);
-        net.params.zero_grad();
+
+        // A loss touching every output: Σ c·mean + Σ log_std² + Σ value³.
+        let c = Tensor::randn([16, 2], (Kind::Float, Device::Cpu));
+        let (mean, value, log_std, leaf) = net.autograd_copy(&obs);
+        let loss = (&mean * &c).sum(Kind::Float) + log_std.square().sum(Kind::Float) + value.pow_tensor_scalar(3).sum(Kind::Float);
         loss.backward();
-        let grad = net.params.grad();
-        for slot in net.layout.policy.iter().chain(&net.layout.value) {
-            assert!(slot.weight(&grad).abs().sum(Kind::Float).double_value(&[]) > 0.0, "{slot:?} got no gradient");
-        }
+        let expected = leaf.grad();
+
+        let forward = tch::no_grad(|| net.forward(&obs));
+        let d_value = forward.value.square() * 3.0;
+        let d_log_std = net.log_std() * 2.0;
+        tch::no_grad(|| net.backward(&forward, c, &d_log_std, d_value));
+        let difference = (&net.grad - &expected).abs().max().double_value(&[]);
+        assert!(difference < 1e-5, "hand gradient differs from autograd by {difference}");
     }
 }

@@ -17,6 +17,7 @@ use crate::gae::{advantages, Next};
 use crate::nets::{ActorCritic, Architecture};
 use crate::normalize::{ObservationNormalizer, RewardNormalizer};
 use crate::policy::PolicySnapshot;
+use crate::ppo_loss::{loss_and_gradient, LossCoefficients, Minibatch};
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -83,6 +84,16 @@ impl Default for PpoConfig {
 impl PpoConfig {
     pub fn rollout_len(&self) -> usize {
         self.num_envs * self.steps_per_env
+    }
+
+    pub fn loss_coefficients(&self) -> LossCoefficients {
+        LossCoefficients {
+            clip_coef: self.clip_coef,
+            clip_value_loss: self.clip_value_loss,
+            entropy_coef: self.entropy_coef,
+            value_coef: self.value_coef,
+            normalize_advantages: self.normalize_advantages,
+        }
     }
 
     pub fn total_updates(&self) -> u64 {
@@ -308,7 +319,7 @@ impl Ppo {
             return vec![];
         }
         let obs = self.tensor(observations, self.policy.observation_dim());
-        crate::inference::to_vec_f32(&tch::no_grad(|| self.net.value(&obs)))
+        crate::inference::to_vec_f32(&self.net.value(&obs))
     }
 
     /// The learning rate of the next update.
@@ -362,7 +373,7 @@ impl Ppo {
 
         let observations = self.tensor(&rollout.observations, od);
         let actions = self.tensor(&rollout.actions, ad);
-        let old_log_probs = tch::no_grad(|| self.net.log_prob(&observations, &actions));
+        let old_log_probs = self.net.log_prob(&observations, &actions);
         let advantages_t = self.tensor(&advantages, 1).squeeze_dim(1);
         let returns_t = self.tensor(&returns, 1).squeeze_dim(1);
         let values_t = self.tensor(&values, 1).squeeze_dim(1);
@@ -382,7 +393,8 @@ impl Ppo {
         returns: &Tensor,
         old_values: &Tensor,
     ) -> UpdateStats {
-        let config = &self.config;
+        let config = self.config.clone();
+        let coefficients = config.loss_coefficients();
         let batch = observations.size()[0] as usize;
         let minibatch = config.minibatch_size.min(batch);
         let learning_rate = self.learning_rate();
@@ -401,42 +413,24 @@ impl Ppo {
                 let size = minibatch.min(batch - start) as i64;
                 let [obs, act, old_logp, adv, ret, old_v] =
                     shuffled.each_ref().map(|t| t.narrow(0, start as i64, size));
-                let log_probs = self.net.log_prob(&obs, &act);
-                let log_ratio = &log_probs - &old_logp;
-                let ratio = log_ratio.exp();
-                let adv = if config.normalize_advantages {
-                    (&adv - adv.mean(Kind::Float)) / (adv.std(true) + 1e-8)
-                } else {
-                    adv
+                let batch = Minibatch {
+                    observations: obs,
+                    actions: act,
+                    old_log_probs: old_logp,
+                    advantages: adv,
+                    returns: ret,
+                    old_values: old_v,
                 };
-                let unclipped = -&adv * &ratio;
-                let clipped = -&adv * ratio.clamp(1.0 - config.clip_coef, 1.0 + config.clip_coef);
-                let policy_loss = unclipped.maximum(&clipped).mean(Kind::Float);
+                let terms = loss_and_gradient(&mut self.net, &batch, &coefficients);
+                let grad_norm = clip_grad_norm(&mut self.net.grad, config.max_grad_norm);
+                self.adam.step(&mut self.net.params, &self.net.grad, learning_rate);
 
-                let value = self.net.value(&obs);
-                let value_loss = if config.clip_value_loss {
-                    let value_clipped = &old_v + (&value - &old_v).clamp(-config.clip_coef, config.clip_coef);
-                    (&value - &ret).square().maximum(&(value_clipped - &ret).square()).mean(Kind::Float) * 0.5
-                } else {
-                    (&value - &ret).square().mean(Kind::Float) * 0.5
-                };
-                let entropy = self.net.entropy();
-                let loss = &policy_loss - &entropy * config.entropy_coef + &value_loss * config.value_coef;
-
-                self.net.params.zero_grad();
-                loss.backward();
-                let grad_norm = clip_grad_norm(&self.net.params, config.max_grad_norm);
-                self.adam.step(&mut self.net.params, learning_rate);
-
-                tch::no_grad(|| {
-                    policy_loss_sum += policy_loss.detach();
-                    value_loss_sum += value_loss.detach();
-                    entropy_sum += entropy.detach();
-                    // The low-variance KL estimator (ratio − 1) − log ratio, as CleanRL.
-                    kl_sum += ((&ratio - 1.0) - &log_ratio).mean(Kind::Float);
-                    clip_sum += (&ratio - 1.0).abs().gt(config.clip_coef).to_kind(Kind::Float).mean(Kind::Float);
-                    grad_norm_sum += grad_norm;
-                });
+                policy_loss_sum += terms.policy_loss;
+                value_loss_sum += terms.value_loss;
+                entropy_sum += terms.entropy;
+                kl_sum += terms.approx_kl;
+                clip_sum += terms.clip_fraction;
+                grad_norm_sum += grad_norm;
                 minibatches += 1;
             }
         }

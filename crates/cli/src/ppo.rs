@@ -1,0 +1,290 @@
+//! `wgail ppo`: train, resume, evaluate and export PPO policies on the env reward (experts).
+
+use std::path::{Path, PathBuf};
+use std::sync::atomic::Ordering;
+
+use anyhow::{bail, Context as _, Result};
+use indicatif::{ProgressBar, ProgressStyle};
+use wgail_envs::{Env, Task};
+use wgail_rl::checkpoint::{self, Provenance};
+use wgail_rl::eval::{evaluate, final_figures, FINAL_EVALUATIONS};
+use wgail_rl::ppo::{EnvReward, Ppo, PpoConfig};
+use wgail_rl::train::{self, read_metrics, TrainOptions};
+
+#[derive(clap::Subcommand)]
+pub enum Command {
+    /// Train a policy on the env reward; writes metrics.jsonl, checkpoints/ and learning_curve.png.
+    Train(TrainArgs),
+    /// Continue a run from a resumable checkpoint, exactly as if it had not stopped.
+    Resume(ResumeArgs),
+    /// Evaluate a checkpoint with the project's protocol (mean action, fixed seeds).
+    Eval(EvalArgs),
+    /// Write a policy-only copy of a checkpoint (no optimizer or env state): small, for shipping.
+    Export(ExportArgs),
+    /// Redraw a run's learning curve from its metrics.jsonl.
+    Plot {
+        /// The run directory.
+        run: PathBuf,
+    },
+}
+
+#[derive(clap::Args)]
+pub struct TrainArgs {
+    /// A YAML file of PPO settings (fields of `PpoConfig`); flags below override it.
+    #[arg(long)]
+    config: Option<PathBuf>,
+    /// Gymnasium id of the task, e.g. HalfCheetah-v5, Hopper-v5.
+    #[arg(long)]
+    task: Option<Task>,
+    #[arg(long)]
+    seed: Option<u64>,
+    /// Env steps to train for.
+    #[arg(long)]
+    steps: Option<u64>,
+    #[arg(long)]
+    num_envs: Option<usize>,
+    /// Threads stepping the env copies.
+    #[arg(long)]
+    env_threads: Option<usize>,
+    /// The run directory (created; an existing run there is refused: use `resume`).
+    #[arg(long)]
+    out: PathBuf,
+    #[command(flatten)]
+    common: CommonArgs,
+}
+
+#[derive(clap::Args)]
+pub struct CommonArgs {
+    /// Write a resumable checkpoint every this many env steps.
+    #[arg(long, default_value_t = 50_000)]
+    checkpoint_every: u64,
+    /// libtorch intra-op threads; 1 is fastest for these small networks and keeps runs deterministic.
+    #[arg(long, default_value_t = 1)]
+    torch_threads: i32,
+    /// Hide the progress bar (for logs).
+    #[arg(long)]
+    quiet: bool,
+}
+
+#[derive(clap::Args)]
+pub struct ResumeArgs {
+    /// A checkpoint directory (checkpoints/step-…) or a run directory (its latest checkpoint).
+    checkpoint: PathBuf,
+    /// Raise the step budget to train longer.
+    #[arg(long)]
+    steps: Option<u64>,
+    #[command(flatten)]
+    common: CommonArgs,
+}
+
+#[derive(clap::Args)]
+pub struct EvalArgs {
+    checkpoint: PathBuf,
+    #[arg(long, default_value_t = wgail_rl::eval::DEFAULT_EVAL_EPISODES)]
+    episodes: usize,
+    /// Print one JSON object instead of text.
+    #[arg(long)]
+    json: bool,
+}
+
+#[derive(clap::Args)]
+pub struct ExportArgs {
+    checkpoint: PathBuf,
+    out: PathBuf,
+}
+
+pub fn run(command: Command) -> Result<()> {
+    match command {
+        Command::Train(args) => train_new(args),
+        Command::Resume(args) => resume(args),
+        Command::Eval(args) => eval(args),
+        Command::Export(args) => export(args),
+        Command::Plot { run } => plot_learning_curve(&run),
+    }
+}
+
+fn load_config(args: &TrainArgs) -> Result<PpoConfig> {
+    let mut config = match &args.config {
+        Some(path) => {
+            let text = std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+            serde_saphyr::from_str(&text).with_context(|| format!("{}: not a valid PPO config", path.display()))?
+        }
+        None => PpoConfig::default(),
+    };
+    if let Some(task) = args.task {
+        config.task = task;
+    }
+    if let Some(seed) = args.seed {
+        config.seed = seed;
+    }
+    if let Some(steps) = args.steps {
+        config.total_steps = steps;
+    }
+    if let Some(n) = args.num_envs {
+        config.num_envs = n;
+    }
+    if let Some(n) = args.env_threads {
+        config.env_threads = n;
+    }
+    Ok(config)
+}
+
+/// The commit of the working tree, with `-dirty` when it has changes; `None` outside git.
+pub fn git_commit() -> Option<String> {
+    let git = |args: &[&str]| {
+        std::process::Command::new("git").args(args).output().ok().filter(|o| o.status.success()).map(|o| o.stdout)
+    };
+    let commit = String::from_utf8(git(&["rev-parse", "HEAD"])?).ok()?.trim().to_owned();
+    let dirty = git(&["status", "--porcelain", "--untracked-files=no"]).is_some_and(|out| !out.is_empty());
+    Some(if dirty { format!("{commit}-dirty") } else { commit })
+}
+
+pub fn provenance() -> Provenance {
+    let created_unix_s = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map_or(0, |d| d.as_secs());
+    Provenance { git_commit: git_commit(), created_unix_s, dataset: None }
+}
+
+fn train_new(args: TrainArgs) -> Result<()> {
+    let config = load_config(&args)?;
+    if args.out.join(train::METRICS_FILE).exists() {
+        bail!("{} already holds a run; resume it with `wgail ppo resume {}`", args.out.display(), args.out.display());
+    }
+    std::fs::create_dir_all(&args.out).with_context(|| format!("creating {}", args.out.display()))?;
+    let config_path = args.out.join("config.yaml");
+    std::fs::write(&config_path, serde_saphyr::to_string(&config)?).with_context(|| format!("writing {}", config_path.display()))?;
+    tch::set_num_threads(args.common.torch_threads);
+    let ppo = Ppo::new(config, wgail_rl::training_device())?;
+    drive(ppo, &args.out, &provenance(), &args.common)
+}
+
+/// The latest checkpoint of a run directory, or the directory itself if it is a checkpoint.
+fn resolve_checkpoint(path: &Path) -> Result<PathBuf> {
+    if path.join("state.json").exists() {
+        return Ok(path.to_owned());
+    }
+    let dir = path.join(train::CHECKPOINTS_DIR);
+    let latest = std::fs::read_dir(&dir)
+        .with_context(|| format!("{} is neither a checkpoint nor a run directory", path.display()))?
+        .filter_map(|entry| entry.ok().map(|e| e.path()))
+        .filter(|p| p.join("state.json").exists())
+        .max();
+    latest.with_context(|| format!("{}: no checkpoints", dir.display()))
+}
+
+fn resume(args: ResumeArgs) -> Result<()> {
+    let checkpoint = resolve_checkpoint(&args.checkpoint)?;
+    // checkpoints/step-N/ lives two levels under its run directory.
+    let run = checkpoint.parent().and_then(Path::parent).context("a checkpoint sits in <run>/checkpoints/")?.to_owned();
+    tch::set_num_threads(args.common.torch_threads);
+    let (ppo, provenance) = checkpoint::resume(&checkpoint, wgail_rl::training_device(), args.steps)?;
+    println!("resuming {} at {} env steps", checkpoint.display(), ppo.counters.env_steps);
+    drive(ppo, &run, &provenance, &args.common)
+}
+
+fn drive(mut ppo: Ppo, run: &Path, provenance: &Provenance, common: &CommonArgs) -> Result<()> {
+    let options = TrainOptions::new(common.checkpoint_every);
+    let stop = options.stop.clone();
+    ctrlc_like_stop(stop)?;
+    let bar = if common.quiet { ProgressBar::hidden() } else { ProgressBar::new(ppo.config.total_steps) };
+    bar.set_style(
+        ProgressStyle::with_template("{spinner} [{elapsed_precise}] {wide_bar} {human_pos}/{human_len} steps, {per_sec}, eta {eta} | {msg}")?,
+    );
+    bar.set_position(ppo.counters.env_steps);
+    let task = ppo.config.task;
+    bar.println(format!("training PPO on {task} into {}", run.display()));
+    let mut last_eval = None;
+    train::train(&mut ppo, &mut EnvReward, run, provenance, &options, |report| {
+        bar.set_position(report.counters.env_steps);
+        if let Some(eval) = report.evaluation {
+            last_eval = Some(eval.mean_return());
+        }
+        let train_return = report.row.episode_return.map_or("-".to_owned(), |r| format!("{r:.0}"));
+        let eval_return = last_eval.map_or("-".to_owned(), |r| format!("{r:.0}"));
+        bar.set_message(format!("train return {train_return}, eval {eval_return}"));
+    })?;
+    bar.finish_and_clear();
+    if options.stop.load(Ordering::SeqCst) && !ppo.is_done() {
+        println!("stopped at {} env steps; checkpoint written, resume with `wgail ppo resume {}`", ppo.counters.env_steps, run.display());
+    }
+    plot_learning_curve(run)?;
+    if let Some((ret, x)) = final_figures(&ppo.evaluations) {
+        println!(
+            "{task}: final return {ret:.1}, final x {x:.2} (mean of the last {} evaluations of {} episodes)",
+            FINAL_EVALUATIONS.min(ppo.evaluations.len()),
+            ppo.config.eval_episodes
+        );
+    }
+    println!("metrics: {}", run.join(train::METRICS_FILE).display());
+    println!("checkpoints: {}", run.join(train::CHECKPOINTS_DIR).display());
+    Ok(())
+}
+
+/// SIGINT or SIGTERM asks training to stop after the current iteration, with a checkpoint.
+fn ctrlc_like_stop(stop: std::sync::Arc<std::sync::atomic::AtomicBool>) -> Result<()> {
+    let runtime = tokio::runtime::Builder::new_current_thread().enable_all().build()?;
+    std::thread::Builder::new().name("stop-signal".into()).spawn(move || {
+        runtime.block_on(wgail_ros::shutdown_signal());
+        stop.store(true, Ordering::SeqCst);
+    })?;
+    Ok(())
+}
+
+fn plot_learning_curve(run: &Path) -> Result<()> {
+    let rows = read_metrics(&run.join(train::METRICS_FILE))?;
+    let train_points = rows.iter().filter_map(|r| Some((r.env_steps as f64, r.episode_return?))).collect();
+    let eval_points = rows.iter().filter_map(|r| Some((r.env_steps as f64, r.eval_return?))).collect();
+    let series = [
+        wgail_plot::Series { label: "train episode return".into(), points: train_points },
+        wgail_plot::Series { label: "eval return (mean action)".into(), points: eval_points },
+    ];
+    let path = run.join("learning_curve.png");
+    let title = format!("PPO learning curve: {}", run.display());
+    wgail_plot::write_line_plot(
+        &path,
+        &wgail_plot::LinePlot { title: &title, x_label: "env steps", y_label: "episode return", series: &series, bands: &[] },
+    )?;
+    println!("learning curve: {}", path.display());
+    Ok(())
+}
+
+fn eval(args: EvalArgs) -> Result<()> {
+    let checkpoint = resolve_checkpoint(&args.checkpoint)?;
+    let loaded = checkpoint::load_policy(&checkpoint)?;
+    let mut env = Env::new(loaded.task)?;
+    let evaluation = evaluate(&loaded.policy, &mut env, args.episodes, loaded.counters.env_steps)?;
+    let std = |v: &[f64]| {
+        let m = v.iter().sum::<f64>() / v.len() as f64;
+        (v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / v.len() as f64).sqrt()
+    };
+    if args.json {
+        println!(
+            "{}",
+            serde_json::json!({
+                "checkpoint": checkpoint, "task": loaded.task, "env_steps": loaded.counters.env_steps,
+                "episodes": args.episodes, "mean_return": evaluation.mean_return(), "std_return": std(&evaluation.returns),
+                "mean_final_x": evaluation.mean_final_x(), "std_final_x": std(&evaluation.final_x),
+                "returns": evaluation.returns, "final_x": evaluation.final_x, "lengths": evaluation.lengths,
+            })
+        );
+    } else {
+        println!(
+            "{} ({} env steps of training), {} episodes: return {:.1} ± {:.1}, final x {:.2} ± {:.2}",
+            loaded.task,
+            loaded.counters.env_steps,
+            args.episodes,
+            evaluation.mean_return(),
+            std(&evaluation.returns),
+            evaluation.mean_final_x(),
+            std(&evaluation.final_x)
+        );
+    }
+    Ok(())
+}
+
+fn export(args: ExportArgs) -> Result<()> {
+    let checkpoint = resolve_checkpoint(&args.checkpoint)?;
+    let (ppo, provenance) = checkpoint::resume(&checkpoint, wgail_rl::Device::Cpu, None)?;
+    checkpoint::save(&ppo, &args.out, &provenance, false)?;
+    println!("wrote the policy of {} to {}", checkpoint.display(), args.out.display());
+    Ok(())
+}

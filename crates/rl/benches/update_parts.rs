@@ -1,0 +1,82 @@
+//! The cost of one PPO minibatch step (batch 64, HalfCheetah's sizes, 64×64 tanh MLPs), with our
+//! hand-written gradient beside the same loss through libtorch's autograd and its Adam, in one
+//! run. `cargo bench -p wgail-rl --bench update_parts`
+
+use std::time::Instant;
+
+use tch::nn::{Module, OptimizerConfig};
+use tch::{nn, Device, Kind, Tensor};
+use wgail_rl::adam::{clip_grad_norm, Adam};
+use wgail_rl::nets::{gaussian_log_prob, ActorCritic, Architecture};
+use wgail_rl::ppo::PpoConfig;
+use wgail_rl::ppo_loss::{loss_and_gradient, Minibatch};
+
+fn time(label: &str, iterations: u32, mut f: impl FnMut()) -> f64 {
+    for _ in 0..iterations / 10 {
+        f();
+    }
+    let start = Instant::now();
+    for _ in 0..iterations {
+        f();
+    }
+    let micros = start.elapsed().as_secs_f64() * 1e6 / iterations as f64;
+    println!("{label:<58} {micros:>8.1} µs");
+    micros
+}
+
+fn mlp(root: nn::Path, sizes: &[i64]) -> nn::Sequential {
+    let mut seq = nn::seq();
+    for (i, pair) in sizes.windows(2).enumerate() {
+        seq = seq.add(nn::linear(&root / i, pair[0], pair[1], Default::default()));
+        if i + 2 < sizes.len() {
+            seq = seq.add_fn(|x| x.tanh());
+        }
+    }
+    seq
+}
+
+fn main() {
+    tch::set_num_threads(1);
+    tch::manual_seed(0);
+    let (obs_dim, act_dim, rows) = (17, 6, 64);
+    let f = (Kind::Float, Device::Cpu);
+    let batch = Minibatch {
+        observations: Tensor::randn([rows, obs_dim], f),
+        actions: Tensor::randn([rows, act_dim], f),
+        old_log_probs: Tensor::randn([rows], f) - 8.0,
+        advantages: Tensor::randn([rows], f),
+        returns: Tensor::randn([rows], f),
+        old_values: Tensor::randn([rows], f),
+    };
+    let coefficients = PpoConfig::default().loss_coefficients();
+    let iterations = 3000;
+
+    let mut net = ActorCritic::new(Architecture { observation_dim: obs_dim as usize, action_dim: act_dim as usize, hidden: vec![64, 64] }, Device::Cpu);
+    let mut adam = Adam::new(&net.params, 1e-5);
+    let ours = time("hand gradient: loss + backward + clip + Adam", iterations, || {
+        loss_and_gradient(&mut net, &batch, &coefficients);
+        clip_grad_norm(&mut net.grad, 0.5);
+        adam.step(&mut net.params, &net.grad, 1e-4);
+    });
+
+    let vs = nn::VarStore::new(Device::Cpu);
+    let policy = mlp(vs.root() / "pi", &[obs_dim, 64, 64, act_dim]);
+    let value = mlp(vs.root() / "v", &[obs_dim, 64, 64, 1]);
+    let log_std = vs.root().zeros("log_std", &[act_dim]);
+    let mut optimizer = nn::Adam::default().eps(1e-5).build(&vs, 1e-4).unwrap();
+    let autograd = time("autograd: same loss + backward + clip + libtorch Adam", iterations, || {
+        let log_ratio = gaussian_log_prob(&policy.forward(&batch.observations), &log_std, &batch.actions) - &batch.old_log_probs;
+        let ratio = log_ratio.exp();
+        let adv = (&batch.advantages - batch.advantages.mean(Kind::Float)) / (batch.advantages.std(true) + 1e-8);
+        let pg = (-&adv * &ratio).maximum(&(-&adv * ratio.clamp(0.8, 1.2))).mean(Kind::Float);
+        let v = value.forward(&batch.observations).squeeze_dim(-1);
+        let v_clipped = &batch.old_values + (&v - &batch.old_values).clamp(-0.2, 0.2);
+        let v_loss = (&v - &batch.returns).square().maximum(&(v_clipped - &batch.returns).square()).mean(Kind::Float) * 0.5;
+        let loss = pg + v_loss * 0.5;
+        optimizer.zero_grad();
+        loss.backward();
+        optimizer.clip_grad_norm(0.5);
+        optimizer.step();
+    });
+    println!("hand gradient speed-up: {:.2}x", autograd / ours);
+}
