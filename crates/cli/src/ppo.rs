@@ -21,6 +21,9 @@ pub enum Command {
     Eval(EvalArgs),
     /// Write a policy-only copy of a checkpoint (no optimizer or env state): small, for shipping.
     Export(ExportArgs),
+    /// Pick a task's three operator skills from finished runs: the best run's final checkpoint
+    /// (ckpt3) and the earlier ones closest to 20% (ckpt1) and 50% (ckpt2) of its return.
+    PickExperts(PickArgs),
     /// Redraw a run's learning curve from its metrics.jsonl.
     Plot {
         /// The run directory.
@@ -88,6 +91,18 @@ pub struct EvalArgs {
 }
 
 #[derive(clap::Args)]
+pub struct PickArgs {
+    /// Run directories of one task (e.g. one per seed).
+    #[arg(required = true)]
+    runs: Vec<PathBuf>,
+    /// Where the policy-only checkpoints ckpt1..3 and experts.json go.
+    #[arg(long)]
+    out: PathBuf,
+    #[arg(long, default_value_t = wgail_rl::eval::DEFAULT_EVAL_EPISODES)]
+    episodes: usize,
+}
+
+#[derive(clap::Args)]
 pub struct ExportArgs {
     checkpoint: PathBuf,
     out: PathBuf,
@@ -99,6 +114,7 @@ pub fn run(command: Command) -> Result<()> {
         Command::Resume(args) => resume(args),
         Command::Eval(args) => eval(args),
         Command::Export(args) => export(args),
+        Command::PickExperts(args) => pick_experts(args),
         Command::Plot { run } => plot_learning_curve(&run),
     }
 }
@@ -286,5 +302,92 @@ fn export(args: ExportArgs) -> Result<()> {
     let (ppo, provenance) = checkpoint::resume(&checkpoint, wgail_rl::Device::Cpu, None)?;
     checkpoint::save(&ppo, &args.out, &provenance, false)?;
     println!("wrote the policy of {} to {}", checkpoint.display(), args.out.display());
+    Ok(())
+}
+
+/// The fractions of the best return that ckpt1 and ckpt2 aim at (the paper's low and middle
+/// quality demonstrators).
+const EXPERT_TARGETS: [(&str, f64); 2] = [("ckpt1", 0.2), ("ckpt2", 0.5)];
+
+fn checkpoints_of(run: &Path) -> Result<Vec<PathBuf>> {
+    let dir = run.join(train::CHECKPOINTS_DIR);
+    let mut found: Vec<PathBuf> = std::fs::read_dir(&dir)
+        .with_context(|| format!("reading {}", dir.display()))?
+        .filter_map(|entry| entry.ok().map(|e| e.path()))
+        .filter(|p| p.join("state.json").exists())
+        .collect();
+    found.sort();
+    Ok(found)
+}
+
+fn pick_experts(args: PickArgs) -> Result<()> {
+    // The best run by its final figure (mean of its last evaluations).
+    let mut finals = Vec::new();
+    for run in &args.runs {
+        let last = checkpoints_of(run)?.pop().with_context(|| format!("{}: no checkpoints", run.display()))?;
+        let loaded = checkpoint::load_policy(&last)?;
+        let (ret, x) = final_figures(&loaded.evaluations).with_context(|| format!("{}: no evaluations", last.display()))?;
+        finals.push((run.clone(), last, loaded, ret, x));
+    }
+    let task = finals[0].2.task;
+    if let Some(other) = finals.iter().find(|f| f.2.task != task) {
+        bail!("{} is {}, not {task}", other.0.display(), other.2.task);
+    }
+    let (best_run, best_last, ..) = finals.iter().max_by(|a, b| a.3.total_cmp(&b.3)).expect("at least one run");
+
+    let mut env = Env::new(task)?;
+    let mut scored = Vec::new();
+    for checkpoint in checkpoints_of(best_run)? {
+        let loaded = checkpoint::load_policy(&checkpoint)?;
+        let evaluation = evaluate(&loaded.policy, &mut env, args.episodes, loaded.counters.env_steps)?;
+        scored.push((checkpoint, evaluation));
+    }
+    let (_, best_eval) = scored.iter().find(|(c, _)| c == best_last).expect("the last checkpoint was scored");
+    let best_return = best_eval.mean_return();
+    let mut picks = vec![];
+    for (name, fraction) in EXPERT_TARGETS {
+        let target = fraction * best_return;
+        let (checkpoint, evaluation) = scored
+            .iter()
+            .filter(|(c, _)| c != best_last)
+            .min_by(|a, b| (a.1.mean_return() - target).abs().total_cmp(&(b.1.mean_return() - target).abs()))
+            .context("the best run has only its final checkpoint")?;
+        picks.push((name, checkpoint.clone(), evaluation.clone()));
+    }
+    picks.push(("ckpt3", best_last.clone(), best_eval.clone()));
+
+    std::fs::create_dir_all(&args.out).with_context(|| format!("creating {}", args.out.display()))?;
+    let mut skills = vec![];
+    for (name, source, evaluation) in &picks {
+        let (ppo, provenance) = checkpoint::resume(source, wgail_rl::Device::Cpu, None)?;
+        checkpoint::save(&ppo, &args.out.join(name), &provenance, false)?;
+        skills.push(serde_json::json!({
+            "name": name, "source": source, "env_steps": evaluation.env_steps,
+            "episodes": evaluation.returns.len(), "mean_return": evaluation.mean_return(),
+            "mean_final_x": evaluation.mean_final_x(), "returns": evaluation.returns, "final_x": evaluation.final_x,
+            "fraction_of_best": evaluation.mean_return() / best_return,
+        }));
+        println!(
+            "{name}: {} at {} env steps: return {:.1}, final x {:.2} ({:.0}% of the best)",
+            source.display(), evaluation.env_steps, evaluation.mean_return(), evaluation.mean_final_x(),
+            100.0 * evaluation.mean_return() / best_return
+        );
+    }
+    let seeds: Vec<_> = finals
+        .iter()
+        .map(|(run, last, loaded, ret, x)| serde_json::json!({
+            "run": run, "seed": loaded.config.seed, "env_steps": loaded.counters.env_steps, "last_checkpoint": last,
+            "final_return": ret, "final_x": x,
+        }))
+        .collect();
+    let mean = |f: fn(&(PathBuf, PathBuf, checkpoint::LoadedPolicy, f64, f64)) -> f64| finals.iter().map(f).sum::<f64>() / finals.len() as f64;
+    let summary = serde_json::json!({
+        "task": task, "protocol": format!("mean action, {} episodes from seeds {}.., final figure = mean of the last {FINAL_EVALUATIONS} evaluations", args.episodes, wgail_rl::eval::EVAL_SEED_BASE),
+        "seeds": seeds, "seed_mean_final_return": mean(|f| f.3), "seed_mean_final_x": mean(|f| f.4),
+        "skills": skills, "git_commit": git_commit(),
+    });
+    let path = args.out.join("experts.json");
+    std::fs::write(&path, serde_json::to_string_pretty(&summary)? + "\n").with_context(|| format!("writing {}", path.display()))?;
+    println!("{task}: {}-seed mean final return {:.1}, final x {:.2}; wrote {}", finals.len(), mean(|f| f.3), mean(|f| f.4), path.display());
     Ok(())
 }

@@ -59,6 +59,17 @@ fn main() {
         adam.step(&mut net.params, &net.grad, 1e-4);
     });
 
+    time("  of which: forward of both networks", iterations, || {
+        let _ = net.forward(&batch.observations);
+    });
+    time("  of which: loss and gradient", iterations, || {
+        loss_and_gradient(&mut net, &batch, &coefficients);
+    });
+    time("  of which: gradient clipping", iterations, || {
+        clip_grad_norm(&mut net.grad, 0.5);
+    });
+    time("  of which: Adam", iterations, || adam.step(&mut net.params, &net.grad, 1e-4));
+
     let vs = nn::VarStore::new(Device::Cpu);
     let policy = mlp(vs.root() / "pi", &[obs_dim, 64, 64, act_dim]);
     let value = mlp(vs.root() / "v", &[obs_dim, 64, 64, 1]);
