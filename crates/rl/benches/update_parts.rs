@@ -90,4 +90,16 @@ fn main() {
         optimizer.step();
     });
     println!("hand gradient speed-up: {:.2}x", autograd / ours);
+
+    // Rollouts act on one observation at a time.
+    let (snapshot, _) = net.policy_snapshot();
+    let observation: Vec<f32> = (0..obs_dim).map(|i| (i as f32 * 0.37).sin()).collect();
+    let rollout_nalgebra = time("rollout inference, 1 observation: nalgebra copy", 20_000, || {
+        std::hint::black_box(snapshot.forward(std::hint::black_box(&observation)));
+    });
+    let single = Tensor::from_slice(&observation).view([1, obs_dim]);
+    let rollout_tch = time("rollout inference, 1 observation: libtorch", 20_000, || {
+        std::hint::black_box(net.mean(&single));
+    });
+    println!("nalgebra inference speed-up: {:.1}x", rollout_tch / rollout_nalgebra);
 }
