@@ -8,6 +8,7 @@
 pub mod adam;
 pub mod checkpoint;
 pub mod eval;
+pub mod gail;
 pub mod gae;
 pub mod inference;
 pub mod nets;

@@ -18,15 +18,15 @@ pub struct LayerSlot {
 }
 
 impl LayerSlot {
-    fn weight(&self, flat: &Tensor) -> Tensor {
+    pub fn weight(&self, flat: &Tensor) -> Tensor {
         flat.narrow(0, self.offset, self.inputs * self.outputs).view([self.outputs, self.inputs])
     }
 
-    fn bias(&self, flat: &Tensor) -> Tensor {
+    pub fn bias(&self, flat: &Tensor) -> Tensor {
         flat.narrow(0, self.offset + self.inputs * self.outputs, self.outputs)
     }
 
-    fn len(&self) -> i64 {
+    pub fn len(&self) -> i64 {
         self.outputs * (self.inputs + 1)
     }
 }
@@ -37,6 +37,19 @@ pub struct Architecture {
     pub observation_dim: usize,
     pub action_dim: usize,
     pub hidden: Vec<usize>,
+}
+
+/// The slots of an MLP `inputs → hidden… → outputs` placed from `offset` on, which advances.
+pub fn mlp_slots(inputs: usize, hidden: &[usize], outputs: usize, offset: &mut i64) -> Vec<LayerSlot> {
+    let sizes: Vec<usize> = std::iter::once(inputs).chain(hidden.iter().copied()).chain([outputs]).collect();
+    sizes
+        .windows(2)
+        .map(|pair| {
+            let slot = LayerSlot { offset: *offset, inputs: pair[0] as i64, outputs: pair[1] as i64 };
+            *offset += slot.len();
+            slot
+        })
+        .collect()
 }
 
 /// The layout of the flat tensor: policy-mean layers, then value layers, then the log-std.
@@ -51,20 +64,8 @@ pub struct Layout {
 impl Layout {
     pub fn of(arch: &Architecture) -> Layout {
         let mut offset = 0;
-        let mut mlp = |outputs_last: usize| {
-            let sizes: Vec<usize> =
-                std::iter::once(arch.observation_dim).chain(arch.hidden.iter().copied()).chain([outputs_last]).collect();
-            sizes
-                .windows(2)
-                .map(|pair| {
-                    let slot = LayerSlot { offset, inputs: pair[0] as i64, outputs: pair[1] as i64 };
-                    offset += slot.len();
-                    slot
-                })
-                .collect::<Vec<_>>()
-        };
-        let policy = mlp(arch.action_dim);
-        let value = mlp(1);
+        let policy = mlp_slots(arch.observation_dim, &arch.hidden, arch.action_dim, &mut offset);
+        let value = mlp_slots(arch.observation_dim, &arch.hidden, 1, &mut offset);
         let log_std_offset = offset;
         Layout { policy, value, log_std_offset, len: offset + arch.action_dim as i64 }
     }
@@ -116,6 +117,25 @@ fn mlp_backward(layers: &[DenseViews], gradients: &[DenseViews], trace: &MlpTrac
     }
 }
 
+/// Orthogonal weights (gain √2 for hidden layers, `output_gain` for the last) and zero biases
+/// in `flat`, drawn from libtorch's generator.
+pub fn init_orthogonal(slots: &[LayerSlot], flat: &Tensor, output_gain: f64) {
+    tch::no_grad(|| {
+        for (i, slot) in slots.iter().enumerate() {
+            let gain = if i + 1 == slots.len() { output_gain } else { 2f64.sqrt() };
+            let weight = init::init(Init::Orthogonal { gain }, &[slot.outputs, slot.inputs], flat.device());
+            slot.weight(flat).copy_(&weight);
+            let _ = slot.bias(flat).zero_();
+        }
+    });
+}
+
+/// An MLP's output through fresh views of `flat`, so autograd tracks `flat` (used where the
+/// gradient is left to autograd: the discriminator, and tests).
+pub fn mlp_output(slots: &[LayerSlot], flat: &Tensor, input: &Tensor) -> Tensor {
+    mlp_forward(&dense_views(slots, flat), input).0
+}
+
 pub(crate) const LOG_2PI: f64 = 1.837_877_066_409_345_3;
 
 /// A Gaussian policy with a state-independent log-std, and a value net; both tanh MLPs.
@@ -153,14 +173,8 @@ impl ActorCritic {
     pub fn new(arch: Architecture, device: Device) -> ActorCritic {
         let layout = Layout::of(&arch);
         let params = Tensor::zeros([layout.len], (Kind::Float, device));
-        let hidden_gain = 2f64.sqrt();
-        for (slots, output_gain) in [(&layout.policy, 0.01), (&layout.value, 1.0)] {
-            for (i, slot) in slots.iter().enumerate() {
-                let gain = if i + 1 == slots.len() { output_gain } else { hidden_gain };
-                let weight = init::init(Init::Orthogonal { gain }, &[slot.outputs, slot.inputs], device);
-                slot.weight(&params).copy_(&weight);
-            }
-        }
+        init_orthogonal(&layout.policy, &params, 0.01);
+        init_orthogonal(&layout.value, &params, 1.0);
         let grad = params.zeros_like();
         let log_std_of = |flat: &Tensor| flat.narrow(0, layout.log_std_offset, arch.action_dim as i64);
         ActorCritic {

@@ -133,6 +133,8 @@ pub struct Rollout {
     pub observations: Vec<f32>,
     /// The sampled actions, before clipping to the bounds (their log-prob is what PPO needs).
     pub actions: Vec<f32>,
+    /// The actions as the env applied them, clipped to the bounds (what demonstrations hold).
+    pub applied_actions: Vec<f32>,
     pub env_rewards: Vec<f64>,
     pub terminated: Vec<bool>,
     pub truncated: Vec<bool>,
@@ -261,6 +263,7 @@ impl Ppo {
             raw_observations: Vec::with_capacity(len * od),
             observations: vec![0.0; len * od],
             actions: vec![0.0; len * ad],
+            applied_actions: Vec::with_capacity(len * ad),
             env_rewards: Vec::with_capacity(len),
             terminated: Vec::with_capacity(len),
             truncated: Vec::with_capacity(len),
@@ -281,6 +284,7 @@ impl Ppo {
                 let clipped = self.policy.clip(action.iter().map(|&a| a as f64));
                 env_actions[i * ad..(i + 1) * ad].copy_from_slice(&clipped);
             }
+            rollout.applied_actions.extend(env_actions.iter().map(|&a| a as f32));
             let step = self.env.step(&env_actions)?;
             self.observation_normalizer.stats.update(&step.observations);
             for (i, info) in step.infos.iter().enumerate() {

@@ -1,0 +1,418 @@
+//! Weighted GAIL (Wang et al., ICML 2021, "Learning to Weight Imperfect Demonstrations").
+//!
+//! ```text
+//! Eq. 3   max_D  E_agent[log D(s,a)] + E_demo[w(s,a)·log(1 − D(s,a))]      D high on agent pairs
+//! reward  r(s,a) = −log D(s,a) = softplus(−logit)                            ≥ 0
+//! Eq. 19  w(s,a) = [(1/D − 1)·π_θ(a|s)]^(1/(β+1))
+//!         log w  = (log π_θ(a|s) − logit D(s,a)) / (β+1)                     since 1/D − 1 = e^(−logit)
+//! ```
+//!
+//! The weights start at 1 (warm-up), are re-estimated for every demonstrated pair on a schedule
+//! counted in env steps, and are frozen after a limit (the paper's early stop: D stops
+//! approximating D* as the policy catches up). The same machinery runs the baselines: GAIL
+//! (w = 1), the paper's ablation w = 1/D, and 2IWIL-style confidence weights.
+
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+use tch::{Device, Kind, Tensor};
+
+use crate::adam::Adam;
+use crate::inference::to_vec_f32;
+use crate::nets::{init_orthogonal, mlp_output, mlp_slots, ActorCritic, LayerSlot};
+use crate::normalize::ObservationNormalizer;
+use crate::ppo::{RewardSource, Rollout};
+
+/// How demonstration pairs are weighted in the discriminator's demonstration term.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case", tag = "kind")]
+pub enum Weighting {
+    /// Plain GAIL: w = 1 throughout.
+    Unit,
+    /// WGAIL, Eq. 19, with its β (the reference code's default is 1).
+    Wgail { beta: f64 },
+    /// The paper's ablation: w = 1/D, without the policy term.
+    InverseDiscriminator,
+    /// 2IWIL-style: w = confidence / mean confidence, from the bag's per-demonstration
+    /// confidence (fixed; the only method here that reads it).
+    Confidence,
+}
+
+/// When the weights are re-estimated, in env steps.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct WeightSchedule {
+    /// Weights stay 1 until here.
+    pub warmup_steps: u64,
+    /// Then every this many steps…
+    pub interval_steps: u64,
+    /// …until here, after which they are frozen.
+    pub stop_steps: u64,
+}
+
+impl WeightSchedule {
+    /// The reference code's schedule: every 50 epochs of 5,000 steps until epoch 400.
+    pub const REFERENCE: WeightSchedule = WeightSchedule { warmup_steps: 250_000, interval_steps: 250_000, stop_steps: 2_000_000 };
+
+    /// Whether a re-estimation falls in the env-step span `(before, after]`.
+    pub fn due(&self, before: u64, after: u64) -> bool {
+        if after < self.warmup_steps || before >= self.stop_steps {
+            return false;
+        }
+        let every = self.interval_steps.max(1);
+        // Re-estimations happen at warmup, warmup + every, … ≤ stop.
+        let index = |steps: u64| (steps.min(self.stop_steps) as i128 - self.warmup_steps as i128).div_euclid(every as i128);
+        index(after) > index(before)
+    }
+}
+
+/// Demonstrated (s, a) pairs with the demonstration each belongs to.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Demonstrations {
+    pub observation_dim: usize,
+    pub action_dim: usize,
+    /// Raw observations, row-major.
+    pub observations: Vec<f32>,
+    /// Actions as applied (clipped to the bounds), row-major.
+    pub actions: Vec<f32>,
+    /// For each pair, the index of its demonstration in `demos`.
+    pub demo_of_pair: Vec<u32>,
+    pub demos: Vec<DemoInfo>,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct DemoInfo {
+    pub demo_id: String,
+    pub operator_name: String,
+    pub confidence: Option<f64>,
+}
+
+impl Demonstrations {
+    pub fn len(&self) -> usize {
+        self.demo_of_pair.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.demo_of_pair.is_empty()
+    }
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct DiscriminatorConfig {
+    pub hidden: Vec<usize>,
+    pub learning_rate: f64,
+    /// Discriminator steps per rollout, before the rollout's rewards are computed.
+    pub updates_per_round: usize,
+    /// Agent and demonstration pairs per discriminator step.
+    pub batch_size: usize,
+}
+
+impl Default for DiscriminatorConfig {
+    /// The reference code's 2×100 tanh MLP and Adam at 1e-3; the imitation library's 4 steps
+    /// of 1,024-pair batches per round.
+    fn default() -> Self {
+        DiscriminatorConfig { hidden: vec![100, 100], learning_rate: 1e-3, updates_per_round: 4, batch_size: 1024 }
+    }
+}
+
+/// Eq. 19 in log space: `log w = (log π(a|s) − logit D(s,a)) / (β + 1)`.
+pub fn wgail_log_weights(log_pi: &Tensor, logits: &Tensor, beta: f64) -> Tensor {
+    (log_pi - logits) / (beta + 1.0)
+}
+
+/// The policy's reward, −log D = softplus(−logit), computed without overflow at any logit.
+pub fn gail_reward(logits: &Tensor) -> Tensor {
+    (-logits).softplus()
+}
+
+/// The negated Eq. 3 objective, which the discriminator minimizes:
+/// `−mean_agent log D − mean_demo w·log(1 − D)`, with `log D = logsigmoid(logit)` and
+/// `log(1 − D) = logsigmoid(−logit)`. The weight multiplies only the demonstration term.
+pub fn weighted_discriminator_loss(agent_logits: &Tensor, demo_logits: &Tensor, demo_weights: &Tensor) -> Tensor {
+    let agent_term = agent_logits.log_sigmoid().mean(Kind::Float);
+    let demo_term = (demo_weights * (-demo_logits).log_sigmoid()).mean(Kind::Float);
+    -(agent_term + demo_term)
+}
+
+/// Weights beyond e^±60 would overflow f32 arithmetic downstream; no sensible run gets near.
+const LOG_WEIGHT_LIMIT: f64 = 60.0;
+
+/// D_ψ(s, a) as a logit: a tanh MLP on `(s, a)` scaled by the demonstrations' statistics, which
+/// unlike the policy's running statistics stay fixed, so D's input does not drift.
+pub struct Discriminator {
+    slots: Vec<LayerSlot>,
+    /// Every parameter, tracked by autograd (D's updates are few, so autograd's cost is small).
+    pub params: Tensor,
+    pub adam: Adam,
+    input_mean: Tensor,
+    input_inv_std: Tensor,
+    config: DiscriminatorConfig,
+}
+
+/// One discriminator round's figures.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+pub struct DiscriminatorStats {
+    pub loss: f64,
+    /// Fraction of agent pairs with D > ½ and of demonstration pairs with D < ½.
+    pub agent_accuracy: f64,
+    pub demo_accuracy: f64,
+    pub mean_reward: f64,
+}
+
+impl Discriminator {
+    pub fn new(demos: &Demonstrations, config: DiscriminatorConfig, device: Device) -> Discriminator {
+        let inputs = demos.observation_dim + demos.action_dim;
+        let mut offset = 0;
+        let slots = mlp_slots(inputs, &config.hidden, 1, &mut offset);
+        let params = Tensor::zeros([offset], (Kind::Float, device));
+        init_orthogonal(&slots, &params, 1.0);
+        let params = params.set_requires_grad(true);
+        let adam = Adam::new(&params, 1e-8);
+        let pairs = Tensor::cat(&[demos.observation_tensor(Device::Cpu), demos.action_tensor(Device::Cpu)], 1);
+        let input_mean = pairs.mean_dim(0, false, Kind::Float).to_device(device);
+        let input_inv_std = (pairs.std_dim(0, false, false) + 1e-6).reciprocal().to_device(device);
+        Discriminator { slots, params, adam, input_mean, input_inv_std, config }
+    }
+
+    pub fn config(&self) -> &DiscriminatorConfig {
+        &self.config
+    }
+
+    /// Logits `[batch]` for raw observations `[batch, obs]` and actions `[batch, act]`.
+    pub fn logits(&self, observations: &Tensor, actions: &Tensor) -> Tensor {
+        let input = (Tensor::cat(&[observations, actions], 1) - &self.input_mean) * &self.input_inv_std;
+        mlp_output(&self.slots, &self.params, &input).squeeze_dim(-1)
+    }
+
+    /// One Adam step on Eq. 3 for the given pairs.
+    pub fn step(&mut self, agent: (&Tensor, &Tensor), demo: (&Tensor, &Tensor), demo_weights: &Tensor) -> (Tensor, Tensor, Tensor) {
+        let agent_logits = self.logits(agent.0, agent.1);
+        let demo_logits = self.logits(demo.0, demo.1);
+        let loss = weighted_discriminator_loss(&agent_logits, &demo_logits, demo_weights);
+        self.params.zero_grad();
+        loss.backward();
+        let grad = self.params.grad();
+        self.adam.step(&mut self.params, &grad, self.config.learning_rate);
+        let accuracy = |logits: &Tensor, agent: bool| {
+            let hits = if agent { logits.gt(0.0) } else { logits.lt(0.0) };
+            hits.to_kind(Kind::Float).mean(Kind::Float).detach()
+        };
+        (loss.detach(), accuracy(&agent_logits, true), accuracy(&demo_logits, false))
+    }
+}
+
+impl Demonstrations {
+    pub fn observation_tensor(&self, device: Device) -> Tensor {
+        Tensor::from_slice(&self.observations).view([-1, self.observation_dim as i64]).to_device(device)
+    }
+
+    pub fn action_tensor(&self, device: Device) -> Tensor {
+        Tensor::from_slice(&self.actions).view([-1, self.action_dim as i64]).to_device(device)
+    }
+}
+
+/// Each demonstration's weight summary: (mean, min, max) over its pairs.
+pub fn per_demo_summary(demos: &Demonstrations, weights: &[f64]) -> Vec<(f64, f64, f64)> {
+    let mut sums = vec![(0.0, f64::INFINITY, f64::NEG_INFINITY, 0usize); demos.demos.len()];
+    for (&demo, &w) in demos.demo_of_pair.iter().zip(weights) {
+        let entry = &mut sums[demo as usize];
+        entry.0 += w;
+        entry.1 = entry.1.min(w);
+        entry.2 = entry.2.max(w);
+        entry.3 += 1;
+    }
+    sums.into_iter().map(|(sum, min, max, n)| if n == 0 { (f64::NAN, f64::NAN, f64::NAN) } else { (sum / n as f64, min, max) }).collect()
+}
+
+/// GAIL as a PPO reward source: each rollout first trains D (Eq. 3 with the current weights),
+/// then gets −log D as its reward. Holds the weights and re-estimates them on the schedule.
+pub struct WeightedGail {
+    pub discriminator: Discriminator,
+    pub demos: Demonstrations,
+    pub weighting: Weighting,
+    pub schedule: WeightSchedule,
+    /// Rescale weights to mean 1 after each estimation (the reference code does not).
+    pub normalize_weights: bool,
+    /// One weight per demonstrated pair.
+    pub weights: Vec<f64>,
+    /// How many times the weights were re-estimated.
+    pub estimations: u64,
+    pub last_stats: DiscriminatorStats,
+    pub rng: ChaCha8Rng,
+    device: Device,
+    demo_observations: Tensor,
+    demo_actions: Tensor,
+}
+
+impl WeightedGail {
+    pub fn new(
+        demos: Demonstrations,
+        weighting: Weighting,
+        schedule: WeightSchedule,
+        normalize_weights: bool,
+        config: DiscriminatorConfig,
+        seed: u64,
+        device: Device,
+    ) -> WeightedGail {
+        let discriminator = Discriminator::new(&demos, config, device);
+        let mut gail = WeightedGail {
+            demo_observations: demos.observation_tensor(device),
+            demo_actions: demos.action_tensor(device),
+            weights: vec![1.0; demos.len()],
+            discriminator,
+            demos,
+            weighting,
+            schedule,
+            normalize_weights,
+            estimations: 0,
+            last_stats: DiscriminatorStats::default(),
+            rng: ChaCha8Rng::seed_from_u64(seed ^ 0x6a11),
+            device,
+        };
+        if weighting == Weighting::Confidence {
+            gail.weights = gail.confidence_weights();
+        }
+        gail
+    }
+
+    fn confidence_weights(&self) -> Vec<f64> {
+        let confidence: Vec<f64> =
+            self.demos.demo_of_pair.iter().map(|&d| self.demos.demos[d as usize].confidence.unwrap_or(1.0)).collect();
+        let mean = confidence.iter().sum::<f64>() / confidence.len().max(1) as f64;
+        confidence.iter().map(|c| if mean > 0.0 { c / mean } else { 1.0 }).collect()
+    }
+
+    /// Log-weights of every demonstrated pair under the current D (and policy, for WGAIL).
+    pub fn log_weights(&self, policy: &ActorCritic, normalizer: &ObservationNormalizer) -> Option<Vec<f64>> {
+        let logits = tch::no_grad(|| self.discriminator.logits(&self.demo_observations, &self.demo_actions));
+        let log_w = match self.weighting {
+            Weighting::Unit | Weighting::Confidence => return None,
+            Weighting::InverseDiscriminator => (-&logits).softplus(),
+            Weighting::Wgail { beta } => {
+                let normalized = normalizer.normalize(&self.demos.observations.iter().map(|&x| x as f64).collect::<Vec<_>>());
+                let obs = Tensor::from_slice(&normalized).view([-1, self.demos.observation_dim as i64]).to_device(self.device);
+                let log_pi = policy.log_prob(&obs, &self.demo_actions);
+                wgail_log_weights(&log_pi, &logits, beta)
+            }
+        };
+        let log_w: Vec<f64> = to_vec_f32(&log_w).into_iter().map(|v| (v as f64).clamp(-LOG_WEIGHT_LIMIT, LOG_WEIGHT_LIMIT)).collect();
+        Some(log_w)
+    }
+
+    /// Re-estimates the weights (Eq. 19 or the ablation); a no-op for fixed weightings.
+    pub fn reestimate(&mut self, policy: &ActorCritic, normalizer: &ObservationNormalizer) {
+        let Some(log_w) = self.log_weights(policy, normalizer) else { return };
+        self.weights = if self.normalize_weights {
+            // Mean 1 through log-sum-exp, so no intermediate overflows.
+            let max = log_w.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+            let log_mean = max + (log_w.iter().map(|l| (l - max).exp()).sum::<f64>() / log_w.len() as f64).ln();
+            log_w.iter().map(|l| (l - log_mean).exp()).collect()
+        } else {
+            log_w.iter().map(|l| l.exp()).collect()
+        };
+        self.estimations += 1;
+    }
+
+    fn sample_rows(&mut self, rows: usize, count: usize) -> Tensor {
+        let index: Vec<i64> = (0..count).map(|_| self.rng.random_range(0..rows) as i64).collect();
+        Tensor::from_slice(&index).to_device(self.device)
+    }
+}
+
+impl RewardSource for WeightedGail {
+    fn rewards(&mut self, rollout: &Rollout) -> Vec<f64> {
+        let f = |values: &[f32], columns: usize| Tensor::from_slice(values).view([-1, columns as i64]).to_device(self.device);
+        let agent_obs = f(&rollout.raw_observations, rollout.observation_dim);
+        let agent_actions = f(&rollout.applied_actions, rollout.action_dim);
+        let weights = Tensor::from_slice(&self.weights.iter().map(|&w| w as f32).collect::<Vec<_>>()).to_device(self.device);
+        let batch = self.discriminator.config.batch_size;
+        let (mut loss, mut agent_acc, mut demo_acc) = (0.0, 0.0, 0.0);
+        let rounds = self.discriminator.config.updates_per_round;
+        for _ in 0..rounds {
+            let agent_index = self.sample_rows(rollout.len(), batch.min(rollout.len()));
+            let demo_index = self.sample_rows(self.demos.len(), batch);
+            let agent = (agent_obs.index_select(0, &agent_index), agent_actions.index_select(0, &agent_index));
+            let demo = (self.demo_observations.index_select(0, &demo_index), self.demo_actions.index_select(0, &demo_index));
+            let (l, a, d) = self.discriminator.step((&agent.0, &agent.1), (&demo.0, &demo.1), &weights.index_select(0, &demo_index));
+            loss += l.double_value(&[]);
+            agent_acc += a.double_value(&[]);
+            demo_acc += d.double_value(&[]);
+        }
+        let rewards = tch::no_grad(|| gail_reward(&self.discriminator.logits(&agent_obs, &agent_actions)));
+        let rewards: Vec<f64> = to_vec_f32(&rewards).into_iter().map(f64::from).collect();
+        let n = rounds.max(1) as f64;
+        self.last_stats = DiscriminatorStats {
+            loss: loss / n,
+            agent_accuracy: agent_acc / n,
+            demo_accuracy: demo_acc / n,
+            mean_reward: rewards.iter().sum::<f64>() / rewards.len().max(1) as f64,
+        };
+        rewards
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn scalar_tensor(values: &[f32]) -> Tensor {
+        Tensor::from_slice(values)
+    }
+
+    #[test]
+    fn eq_19_matches_a_hand_computed_case() {
+        // D = 0.2 (logit = ln(0.25)), π(a|s) = 0.5, β = 1:
+        // w = [(1/0.2 − 1)·0.5]^(1/2) = (4·0.5)^(1/2) = √2.
+        let log_w = wgail_log_weights(&scalar_tensor(&[0.5f32.ln()]), &scalar_tensor(&[0.25f32.ln()]), 1.0);
+        let w = log_w.exp().double_value(&[0]);
+        assert!((w - 2f64.sqrt()).abs() < 1e-6, "{w}");
+        // β = 0: w = (1/D − 1)·π = 2; β = 3: w = 2^(1/4).
+        assert!((wgail_log_weights(&scalar_tensor(&[0.5f32.ln()]), &scalar_tensor(&[0.25f32.ln()]), 0.0).exp().double_value(&[0]) - 2.0).abs() < 1e-6);
+        assert!((wgail_log_weights(&scalar_tensor(&[0.5f32.ln()]), &scalar_tensor(&[0.25f32.ln()]), 3.0).exp().double_value(&[0]) - 2f64.powf(0.25)).abs() < 1e-6);
+    }
+
+    #[test]
+    fn the_weighted_loss_weights_only_the_demonstration_term() {
+        // Agent logits 0 (D = ½) and 2; demo logits −1 and 1 with weights 3 and 0.
+        let agent = scalar_tensor(&[0.0, 2.0]);
+        let demo = scalar_tensor(&[-1.0, 1.0]);
+        let weights = scalar_tensor(&[3.0, 0.0]);
+        let sigmoid = |x: f64| 1.0 / (1.0 + (-x).exp());
+        let agent_term = (sigmoid(0.0).ln() + sigmoid(2.0).ln()) / 2.0;
+        let demo_term = (3.0 * (1.0 - sigmoid(-1.0)).ln() + 0.0 * (1.0 - sigmoid(1.0)).ln()) / 2.0;
+        let expected = -(agent_term + demo_term);
+        let got = weighted_discriminator_loss(&agent, &demo, &weights).double_value(&[]);
+        assert!((got - expected).abs() < 1e-6, "{got} vs {expected}");
+        // Unit weights give the plain GAIL (BCE) loss.
+        let ones = scalar_tensor(&[1.0, 1.0]);
+        let bce = -(agent_term + ((1.0 - sigmoid(-1.0)).ln() + (1.0 - sigmoid(1.0)).ln()) / 2.0);
+        assert!((weighted_discriminator_loss(&agent, &demo, &ones).double_value(&[]) - bce).abs() < 1e-6);
+    }
+
+    #[test]
+    fn log_space_stays_finite_for_extreme_logits_and_tiny_densities() {
+        let logits = scalar_tensor(&[-1e4, -100.0, 0.0, 100.0, 1e4]);
+        let log_pi = scalar_tensor(&[-1e6, -1e3, 0.0, 20.0, -1e6]);
+        for beta in [0.0, 1.0, 10.0] {
+            let log_w = wgail_log_weights(&log_pi, &logits, beta);
+            assert!(bool::try_from(log_w.isfinite().all()).unwrap(), "log w not finite for β={beta}");
+        }
+        let reward = gail_reward(&logits);
+        assert!(bool::try_from(reward.isfinite().all()).unwrap());
+        assert!(reward.double_value(&[4]) < 1e-6 && (reward.double_value(&[0]) - 1e4).abs() < 1.0, "−log D = softplus(−logit)");
+        let loss = weighted_discriminator_loss(&logits, &logits, &Tensor::ones([5], (Kind::Float, Device::Cpu)));
+        assert!(loss.double_value(&[]).is_finite());
+    }
+
+    #[test]
+    fn the_schedule_warms_up_repeats_and_stops() {
+        let s = WeightSchedule { warmup_steps: 100, interval_steps: 50, stop_steps: 200 };
+        let due: Vec<u64> = (1..=300).filter(|&t| s.due(t - 1, t)).collect();
+        assert_eq!(due, vec![100, 150, 200]);
+        // Coarse steps (one rollout of 64) still hit each point once.
+        let coarse: Vec<u64> = (1..=5).map(|i| i * 64).filter(|&t| s.due(t - 64, t)).collect();
+        assert_eq!(coarse, vec![128, 192, 256]);
+        assert!(!WeightSchedule { warmup_steps: 0, interval_steps: 10, stop_steps: 0 }.due(0, 5));
+    }
+}
