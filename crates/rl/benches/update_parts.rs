@@ -51,7 +51,7 @@ fn main() {
     let coefficients = PpoConfig::default().loss_coefficients();
     let iterations = 3000;
 
-    let mut net = ActorCritic::new(Architecture { observation_dim: obs_dim as usize, action_dim: act_dim as usize, hidden: vec![64, 64] }, Device::Cpu);
+    let mut net = ActorCritic::new(Architecture { observation_dim: obs_dim as usize, action_dim: act_dim as usize, hidden: vec![64, 64] }, Device::Cpu, &mut rand::SeedableRng::seed_from_u64(0));
     let mut adam = Adam::new(&net.params, 1e-5);
     let ours = time("hand gradient: loss + backward + clip + Adam", iterations, || {
         loss_and_gradient(&mut net, &batch, &coefficients);

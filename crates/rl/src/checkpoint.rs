@@ -199,7 +199,7 @@ pub fn load_policy(dir: &Path) -> Result<LoadedPolicy, CheckpointError> {
     let state = read_state(dir)?;
     let layout = Layout::of(&state.architecture);
     let tensors = read_tensors(dir, layout.len)?;
-    let mut net = crate::nets::ActorCritic::new(state.architecture.clone(), Device::Cpu);
+    let mut net = crate::nets::ActorCritic::new(state.architecture.clone(), Device::Cpu, &mut rand::SeedableRng::seed_from_u64(0));
     let params = tensor(&tensors, PARAMS, dir)?.view([-1]);
     tch::no_grad(|| net.params.copy_(&params));
     Ok(LoadedPolicy {

@@ -161,12 +161,12 @@ pub struct DiscriminatorStats {
 }
 
 impl Discriminator {
-    pub fn new(demos: &Demonstrations, config: DiscriminatorConfig, device: Device) -> Discriminator {
+    pub fn new(demos: &Demonstrations, config: DiscriminatorConfig, device: Device, rng: &mut ChaCha8Rng) -> Discriminator {
         let inputs = demos.observation_dim + demos.action_dim;
         let mut offset = 0;
         let slots = mlp_slots(inputs, &config.hidden, 1, &mut offset);
         let params = Tensor::zeros([offset], (Kind::Float, device));
-        init_orthogonal(&slots, &params, 1.0);
+        init_orthogonal(&slots, &params, 1.0, rng);
         let params = params.set_requires_grad(true);
         let adam = Adam::new(&params, 1e-8);
         let pairs = Tensor::cat(&[demos.observation_tensor(Device::Cpu), demos.action_tensor(Device::Cpu)], 1);
@@ -255,7 +255,8 @@ impl WeightedGail {
         seed: u64,
         device: Device,
     ) -> WeightedGail {
-        let discriminator = Discriminator::new(&demos, config, device);
+        let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0x6a11);
+        let discriminator = Discriminator::new(&demos, config, device, &mut rng);
         let mut gail = WeightedGail {
             demo_observations: demos.observation_tensor(device),
             demo_actions: demos.action_tensor(device),
@@ -267,7 +268,7 @@ impl WeightedGail {
             normalize_weights,
             estimations: 0,
             last_stats: DiscriminatorStats::default(),
-            rng: ChaCha8Rng::seed_from_u64(seed ^ 0x6a11),
+            rng,
             device,
         };
         if weighting == Weighting::Confidence {
@@ -349,6 +350,23 @@ impl RewardSource for WeightedGail {
             mean_reward: rewards.iter().sum::<f64>() / rewards.len().max(1) as f64,
         };
         rewards
+    }
+
+    fn after_update(&mut self, ppo: &crate::ppo::Ppo, steps_before: u64) {
+        if self.schedule.due(steps_before, ppo.counters.env_steps) {
+            self.reestimate(&ppo.net, &ppo.observation_normalizer);
+        }
+    }
+
+    fn metrics(&self) -> serde_json::Map<String, serde_json::Value> {
+        let s = &self.last_stats;
+        let mut row = serde_json::Map::new();
+        row.insert("disc_loss".into(), s.loss.into());
+        row.insert("disc_agent_accuracy".into(), s.agent_accuracy.into());
+        row.insert("disc_demo_accuracy".into(), s.demo_accuracy.into());
+        row.insert("gail_reward".into(), s.mean_reward.into());
+        row.insert("weight_estimations".into(), self.estimations.into());
+        row
     }
 }
 

@@ -5,7 +5,10 @@
 //! save: tch cannot save an optimizer's state (tch-rs#360).
 
 use serde::{Deserialize, Serialize};
-use tch::{nn::init, nn::Init, Device, Kind, Tensor};
+use rand::RngExt;
+use rand_chacha::ChaCha8Rng;
+use rand_distr::StandardNormal;
+use tch::{Device, Kind, Tensor};
 
 use crate::inference::MlpSnapshot;
 
@@ -117,14 +120,26 @@ fn mlp_backward(layers: &[DenseViews], gradients: &[DenseViews], trace: &MlpTrac
     }
 }
 
+/// A `rows × cols` matrix with orthonormal rows or columns, times `gain`, as
+/// `torch.nn.init.orthogonal_` makes it (QR of a Gaussian matrix, signs fixed by R's diagonal),
+/// but drawn from `rng`: libtorch's generator is global to the process, so concurrent runs
+/// would otherwise disturb each other's initialization.
+pub fn orthogonal(rows: i64, cols: i64, gain: f64, rng: &mut ChaCha8Rng) -> Tensor {
+    let (tall_rows, tall_cols) = if rows < cols { (cols, rows) } else { (rows, cols) };
+    let gaussian: Vec<f64> = (0..tall_rows * tall_cols).map(|_| rng.sample(StandardNormal)).collect();
+    let (q, r) = Tensor::linalg_qr(&Tensor::from_slice(&gaussian).view([tall_rows, tall_cols]), "reduced");
+    let q = q * r.diagonal(0, 0, 1).sign().unsqueeze(0);
+    let q = if rows < cols { q.tr() } else { q };
+    (q * gain).to_kind(Kind::Float)
+}
+
 /// Orthogonal weights (gain √2 for hidden layers, `output_gain` for the last) and zero biases
-/// in `flat`, drawn from libtorch's generator.
-pub fn init_orthogonal(slots: &[LayerSlot], flat: &Tensor, output_gain: f64) {
+/// in `flat`.
+pub fn init_orthogonal(slots: &[LayerSlot], flat: &Tensor, output_gain: f64, rng: &mut ChaCha8Rng) {
     tch::no_grad(|| {
         for (i, slot) in slots.iter().enumerate() {
             let gain = if i + 1 == slots.len() { output_gain } else { 2f64.sqrt() };
-            let weight = init::init(Init::Orthogonal { gain }, &[slot.outputs, slot.inputs], flat.device());
-            slot.weight(flat).copy_(&weight);
+            slot.weight(flat).copy_(&orthogonal(slot.outputs, slot.inputs, gain, rng).to_device(flat.device()));
             let _ = slot.bias(flat).zero_();
         }
     });
@@ -169,12 +184,12 @@ pub struct Forward {
 impl ActorCritic {
     /// CleanRL's initialization: orthogonal weights (gain √2 for hidden layers, 0.01 for the
     /// policy's output so the first actions are near zero, 1 for the value's), zero biases and
-    /// a log-std of 0. Draws from libtorch's generator, so seed it first (`tch::manual_seed`).
-    pub fn new(arch: Architecture, device: Device) -> ActorCritic {
+    /// a log-std of 0.
+    pub fn new(arch: Architecture, device: Device, rng: &mut ChaCha8Rng) -> ActorCritic {
         let layout = Layout::of(&arch);
         let params = Tensor::zeros([layout.len], (Kind::Float, device));
-        init_orthogonal(&layout.policy, &params, 0.01);
-        init_orthogonal(&layout.value, &params, 1.0);
+        init_orthogonal(&layout.policy, &params, 0.01, rng);
+        init_orthogonal(&layout.value, &params, 1.0, rng);
         let grad = params.zeros_like();
         let log_std_of = |flat: &Tensor| flat.narrow(0, layout.log_std_offset, arch.action_dim as i64);
         ActorCritic {
@@ -268,6 +283,24 @@ pub fn gaussian_log_prob(mean: &Tensor, log_std: &Tensor, actions: &Tensor) -> T
 mod tests {
     use super::*;
 
+    fn rng(seed: u64) -> ChaCha8Rng {
+        rand::SeedableRng::seed_from_u64(seed)
+    }
+
+    #[test]
+    fn orthogonal_init_has_orthonormal_rows_or_columns_and_a_seed_fixes_it() {
+        for (rows, cols) in [(64, 17), (6, 64), (64, 64)] {
+            let w = orthogonal(rows, cols, 2.0, &mut rng(5)).to_kind(Kind::Double);
+            let gram = if rows >= cols { w.tr().mm(&w) } else { w.mm(&w.tr()) };
+            let identity = Tensor::eye(rows.min(cols), (Kind::Double, Device::Cpu)) * 4.0;
+            let error = (gram - identity).abs().max().double_value(&[]);
+            assert!(error < 1e-5, "{rows}x{cols}: not orthogonal ({error})");
+        }
+        let a = orthogonal(8, 4, 1.0, &mut rng(9));
+        assert!(a.equal(&orthogonal(8, 4, 1.0, &mut rng(9))));
+        assert!(!a.equal(&orthogonal(8, 4, 1.0, &mut rng(10))));
+    }
+
     fn arch() -> Architecture {
         Architecture { observation_dim: 5, action_dim: 2, hidden: vec![8, 8] }
     }
@@ -282,8 +315,7 @@ mod tests {
 
     #[test]
     fn log_prob_matches_the_closed_form_and_the_snapshot_matches_the_mean() {
-        tch::manual_seed(3);
-        let mut net = ActorCritic::new(arch(), Device::Cpu);
+        let mut net = ActorCritic::new(arch(), Device::Cpu, &mut rng(3));
         net.log_std.copy_(&Tensor::from_slice(&[0.3f32, -0.7]));
         let obs = Tensor::from_slice(&[0.1f32, -0.2, 0.3, 0.4, -0.5]).view([1, 5]);
         let action = Tensor::from_slice(&[0.5f32, -1.0]).view([1, 2]);
@@ -303,8 +335,7 @@ mod tests {
 
     #[test]
     fn initial_actions_are_near_zero_and_the_hand_gradient_matches_autograd() {
-        tch::manual_seed(1);
-        let mut net = ActorCritic::new(arch(), Device::Cpu);
+        let mut net = ActorCritic::new(arch(), Device::Cpu, &mut rng(1));
         tch::no_grad(|| net.log_std.copy_(&Tensor::from_slice(&[0.2f32, -0.4])));
         let obs = Tensor::randn([16, 5], (Kind::Float, Device::Cpu));
         assert!(net.mean(&obs).abs().max().double_value(&[]) < 0.1);

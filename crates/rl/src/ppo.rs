@@ -159,6 +159,20 @@ impl Rollout {
 pub trait RewardSource {
     /// One reward per transition of `rollout`, in its order.
     fn rewards(&mut self, rollout: &Rollout) -> Vec<f64>;
+
+    /// Called after each update, when the run has reached `ppo.counters.env_steps` from
+    /// `steps_before` (GAIL re-estimates its weights here).
+    fn after_update(&mut self, _ppo: &Ppo, _steps_before: u64) {}
+
+    /// Figures to add to the metrics row of the update just made.
+    fn metrics(&self) -> serde_json::Map<String, serde_json::Value> {
+        serde_json::Map::new()
+    }
+
+    /// Writes this source's state into a checkpoint directory, so a resumed run continues it.
+    fn save(&self, _checkpoint: &std::path::Path) -> Result<(), crate::checkpoint::CheckpointError> {
+        Ok(())
+    }
 }
 
 pub struct EnvReward;
@@ -191,8 +205,8 @@ pub struct Ppo {
     pub adam: Adam,
     pub observation_normalizer: ObservationNormalizer,
     pub reward_normalizer: Option<RewardNormalizer>,
-    /// Every random draw after initialization (action noise, minibatch order) comes from here,
-    /// so a checkpoint can carry it.
+    /// Every random draw (initialization, action noise, minibatch order) comes from here, so a
+    /// checkpoint can carry it and concurrent runs cannot disturb each other.
     pub rng: ChaCha8Rng,
     pub counters: Counters,
     pub episodes: EpisodeTracker,
@@ -211,14 +225,13 @@ impl Ppo {
             action_dim: spec.action_dim(),
             hidden: config.hidden.clone(),
         };
-        tch::manual_seed(config.seed as i64);
-        let net = ActorCritic::new(arch, device);
+        let mut rng = ChaCha8Rng::seed_from_u64(config.seed);
+        let net = ActorCritic::new(arch, device, &mut rng);
         let adam = Adam::new(&net.params, config.adam_epsilon);
         let mut observation_normalizer = ObservationNormalizer::new(spec.observation_dim());
         observation_normalizer.stats.update(env.reset(Some(config.seed)));
         let reward_normalizer = config.normalize_rewards.then(|| RewardNormalizer::new(config.num_envs, config.gamma));
         let episodes = EpisodeTracker { returns: vec![0.0; config.num_envs], lengths: vec![0; config.num_envs] };
-        let rng = ChaCha8Rng::seed_from_u64(config.seed);
         let policy = snapshot_of(&net, &observation_normalizer, &spec.action_low, &spec.action_high);
         Ok(Ppo {
             config,

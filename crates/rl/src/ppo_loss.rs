@@ -119,7 +119,7 @@ mod tests {
     fn the_hand_gradient_matches_autograd_with_clipping_active() {
         tch::manual_seed(11);
         let arch = Architecture { observation_dim: 6, action_dim: 3, hidden: vec![16, 16] };
-        let mut net = ActorCritic::new(arch, Device::Cpu);
+        let mut net = ActorCritic::new(arch, Device::Cpu, &mut rand::SeedableRng::seed_from_u64(11));
         // Perturb the parameters so the output layers are not near zero.
         let noise = Tensor::randn([net.layout.len], (Kind::Float, Device::Cpu)) * 0.3;
         let moved = &net.params + noise;

@@ -43,6 +43,9 @@ pub struct MetricsRow {
     pub steps_per_s: f64,
     pub rollout_s: f64,
     pub update_s: f64,
+    /// The reward source's own figures (the discriminator's, for GAIL).
+    #[serde(flatten)]
+    pub reward: serde_json::Map<String, serde_json::Value>,
 }
 
 pub struct IterationReport<'a> {
@@ -120,6 +123,7 @@ pub fn train(
         let rollout = ppo.collect_rollout()?;
         let rollout_s = started.elapsed().as_secs_f64();
         let update_stats = ppo.update(&rollout, reward);
+        reward.after_update(ppo, before);
         let update_s = started.elapsed().as_secs_f64() - rollout_s;
         let steps = ppo.counters.env_steps;
         let evaluation = (steps / interval > before / interval || ppo.is_done()).then(|| ppo.evaluate()).transpose()?.cloned();
@@ -136,6 +140,7 @@ pub fn train(
             steps_per_s: rollout.len() as f64 / (rollout_s + update_s),
             rollout_s,
             update_s,
+            reward: reward.metrics(),
         };
         serde_json::to_writer(&mut metrics, &row).map_err(|e| io(e.into()))?;
         metrics.write_all(b"\n").and_then(|_| metrics.flush()).map_err(io)?;
@@ -143,7 +148,9 @@ pub fn train(
         let every = options.checkpoint_interval_steps.max(1);
         let stopping = options.stop.load(Ordering::SeqCst);
         if steps / every > before / every || ppo.is_done() || stopping {
-            checkpoint::save(ppo, &checkpoint_dir(run, steps), provenance, true)?;
+            let dir = checkpoint_dir(run, steps);
+            checkpoint::save(ppo, &dir, provenance, true)?;
+            reward.save(&dir)?;
         }
         on_iteration(&IterationReport {
             counters: &ppo.counters,
