@@ -25,3 +25,31 @@ pub fn emit_runtime_rpaths() {
         println!("cargo:rustc-link-arg=-Wl,-rpath,{}", dir.display());
     }
 }
+
+/// Embeds the commit the binary is built from as `WGAIL_GIT_COMMIT` (with `-dirty` when the
+/// tracked sources differ from it), so runs record the code that made them, even if the tree
+/// moves on while they run. Empty outside a git checkout.
+pub fn emit_git_commit() {
+    let manifest = PathBuf::from(std::env::var_os("CARGO_MANIFEST_DIR").expect("cargo sets CARGO_MANIFEST_DIR"));
+    let git = |args: &[&str]| {
+        std::process::Command::new("git")
+            .args(args)
+            .current_dir(&manifest)
+            .output()
+            .ok()
+            .filter(|out| out.status.success())
+            .map(|out| String::from_utf8_lossy(&out.stdout).trim().to_owned())
+    };
+    let commit = git(&["rev-parse", "HEAD"]).unwrap_or_default();
+    let dirty = git(&["status", "--porcelain", "--untracked-files=no"]).is_some_and(|s| !s.is_empty());
+    let value = if commit.is_empty() || !dirty { commit } else { format!("{commit}-dirty") };
+    println!("cargo:rustc-env=WGAIL_GIT_COMMIT={value}");
+    if let (Some(git_dir), Some(root)) = (git(&["rev-parse", "--absolute-git-dir"]), git(&["rev-parse", "--show-toplevel"])) {
+        for path in ["HEAD", "index"] {
+            println!("cargo:rerun-if-changed={git_dir}/{path}");
+        }
+        for dir in ["crates", "nodes", "msgs", "tests", "Cargo.toml"] {
+            println!("cargo:rerun-if-changed={root}/{dir}");
+        }
+    }
+}

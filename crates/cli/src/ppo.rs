@@ -145,14 +145,9 @@ fn load_config(args: &TrainArgs) -> Result<PpoConfig> {
     Ok(config)
 }
 
-/// The commit of the working tree, with `-dirty` when it has changes; `None` outside git.
+/// The commit this binary was built from (`-dirty` if the tree had changes); `None` outside git.
 pub fn git_commit() -> Option<String> {
-    let git = |args: &[&str]| {
-        std::process::Command::new("git").args(args).output().ok().filter(|o| o.status.success()).map(|o| o.stdout)
-    };
-    let commit = String::from_utf8(git(&["rev-parse", "HEAD"])?).ok()?.trim().to_owned();
-    let dirty = git(&["status", "--porcelain", "--untracked-files=no"]).is_some_and(|out| !out.is_empty());
-    Some(if dirty { format!("{commit}-dirty") } else { commit })
+    Some(env!("WGAIL_GIT_COMMIT")).filter(|c| !c.is_empty()).map(str::to_owned)
 }
 
 pub fn provenance() -> Provenance {
