@@ -6,6 +6,7 @@
 //! - [`policy`]: a trained policy frozen for acting (rollouts, operators, the policy node).
 
 pub mod adam;
+pub mod bc;
 pub mod checkpoint;
 pub mod eval;
 pub mod gail;
