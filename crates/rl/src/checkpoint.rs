@@ -7,7 +7,9 @@ use std::path::{Path, PathBuf};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 use tch::{Device, Kind, Tensor};
-use wgail_envs::{EnvError, Task, VecEnvSnapshot};
+use wgail_envs::{Task, VecEnvSnapshot};
+
+use crate::vector_env::StepError;
 
 use crate::eval::Evaluation;
 use crate::nets::{Architecture, Layout};
@@ -41,7 +43,7 @@ pub enum CheckpointError {
     #[error("{path}: {what}")]
     Mismatch { path: PathBuf, what: String },
     #[error("{path}: {source}")]
-    Env { path: PathBuf, source: EnvError },
+    Env { path: PathBuf, source: StepError },
 }
 
 /// Where a checkpoint came from. `dataset` names the demonstrations (bags and their hashes)
@@ -57,7 +59,8 @@ pub struct Provenance {
 struct TrainingState {
     rng: ChaCha8Rng,
     adam_steps: u64,
-    env: VecEnvSnapshot,
+    /// `None` when the env could not be captured (a remote sim); resuming then starts new episodes.
+    env: Option<VecEnvSnapshot>,
     episodes: EpisodeTracker,
     reward_normalizer: Option<RewardNormalizer>,
 }
@@ -230,7 +233,9 @@ pub fn resume(dir: &Path, device: Device, total_steps: Option<u64>) -> Result<(P
             what: format!("architecture {:?} does not fit {}", state.architecture, state.config.task),
         });
     }
-    ppo.env.restore(&training.env).map_err(|source| CheckpointError::Env { path: dir.join(STATE_FILE), source })?;
+    if let Some(env) = &training.env {
+        ppo.env.restore(env).map_err(|source| CheckpointError::Env { path: dir.join(STATE_FILE), source })?;
+    }
     let on_device = |t: &Tensor| t.view([-1]).to_device(device);
     let params = on_device(tensor(&tensors, PARAMS, dir)?);
     tch::no_grad(|| ppo.net.params.copy_(&params));

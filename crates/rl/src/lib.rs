@@ -18,6 +18,7 @@ pub mod policy;
 pub mod ppo;
 pub mod ppo_loss;
 pub mod train;
+pub mod vector_env;
 
 pub use tch::Device;
 

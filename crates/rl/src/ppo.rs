@@ -11,6 +11,8 @@ use serde::{Deserialize, Serialize};
 use tch::{Device, Kind, Tensor};
 use wgail_envs::{Env, EnvError, Task, VecEnv};
 
+use crate::vector_env::{StepError, VectorEnv};
+
 use crate::adam::{clip_grad_norm, Adam};
 use crate::eval::{evaluate, Evaluation, DEFAULT_EVAL_EPISODES};
 use crate::gae::{advantages, Next};
@@ -199,7 +201,7 @@ pub struct UpdateStats {
 pub struct Ppo {
     pub config: PpoConfig,
     pub device: Device,
-    pub env: VecEnv,
+    pub env: Box<dyn VectorEnv>,
     pub eval_env: Env,
     pub net: ActorCritic,
     pub adam: Adam,
@@ -215,9 +217,24 @@ pub struct Ppo {
 }
 
 impl Ppo {
-    /// A fresh run: networks initialized from `config.seed`, env copy `i` seeded `seed + i`.
-    pub fn new(config: PpoConfig, device: Device) -> Result<Ppo, EnvError> {
-        let mut env = VecEnv::new(config.task, config.num_envs, config.env_threads)?;
+    /// A fresh run on the in-process env: networks initialized from `config.seed`, env copy
+    /// `i` seeded `seed + i`.
+    pub fn new(config: PpoConfig, device: Device) -> Result<Ppo, StepError> {
+        let env = VecEnv::new(config.task, config.num_envs, config.env_threads)?;
+        Ppo::with_env(config, Box::new(env), device)
+    }
+
+    /// A fresh run on `env`, which must be `config.num_envs` copies of `config.task`.
+    pub fn with_env(config: PpoConfig, mut env: Box<dyn VectorEnv>, device: Device) -> Result<Ppo, StepError> {
+        if env.spec().task != config.task || env.num_envs() != config.num_envs {
+            return Err(StepError::Remote(format!(
+                "the env runs {} copies of {}, the config asks for {} of {}",
+                env.num_envs(),
+                env.spec().task,
+                config.num_envs,
+                config.task
+            )));
+        }
         let eval_env = Env::new(config.task)?;
         let spec = env.spec().clone();
         let arch = Architecture {
@@ -229,7 +246,7 @@ impl Ppo {
         let net = ActorCritic::new(arch, device, &mut rng);
         let adam = Adam::new(&net.params, config.adam_epsilon);
         let mut observation_normalizer = ObservationNormalizer::new(spec.observation_dim());
-        observation_normalizer.stats.update(env.reset(Some(config.seed)));
+        observation_normalizer.stats.update(env.reset(Some(config.seed))?);
         let reward_normalizer = config.normalize_rewards.then(|| RewardNormalizer::new(config.num_envs, config.gamma));
         let episodes = EpisodeTracker { returns: vec![0.0; config.num_envs], lengths: vec![0; config.num_envs] };
         let policy = snapshot_of(&net, &observation_normalizer, &spec.action_low, &spec.action_high);
@@ -266,7 +283,7 @@ impl Ppo {
     }
 
     /// Runs `steps_per_env` vector steps with the current policy.
-    pub fn collect_rollout(&mut self) -> Result<Rollout, EnvError> {
+    pub fn collect_rollout(&mut self) -> Result<Rollout, StepError> {
         let (n, od, ad) = (self.config.num_envs, self.policy.observation_dim(), self.policy.action_dim());
         let len = self.config.rollout_len();
         let mut rollout = Rollout {

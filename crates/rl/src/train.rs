@@ -23,6 +23,8 @@ pub enum TrainError {
     Checkpoint(#[from] CheckpointError),
     #[error(transparent)]
     Env(#[from] wgail_envs::EnvError),
+    #[error(transparent)]
+    Step(#[from] crate::vector_env::StepError),
     #[error("{path}: {source}")]
     Io { path: PathBuf, source: std::io::Error },
 }
