@@ -14,6 +14,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/RecorderStatus.msg"
   "msg/SimStatus.msg"
   "msg/StepRecord.msg"
+  "msg/TrainerStatus.msg"
   "srv/Reset.srv"
   "srv/Step.srv"
   DEPENDENCIES std_msgs

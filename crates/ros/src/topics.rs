@@ -4,6 +4,8 @@
 pub const DEMO_WEIGHTS: &str = "/wgail/demo_weights";
 /// The recorder's counters (`wgail_msgs/msg/RecorderStatus`).
 pub const RECORDER_STATUS: &str = "/wgail/recorder_status";
+/// The trainer's progress, once per iteration.
+pub const TRAINER_STATUS: &str = "/wgail/trainer_status";
 /// Sim time (`rosgraph_msgs/msg/Clock`).
 pub const CLOCK: &str = "/clock";
 

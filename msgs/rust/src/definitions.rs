@@ -41,6 +41,7 @@ pub const INTERFACE_FILES: &[InterfaceFile] = &[
     interface_file!("wgail_msgs", Msg, "Observation", "msg/Observation.msg"),
     interface_file!("wgail_msgs", Msg, "RecorderStatus", "msg/RecorderStatus.msg"),
     interface_file!("wgail_msgs", Msg, "SimStatus", "msg/SimStatus.msg"),
+    interface_file!("wgail_msgs", Msg, "TrainerStatus", "msg/TrainerStatus.msg"),
     interface_file!("wgail_msgs", Msg, "StepRecord", "msg/StepRecord.msg"),
     interface_file!("wgail_msgs", Srv, "Reset", "srv/Reset.srv"),
     interface_file!("wgail_msgs", Srv, "Step", "srv/Step.srv"),

@@ -103,6 +103,26 @@ pub struct SimStatus {
 }
 ros_message!(SimStatus, "wgail_msgs", "SimStatus");
 
+/// `wgail_msgs/msg/TrainerStatus`: a trainer's progress, once per iteration.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct TrainerStatus {
+    pub header: Header,
+    pub run: String,
+    pub method: String,
+    pub iteration: u64,
+    pub env_steps: u64,
+    pub total_steps: u64,
+    pub steps_per_second: f64,
+    pub disc_agent_accuracy: f64,
+    pub disc_demo_accuracy: f64,
+    pub weight_estimations: u64,
+    pub mean_episode_return: f64,
+    pub mean_episode_final_x: f64,
+    pub eval_return: f64,
+    pub eval_final_x: f64,
+}
+ros_message!(TrainerStatus, "wgail_msgs", "TrainerStatus");
+
 /// `wgail_msgs/msg/EpisodeEvent`: the start, end or abort of a demonstration.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct EpisodeEvent {

@@ -90,6 +90,7 @@ fn every_rust_type_matches_its_definition_and_every_definition_has_a_type() {
     check_message::<EpisodeEvent>(&mut checked);
     check_message::<Observation>(&mut checked);
     check_message::<SimStatus>(&mut checked);
+    check_message::<TrainerStatus>(&mut checked);
     check_message::<RecorderStatus>(&mut checked);
     check_message::<StepRecord>(&mut checked);
     check_service::<Reset>(&mut checked);
