@@ -1,9 +1,11 @@
 //! `wgail`: the command-line face of wgail-ros.
 
 mod bag;
+mod collect;
 mod doctor;
 mod msgs;
 mod ppo;
+mod train;
 
 use clap::{Parser, Subcommand};
 
@@ -29,9 +31,23 @@ enum Command {
     Record(wgail_recorder_node::RecorderArgs),
     /// Run the sim node: one MuJoCo environment over ROS 2, streaming or in lockstep.
     Sim(wgail_sim_node::SimArgs),
+    /// Run the operator node: drive a streaming sim with a PPO checkpoint, imperfectly, like a teleoperator.
+    Operate(wgail_operator_node::OperatorArgs),
+    /// Record the paper's Stage 1, 2 and 3 demonstration bags from three checkpoints of a task.
+    Collect(collect::Args),
     /// Train and evaluate PPO policies on the env reward (the experts behind the operators).
     #[command(subcommand)]
     Ppo(ppo::Command),
+    /// Run the trainer node: weighted GAIL (or a baseline) on demonstration bags; the weights go
+    /// out on /wgail/demo_weights.
+    Train(wgail_trainer_node::args::TrainerArgs),
+    /// Watch /wgail/demo_weights as a table, without ROS installed.
+    Weights(train::WeightsArgs),
+    /// Redraw a trainer run's plots (learning curve, weights per demonstration and operator).
+    Report {
+        /// The run directory.
+        run: std::path::PathBuf,
+    },
 }
 
 /// Runs a node's future on a multi-threaded runtime until it ends.
@@ -56,7 +72,16 @@ fn main() -> std::process::ExitCode {
             Ok(())
         }),
         Command::Sim(args) => run_node(wgail_sim_node::run(args, wgail_ros::shutdown_signal())),
+        Command::Operate(args) => run_node(async {
+            let summary = wgail_operator_node::run(args, wgail_ros::shutdown_signal()).await?;
+            println!("{summary}");
+            Ok(())
+        }),
+        Command::Collect(args) => collect::run(args),
         Command::Ppo(command) => ppo::run(command),
+        Command::Train(args) => train::train(args),
+        Command::Weights(args) => train::watch(args),
+        Command::Report { run } => train::report(run),
     };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,

@@ -9,7 +9,7 @@ use wgail_envs::{Env, Task};
 use wgail_rl::checkpoint::{self, Provenance};
 use wgail_rl::eval::{evaluate, final_figures, FINAL_EVALUATIONS};
 use wgail_rl::ppo::{EnvReward, Ppo, PpoConfig};
-use wgail_rl::train::{self, read_metrics, TrainOptions};
+use wgail_rl::train::{self, TrainOptions};
 
 #[derive(clap::Subcommand)]
 pub enum Command {
@@ -204,7 +204,7 @@ fn drive(mut ppo: Ppo, run: &Path, provenance: &Provenance, common: &CommonArgs)
     let task = ppo.config.task;
     bar.println(format!("training PPO on {task} into {}", run.display()));
     let mut last_eval = None;
-    train::train(&mut ppo, &mut EnvReward, run, provenance, &options, |report| {
+    train::train(&mut ppo, &mut EnvReward, run, provenance, &options, |report, _| {
         bar.set_position(report.counters.env_steps);
         if let Some(eval) = report.evaluation {
             last_eval = Some(eval.mean_return());
@@ -241,20 +241,8 @@ fn ctrlc_like_stop(stop: std::sync::Arc<std::sync::atomic::AtomicBool>) -> Resul
 }
 
 fn plot_learning_curve(run: &Path) -> Result<()> {
-    let rows = read_metrics(&run.join(train::METRICS_FILE))?;
-    let train_points = rows.iter().filter_map(|r| Some((r.env_steps as f64, r.episode_return?))).collect();
-    let eval_points = rows.iter().filter_map(|r| Some((r.env_steps as f64, r.eval_return?))).collect();
-    let series = [
-        wgail_plot::Series { label: "train episode return".into(), points: train_points },
-        wgail_plot::Series { label: "eval return (mean action)".into(), points: eval_points },
-    ];
-    let path = run.join("learning_curve.png");
-    let title = format!("PPO learning curve: {}", run.display());
-    wgail_plot::write_line_plot(
-        &path,
-        &wgail_plot::LinePlot { title: &title, x_label: "env steps", y_label: "episode return", series: &series, bands: &[] },
-    )?;
-    println!("learning curve: {}", path.display());
+    wgail_trainer_node::report::learning_curve(run, run, &format!("PPO learning curve: {}", run.display()))?;
+    println!("learning curve: {}", run.join("learning_curve.png").display());
     Ok(())
 }
 
@@ -354,10 +342,12 @@ fn pick_experts(args: PickArgs) -> Result<()> {
     std::fs::create_dir_all(&args.out).with_context(|| format!("creating {}", args.out.display()))?;
     let mut skills = vec![];
     for (name, source, evaluation) in &picks {
-        let (ppo, provenance) = checkpoint::resume(source, wgail_rl::Device::Cpu, None)?;
+        let (mut ppo, provenance) = checkpoint::resume(source, wgail_rl::Device::Cpu, None)?;
+        // The export carries the evaluation it was picked by, so its quality travels with it.
+        ppo.evaluations = vec![evaluation.clone()];
         checkpoint::save(&ppo, &args.out.join(name), &provenance, false)?;
         skills.push(serde_json::json!({
-            "name": name, "source": source, "env_steps": evaluation.env_steps,
+            "name": name, "source": source, "trained_by_commit": provenance.git_commit, "env_steps": evaluation.env_steps,
             "episodes": evaluation.returns.len(), "mean_return": evaluation.mean_return(),
             "mean_final_x": evaluation.mean_final_x(), "returns": evaluation.returns, "final_x": evaluation.final_x,
             "fraction_of_best": evaluation.mean_return() / best_return,
@@ -379,7 +369,7 @@ fn pick_experts(args: PickArgs) -> Result<()> {
     let summary = serde_json::json!({
         "task": task, "protocol": format!("mean action, {} episodes from seeds {}.., final figure = mean of the last {FINAL_EVALUATIONS} evaluations", args.episodes, wgail_rl::eval::EVAL_SEED_BASE),
         "seeds": seeds, "seed_mean_final_return": mean(|f| f.3), "seed_mean_final_x": mean(|f| f.4),
-        "skills": skills, "git_commit": git_commit(),
+        "skills": skills, "picked_by_commit": git_commit(),
     });
     let path = args.out.join("experts.json");
     std::fs::write(&path, serde_json::to_string_pretty(&summary)? + "\n").with_context(|| format!("writing {}", path.display()))?;

@@ -11,7 +11,8 @@ use crate::gail::Demonstrations;
 use crate::nets::ActorCritic;
 use crate::normalize::ObservationNormalizer;
 
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields, default)]
 pub struct BcConfig {
     pub epochs: usize,
     pub batch_size: usize,

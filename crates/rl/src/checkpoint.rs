@@ -9,7 +9,7 @@ use serde::{Deserialize, Serialize};
 use tch::{Device, Kind, Tensor};
 use wgail_envs::{Task, VecEnvSnapshot};
 
-use crate::vector_env::StepError;
+use crate::vector_env::{StepError, VectorEnv};
 
 use crate::eval::Evaluation;
 use crate::nets::{Architecture, Layout};
@@ -26,9 +26,10 @@ const SECOND_MOMENT: &str = "adam.second_moment";
 
 #[derive(Debug, thiserror::Error)]
 pub enum CheckpointError {
-    #[error("{path}: {source}")]
+    // The source is the error's cause, so chains (`{:#}`) print it once, after the path.
+    #[error("{path}")]
     Io { path: PathBuf, source: std::io::Error },
-    #[error("{path}: not a valid checkpoint state: {source}")]
+    #[error("{path}: not a valid checkpoint state")]
     State { path: PathBuf, source: serde_json::Error },
     #[error("{path}: format {found:?}, this build reads {FORMAT:?}")]
     Format { path: PathBuf, found: String },
@@ -42,7 +43,7 @@ pub enum CheckpointError {
     NotResumable { path: PathBuf },
     #[error("{path}: {what}")]
     Mismatch { path: PathBuf, what: String },
-    #[error("{path}: {source}")]
+    #[error("{path}")]
     Env { path: PathBuf, source: StepError },
 }
 
@@ -218,6 +219,16 @@ pub fn load_policy(dir: &Path) -> Result<LoadedPolicy, CheckpointError> {
 /// Rebuilds a run from a resumable checkpoint, so it continues exactly where it was saved.
 /// `total_steps` may be raised to train longer. Returns the run and its provenance.
 pub fn resume(dir: &Path, device: Device, total_steps: Option<u64>) -> Result<(Ppo, Provenance), CheckpointError> {
+    resume_on(dir, device, total_steps, None)
+}
+
+/// [`resume`] on `env` instead of the in-process env (a remote sim starts new episodes).
+pub fn resume_on(
+    dir: &Path,
+    device: Device,
+    total_steps: Option<u64>,
+    env: Option<Box<dyn VectorEnv>>,
+) -> Result<(Ppo, Provenance), CheckpointError> {
     let state = read_state(dir)?;
     let training = state.training.clone().ok_or_else(|| CheckpointError::NotResumable { path: dir.to_owned() })?;
     let layout = Layout::of(&state.architecture);
@@ -226,14 +237,18 @@ pub fn resume(dir: &Path, device: Device, total_steps: Option<u64>) -> Result<(P
     if let Some(total) = total_steps {
         config.total_steps = total;
     }
-    let mut ppo = Ppo::new(config, device).map_err(|source| CheckpointError::Env { path: dir.to_owned(), source })?;
+    let ppo = match env {
+        Some(env) => Ppo::with_env(config, env, device),
+        None => Ppo::new(config, device),
+    };
+    let mut ppo = ppo.map_err(|source| CheckpointError::Env { path: dir.to_owned(), source })?;
     if ppo.net.arch != state.architecture {
         return Err(CheckpointError::Mismatch {
             path: dir.join(STATE_FILE),
             what: format!("architecture {:?} does not fit {}", state.architecture, state.config.task),
         });
     }
-    if let Some(env) = &training.env {
+    if let (Some(env), Some(_)) = (&training.env, ppo.env.snapshot()) {
         ppo.env.restore(env).map_err(|source| CheckpointError::Env { path: dir.join(STATE_FILE), source })?;
     }
     let on_device = |t: &Tensor| t.view([-1]).to_device(device);

@@ -30,6 +30,16 @@ impl PolicySnapshot {
         self.mean.forward(normalized)
     }
 
+    /// The Gaussian's mean for a raw observation, unclipped.
+    pub fn mean(&self, observation: &[f64]) -> Vec<f64> {
+        self.mean_of_normalized(&self.normalizer.normalize(observation)).iter().map(|&m| m as f64).collect()
+    }
+
+    /// The Gaussian's standard deviation, per action dimension (state-independent).
+    pub fn std(&self) -> Vec<f64> {
+        self.log_std.iter().map(|&s| (s as f64).exp()).collect()
+    }
+
     /// The deterministic action for a raw observation, clipped to the action bounds.
     pub fn mean_action(&self, observation: &[f64]) -> Vec<f64> {
         let mean = self.mean_of_normalized(&self.normalizer.normalize(observation));

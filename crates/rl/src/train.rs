@@ -103,13 +103,14 @@ fn truncate_metrics(path: &Path, env_steps: u64) -> Result<(), TrainError> {
 }
 
 /// Trains until the step budget or a stop request; `run` holds the metrics and checkpoints.
-pub fn train(
+/// `on_iteration` sees each iteration's report and the reward source after it.
+pub fn train<R: RewardSource>(
     ppo: &mut Ppo,
-    reward: &mut dyn RewardSource,
+    reward: &mut R,
     run: &Path,
     provenance: &Provenance,
     options: &TrainOptions,
-    mut on_iteration: impl FnMut(&IterationReport),
+    mut on_iteration: impl FnMut(&IterationReport, &R),
 ) -> Result<(), TrainError> {
     std::fs::create_dir_all(run).map_err(|source| TrainError::Io { path: run.to_owned(), source })?;
     let metrics_path = run.join(METRICS_FILE);
@@ -154,13 +155,14 @@ pub fn train(
             checkpoint::save(ppo, &dir, provenance, true)?;
             reward.save(&dir)?;
         }
-        on_iteration(&IterationReport {
+        let report = IterationReport {
             counters: &ppo.counters,
             total_steps: ppo.config.total_steps,
             row: &row,
             episodes,
             evaluation: evaluation.as_ref(),
-        });
+        };
+        on_iteration(&report, reward);
         if stopping {
             break;
         }

@@ -46,7 +46,7 @@ fn gail() -> WeightedGail {
 
 fn run(ppo: &mut Ppo, gail: &mut WeightedGail, dir: &Path, options: &TrainOptions, stop_at: Option<u64>) {
     let stop = options.stop.clone();
-    train::train(ppo, gail, dir, &Provenance::default(), options, |report| {
+    train::train(ppo, gail, dir, &Provenance::default(), options, |report, _| {
         if stop_at.is_some_and(|at| report.counters.env_steps >= at) {
             stop.store(true, Ordering::SeqCst);
         }

@@ -24,7 +24,7 @@ fn small(task: Task, seed: u64, total_steps: u64) -> PpoConfig {
 }
 
 fn run(ppo: &mut Ppo, dir: &Path) {
-    train::train(ppo, &mut EnvReward, dir, &Provenance::default(), &TrainOptions::new(256), |_| {}).unwrap();
+    train::train(ppo, &mut EnvReward, dir, &Provenance::default(), &TrainOptions::new(256), |_, _| {}).unwrap();
 }
 
 /// The first differing index, without printing thousands of values.
@@ -77,7 +77,7 @@ fn a_resumed_run_ends_exactly_where_an_uninterrupted_one_does() {
     let mut first_part = Ppo::new(small(Task::Hopper, 5, 1024), Device::Cpu).unwrap();
     let options = TrainOptions::new(256);
     let stop = options.stop.clone();
-    train::train(&mut first_part, &mut EnvReward, cut_dir.path(), &Provenance::default(), &options, |report| {
+    train::train(&mut first_part, &mut EnvReward, cut_dir.path(), &Provenance::default(), &options, |report, _| {
         if report.counters.env_steps >= 256 {
             stop.store(true, std::sync::atomic::Ordering::SeqCst);
         }

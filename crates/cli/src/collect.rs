@@ -1,0 +1,551 @@
+//! `wgail collect`: the paper's Stage 1, 2 and 3 demonstration bags for a task, from three PPO
+//! checkpoints of rising quality, through the real sim, operator and recorder nodes.
+//!
+//! Each checkpoint's demonstrations are recorded once, into its own bag (`<out>/ckpt1/` …),
+//! by a streaming sim, a recorder and one operator on loopback-or-configured DDS. The three run
+//! as tasks of this process, each node with its own DDS participant as if it were its own
+//! process: the operator's summary (every demonstration's id, seed and step count) comes back
+//! as a value to check the bag against, and there is no binary to find or output to parse.
+//! The stage bags are then cut from those with the bag library's `filter` and `merge`, and every
+//! bag is read back and checked.
+//!
+//! **The stages** (Wang et al. 2021, after Wu et al. 2019): Stage 1 is ckpt1 + ckpt2, Stage 2 is
+//! ckpt1 + ckpt3, Stage 3 all three. With n demonstrations per checkpoint, every stage holds 2n
+//! demonstrations, so all stages have the same number of pairs (10,000 by default: n = 5 of
+//! 1000 steps): Stages 1 and 2 take all n of each of their checkpoints, and Stage 3 splits its 2n
+//! as evenly as three ways allow, the remainder to the lower checkpoints first (5 → 4 + 3 + 3).
+//! Each stage takes a checkpoint's demonstrations in the order they were recorded.
+
+use std::collections::{BTreeMap, BTreeSet};
+use std::path::PathBuf;
+use std::time::{Duration, Instant};
+
+use anyhow::{bail, ensure, Context as _, Result};
+use indicatif::{ProgressBar, ProgressStyle};
+use tokio::sync::{oneshot, watch};
+use wgail_bag::{filter, merge, Dataset, Demonstration, ReadMode, Selection};
+use wgail_envs::Task;
+use wgail_operator_node::{DemoOutcome, MistakeKind, OperatorArgs, OperatorSummary, Progress, Skill};
+use wgail_recorder_node::{RecorderArgs, RecordingSummary};
+use wgail_ros::DdsArgs;
+use wgail_sim_node::{Mode, SimArgs};
+
+/// Which checkpoints (0-based) make each stage.
+const STAGES: [(&str, &[usize]); 3] = [("stage1", &[0, 1]), ("stage2", &[0, 2]), ("stage3", &[0, 1, 2])];
+const CHECKPOINT_NAMES: [&str; 3] = ["ckpt1", "ckpt2", "ckpt3"];
+
+/// Record the paper's Stage 1, 2 and 3 demonstration bags from three checkpoints of a task.
+#[derive(clap::Args)]
+pub struct Args {
+    /// The three PPO checkpoint directories, worst to best: ckpt1 (about 20% of the best's
+    /// return), ckpt2 (about 50%) and ckpt3 (the best).
+    #[arg(num_args = 3, required = true, value_names = ["CKPT1", "CKPT2", "CKPT3"])]
+    checkpoints: Vec<PathBuf>,
+    /// The output directory: ckpt1/ ckpt2/ ckpt3/ (each checkpoint's demonstrations), stage1/
+    /// stage2/ stage3/, and collection.json (what went into each bag).
+    #[arg(long, short)]
+    out: PathBuf,
+    /// Demonstrations recorded per checkpoint (at least 2). Every stage holds twice as many;
+    /// Stage 3 splits them over its three checkpoints, the remainder to the lower ones first.
+    #[arg(long, default_value_t = 5)]
+    demos_per_checkpoint: usize,
+    /// Steps per demonstration (fewer where the episode terminates first).
+    #[arg(long, default_value_t = 1000)]
+    steps_per_demo: u64,
+    /// The sim's real-time factor while recording. At 20, HalfCheetah's 1000 steps take 2.5 s,
+    /// and on a 2-core machine the operator answers all but about 1 step in 1000 in time (a few
+    /// in 100 while the machine is also building); late steps are counted and reported.
+    #[arg(long, default_value_t = 20.0)]
+    real_time_factor: f64,
+    /// The three operators' confidences, instead of each checkpoint's evaluation return divided
+    /// by the best's (clamped to [0, 1]).
+    #[arg(long, value_delimiter = ',', value_name = "C1,C2,C3")]
+    confidences: Option<Vec<f64>>,
+    /// Seed of the first demonstration; the next ones, over the checkpoints in turn, count up.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Operators send their skill's mean action instead of sampling its Gaussian.
+    #[arg(long)]
+    mean_action: bool,
+    /// Extra Gaussian noise on every operator's actions, in action units (0: the checkpoints'
+    /// own quality and spread are the only imperfection, as in the paper).
+    #[arg(long, default_value_t = 0.0)]
+    noise_std: f64,
+    /// Probability per step that an operator starts a mistake.
+    #[arg(long, default_value_t = 0.0)]
+    mistake_prob: f64,
+    /// Steps a mistake lasts.
+    #[arg(long, default_value_t = 10)]
+    mistake_steps: u32,
+    /// What a mistake does.
+    #[arg(long, value_enum, default_value_t = MistakeKind::Random)]
+    mistake_kind: MistakeKind,
+    /// Hide the progress bar.
+    #[arg(long)]
+    quiet: bool,
+    #[command(flatten)]
+    dds: DdsArgs,
+}
+
+/// How many of each checkpoint's demonstrations each stage takes (see the module docs).
+fn stage_plan(per_checkpoint: usize) -> [[usize; 3]; 3] {
+    let total = 2 * per_checkpoint;
+    let third = |k: usize| total / 3 + usize::from(k < total % 3);
+    [[per_checkpoint, per_checkpoint, 0], [per_checkpoint, 0, per_checkpoint], [third(0), third(1), third(2)]]
+}
+
+/// Each checkpoint's confidence: its return over the best one's, within [0, 1].
+fn confidences_from_returns(returns: &[f64]) -> Result<Vec<f64>> {
+    let best = returns.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    ensure!(
+        best > 0.0,
+        "the best evaluation return is {best:.1}: a ratio to it means nothing; give the confidences with --confidences C1,C2,C3"
+    );
+    Ok(returns.iter().map(|r| (r / best).clamp(0.0, 1.0)).collect())
+}
+
+/// One checkpoint, ready to record.
+struct Operator {
+    name: &'static str,
+    skill: Skill,
+    evaluation_return: Option<f64>,
+    confidence: f64,
+    bag: PathBuf,
+}
+
+/// What one checkpoint's recording gave.
+struct Recorded {
+    summary: OperatorSummary,
+    recording: RecordingSummary,
+    dataset: Dataset,
+}
+
+pub fn run(args: Args) -> Result<()> {
+    validate(&args)?;
+    let operators = prepare(&args)?;
+    let task = operators[0].skill.task;
+    let runtime = tokio::runtime::Builder::new_multi_thread().enable_all().build()?;
+    let recorded = runtime.block_on(record_all(&args, &operators))?;
+    for (operator, recorded) in operators.iter().zip(&recorded) {
+        println!(
+            "{}: {} demonstrations, {} pairs, {} late steps, {} messages recorded ({} dropped) into {}",
+            operator.name,
+            recorded.summary.demos.len(),
+            recorded.dataset.pairs(),
+            recorded.summary.late_steps(),
+            recorded.recording.written,
+            recorded.recording.dropped,
+            operator.bag.display()
+        );
+    }
+    let stages = build_stages(&args, &operators, &recorded)?;
+    print_tables(&args, task, &operators, &recorded, &stages);
+    write_collection_json(&args, task, &operators, &recorded, &stages)?;
+    Ok(())
+}
+
+fn validate(args: &Args) -> Result<()> {
+    ensure!(args.demos_per_checkpoint >= 2, "--demos-per-checkpoint {} must be at least 2, so Stage 3 holds all three checkpoints", args.demos_per_checkpoint);
+    ensure!(args.steps_per_demo >= 1, "--steps-per-demo must be at least 1");
+    ensure!(
+        args.real_time_factor.is_finite() && args.real_time_factor > 0.0,
+        "--real-time-factor {} must be a positive number",
+        args.real_time_factor
+    );
+    if let Some(given) = &args.confidences {
+        ensure!(given.len() == 3, "--confidences takes three values, one per checkpoint, e.g. 0.2,0.5,1; got {}", given.len());
+        if let Some(c) = given.iter().find(|c| !(0.0..=1.0).contains(*c)) {
+            bail!("--confidences: {c} is not within [0, 1]");
+        }
+    }
+    for name in CHECKPOINT_NAMES.iter().chain(STAGES.iter().map(|(name, _)| name)) {
+        let path = args.out.join(name);
+        let occupied = path.exists() && std::fs::read_dir(&path).map_or(true, |mut entries| entries.next().is_some());
+        ensure!(!occupied, "{} already exists; collect into a new --out", path.display());
+    }
+    Ok(())
+}
+
+/// Loads the three skills (one task for all) and settles their confidences.
+fn prepare(args: &Args) -> Result<Vec<Operator>> {
+    let skills = args.checkpoints.iter().map(|dir| Skill::load(dir)).collect::<Result<Vec<_>, _>>()?;
+    let tasks: BTreeSet<&str> = skills.iter().map(|s| s.task.id()).collect();
+    if tasks.len() > 1 {
+        let each: Vec<String> = skills.iter().map(|s| format!("{} is {}", s.checkpoint.display(), s.task)).collect();
+        bail!("the checkpoints are for different tasks: {}", each.join(", "));
+    }
+    let (returns, confidences) = match &args.confidences {
+        Some(given) => (vec![None; 3], given.clone()),
+        None => {
+            let mut returns = Vec::new();
+            for (name, skill) in CHECKPOINT_NAMES.iter().zip(&skills) {
+                let (mean_return, source) = skill.evaluation_return()?;
+                println!("{name}: {} evaluation return {mean_return:.1} ({source:?})", skill.checkpoint.display());
+                returns.push(mean_return);
+            }
+            let confidences = confidences_from_returns(&returns)?;
+            (returns.into_iter().map(Some).collect(), confidences)
+        }
+    };
+    Ok(skills
+        .into_iter()
+        .zip(CHECKPOINT_NAMES)
+        .zip(returns.into_iter().zip(confidences))
+        .map(|((skill, name), (evaluation_return, confidence))| Operator { name, skill, evaluation_return, confidence, bag: args.out.join(name) })
+        .collect())
+}
+
+fn stopper() -> (oneshot::Sender<()>, impl std::future::Future<Output = ()>) {
+    let (stop, stopped) = oneshot::channel::<()>();
+    (stop, async move {
+        let _ = stopped.await;
+    })
+}
+
+/// Records every checkpoint in turn; SIGINT or SIGTERM stops after the bag being written.
+async fn record_all(args: &Args, operators: &[Operator]) -> Result<Vec<Recorded>> {
+    let (interrupt, interrupted) = watch::channel(false);
+    tokio::spawn(async move {
+        wgail_ros::shutdown_signal().await;
+        let _ = interrupt.send(true);
+    });
+    let steps_each = args.demos_per_checkpoint as u64 * args.steps_per_demo;
+    let bar = if args.quiet { ProgressBar::hidden() } else { ProgressBar::new(3 * steps_each) };
+    bar.set_style(ProgressStyle::with_template("{msg:>16} [{elapsed_precise}] {wide_bar} {pos}/{len} steps, eta {eta}")?);
+    let mut recorded = Vec::new();
+    for (index, operator) in operators.iter().enumerate() {
+        let started = Instant::now();
+        let base = index as u64 * steps_each;
+        let result = record_one(args, index, operator, &bar, base, interrupted.clone()).await;
+        if *interrupted.borrow() {
+            bar.abandon();
+            bail!("interrupted; {} holds what was recorded of {}", operator.bag.display(), operator.name);
+        }
+        let (summary, recording) = result.with_context(|| format!("recording {} into {}", operator.name, operator.bag.display()))?;
+        let dataset = check_recording(args, operator, &summary)?;
+        bar.println(format!("{} recorded in {:.1} s: {summary}", operator.name, started.elapsed().as_secs_f64()));
+        let late_share = summary.late_steps() as f64 / summary.steps().max(1) as f64;
+        if late_share > 0.01 {
+            bar.println(format!(
+                "warning: {:.1}% of {}'s steps applied its answer to the observation before (it was late); a lower --real-time-factor gives it more time",
+                100.0 * late_share,
+                operator.name
+            ));
+        }
+        recorded.push(Recorded { summary, recording, dataset });
+    }
+    bar.finish_and_clear();
+    Ok(recorded)
+}
+
+/// One checkpoint's sim, recorder and operator, until the operator has given its demonstrations.
+async fn record_one(
+    args: &Args,
+    index: usize,
+    operator: &Operator,
+    bar: &ProgressBar,
+    base: u64,
+    interrupted: watch::Receiver<bool>,
+) -> Result<(OperatorSummary, RecordingSummary)> {
+    // One namespace per operator, as in streaming mode; it also keeps each recording from
+    // matching what the previous one left in discovery.
+    let namespace = format!("/{}", operator.name);
+    let first_seed = args.seed.wrapping_add((index * args.demos_per_checkpoint) as u64);
+    let sim = SimArgs {
+        task: operator.skill.task,
+        mode: Mode::Streaming,
+        namespace: namespace.clone(),
+        num_envs: 1,
+        real_time_factor: args.real_time_factor,
+        command_timeout: 0.5,
+        auto_reset: false,
+        seed: first_seed,
+        dds: args.dds.clone(),
+    };
+    let recorder = RecorderArgs {
+        output: operator.bag.clone(),
+        namespace: namespace.clone(),
+        topics: vec![],
+        max_bag_size: None,
+        max_bag_duration: None,
+        flush_interval: 1.0,
+        discovery_timeout: 10.0,
+        queue_capacity: 100_000,
+        dds: args.dds.clone(),
+    };
+    let operator_args = OperatorArgs {
+        checkpoint: operator.skill.checkpoint.clone(),
+        namespace,
+        operator_name: operator.name.into(),
+        confidence: Some(operator.confidence),
+        mean_action: args.mean_action,
+        noise_std: args.noise_std,
+        mistake_prob: args.mistake_prob,
+        mistake_steps: args.mistake_steps,
+        mistake_kind: args.mistake_kind,
+        demos: args.demos_per_checkpoint,
+        max_steps: Some(args.steps_per_demo),
+        seed: first_seed,
+        stale_timeout: 5.0,
+        discovery_timeout: 30.0,
+        wait_for_recorder: true,
+        dds: args.dds.clone(),
+    };
+    let (stop_sim, sim_stopped) = stopper();
+    let sim_task = tokio::spawn(wgail_sim_node::run(sim, sim_stopped));
+    let (stop_recorder, recorder_stopped) = stopper();
+    let recorder_task = tokio::spawn(wgail_recorder_node::run(recorder, recorder_stopped));
+
+    let mut interrupted = interrupted;
+    let shutdown = async move {
+        let _ = interrupted.wait_for(|stop| *stop).await;
+    };
+    let steps = args.steps_per_demo;
+    let demos = args.demos_per_checkpoint;
+    let name = operator.name;
+    let summary = wgail_operator_node::run_with_progress(operator_args, shutdown, &mut |progress| match progress {
+        Progress::Acted { demo, step } => {
+            bar.set_message(format!("{name} demo {}/{demos}", demo + 1));
+            bar.set_position(base + demo as u64 * steps + step + 1);
+        }
+        Progress::Ended { demo, .. } => bar.set_position(base + (demo as u64 + 1) * steps),
+    })
+    .await;
+    // What is still on its way to the recorder gets there before it finishes the bag.
+    tokio::time::sleep(Duration::from_millis(500)).await;
+    let _ = stop_recorder.send(());
+    let recording = recorder_task.await?;
+    let _ = stop_sim.send(());
+    let sim = sim_task.await?;
+    let summary = summary?;
+    sim.context("the sim node failed")?;
+    Ok((summary, recording.context("the recorder node failed")?))
+}
+
+/// Reads a checkpoint's bag back and checks it holds exactly the operator's demonstrations.
+fn check_recording(args: &Args, operator: &Operator, summary: &OperatorSummary) -> Result<Dataset> {
+    let bag = &operator.bag;
+    for demo in &summary.demos {
+        if let Some(DemoOutcome::Aborted(note)) = &demo.outcome {
+            bail!("{}'s demonstration {} was aborted: {note}", operator.name, demo.demo_id);
+        }
+        ensure!(
+            demo.overrun_steps == 0,
+            "{}: the sim took {} steps past --steps-per-demo {} before the operator's reset reached it; lower --real-time-factor",
+            demo.demo_id,
+            demo.overrun_steps,
+            args.steps_per_demo
+        );
+    }
+    let dataset = Dataset::read(std::slice::from_ref(bag), ReadMode::Strict).with_context(|| format!("reading back {}", bag.display()))?;
+    let recorded: BTreeSet<&str> = dataset.demonstrations.iter().map(|d| d.demo_id.as_str()).collect();
+    let given: BTreeSet<&str> = summary.demos.iter().map(|d| d.demo_id.as_str()).collect();
+    ensure!(recorded == given, "{}: the bag holds demonstrations {recorded:?}, the operator gave {given:?}", bag.display());
+    for given in &summary.demos {
+        let demo = dataset.demonstrations.iter().find(|d| d.demo_id == given.demo_id).expect("the sets are equal");
+        ensure!(
+            demo.operator_name == operator.name && demo.confidence == Some(operator.confidence) && !demo.aborted,
+            "{}: {} is from '{}' with confidence {:?}, aborted {}; expected '{}' with {}",
+            bag.display(),
+            demo.demo_id,
+            demo.operator_name,
+            demo.confidence,
+            demo.aborted,
+            operator.name,
+            operator.confidence
+        );
+        ensure!(
+            demo.steps.iter().copied().eq(0..given.steps),
+            "{}: {} has {} pairs (steps {:?}…), the operator saw steps 0 to {}",
+            bag.display(),
+            demo.demo_id,
+            demo.len(),
+            &demo.steps[..demo.len().min(5)],
+            given.steps.saturating_sub(1)
+        );
+        let cut = given.outcome == Some(DemoOutcome::StepLimit);
+        ensure!(
+            demo.len() as u64 <= args.steps_per_demo && (!cut || demo.len() as u64 == args.steps_per_demo),
+            "{}: {} has {} pairs, --steps-per-demo is {}",
+            bag.display(),
+            demo.demo_id,
+            demo.len(),
+            args.steps_per_demo
+        );
+    }
+    Ok(dataset)
+}
+
+/// One stage bag, as built and read back.
+struct Stage {
+    name: &'static str,
+    bag: PathBuf,
+    /// Demonstrations per checkpoint, as planned.
+    counts: [usize; 3],
+    demo_ids: Vec<String>,
+    pairs: usize,
+    warnings: Vec<String>,
+}
+
+/// The demonstrations of a checkpoint's bag in the order they were recorded.
+fn in_recorded_order(recorded: &Recorded) -> Vec<&Demonstration> {
+    recorded
+        .summary
+        .demos
+        .iter()
+        .map(|given| recorded.dataset.demonstrations.iter().find(|d| d.demo_id == given.demo_id).expect("checked on recording"))
+        .collect()
+}
+
+fn build_stages(args: &Args, operators: &[Operator], recorded: &[Recorded]) -> Result<Vec<Stage>> {
+    let plan = stage_plan(args.demos_per_checkpoint);
+    let mut stages = Vec::new();
+    for ((name, members), counts) in STAGES.iter().zip(plan) {
+        let bag = args.out.join(name);
+        let mut parts = Vec::new();
+        let mut scratch = Vec::new();
+        let mut chosen: Vec<&Demonstration> = Vec::new();
+        for &member in members.iter() {
+            let take = counts[member];
+            let demos = in_recorded_order(&recorded[member]);
+            chosen.extend(&demos[..take]);
+            if take == demos.len() {
+                parts.push(operators[member].bag.clone());
+            } else {
+                let part = args.out.join(format!(".{name}-{}", operators[member].name));
+                let keep = demos[..take].iter().map(|d| d.demo_id.clone()).collect();
+                filter(&operators[member].bag, &part, &Selection::Keep(keep)).with_context(|| format!("cutting {} for {name}", operators[member].name))?;
+                parts.push(part.clone());
+                scratch.push(part);
+            }
+        }
+        merge(&parts, &bag).with_context(|| format!("writing {}", bag.display()))?;
+        for part in scratch {
+            std::fs::remove_dir_all(&part).with_context(|| format!("removing {}", part.display()))?;
+        }
+        stages.push(check_stage(name, bag, counts, operators, &chosen)?);
+    }
+    Ok(stages)
+}
+
+/// Reads a stage bag back: the planned demonstrations per operator, each whole.
+fn check_stage(name: &'static str, bag: PathBuf, counts: [usize; 3], operators: &[Operator], chosen: &[&Demonstration]) -> Result<Stage> {
+    let dataset = Dataset::read(std::slice::from_ref(&bag), ReadMode::Strict).with_context(|| format!("reading back {}", bag.display()))?;
+    let mut per_operator: BTreeMap<&str, usize> = BTreeMap::new();
+    for demo in &dataset.demonstrations {
+        *per_operator.entry(demo.operator_name.as_str()).or_default() += 1;
+    }
+    let expected: BTreeMap<&str, usize> = operators.iter().zip(counts).filter(|(_, c)| *c > 0).map(|(o, c)| (o.name, c)).collect();
+    ensure!(per_operator == expected, "{}: demonstrations per operator {per_operator:?}, planned {expected:?}", bag.display());
+    for source in chosen {
+        let demo = dataset.demonstrations.iter().find(|d| d.demo_id == source.demo_id);
+        let whole = demo.is_some_and(|d| d.steps == source.steps && d.observations == source.observations && d.actions == source.actions);
+        ensure!(whole, "{}: demonstration {} is missing or differs from its recording", bag.display(), source.demo_id);
+    }
+    Ok(Stage {
+        name,
+        bag,
+        counts,
+        demo_ids: chosen.iter().map(|d| d.demo_id.clone()).collect(),
+        pairs: dataset.pairs(),
+        warnings: dataset.warnings,
+    })
+}
+
+fn print_tables(args: &Args, task: Task, operators: &[Operator], recorded: &[Recorded], stages: &[Stage]) {
+    println!();
+    println!("{task}: {} demonstrations of up to {} steps per checkpoint, at {}x real time", args.demos_per_checkpoint, args.steps_per_demo, args.real_time_factor);
+    println!();
+    println!("{:<10} {:>10} {:>10} {:>6} {:>7} {:>5}  bag", "checkpoint", "return", "confidence", "demos", "pairs", "late");
+    for (operator, recorded) in operators.iter().zip(recorded) {
+        let ret = operator.evaluation_return.map_or("given".to_owned(), |r| format!("{r:.1}"));
+        println!(
+            "{:<10} {ret:>10} {:>10.3} {:>6} {:>7} {:>5}  {}",
+            operator.name,
+            operator.confidence,
+            recorded.summary.demos.len(),
+            recorded.dataset.pairs(),
+            recorded.summary.late_steps(),
+            operator.bag.display()
+        );
+    }
+    println!();
+    println!("{:<8} {:>6} {:>6} {:>6} {:>6} {:>7}  bag", "stage", "ckpt1", "ckpt2", "ckpt3", "demos", "pairs");
+    for stage in stages {
+        let [a, b, c] = stage.counts;
+        println!("{:<8} {a:>6} {b:>6} {c:>6} {:>6} {:>7}  {}", stage.name, a + b + c, stage.pairs, stage.bag.display());
+    }
+    let notes: BTreeSet<&String> = stages.iter().flat_map(|s| &s.warnings).collect();
+    for note in notes {
+        println!("note: {note}");
+    }
+}
+
+fn write_collection_json(args: &Args, task: Task, operators: &[Operator], recorded: &[Recorded], stages: &[Stage]) -> Result<()> {
+    let checkpoints: Vec<serde_json::Value> = operators
+        .iter()
+        .zip(recorded)
+        .map(|(operator, recorded)| {
+            let demos: Vec<serde_json::Value> = recorded
+                .summary
+                .demos
+                .iter()
+                .map(|d| {
+                    serde_json::json!({
+                        "demo_id": d.demo_id, "seed": d.seed, "steps": d.steps, "late_steps": d.late_steps,
+                        "outcome": d.outcome.as_ref().map(ToString::to_string),
+                    })
+                })
+                .collect();
+            serde_json::json!({
+                "name": operator.name, "checkpoint": operator.skill.checkpoint, "evaluation_return": operator.evaluation_return,
+                "confidence": operator.confidence, "bag": operator.name, "demonstrations": demos,
+            })
+        })
+        .collect();
+    let stages: Vec<serde_json::Value> = stages
+        .iter()
+        .map(|s| {
+            let counts: BTreeMap<&str, usize> = CHECKPOINT_NAMES.iter().copied().zip(s.counts).filter(|(_, c)| *c > 0).collect();
+            serde_json::json!({ "name": s.name, "bag": s.name, "demonstrations_per_checkpoint": counts, "pairs": s.pairs, "demo_ids": s.demo_ids })
+        })
+        .collect();
+    let collection = serde_json::json!({
+        "task": task, "demos_per_checkpoint": args.demos_per_checkpoint, "steps_per_demo": args.steps_per_demo,
+        "real_time_factor": args.real_time_factor, "imperfection": {
+            "mean_action": args.mean_action, "noise_std": args.noise_std, "mistake_prob": args.mistake_prob, "mistake_steps": args.mistake_steps,
+            "mistake_kind": format!("{:?}", args.mistake_kind),
+        },
+        "checkpoints": checkpoints, "stages": stages,
+    });
+    let path = args.out.join("collection.json");
+    std::fs::write(&path, serde_json::to_vec_pretty(&collection)?).with_context(|| format!("writing {}", path.display()))?;
+    println!("collection: {}", path.display());
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_stage_holds_twice_the_demonstrations_per_checkpoint() {
+        assert_eq!(stage_plan(5), [[5, 5, 0], [5, 0, 5], [4, 3, 3]]);
+        assert_eq!(stage_plan(2), [[2, 2, 0], [2, 0, 2], [2, 1, 1]]);
+        assert_eq!(stage_plan(3), [[3, 3, 0], [3, 0, 3], [2, 2, 2]]);
+        for n in 2..40 {
+            let plan = stage_plan(n);
+            assert!(plan.iter().all(|stage| stage.iter().sum::<usize>() == 2 * n), "n = {n}: {plan:?}");
+            assert!(plan[2].iter().all(|&c| c >= 1 && c <= n), "Stage 3 takes from every checkpoint: {plan:?}");
+            assert!(plan[2].windows(2).all(|w| w[0] >= w[1] && w[0] - w[1] <= 1), "as even as can be, lower first: {plan:?}");
+        }
+    }
+
+    #[test]
+    fn confidences_are_returns_over_the_best_within_0_and_1() {
+        assert_eq!(confidences_from_returns(&[600.0, 1500.0, 3000.0]).unwrap(), [0.2, 0.5, 1.0]);
+        assert_eq!(confidences_from_returns(&[-50.0, 1500.0, 3000.0]).unwrap(), [0.0, 0.5, 1.0]);
+        let err = confidences_from_returns(&[-300.0, -200.0, -100.0]).unwrap_err();
+        assert!(err.to_string().contains("--confidences"), "{err}");
+    }
+}

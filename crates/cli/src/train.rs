@@ -1,0 +1,116 @@
+//! `wgail train`, `wgail weights` and `wgail report`: the trainer node with a progress bar, the
+//! live weights table for people without ROS, and a run's plots.
+
+use std::collections::BTreeMap;
+use std::path::PathBuf;
+use std::time::Duration;
+
+use anyhow::{Context as _, Result};
+use futures::StreamExt;
+use indicatif::{ProgressBar, ProgressStyle};
+use wgail_msgs::DemoWeights;
+use wgail_ros::{qos, topics, DdsArgs};
+use wgail_trainer_node::args::TrainerArgs;
+
+pub fn train(args: TrainerArgs) -> Result<()> {
+    let quiet = args.quiet;
+    let bar = if quiet { ProgressBar::hidden() } else { ProgressBar::new(0) };
+    bar.set_style(ProgressStyle::with_template(
+        "{spinner} [{elapsed_precise}] {wide_bar} {human_pos}/{human_len} steps, eta {eta} | {msg}",
+    )?);
+    let progress_bar = bar.clone();
+    let runtime = tokio::runtime::Builder::new_multi_thread().enable_all().build()?;
+    let (summary, run) = runtime.block_on(wgail_trainer_node::node::run(args, wgail_ros::shutdown_signal(), move |p| {
+        progress_bar.set_length(p.total_steps);
+        progress_bar.set_position(p.env_steps);
+        progress_bar.set_message(format!(
+            "D acc agent {:.2} demo {:.2}, estimations {}, eval return {:.0}, {:.0} steps/s",
+            p.disc_agent_accuracy, p.disc_demo_accuracy, p.weight_estimations, p.eval_return, p.steps_per_second
+        ));
+    }))?;
+    bar.finish_and_clear();
+    println!("{} on {} ({} env steps){}", summary.method.name(), summary.task, summary.env_steps, if summary.stopped_early { ", stopped early: resume with --resume" } else { "" });
+    if let (Some(ret), Some(x)) = (summary.final_return, summary.final_x) {
+        println!("final return {ret:.1}, final x {x:.2} (mean of the last evaluations)");
+    }
+    println!("{:<16} {:>6} {:>8} {:>12} {:>11}", "operator", "demos", "pairs", "mean weight", "confidence");
+    for (operator, o) in &summary.operators {
+        let confidence = o.confidence.map_or("-".to_owned(), |c| format!("{c:.2}"));
+        println!("{operator:<16} {:>6} {:>8} {:>12.3} {confidence:>11}", o.demos, o.pairs, o.mean_weight);
+    }
+    println!("run: {}  (weights.jsonl, summary.json, checkpoints/, report/)", run.display());
+    Ok(())
+}
+
+#[derive(clap::Args)]
+pub struct WeightsArgs {
+    /// Print the first table and exit (transient-local: a trainer's latest weights arrive at once).
+    #[arg(long)]
+    once: bool,
+    /// Give up after this many seconds without a message.
+    #[arg(long, default_value_t = 30.0)]
+    timeout: f64,
+    /// Also list every demonstration, not only the operators.
+    #[arg(long)]
+    demos: bool,
+    #[command(flatten)]
+    dds: DdsArgs,
+}
+
+fn print_table(message: &DemoWeights, demos: bool) {
+    println!("iteration {}, {} env steps, β {}", message.iteration, message.env_steps, message.beta);
+    let mut operators: BTreeMap<&str, (usize, f64, u64)> = BTreeMap::new();
+    for d in &message.demos {
+        let entry = operators.entry(&d.operator_name).or_default();
+        entry.0 += 1;
+        entry.1 += d.mean_weight * d.steps as f64;
+        entry.2 += d.steps as u64;
+    }
+    println!("{:<16} {:>6} {:>8} {:>12}", "operator", "demos", "pairs", "mean weight");
+    for (operator, (count, weighted, steps)) in operators {
+        println!("{operator:<16} {count:>6} {steps:>8} {:>12.3}", weighted / steps.max(1) as f64);
+    }
+    if demos {
+        println!("{:<28} {:<16} {:>6} {:>8} {:>8} {:>8}", "demo", "operator", "steps", "mean", "min", "max");
+        for d in &message.demos {
+            println!(
+                "{:<28} {:<16} {:>6} {:>8.3} {:>8.3} {:>8.3}",
+                d.demo_id, d.operator_name, d.steps, d.mean_weight, d.min_weight, d.max_weight
+            );
+        }
+    }
+}
+
+/// Subscribes to `/wgail/demo_weights` and prints each message as a table.
+pub fn watch(args: WeightsArgs) -> Result<()> {
+    let runtime = tokio::runtime::Builder::new_multi_thread().enable_all().build()?;
+    runtime.block_on(async {
+        let context = args.dds.config()?.context()?;
+        let mut node = wgail_ros::spinning_node(&context, "/wgail", "weights_watch")?;
+        let subscription = wgail_ros::subscription::<DemoWeights>(&mut node, topics::DEMO_WEIGHTS, &qos::demo_weights())?;
+        let stream = subscription.async_stream();
+        futures::pin_mut!(stream);
+        loop {
+            let next = tokio::time::timeout(Duration::from_secs_f64(args.timeout), stream.next()).await;
+            match next {
+                Err(_) => anyhow::bail!("no {} message within {} s (is a trainer running on this domain?)", topics::DEMO_WEIGHTS, args.timeout),
+                Ok(None) => return Ok(()),
+                Ok(Some(Err(e))) => tracing::warn!("{}: a sample could not be read: {e:?}", topics::DEMO_WEIGHTS),
+                Ok(Some(Ok((message, _)))) => {
+                    print_table(&message, args.demos);
+                    if args.once {
+                        return Ok(());
+                    }
+                    println!();
+                }
+            }
+        }
+    })
+}
+
+/// Redraws a trainer run's plots into `<run>/report/`.
+pub fn report(run: PathBuf) -> Result<()> {
+    wgail_trainer_node::report::write(&run).with_context(|| format!("drawing the report of {}", run.display()))?;
+    println!("report: {}", run.join(wgail_trainer_node::run::REPORT_DIR).display());
+    Ok(())
+}

@@ -1,0 +1,127 @@
+//! `wgail collect` as a user runs it: three checkpoints in, the Stage 1-3 bags out, through the
+//! real sim, operator and recorder nodes on loopback DDS.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+use wgail_bag::{Dataset, ReadMode};
+use wgail_envs::Task;
+use wgail_rl::checkpoint::{self, Provenance};
+use wgail_rl::ppo::{Ppo, PpoConfig};
+
+fn checkpoint(task: Task, seed: u64, dir: &Path) -> PathBuf {
+    let ppo = Ppo::new(PpoConfig { task, seed, num_envs: 1, ..PpoConfig::default() }, wgail_rl::Device::Cpu).unwrap();
+    let path = dir.join(format!("{}-{seed}", task.id()));
+    checkpoint::save(&ppo, &path, &Provenance::default(), false).unwrap();
+    path
+}
+
+fn collect(checkpoints: &[PathBuf], out: &Path, extra: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_wgail"))
+        .arg("collect")
+        .args(checkpoints)
+        .arg("--out")
+        .arg(out)
+        .args(extra)
+        .output()
+        .expect("run wgail")
+}
+
+fn text(output: &Output) -> String {
+    format!("{}\n{}", String::from_utf8_lossy(&output.stdout), String::from_utf8_lossy(&output.stderr))
+}
+
+fn per_operator(dataset: &Dataset) -> BTreeMap<String, usize> {
+    let mut counts = BTreeMap::new();
+    for demo in &dataset.demonstrations {
+        *counts.entry(demo.operator_name.clone()).or_default() += 1;
+    }
+    counts
+}
+
+fn counts(pairs: &[(&str, usize)]) -> BTreeMap<String, usize> {
+    pairs.iter().map(|(name, n)| (name.to_string(), *n)).collect()
+}
+
+#[test]
+fn collect_records_each_checkpoint_once_and_cuts_the_three_stages_from_them() {
+    let dir = tempfile::tempdir().unwrap();
+    let checkpoints: Vec<PathBuf> = (1..=3).map(|seed| checkpoint(Task::HalfCheetah, seed, dir.path())).collect();
+    let out = dir.path().join("collection");
+    let args = ["--demos-per-checkpoint", "2", "--steps-per-demo", "50", "--confidences", "0.2,0.5,1", "--real-time-factor", "5", "--domain", "103", "--loopback", "--quiet"];
+    let output = collect(&checkpoints, &out, &args);
+    let printed = text(&output);
+    assert!(output.status.success(), "{printed}");
+    println!("{printed}");
+
+    // The summary table: per stage, demonstrations per operator and pairs.
+    let rows: Vec<Vec<String>> = printed.lines().map(|l| l.split_whitespace().map(str::to_owned).collect()).collect();
+    let row = |name: &str| rows.iter().find(|r| r.first().map(String::as_str) == Some(name)).unwrap_or_else(|| panic!("no {name} row:\n{printed}")).clone();
+    assert_eq!(row("stage1")[1..6], ["2", "2", "0", "4", "200"]);
+    assert_eq!(row("stage2")[1..6], ["2", "0", "2", "4", "200"]);
+    assert_eq!(row("stage3")[1..6], ["2", "1", "1", "4", "200"]);
+
+    // Each checkpoint's bag: its operator's two demonstrations of 50 steps, with its confidence.
+    let mut recorded = BTreeMap::new();
+    for (name, confidence) in [("ckpt1", 0.2), ("ckpt2", 0.5), ("ckpt3", 1.0)] {
+        let dataset = Dataset::read(&[out.join(name)], ReadMode::Strict).unwrap();
+        assert_eq!(per_operator(&dataset), counts(&[(name, 2)]), "{name}");
+        for demo in &dataset.demonstrations {
+            assert_eq!((demo.confidence, demo.aborted, demo.len()), (Some(confidence), false, 50), "{}", demo.demo_id);
+            assert_eq!(demo.steps, (0..50).collect::<Vec<u64>>());
+        }
+        recorded.insert(name, dataset);
+    }
+
+    // The stages, read back: the planned demonstrations per operator, each as recorded.
+    let collection: serde_json::Value = serde_json::from_slice(&std::fs::read(out.join("collection.json")).unwrap()).unwrap();
+    let first_recorded = |name: &str| -> String {
+        let checkpoint = collection["checkpoints"].as_array().unwrap().iter().find(|c| c["name"] == name).unwrap();
+        checkpoint["demonstrations"][0]["demo_id"].as_str().unwrap().to_owned()
+    };
+    for (stage, expected) in [
+        ("stage1", counts(&[("ckpt1", 2), ("ckpt2", 2)])),
+        ("stage2", counts(&[("ckpt1", 2), ("ckpt3", 2)])),
+        ("stage3", counts(&[("ckpt1", 2), ("ckpt2", 1), ("ckpt3", 1)])),
+    ] {
+        let dataset = Dataset::read(&[out.join(stage)], ReadMode::Strict).unwrap();
+        assert_eq!(per_operator(&dataset), expected, "{stage}");
+        assert_eq!(dataset.pairs(), 200, "{stage}");
+        for demo in &dataset.demonstrations {
+            let source = recorded[demo.operator_name.as_str()].demonstrations.iter().find(|d| d.demo_id == demo.demo_id).unwrap();
+            assert_eq!((&demo.observations, &demo.actions), (&source.observations, &source.actions), "{stage}: {}", demo.demo_id);
+        }
+        if stage == "stage3" {
+            for name in ["ckpt2", "ckpt3"] {
+                let kept: Vec<&str> = dataset.demonstrations.iter().filter(|d| d.operator_name == name).map(|d| d.demo_id.as_str()).collect();
+                assert_eq!(kept, [first_recorded(name)], "Stage 3 takes the first recorded of {name}");
+            }
+        }
+    }
+    assert!(!std::fs::read_dir(&out).unwrap().any(|e| e.unwrap().file_name().to_string_lossy().starts_with('.')), "scratch bags were left behind");
+
+    // A second collection into the same directory is refused before anything is recorded.
+    let again = collect(&checkpoints, &out, &args);
+    assert!(!again.status.success());
+    assert!(text(&again).contains("ckpt1 already exists; collect into a new --out"), "{}", text(&again));
+}
+
+#[test]
+fn collect_refuses_mixed_tasks_and_bad_settings_before_recording() {
+    let dir = tempfile::tempdir().unwrap();
+    let cheetahs: Vec<PathBuf> = (1..=3).map(|seed| checkpoint(Task::HalfCheetah, seed, dir.path())).collect();
+    let pendulum = checkpoint(Task::InvertedPendulum, 1, dir.path());
+    let out = dir.path().join("out");
+
+    let mixed = collect(&[cheetahs[0].clone(), pendulum.clone(), cheetahs[2].clone()], &out, &["--domain", "105", "--loopback"]);
+    assert!(!mixed.status.success());
+    assert!(text(&mixed).contains("the checkpoints are for different tasks"), "{}", text(&mixed));
+    assert!(text(&mixed).contains("InvertedPendulum-v5"), "{}", text(&mixed));
+
+    let miscounted = collect(&cheetahs, &out, &["--confidences", "0.2,0.5"]);
+    assert!(text(&miscounted).contains("--confidences takes three values"), "{}", text(&miscounted));
+    let too_few = collect(&cheetahs, &out, &["--demos-per-checkpoint", "1"]);
+    assert!(text(&too_few).contains("--demos-per-checkpoint 1 must be at least 2"), "{}", text(&too_few));
+    assert!(!out.exists(), "nothing is written when collect refuses");
+}

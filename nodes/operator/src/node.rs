@@ -1,0 +1,445 @@
+//! The ROS 2 adapter: the sim's env spec, reset service, observations and step records in;
+//! commands and episode events out.
+
+use std::collections::HashMap;
+use std::future::Future;
+use std::time::{Duration, Instant};
+
+use anyhow::{anyhow, bail, Result};
+use futures::{FutureExt, StreamExt};
+use rand::RngExt;
+use ros2_client::{Client, Context, MessageInfo, Node, Publisher, Subscription};
+use tokio::time::timeout;
+use wgail_msgs::builtin_interfaces::Time;
+use wgail_msgs::std_msgs::{Float64MultiArray, Header};
+use wgail_msgs::{EnvSpec, EpisodeEvent, Observation, Reset, ResetRequest, ResetResponse, StepRecord};
+use wgail_ros::qos;
+use wgail_ros::topics::{self, sim as leaf};
+
+use crate::args::OperatorArgs;
+use crate::demo::{DemoLog, DemoOutcome, DemoSummary, OperatorSummary};
+use crate::imperfection::ImperfectOperator;
+use crate::skill::Skill;
+
+/// What [`run_with_progress`] reports as it goes.
+#[derive(Debug)]
+pub enum Progress<'a> {
+    /// A command went out for `step` of demonstration `demo` (counted from 0).
+    Acted { demo: usize, step: u64 },
+    /// Demonstration `demo` ended.
+    Ended { demo: usize, summary: &'a DemoSummary },
+}
+
+/// Warns at most once a second, saying how many warnings it held back.
+struct RateLimitedWarning {
+    last: Option<Instant>,
+    held_back: u64,
+}
+
+impl RateLimitedWarning {
+    fn new() -> Self {
+        RateLimitedWarning { last: None, held_back: 0 }
+    }
+
+    fn warn(&mut self, message: impl FnOnce() -> String) {
+        if self.last.is_some_and(|at| at.elapsed() < Duration::from_secs(1)) {
+            self.held_back += 1;
+            return;
+        }
+        tracing::warn!("{} ({} similar warnings held back)", message(), self.held_back);
+        self.last = Some(Instant::now());
+        self.held_back = 0;
+    }
+}
+
+/// The operator's side of the sim's interface (`msgs/README.md`).
+struct Graph {
+    context: Context,
+    node: Node,
+    namespace: String,
+    env_spec: Subscription<EnvSpec>,
+    observations: Subscription<Observation>,
+    records: Subscription<StepRecord>,
+    commands: Publisher<Float64MultiArray>,
+    events: Publisher<EpisodeEvent>,
+    reset: Client<ResetRequest, ResetResponse>,
+}
+
+impl Graph {
+    fn new(args: &OperatorArgs) -> Result<Graph> {
+        let context = args.dds.config()?.context()?;
+        let mut node = wgail_ros::spinning_node(&context, &args.namespace, "wgail_operator")?;
+        let name = |l: &str| topics::under(&args.namespace, l);
+        Ok(Graph {
+            env_spec: wgail_ros::subscription(&mut node, &name(leaf::ENV_SPEC), &qos::latched())?,
+            observations: wgail_ros::subscription(&mut node, &name(leaf::OBSERVATION), &qos::reliable_stream(10))?,
+            records: wgail_ros::subscription(&mut node, &name(leaf::STEP_RECORD), &qos::reliable_stream(1000))?,
+            commands: wgail_ros::publisher(&mut node, &name(leaf::COMMAND), &qos::reliable_stream(10))?,
+            events: wgail_ros::publisher(&mut node, &name(leaf::EPISODE_EVENTS), &qos::reliable_stream(100))?,
+            reset: wgail_ros::client::<Reset>(&mut node, &name(leaf::RESET))?,
+            namespace: args.namespace.clone(),
+            context,
+            node,
+        })
+    }
+
+    fn name(&self, leaf: &str) -> String {
+        topics::under(&self.namespace, leaf)
+    }
+
+    /// Readers of `topic` in other participants, as discovery knows them.
+    fn remote_readers(&self, topic: &str) -> usize {
+        let dds_name = format!("rt{topic}");
+        self.context.domain_participant().discovered_readers().iter().filter(|r| r.subscription_topic_data.topic_name == dds_name).count()
+    }
+
+    /// Waits for the sim: its env spec, its reset service and its command subscription.
+    async fn find_sim(&self, wait: Duration) -> Result<EnvSpec> {
+        let spec_topic = self.name(leaf::ENV_SPEC);
+        let (spec, _) = timeout(wait, self.env_spec.async_take())
+            .await
+            .map_err(|_| anyhow!("no env spec on {spec_topic} within {wait:?}: is a sim running on {}?", self.namespace))?
+            .map_err(|e| anyhow!("the env spec on {spec_topic} is undecodable: {e:?}"))?;
+        timeout(wait, self.reset.wait_for_service(&self.node))
+            .await
+            .map_err(|_| anyhow!("the sim's {} service did not appear within {wait:?}", self.name(leaf::RESET)))?;
+        timeout(wait, self.commands.wait_for_subscription(&self.node))
+            .await
+            .map_err(|_| anyhow!("nothing subscribed to {} within {wait:?}", self.name(leaf::COMMAND)))?;
+        Ok(spec)
+    }
+
+    /// Waits until a recorder (anything) subscribes to the episode events and the step records.
+    async fn find_recorder(&self, wait: Duration) -> Result<()> {
+        let started = Instant::now();
+        let (events, records) = (self.name(leaf::EPISODE_EVENTS), self.name(leaf::STEP_RECORD));
+        let missing = || anyhow!("no recorder: nothing subscribed to {events} and {records} within {wait:?} (start `wgail record`, or leave out --wait-for-recorder)");
+        timeout(wait, self.events.wait_for_subscription(&self.node)).await.map_err(|_| missing())?;
+        while self.remote_readers(&records) == 0 {
+            if started.elapsed() > wait {
+                return Err(missing());
+            }
+            tokio::time::sleep(Duration::from_millis(50)).await;
+        }
+        Ok(())
+    }
+
+    async fn call_reset(&self, request: ResetRequest, wait: Duration) -> Result<ResetResponse> {
+        let service = self.name(leaf::RESET);
+        let response = timeout(wait, self.reset.async_call_service(request))
+            .await
+            .map_err(|_| anyhow!("{service} did not answer within {wait:?}"))?
+            .map_err(|e| anyhow!("calling {service}: {e:?}"))?;
+        if !response.success {
+            bail!("{service} refused the reset: {}", response.message);
+        }
+        Ok(response)
+    }
+}
+
+/// Why a demonstration's loop stopped.
+enum Ending {
+    Episode(DemoOutcome),
+    StepLimit,
+    Stale,
+    Shutdown,
+}
+
+/// A demonstration whose reset the sim has taken.
+struct Started {
+    demo_id: String,
+    seed: u64,
+}
+
+/// Runs the operator until its demonstrations are given or `shutdown` completes.
+pub async fn run(args: OperatorArgs, shutdown: impl Future<Output = ()>) -> Result<OperatorSummary> {
+    run_with_progress(args, shutdown, &mut |_| {}).await
+}
+
+/// [`run`], reporting each command and each finished demonstration to `on_progress`.
+pub async fn run_with_progress(
+    args: OperatorArgs,
+    shutdown: impl Future<Output = ()>,
+    on_progress: &mut (dyn FnMut(Progress<'_>) + Send),
+) -> Result<OperatorSummary> {
+    args.validate().map_err(anyhow::Error::msg)?;
+    let skill = Skill::load(&args.checkpoint)?;
+    let graph = Graph::new(&args)?;
+    let wait = Duration::from_secs_f64(args.discovery_timeout);
+    let spec = graph.find_sim(wait).await?;
+    skill.check_against(&spec, &args.namespace)?;
+    if args.wait_for_recorder {
+        graph.find_recorder(wait).await?;
+    }
+    // The sim truncates by itself at its episode limit; below it the operator cuts and resets.
+    let episode_limit = (spec.max_episode_steps > 0).then_some(u64::from(spec.max_episode_steps));
+    let step_limit = args.max_steps.or(episode_limit).unwrap_or(u64::MAX);
+    let sim_stops_at_limit = episode_limit.is_some_and(|limit| step_limit >= limit);
+    tracing::info!(
+        "{} drives {} ({}) with {}: {} demonstration(s) of at most {} steps",
+        args.operator_name,
+        args.namespace,
+        spec.task,
+        args.checkpoint.display(),
+        args.demos,
+        step_limit
+    );
+
+    let mut state = OperatorState {
+        args: &args,
+        skill: &skill,
+        graph: &graph,
+        logs: Vec::new(),
+        index_of: HashMap::new(),
+        bad_observations: 0,
+        bad_input: RateLimitedWarning::new(),
+        last_stamp: Time::default(),
+    };
+    let mut observation_stream = Box::pin(graph.observations.async_stream());
+    let mut record_stream = Box::pin(graph.records.async_stream());
+    let shutdown = shutdown.fuse();
+    tokio::pin!(shutdown);
+    let stale = Duration::from_secs_f64(args.stale_timeout);
+    let mut prepared: Option<Started> = None;
+
+    'demos: for demo in 0..args.demos {
+        let started = match prepared.take() {
+            Some(started) => started,
+            None => tokio::select! {
+                started = state.start(demo, wait) => started?,
+                _ = &mut shutdown => break 'demos,
+            },
+        };
+        state.publish_event(EpisodeEvent::START, &started.demo_id, format!("seed {}", started.seed)).await?;
+        let current = state.logs.len();
+        state.index_of.insert(started.demo_id.clone(), current);
+        state.logs.push(DemoLog::new(started.demo_id.clone(), started.seed, step_limit));
+        let mut hand = ImperfectOperator::new(args.imperfection(), &spec.action_low, &spec.action_high, started.seed)?;
+        if !args.mean_action {
+            hand = hand.sampling_skill(&skill.action_std());
+        }
+        let mut next_step = 0u64;
+        let mut last_progress = Instant::now();
+
+        let ending = loop {
+            tokio::select! {
+                _ = &mut shutdown => break Ending::Shutdown,
+                Some(sample) = record_stream.next() => {
+                    if let Some((index, record)) = state.attribute(sample) {
+                        if index == current {
+                            last_progress = Instant::now();
+                            if record.terminated {
+                                break Ending::Episode(DemoOutcome::Terminated);
+                            }
+                            if record.truncated {
+                                break Ending::Episode(DemoOutcome::Truncated);
+                            }
+                        }
+                    }
+                }
+                Some(sample) = observation_stream.next() => {
+                    // Act on the newest observation of this demonstration; older ones are moot.
+                    let waiting = std::iter::from_fn(|| graph.observations.take().transpose()).take(256);
+                    let mut batch: Vec<Observation> = std::iter::once(sample)
+                        .chain(waiting)
+                        .filter_map(|sample| state.screen(sample))
+                        .filter(|o| o.demo_id == started.demo_id && o.step >= next_step)
+                        .collect();
+                    batch.sort_by_key(|o| o.step);
+                    let Some(observation) = batch.pop() else { continue };
+                    last_progress = Instant::now();
+                    if observation.step >= step_limit {
+                        if sim_stops_at_limit {
+                            continue; // the truncating step record ends it
+                        }
+                        break Ending::StepLimit;
+                    }
+                    let intended = skill.intended_action(&observation.values);
+                    // The model draws once per step, acted on or not, each with its own
+                    // observation where it came, so the demonstration follows from its seed.
+                    state.logs[current].superseded(observation.step - next_step);
+                    while next_step < observation.step {
+                        match batch.iter().find(|o| o.step == next_step) {
+                            Some(skipped) => hand.act(&skill.intended_action(&skipped.values)),
+                            None => hand.act(&intended),
+                        };
+                        next_step += 1;
+                    }
+                    let action = hand.act(&intended);
+                    graph
+                        .commands
+                        .async_publish(Float64MultiArray::from_vec(action.values.clone()))
+                        .await
+                        .map_err(|e| anyhow!("publishing on {}: {e:?}", graph.name(leaf::COMMAND)))?;
+                    state.logs[current].commanded(observation.step, &action);
+                    next_step = observation.step + 1;
+                    on_progress(Progress::Acted { demo, step: observation.step });
+                }
+                _ = tokio::time::sleep_until((last_progress + stale).into()) => break Ending::Stale,
+            }
+        };
+
+        let demo_id = started.demo_id.clone();
+        match ending {
+            Ending::Episode(outcome) => {
+                state.logs[current].finish(outcome);
+                state.publish_event(EpisodeEvent::END, &demo_id, String::new()).await?;
+            }
+            Ending::StepLimit => {
+                state.logs[current].finish(DemoOutcome::StepLimit);
+                // The sim steps on until a reset reaches it, so reset before anything else.
+                if demo + 1 < args.demos {
+                    prepared = Some(tokio::select! {
+                        started = state.start(demo + 1, wait) => started?,
+                        _ = &mut shutdown => {
+                            state.park().await;
+                            state.publish_event(EpisodeEvent::END, &demo_id, String::new()).await?;
+                            on_progress(Progress::Ended { demo, summary: &state.logs[current].summary });
+                            break 'demos;
+                        }
+                    });
+                } else {
+                    state.park().await;
+                }
+                state.publish_event(EpisodeEvent::END, &demo_id, String::new()).await?;
+            }
+            Ending::Stale => {
+                let note = format!("no observation for {} s", args.stale_timeout);
+                tracing::warn!("aborting {demo_id}: {note}");
+                state.logs[current].finish(DemoOutcome::Aborted(note.clone()));
+                state.publish_event(EpisodeEvent::ABORT, &demo_id, note).await?;
+            }
+            Ending::Shutdown => {
+                let note = "the operator was shut down".to_owned();
+                state.logs[current].finish(DemoOutcome::Aborted(note.clone()));
+                state.park().await;
+                state.publish_event(EpisodeEvent::ABORT, &demo_id, note).await?;
+                on_progress(Progress::Ended { demo, summary: &state.logs[current].summary });
+                break 'demos;
+            }
+        }
+        let summary = &state.logs[current].summary;
+        tracing::info!(
+            "{demo_id} (seed {}) ended: {}, after {} commands ({} mistakes)",
+            summary.seed,
+            summary.outcome.as_ref().map_or("running".into(), ToString::to_string),
+            summary.commands,
+            summary.mistake_steps
+        );
+        on_progress(Progress::Ended { demo, summary });
+    }
+
+    // The last step records may still be on their way; wait for them, briefly.
+    let deadline = Instant::now() + Duration::from_secs(2);
+    let mut last_record = Instant::now();
+    while Instant::now() < deadline {
+        let quiet = last_record.elapsed() > Duration::from_millis(200);
+        if quiet && state.logs.iter().all(DemoLog::complete) {
+            break;
+        }
+        tokio::select! {
+            Some(sample) = record_stream.next() => {
+                if state.attribute(sample).is_some() {
+                    last_record = Instant::now();
+                }
+            }
+            _ = tokio::time::sleep(Duration::from_millis(50)) => {}
+        }
+    }
+    let summary = OperatorSummary {
+        operator_name: args.operator_name.clone(),
+        demos: state.logs.into_iter().map(|log| log.summary).collect(),
+        bad_observations: state.bad_observations,
+    };
+    tracing::info!("{summary}");
+    Ok(summary)
+}
+
+/// What the demonstrations loop keeps between samples.
+struct OperatorState<'a> {
+    args: &'a OperatorArgs,
+    skill: &'a Skill,
+    graph: &'a Graph,
+    logs: Vec<DemoLog>,
+    index_of: HashMap<String, usize>,
+    bad_observations: u64,
+    bad_input: RateLimitedWarning,
+    /// Sim time of the latest observation, for the episode events' stamps.
+    last_stamp: Time,
+}
+
+impl OperatorState<'_> {
+    /// Resets the sim into demonstration `demo`, with its seed and a fresh demo id.
+    async fn start(&self, demo: usize, wait: Duration) -> Result<Started> {
+        let seed = self.args.seed.wrapping_add(demo as u64);
+        let demo_id = format!("{}-{:08x}", self.args.operator_name, rand::rng().random::<u32>());
+        let request = ResetRequest { env_indices: vec![], seeds: vec![seed], demo_ids: vec![demo_id.clone()] };
+        self.graph.call_reset(request, wait).await?;
+        Ok(Started { demo_id, seed })
+    }
+
+    /// Resets the sim into an unnamed episode, so it stops adding steps to the demonstration
+    /// just ended (the sim steps whatever comes in). Best effort: a sim that is gone is no harm.
+    async fn park(&self) {
+        if let Err(e) = self.graph.call_reset(ResetRequest::default(), Duration::from_secs(1)).await {
+            tracing::warn!("could not park the sim after the last demonstration: {e:#}");
+        }
+    }
+
+    async fn publish_event(&self, kind: u8, demo_id: &str, note: String) -> Result<()> {
+        let event = EpisodeEvent {
+            header: Header { stamp: self.last_stamp, frame_id: String::new() },
+            kind,
+            demo_id: demo_id.to_owned(),
+            operator_name: self.args.operator_name.clone(),
+            has_confidence: self.args.confidence.is_some(),
+            confidence: self.args.confidence.unwrap_or(0.0),
+            note,
+        };
+        self.graph
+            .events
+            .async_publish(event)
+            .await
+            .map_err(|e| anyhow!("publishing on {}: {e:?}", self.graph.name(leaf::EPISODE_EVENTS)))
+    }
+
+    /// An observation that can be acted on, or `None` for bad input (counted, and logged at
+    /// most once a second).
+    fn screen<E: std::fmt::Debug>(&mut self, sample: Result<(Observation, MessageInfo), E>) -> Option<Observation> {
+        let topic = || self.graph.name(leaf::OBSERVATION);
+        let expected = self.skill.policy.observation_dim();
+        let problem = match sample {
+            Err(e) => format!("dropped an undecodable observation on {}: {e:?}", topic()),
+            Ok((observation, _)) => {
+                if observation.values.len() != expected {
+                    format!("skipped an observation on {} with {} values; the task has {expected}", topic(), observation.values.len())
+                } else if let Some(i) = observation.values.iter().position(|v| !v.is_finite()) {
+                    format!("skipped an observation on {} whose value [{i}] is {}", topic(), observation.values[i])
+                } else {
+                    self.last_stamp = observation.header.stamp;
+                    return Some(observation);
+                }
+            }
+        };
+        self.bad_observations += 1;
+        self.bad_input.warn(|| problem);
+        None
+    }
+
+    /// Counts a step record against the demonstration it names; returns it with its index
+    /// when it is one of ours.
+    fn attribute<E: std::fmt::Debug>(&mut self, sample: Result<(StepRecord, MessageInfo), E>) -> Option<(usize, StepRecord)> {
+        match sample {
+            Ok((record, _)) => {
+                let index = *self.index_of.get(&record.demo_id)?;
+                self.logs[index].recorded(record.step, &record.action_commanded);
+                Some((index, record))
+            }
+            Err(e) => {
+                let topic = self.graph.name(leaf::STEP_RECORD);
+                self.bad_input.warn(|| format!("dropped an undecodable step record on {topic}: {e:?}"));
+                None
+            }
+        }
+    }
+}

@@ -1,0 +1,208 @@
+//! Rollouts over ROS 2: a [`VectorEnv`] whose copies live in sim nodes (or any sim or bridge
+//! serving the lockstep `<ns>/reset` and `<ns>/step` services), several nodes at once, possibly
+//! on other hosts. One step is one `step` request per sim node, sent concurrently; copies whose
+//! episodes ended are then reset in one `reset` request per node, so the trainer sees the same
+//! same-step auto-reset as in process. Seeds follow the in-process rule (copy `i` gets
+//! `seed + i`, counting across nodes), so training over ROS equals training in process.
+
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::Arc;
+use std::time::Duration;
+
+use futures::future::try_join_all;
+use futures::StreamExt;
+use ros2_client::{Client, Context, Node};
+use wgail_envs::{Env, EnvSpec, StepInfo, Task, VecEnvSnapshot, VecStep, MAX_REWARD_TERMS};
+use wgail_msgs::{EnvSpec as EnvSpecMessage, Reset, ResetRequest, ResetResponse, Step, StepRequest, StepResponse};
+use wgail_ros::{qos, topics};
+use wgail_rl::vector_env::{StepError, VectorEnv};
+
+/// How long a sim may take to answer one request before the step fails.
+const REPLY_TIMEOUT: Duration = Duration::from_secs(20);
+
+struct Sim {
+    namespace: String,
+    copies: usize,
+    reset: Client<ResetRequest, ResetResponse>,
+    step: Client<StepRequest, StepResponse>,
+}
+
+pub struct LockstepEnv {
+    sims: Vec<Sim>,
+    spec: EnvSpec,
+    runtime: tokio::runtime::Handle,
+    last: VecStep,
+    /// Service round trips so far (step and reset requests), for the throughput report.
+    pub round_trips: Arc<AtomicU64>,
+    _node: Node,
+}
+
+fn remote(namespace: &str, what: impl std::fmt::Display) -> StepError {
+    StepError::Remote(format!("sim {namespace}: {what}"))
+}
+
+async fn call<Q, R>(client: &Client<Q, R>, namespace: &str, what: &str, request: Q) -> Result<R, StepError>
+where
+    Q: ros2_client::Message + 'static,
+    R: ros2_client::Message + 'static,
+{
+    match tokio::time::timeout(REPLY_TIMEOUT, client.async_call_service(request)).await {
+        Err(_) => Err(remote(namespace, format!("no reply to {what} within {} s", REPLY_TIMEOUT.as_secs()))),
+        Ok(Err(e)) => Err(remote(namespace, format!("{what} failed: {e:?}"))),
+        Ok(Ok(response)) => Ok(response),
+    }
+}
+
+impl LockstepEnv {
+    /// Finds each namespace's sim by its latched `<ns>/env_spec` (waiting up to `discovery`),
+    /// checks they all run `task` in lockstep mode, and connects to their services.
+    pub async fn connect(context: &Context, namespaces: &[String], task: Task, discovery: Duration) -> anyhow::Result<LockstepEnv> {
+        use anyhow::bail;
+        let mut node = wgail_ros::spinning_node(context, "/wgail", "trainer_rollouts")?;
+        let local = Env::new(task)?.spec().clone();
+        let mut sims = Vec::new();
+        for namespace in namespaces {
+            let specs = wgail_ros::subscription::<EnvSpecMessage>(&mut node, &topics::under(namespace, topics::sim::ENV_SPEC), &qos::latched())?;
+            let stream = specs.async_stream();
+            futures::pin_mut!(stream);
+            let spec = match tokio::time::timeout(discovery, stream.next()).await {
+                Ok(Some(Ok((spec, _)))) => spec,
+                Ok(Some(Err(e))) => bail!("sim {namespace}: its env spec could not be read: {e:?}"),
+                _ => bail!("sim {namespace}: no env spec within {} s (is a sim node running there, on this domain?)", discovery.as_secs()),
+            };
+            if spec.task != task.id() || spec.mode != "lockstep" {
+                bail!("sim {namespace} runs {} in {} mode; the trainer needs {task} in lockstep mode", spec.task, spec.mode);
+            }
+            if spec.observation_names.len() != local.observation_dim() || spec.action_names.len() != local.action_dim() {
+                bail!("sim {namespace}: {}-dim observations and {}-dim actions, {task} has {} and {}", spec.observation_names.len(), spec.action_names.len(), local.observation_dim(), local.action_dim());
+            }
+            let reset = wgail_ros::client::<Reset>(&mut node, &topics::under(namespace, topics::sim::RESET))?;
+            let step = wgail_ros::client::<Step>(&mut node, &topics::under(namespace, topics::sim::STEP))?;
+            let missing = |name: &str| format!("sim {namespace}: no {name} service within {} s", discovery.as_secs());
+            tokio::time::timeout(discovery, reset.wait_for_service(&node)).await.map_err(|_| anyhow::anyhow!(missing("reset")))?;
+            tokio::time::timeout(discovery, step.wait_for_service(&node)).await.map_err(|_| anyhow::anyhow!(missing("step")))?;
+            sims.push(Sim { namespace: namespace.clone(), copies: spec.num_envs as usize, reset, step });
+        }
+        let copies: usize = sims.iter().map(|s| s.copies).sum();
+        let empty = StepInfo { reward: 0.0, reward_terms: [0.0; MAX_REWARD_TERMS], x_position: 0.0, terminated: false, truncated: false };
+        let od = local.observation_dim();
+        Ok(LockstepEnv {
+            sims,
+            spec: local,
+            runtime: tokio::runtime::Handle::current(),
+            last: VecStep { observations: vec![0.0; copies * od], final_observations: vec![0.0; copies * od], infos: vec![empty; copies] },
+            round_trips: Arc::default(),
+            _node: node,
+        })
+    }
+
+    fn offsets(&self) -> Vec<usize> {
+        self.sims.iter().scan(0, |start, sim| {
+            let here = *start;
+            *start += sim.copies;
+            Some(here)
+        }).collect()
+    }
+
+    /// Resets the listed copies of each sim (global indices), with seeds when given.
+    fn reset_copies(&mut self, ended: &[Vec<u32>], seeds: Option<u64>) -> Result<(), StepError> {
+        let od = self.spec.observation_dim();
+        let offsets = self.offsets();
+        let requests = self.sims.iter().zip(ended).zip(&offsets).filter(|((_, e), _)| !e.is_empty()).map(|((sim, local), &offset)| {
+            let seeds = seeds.map_or(vec![], |seed| local.iter().map(|&i| seed + offset as u64 + i as u64).collect());
+            let request = ResetRequest { env_indices: local.clone(), seeds, demo_ids: vec![] };
+            async move {
+                let response = call(&sim.reset, &sim.namespace, "reset", request).await?;
+                if !response.success || response.observations.len() != local.len() * od {
+                    return Err(remote(&sim.namespace, format!("reset refused: {}", response.message)));
+                }
+                Ok((offset, local.clone(), response.observations))
+            }
+        });
+        let results = self.runtime.block_on(try_join_all(requests))?;
+        self.round_trips.fetch_add(results.len() as u64, Ordering::Relaxed);
+        for (offset, local, observations) in results {
+            for (row, &i) in observations.chunks(od).zip(&local) {
+                let global = offset + i as usize;
+                self.last.observations[global * od..(global + 1) * od].copy_from_slice(row);
+            }
+        }
+        Ok(())
+    }
+}
+
+impl VectorEnv for LockstepEnv {
+    fn spec(&self) -> &EnvSpec {
+        &self.spec
+    }
+
+    fn num_envs(&self) -> usize {
+        self.last.infos.len()
+    }
+
+    fn reset(&mut self, seed: Option<u64>) -> Result<&[f64], StepError> {
+        let all: Vec<Vec<u32>> = self.sims.iter().map(|s| (0..s.copies as u32).collect()).collect();
+        self.reset_copies(&all, seed)?;
+        Ok(&self.last.observations)
+    }
+
+    fn observations(&self) -> &[f64] {
+        &self.last.observations
+    }
+
+    fn step(&mut self, actions: &[f64]) -> Result<&VecStep, StepError> {
+        let (od, ad) = (self.spec.observation_dim(), self.spec.action_dim());
+        if actions.len() != self.num_envs() * ad {
+            return Err(StepError::Remote(format!("{} action values for {} copies of {}", actions.len(), self.num_envs(), self.spec.task)));
+        }
+        let offsets = self.offsets();
+        let requests = self.sims.iter().zip(&offsets).map(|(sim, &offset)| {
+            let request = StepRequest { env_indices: vec![], actions: actions[offset * ad..(offset + sim.copies) * ad].to_vec() };
+            async move {
+                let response = call(&sim.step, &sim.namespace, "step", request).await?;
+                let rows = sim.copies;
+                if !response.success
+                    || response.observations.len() != rows * od
+                    || [response.rewards.len(), response.x_positions.len(), response.terminated.len(), response.truncated.len()] != [rows; 4]
+                {
+                    return Err(remote(&sim.namespace, format!("step refused: {}", response.message)));
+                }
+                Ok((offset, response))
+            }
+        });
+        let responses = self.runtime.block_on(try_join_all(requests))?;
+        self.round_trips.fetch_add(responses.len() as u64, Ordering::Relaxed);
+        let mut ended: Vec<Vec<u32>> = vec![vec![]; self.sims.len()];
+        for (sim_index, (offset, response)) in responses.into_iter().enumerate() {
+            for i in 0..self.sims[sim_index].copies {
+                let global = offset + i;
+                let row = &response.observations[i * od..(i + 1) * od];
+                self.last.observations[global * od..(global + 1) * od].copy_from_slice(row);
+                let info = StepInfo {
+                    reward: response.rewards[i],
+                    reward_terms: [0.0; MAX_REWARD_TERMS],
+                    x_position: response.x_positions[i],
+                    terminated: response.terminated[i],
+                    truncated: response.truncated[i],
+                };
+                if info.done() {
+                    self.last.final_observations[global * od..(global + 1) * od].copy_from_slice(row);
+                    ended[sim_index].push(i as u32);
+                }
+                self.last.infos[global] = info;
+            }
+        }
+        if ended.iter().any(|e| !e.is_empty()) {
+            self.reset_copies(&ended, None)?;
+        }
+        Ok(&self.last)
+    }
+
+    fn snapshot(&self) -> Option<VecEnvSnapshot> {
+        None
+    }
+
+    fn restore(&mut self, _snapshot: &VecEnvSnapshot) -> Result<(), StepError> {
+        Err(StepError::Remote("the state of remote sims cannot be restored; resuming starts new episodes".into()))
+    }
+}

@@ -1,0 +1,176 @@
+//! The ROS 2 adapter: runs a [`Trainer`] on a worker thread and publishes its weights on
+//! `/wgail/demo_weights` (after each re-estimation and every `publish_period_s`) and its
+//! progress on `/wgail/trainer_status`. SIGINT or SIGTERM stops training after the current
+//! iteration, with a checkpoint and all outputs written.
+
+use std::future::Future;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+use std::time::Duration;
+
+use anyhow::{Context as _, Result};
+use wgail_msgs::{builtin_interfaces::Time, std_msgs::Header, DemoWeight, DemoWeights, TrainerStatus};
+use wgail_ros::{qos, topics};
+
+use wgail_rl::vector_env::VectorEnv;
+
+use crate::args::TrainerArgs;
+use crate::lockstep::LockstepEnv;
+use crate::config::Method;
+use crate::run::{Event, Progress, Summary, Trainer, WeightsUpdate};
+
+enum Message {
+    Progress(Progress),
+    Weights(WeightsUpdate),
+}
+
+pub fn demo_weights_message(update: &WeightsUpdate) -> DemoWeights {
+    DemoWeights {
+        header: Header { stamp: Time::now(), frame_id: String::new() },
+        iteration: update.iteration,
+        env_steps: update.env_steps,
+        beta: update.beta,
+        demos: update
+            .demos
+            .iter()
+            .map(|d| DemoWeight {
+                demo_id: d.demo_id.clone(),
+                operator_name: d.operator_name.clone(),
+                steps: d.steps,
+                mean_weight: d.mean_weight,
+                min_weight: d.min_weight,
+                max_weight: d.max_weight,
+            })
+            .collect(),
+    }
+}
+
+fn status_message(run: &str, method: Method, p: &Progress) -> TrainerStatus {
+    TrainerStatus {
+        header: Header { stamp: Time::now(), frame_id: String::new() },
+        run: run.to_owned(),
+        method: method.name().to_owned(),
+        iteration: p.iteration,
+        env_steps: p.env_steps,
+        total_steps: p.total_steps,
+        steps_per_second: p.steps_per_second,
+        disc_agent_accuracy: p.disc_agent_accuracy,
+        disc_demo_accuracy: p.disc_demo_accuracy,
+        weight_estimations: p.weight_estimations,
+        mean_episode_return: p.mean_episode_return,
+        mean_episode_final_x: p.mean_episode_final_x,
+        eval_return: p.eval_return,
+        eval_final_x: p.eval_final_x,
+    }
+}
+
+/// A run directory's latest checkpoint, or the path itself if it is one.
+pub fn resolve_checkpoint(path: &Path) -> Result<PathBuf> {
+    if path.join("state.json").exists() {
+        return Ok(path.to_owned());
+    }
+    let dir = path.join(wgail_rl::train::CHECKPOINTS_DIR);
+    std::fs::read_dir(&dir)
+        .with_context(|| format!("{} is neither a checkpoint nor a run directory", path.display()))?
+        .filter_map(|entry| entry.ok().map(|e| e.path()))
+        .filter(|p| p.join("state.json").exists())
+        .max()
+        .with_context(|| format!("{}: no checkpoints", dir.display()))
+}
+
+/// Trains until the budget or `shutdown`, publishing as it goes; returns the run's summary.
+/// `on_progress` sees every iteration (the CLI draws its progress bar with it).
+pub async fn run(
+    args: TrainerArgs,
+    shutdown: impl Future<Output = ()>,
+    on_progress: impl FnMut(&Progress) + Send + 'static,
+) -> Result<(Summary, PathBuf)> {
+    let context = args.dds.config()?.context()?;
+    let checkpoint = args.resume.as_deref().map(resolve_checkpoint).transpose()?;
+    let mut config = match &checkpoint {
+        Some(checkpoint) => crate::run::saved_config(checkpoint)?,
+        None => args.trainer_config()?,
+    };
+    let env: Option<Box<dyn VectorEnv>> = if args.sims.is_empty() {
+        None
+    } else {
+        let discovery = Duration::from_secs_f64(args.discovery_timeout);
+        let env = LockstepEnv::connect(&context, &args.sims, config.ppo.task, discovery).await?;
+        config.ppo.num_envs = env.num_envs();
+        Some(Box::new(env))
+    };
+    let trainer = match &checkpoint {
+        Some(checkpoint) => Trainer::resume(checkpoint, &args.bags, env)?,
+        None => {
+            let out = args.out.clone().context("--out names the run directory (or --resume an old one)")?;
+            Trainer::new(config, &args.bags, &out, env)?
+        }
+    };
+    let run_dir = trainer.run_dir.clone();
+    let (method, publish_period) = (trainer.config.method, Duration::from_secs_f64(trainer.config.publish_period_s.max(0.1)));
+
+    let mut node = wgail_ros::spinning_node(&context, "/wgail", "trainer")?;
+    let weights_publisher = wgail_ros::publisher::<DemoWeights>(&mut node, topics::DEMO_WEIGHTS, &qos::demo_weights())?;
+    let status_publisher = wgail_ros::publisher::<TrainerStatus>(&mut node, topics::TRAINER_STATUS, &qos::reliable_stream(10))?;
+
+    let (sender, mut receiver) = tokio::sync::mpsc::unbounded_channel();
+    let stop = Arc::new(AtomicBool::new(false));
+    let worker_stop = stop.clone();
+    let mut on_progress = on_progress;
+    let worker = tokio::task::spawn_blocking(move || {
+        tch::set_num_threads(1);
+        let mut trainer = trainer;
+        trainer.run(worker_stop, |event| {
+            // A closed channel means the node is going down; training still finishes cleanly.
+            let _ = match event {
+                Event::Progress(p) => {
+                    on_progress(p);
+                    sender.send(Message::Progress(p.clone()))
+                }
+                Event::Weights(w) => sender.send(Message::Weights(w.clone())),
+            };
+        })
+    });
+    tokio::pin!(worker);
+    tokio::pin!(shutdown);
+
+    let run_name = run_dir.display().to_string();
+    let mut latest: Option<DemoWeights> = None;
+    let mut period = tokio::time::interval(publish_period);
+    let mut shutting_down = false;
+    let summary = loop {
+        tokio::select! {
+            result = &mut worker => break result.context("the training thread panicked")??,
+            _ = &mut shutdown, if !shutting_down => {
+                tracing::info!("stopping after the current iteration; a checkpoint follows");
+                stop.store(true, Ordering::SeqCst);
+                shutting_down = true;
+            }
+            Some(message) = receiver.recv() => match message {
+                Message::Weights(update) => {
+                    let message = demo_weights_message(&update);
+                    publish(&weights_publisher, message.clone()).await;
+                    latest = Some(message);
+                }
+                Message::Progress(progress) => publish(&status_publisher, status_message(&run_name, method, &progress)).await,
+            },
+            _ = period.tick() => if let Some(message) = &latest {
+                publish(&weights_publisher, DemoWeights { header: Header { stamp: Time::now(), frame_id: String::new() }, ..message.clone() }).await;
+            },
+        }
+    };
+    // What the worker sent last (the final weights) goes out before the node closes.
+    while let Ok(message) = receiver.try_recv() {
+        if let Message::Weights(update) = message {
+            publish(&weights_publisher, demo_weights_message(&update)).await;
+        }
+    }
+    Ok((summary, run_dir))
+}
+
+async fn publish<T: wgail_msgs::RosMessage + Clone>(publisher: &ros2_client::Publisher<T>, message: T) {
+    if let Err(e) = publisher.async_publish(message).await {
+        tracing::warn!("publishing failed: {e:?}");
+    }
+}

@@ -1,0 +1,82 @@
+//! The run's plots, from its files (so `wgail train report RUN` can redraw them any time):
+//! the learning curve, each demonstration's weight over training, and the weights per operator.
+
+use std::collections::BTreeMap;
+use std::path::Path;
+
+use anyhow::{Context as _, Result};
+use wgail_plot::{write_bar_plot, write_line_plot, Band, LinePlot, Series};
+use wgail_rl::train::{read_metrics, METRICS_FILE};
+
+use crate::run::{WeightsUpdate, REPORT_DIR, WEIGHTS_HISTORY_FILE};
+
+/// `learning_curve.png` in `out_dir` from `run/metrics.jsonl`.
+pub fn learning_curve(run: &Path, out_dir: &Path, title: &str) -> Result<()> {
+    let rows = read_metrics(&run.join(METRICS_FILE))?;
+    let series = [
+        Series { label: "train episode return".into(), points: rows.iter().filter_map(|r| Some((r.env_steps as f64, r.episode_return?))).collect() },
+        Series { label: "eval return (mean action)".into(), points: rows.iter().filter_map(|r| Some((r.env_steps as f64, r.eval_return?))).collect() },
+    ];
+    let plot = LinePlot { title, x_label: "env steps", y_label: "episode return (env reward)", series: &series, bands: &[] };
+    write_line_plot(&out_dir.join("learning_curve.png"), &plot)?;
+    Ok(())
+}
+
+fn read_history(path: &Path) -> Result<Vec<WeightsUpdate>> {
+    let text = std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+    text.lines()
+        .enumerate()
+        .filter(|(_, l)| !l.trim().is_empty())
+        .map(|(i, l)| serde_json::from_str(l).with_context(|| format!("{}: line {}", path.display(), i + 1)))
+        .collect()
+}
+
+/// Every plot of a trainer run, into `run/report/`.
+pub fn write(run: &Path) -> Result<()> {
+    let out = run.join(REPORT_DIR);
+    if run.join(METRICS_FILE).exists() {
+        learning_curve(run, &out, &format!("learning curve: {}", run.display()))?;
+    }
+    let history = read_history(&run.join(WEIGHTS_HISTORY_FILE))?;
+    let Some(last) = history.last() else { return Ok(()) };
+
+    // One line per demonstration.
+    let mut per_demo: BTreeMap<(String, String), Vec<(f64, f64)>> = BTreeMap::new();
+    for update in &history {
+        for row in &update.demos {
+            per_demo.entry((row.operator_name.clone(), row.demo_id.clone())).or_default().push((update.env_steps as f64, row.mean_weight));
+        }
+    }
+    let series: Vec<Series> = per_demo.into_iter().map(|((_, id), points)| Series { label: id, points }).collect();
+    let plot = LinePlot { title: "mean weight of each demonstration", x_label: "env steps", y_label: "mean weight", series: &series, bands: &[] };
+    write_line_plot(&out.join("weights_by_demo.png"), &plot)?;
+
+    // One line per operator (the mean of its demonstrations), with their spread as a band.
+    let mut per_operator: BTreeMap<String, Vec<(f64, f64, f64, f64)>> = BTreeMap::new();
+    for update in &history {
+        let mut groups: BTreeMap<&str, Vec<f64>> = BTreeMap::new();
+        for row in &update.demos {
+            groups.entry(&row.operator_name).or_default().push(row.mean_weight);
+        }
+        for (operator, weights) in groups {
+            let mean = weights.iter().sum::<f64>() / weights.len() as f64;
+            let (lo, hi) = weights.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &w| (lo.min(w), hi.max(w)));
+            per_operator.entry(operator.to_owned()).or_default().push((update.env_steps as f64, mean, lo, hi));
+        }
+    }
+    let series: Vec<Series> = per_operator.iter().map(|(op, p)| Series { label: op.clone(), points: p.iter().map(|&(x, m, _, _)| (x, m)).collect() }).collect();
+    let bands: Vec<Band> =
+        per_operator.iter().map(|(op, p)| Band { label: format!("{op}: demonstrations' range"), points: p.iter().map(|&(x, _, lo, hi)| (x, lo, hi)).collect() }).collect();
+    let plot = LinePlot { title: "mean weight per operator", x_label: "env steps", y_label: "mean weight", series: &series, bands: &bands };
+    write_line_plot(&out.join("weights_by_operator.png"), &plot)?;
+
+    let mut final_by_operator: BTreeMap<&str, (f64, f64)> = BTreeMap::new();
+    for row in &last.demos {
+        let entry = final_by_operator.entry(&row.operator_name).or_default();
+        entry.0 += row.mean_weight * row.steps as f64;
+        entry.1 += row.steps as f64;
+    }
+    let bars: Vec<(String, f64)> = final_by_operator.into_iter().map(|(op, (sum, n))| (op.to_owned(), sum / n.max(1.0))).collect();
+    write_bar_plot(&out.join("final_weights.png"), &format!("mean weight per operator at {} env steps", last.env_steps), "mean weight", &bars)?;
+    Ok(())
+}

@@ -1,0 +1,152 @@
+//! The trainer over ROS 2: rollouts on two lockstep sim nodes over loopback DDS equal in-process
+//! rollouts, and the weights reach a foreign Cyclone DDS subscriber.
+
+mod support;
+
+use std::sync::atomic::AtomicBool;
+use std::sync::Arc;
+use std::time::Duration;
+
+use tokio::sync::oneshot;
+use wgail_envs::Task;
+use wgail_ros::{DdsArgs, DdsConfig};
+use wgail_sim_node::{Mode, SimArgs};
+use wgail_trainer_node::config::{Method, TrainerConfig};
+use wgail_trainer_node::lockstep::LockstepEnv;
+use wgail_trainer_node::run::Trainer;
+use wgail_rl::gail::WeightSchedule;
+use wgail_rl::ppo::PpoConfig;
+
+fn demo_bag(dir: &std::path::Path) -> std::path::PathBuf {
+    let steady = support::Operator { name: "steady", confidence: 0.9, demos: 2, steps: 120, act: Box::new(|_| vec![0.3, -0.2, 0.1, 0.3, -0.2, 0.1]) };
+    let wobbly = support::Operator {
+        name: "wobbly",
+        confidence: 0.3,
+        demos: 2,
+        steps: 120,
+        act: Box::new(|obs: &[f64]| obs[..6].iter().map(|x| (x * 7.0).sin()).collect()),
+    };
+    support::write_bag(&dir.join("demos"), Task::HalfCheetah, &[steady, wobbly], 40)
+}
+
+fn config(num_envs: usize) -> TrainerConfig {
+    TrainerConfig {
+        method: Method::Wgail,
+        schedule: WeightSchedule { warmup_steps: 256, interval_steps: 256, stop_steps: 1024 },
+        ppo: PpoConfig { task: Task::HalfCheetah, seed: 9, total_steps: 1024, num_envs, steps_per_env: 64, minibatch_size: 64, epochs: 2, eval_interval_steps: 100_000, eval_episodes: 1, ..PpoConfig::default() },
+        discriminator: wgail_rl::gail::DiscriminatorConfig { batch_size: 64, ..Default::default() },
+        checkpoint_interval_steps: 100_000,
+        ..TrainerConfig::default()
+    }
+}
+
+fn sim(namespace: &str, domain: u16, copies: u32) -> (oneshot::Sender<()>, tokio::task::JoinHandle<anyhow::Result<()>>) {
+    let args = SimArgs {
+        task: Task::HalfCheetah,
+        mode: Mode::Lockstep,
+        namespace: namespace.into(),
+        num_envs: copies,
+        real_time_factor: 1.0,
+        command_timeout: 0.5,
+        auto_reset: false,
+        seed: 0,
+        dds: DdsArgs { domain: Some(domain), loopback: true },
+    };
+    let (stop, stopped) = oneshot::channel::<()>();
+    (stop, tokio::spawn(wgail_sim_node::run(args, async move {
+        let _ = stopped.await;
+    })))
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn rollouts_on_two_lockstep_sim_nodes_train_exactly_as_in_process() {
+    let domain = 122;
+    let dir = tempfile::tempdir().unwrap();
+    let bag = demo_bag(dir.path());
+
+    let in_process_dir = dir.path().join("in_process");
+    let bags = vec![bag.clone()];
+    let local = tokio::task::spawn_blocking(move || {
+        let mut trainer = Trainer::new(config(4), &bags, &in_process_dir, None).unwrap();
+        trainer.run(Arc::new(AtomicBool::new(false)), |_| {}).unwrap();
+        (trainer.ppo.net.params_to_vec(), trainer.gail.unwrap().weights)
+    })
+    .await
+    .unwrap();
+
+    let (stop_a, sim_a) = sim("/sim_a", domain, 3);
+    let (stop_b, sim_b) = sim("/sim_b", domain, 1);
+    let context = DdsConfig::loopback(domain).context().unwrap();
+    let env = LockstepEnv::connect(&context, &["/sim_a".into(), "/sim_b".into()], Task::HalfCheetah, Duration::from_secs(30)).await.unwrap();
+    let round_trips = env.round_trips.clone();
+    let over_ros_dir = dir.path().join("over_ros");
+    let remote = tokio::task::spawn_blocking(move || {
+        let mut trainer = Trainer::new(config(4), &[bag], &over_ros_dir, Some(Box::new(env))).unwrap();
+        trainer.run(Arc::new(AtomicBool::new(false)), |_| {}).unwrap();
+        (trainer.ppo.net.params_to_vec(), trainer.gail.unwrap().weights)
+    })
+    .await
+    .unwrap();
+
+    assert_eq!(remote.1, local.1, "the weights differ between ROS and in-process rollouts");
+    assert!(remote.0 == local.0, "the policies differ between ROS and in-process rollouts");
+    // 1024 env steps over 4 copies: 256 vector steps of 2 step requests each, plus resets.
+    let trips = round_trips.load(std::sync::atomic::Ordering::Relaxed);
+    assert!(trips >= 512, "{trips} round trips");
+    for (stop, task) in [(stop_a, sim_a), (stop_b, sim_b)] {
+        let _ = stop.send(());
+        task.await.unwrap().unwrap();
+    }
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn the_trainer_node_publishes_weights_that_a_cyclone_subscriber_decodes() {
+    use wgail_tests::{cyclone_peer, BoundedChild};
+    let domain = 123;
+    let dir = tempfile::tempdir().unwrap();
+    let bag = demo_bag(dir.path());
+    let run_dir = dir.path().join("run");
+    let config_path = dir.path().join("trainer.yaml");
+    std::fs::write(&config_path, serde_saphyr::to_string(&config(2)).unwrap()).unwrap();
+
+    // The foreign subscriber listens first; the trainer's first weights reach it live.
+    let mut peer = cyclone_peer("cyclone_peer.py");
+    peer.args(["echo-demo-weights", "--domain", &domain.to_string(), "--timeout", "60"]);
+    let peer = tokio::task::spawn_blocking(move || BoundedChild::spawn(peer, "Cyclone DemoWeights subscriber").wait(Duration::from_secs(75)));
+
+    let args = wgail_trainer_node::args::TrainerArgs {
+        bags: vec![bag],
+        out: Some(run_dir.clone()),
+        resume: None,
+        config: Some(config_path),
+        method: None,
+        beta: None,
+        // Long enough for the peer's discovery; the stop below ends it early.
+        steps: Some(1 << 20),
+        seed: None,
+        sims: vec![],
+        discovery_timeout: 30.0,
+        publish_period: Some(0.5),
+        quiet: true,
+        dds: DdsArgs { domain: Some(domain), loopback: true },
+    };
+    let (stop, stopped) = oneshot::channel::<()>();
+    let trainer = tokio::spawn(wgail_trainer_node::node::run(args, async move { let _ = stopped.await; }, |_| {}));
+
+    let finished = peer.await.unwrap();
+    let _ = stop.send(());
+    let (summary, _) = trainer.await.unwrap().unwrap();
+    assert!(finished.success, "Cyclone peer failed:\n{}", finished.stderr);
+    let received: wgail_msgs::DemoWeights = serde_json::from_str(finished.stdout.trim()).unwrap_or_else(|e| panic!("no DemoWeights ({e}):\n{}", finished.stdout));
+    assert_eq!(received.demos.len(), 4);
+    assert_eq!(received.beta, 1.0);
+    let history = std::fs::read_to_string(run_dir.join(wgail_trainer_node::run::WEIGHTS_HISTORY_FILE)).unwrap();
+    let published: Vec<wgail_trainer_node::run::WeightsUpdate> = history.lines().map(|l| serde_json::from_str(l).unwrap()).collect();
+    let matching = published.iter().find(|u| u.env_steps == received.env_steps).expect("the received weights are in the run's history");
+    for (sent, got) in matching.demos.iter().zip(&received.demos) {
+        assert_eq!((&sent.demo_id, &sent.operator_name, sent.steps), (&got.demo_id, &got.operator_name, got.steps));
+        assert_eq!(sent.mean_weight, got.mean_weight, "{}", sent.demo_id);
+    }
+    assert!(summary.stopped_early, "the stop request ended training early, with outputs written");
+    assert!(run_dir.join(wgail_trainer_node::run::SUMMARY_FILE).exists());
+}

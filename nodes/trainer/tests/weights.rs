@@ -1,0 +1,62 @@
+//! The paper's claim on a small budget: after training, WGAIL weighs the good operator's
+//! demonstrations above the poor one's. The operators are the shipped HalfCheetah experts
+//! ckpt3 (the best) and ckpt1 (about 20% of its return), acting as the operator node does:
+//! sampling from their own Gaussian, not only its mean (deterministic demonstrations let the
+//! discriminator tell the agent by its action noise alone, and GAIL then stalls).
+
+mod support;
+
+use std::cell::RefCell;
+use std::sync::atomic::AtomicBool;
+use std::sync::Arc;
+
+use wgail_envs::Task;
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use wgail_rl::checkpoint::load_policy;
+use wgail_rl::policy::PolicySnapshot;
+use wgail_rl::gail::WeightSchedule;
+use wgail_rl::ppo::PpoConfig;
+use wgail_trainer_node::config::{Method, TrainerConfig};
+use wgail_trainer_node::run::Trainer;
+
+#[test]
+fn wgail_weighs_the_good_operators_demonstrations_above_the_poor_ones() {
+    let experts = support::repo_root().join("experts/HalfCheetah-v5");
+    let good = load_policy(&experts.join("ckpt3")).unwrap().policy;
+    let poor = load_policy(&experts.join("ckpt1")).unwrap().policy;
+    let dir = tempfile::tempdir().unwrap();
+    let rng = RefCell::new(ChaCha8Rng::seed_from_u64(5));
+    let sample = |policy: &PolicySnapshot, obs: &[f64]| {
+        let mut action = vec![0.0f32; policy.action_dim()];
+        policy.sample_normalized(&policy.normalizer.normalize(obs), &mut *rng.borrow_mut(), &mut action);
+        policy.clip(action.iter().map(|&a| a as f64))
+    };
+    let operators = [
+        support::Operator { name: "ckpt3", confidence: 1.0, demos: 4, steps: 500, act: Box::new(|obs: &[f64]| sample(&good, obs)) },
+        support::Operator { name: "ckpt1", confidence: 0.2, demos: 4, steps: 500, act: Box::new(|obs: &[f64]| sample(&poor, obs)) },
+    ];
+    let bag = support::write_bag(&dir.path().join("bag"), Task::HalfCheetah, &operators, 100);
+
+    let config = TrainerConfig {
+        method: Method::Wgail,
+        schedule: WeightSchedule { warmup_steps: 16_384, interval_steps: 16_384, stop_steps: 65_536 },
+        ppo: PpoConfig { task: Task::HalfCheetah, seed: 1, total_steps: 65_536, num_envs: 8, steps_per_env: 256, env_threads: 2, eval_interval_steps: 32_768, eval_episodes: 1, ..PpoConfig::default() },
+        checkpoint_interval_steps: 1 << 40,
+        ..TrainerConfig::default()
+    };
+    tch::set_num_threads(1);
+    let mut trainer = Trainer::new(config, &[bag], &dir.path().join("run"), None).unwrap();
+    let summary = trainer.run(Arc::new(AtomicBool::new(false)), |_| {}).unwrap();
+    let (good, poor) = (summary.operators["ckpt3"].mean_weight, summary.operators["ckpt1"].mean_weight);
+    println!("mean weight: ckpt3 {good:.3}, ckpt1 {poor:.3}");
+    assert_eq!(trainer.gail.as_ref().unwrap().estimations, 4);
+    // Measured: 1.90 against 0.10 (seed 1).
+    assert!(good > 1.5 * poor && good - poor > 0.3, "the good operator's mean weight {good:.3} is not clearly above the poor one's {poor:.3}");
+    // The run's outputs exist: the per-pair weights file and the report.
+    let weights = wgail_bag::weights::WeightsFile::read(&dir.path().join("run/weights.jsonl")).unwrap();
+    assert_eq!(weights.pairs.len(), 4000);
+    for plot in ["learning_curve.png", "weights_by_demo.png", "weights_by_operator.png", "final_weights.png"] {
+        assert!(dir.path().join("run/report").join(plot).exists(), "{plot} missing");
+    }
+}
