@@ -52,11 +52,13 @@ pub struct Args {
     /// Steps per demonstration (fewer where the episode terminates first).
     #[arg(long, default_value_t = 1000)]
     steps_per_demo: u64,
-    /// The sim's real-time factor while recording. At 20, HalfCheetah's 1000 steps take 2.5 s,
-    /// and on a 2-core machine the operator answers all but about 1 step in 1000 in time (a few
-    /// in 100 while the machine is also building); late steps are counted and reported.
-    #[arg(long, default_value_t = 20.0)]
-    real_time_factor: f64,
+    /// The sim's real-time factor while recording. By default each control step gets 2.5 ms of
+    /// wall time: 20x for HalfCheetah and Ant (50 ms steps), 3.2x for Hopper and Walker2d
+    /// (8 ms). At that pace, on a 2-core machine, the operator answers all but about 1 step in
+    /// 1000 in time (a few in 100 while the machine is also building); late steps are counted
+    /// and reported.
+    #[arg(long)]
+    real_time_factor: Option<f64>,
     /// The three operators' confidences, instead of each checkpoint's evaluation return divided
     /// by the best's (clamped to [0, 1]).
     #[arg(long, value_delimiter = ',', value_name = "C1,C2,C3")]
@@ -120,10 +122,17 @@ struct Recorded {
     dataset: Dataset,
 }
 
-pub fn run(args: Args) -> Result<()> {
+/// Wall seconds per control step that the operator keeps up with (see `--real-time-factor`).
+const WALL_SECONDS_PER_STEP: f64 = 0.0025;
+
+pub fn run(mut args: Args) -> Result<()> {
     validate(&args)?;
     let operators = prepare(&args)?;
     let task = operators[0].skill.task;
+    if args.real_time_factor.is_none() {
+        let control_period = wgail_envs::Env::new(task)?.spec().control_period_s;
+        args.real_time_factor = Some(control_period / WALL_SECONDS_PER_STEP);
+    }
     let runtime = tokio::runtime::Builder::new_multi_thread().enable_all().build()?;
     let recorded = runtime.block_on(record_all(&args, &operators))?;
     for (operator, recorded) in operators.iter().zip(&recorded) {
@@ -144,14 +153,19 @@ pub fn run(args: Args) -> Result<()> {
     Ok(())
 }
 
+impl Args {
+    /// The factor in use: the flag's, or the per-task default `run` resolved.
+    fn real_time_factor(&self) -> f64 {
+        self.real_time_factor.expect("run resolves the real-time factor before recording")
+    }
+}
+
 fn validate(args: &Args) -> Result<()> {
     ensure!(args.demos_per_checkpoint >= 2, "--demos-per-checkpoint {} must be at least 2, so Stage 3 holds all three checkpoints", args.demos_per_checkpoint);
     ensure!(args.steps_per_demo >= 1, "--steps-per-demo must be at least 1");
-    ensure!(
-        args.real_time_factor.is_finite() && args.real_time_factor > 0.0,
-        "--real-time-factor {} must be a positive number",
-        args.real_time_factor
-    );
+    if let Some(factor) = args.real_time_factor {
+        ensure!(factor.is_finite() && factor > 0.0, "--real-time-factor {factor} must be a positive number");
+    }
     if let Some(given) = &args.confidences {
         ensure!(given.len() == 3, "--confidences takes three values, one per checkpoint, e.g. 0.2,0.5,1; got {}", given.len());
         if let Some(c) = given.iter().find(|c| !(0.0..=1.0).contains(*c)) {
@@ -256,7 +270,7 @@ async fn record_one(
         mode: Mode::Streaming,
         namespace: namespace.clone(),
         num_envs: 1,
-        real_time_factor: args.real_time_factor,
+        real_time_factor: args.real_time_factor(),
         command_timeout: 0.5,
         auto_reset: false,
         seed: first_seed,
@@ -454,7 +468,7 @@ fn check_stage(name: &'static str, bag: PathBuf, counts: [usize; 3], operators: 
 
 fn print_tables(args: &Args, task: Task, operators: &[Operator], recorded: &[Recorded], stages: &[Stage]) {
     println!();
-    println!("{task}: {} demonstrations of up to {} steps per checkpoint, at {}x real time", args.demos_per_checkpoint, args.steps_per_demo, args.real_time_factor);
+    println!("{task}: {} demonstrations of up to {} steps per checkpoint, at {}x real time", args.demos_per_checkpoint, args.steps_per_demo, args.real_time_factor());
     println!();
     println!("{:<10} {:>10} {:>10} {:>6} {:>7} {:>5}  bag", "checkpoint", "return", "confidence", "demos", "pairs", "late");
     for (operator, recorded) in operators.iter().zip(recorded) {
@@ -512,7 +526,7 @@ fn write_collection_json(args: &Args, task: Task, operators: &[Operator], record
         .collect();
     let collection = serde_json::json!({
         "task": task, "demos_per_checkpoint": args.demos_per_checkpoint, "steps_per_demo": args.steps_per_demo,
-        "real_time_factor": args.real_time_factor, "imperfection": {
+        "real_time_factor": args.real_time_factor(), "imperfection": {
             "mean_action": args.mean_action, "noise_std": args.noise_std, "mistake_prob": args.mistake_prob, "mistake_steps": args.mistake_steps,
             "mistake_kind": format!("{:?}", args.mistake_kind),
         },
