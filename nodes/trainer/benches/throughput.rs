@@ -1,0 +1,92 @@
+//! WGAIL training throughput on HalfCheetah-v5: in process, and over ROS 2 on one and on two
+//! lockstep sim nodes (loopback DDS, all in this process), with the service round trips per
+//! iteration counted. Settings: 8 copies × 256 steps per update, batch 64, 10 epochs, demo
+//! batch 1,024, 4 discriminator steps per round.
+//!
+//! `cargo bench -p wgail-trainer-node --bench throughput -- [--steps N] BAG`
+
+#[path = "../tests/support/mod.rs"]
+mod support;
+
+use std::path::PathBuf;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+use wgail_envs::Task;
+use wgail_ros::{DdsArgs, DdsConfig};
+use wgail_rl::vector_env::VectorEnv;
+use wgail_sim_node::{Mode, SimArgs};
+use wgail_trainer_node::config::TrainerConfig;
+use wgail_trainer_node::lockstep::LockstepEnv;
+use wgail_trainer_node::run::Trainer;
+
+const DOMAIN: u16 = 126;
+
+fn config(steps: u64) -> TrainerConfig {
+    let mut config = TrainerConfig::default();
+    config.ppo.task = Task::HalfCheetah;
+    config.ppo.total_steps = steps;
+    config.ppo.eval_interval_steps = u64::MAX;
+    config.checkpoint_interval_steps = u64::MAX / 2;
+    config
+}
+
+fn sim(namespace: &str, copies: u32) -> tokio::sync::oneshot::Sender<()> {
+    let args = SimArgs {
+        task: Task::HalfCheetah,
+        mode: Mode::Lockstep,
+        namespace: namespace.into(),
+        num_envs: copies,
+        real_time_factor: 1.0,
+        command_timeout: 0.5,
+        auto_reset: false,
+        seed: 0,
+        dds: DdsArgs { domain: Some(DOMAIN), loopback: true },
+    };
+    let (stop, stopped) = tokio::sync::oneshot::channel::<()>();
+    tokio::spawn(wgail_sim_node::run(args, async move {
+        let _ = stopped.await;
+    }));
+    stop
+}
+
+async fn measure(label: &str, bag: PathBuf, steps: u64, env: Option<LockstepEnv>) {
+    let dir = tempfile::tempdir().unwrap();
+    let round_trips = env.as_ref().map(|e| e.round_trips.clone());
+    let (wall, iterations) = tokio::task::spawn_blocking(move || {
+        tch::set_num_threads(1);
+        let env = env.map(|e| Box::new(e) as Box<dyn VectorEnv>);
+        let mut trainer = Trainer::new(config(steps), &[bag], &dir.path().join("run"), env).unwrap();
+        let start = Instant::now();
+        trainer.run(Arc::new(AtomicBool::new(false)), |_| {}).unwrap();
+        (start.elapsed().as_secs_f64(), trainer.ppo.counters.updates)
+    })
+    .await
+    .unwrap();
+    let trips = round_trips.map_or(0, |t| t.load(Ordering::Relaxed));
+    println!(
+        "{{\"setup\": \"{label}\", \"env_steps\": {steps}, \"wall_s\": {wall:.2}, \"env_steps_per_s\": {:.0}, \"round_trips_per_iteration\": {:.1}}}",
+        steps as f64 / wall,
+        trips as f64 / iterations.max(1) as f64
+    );
+}
+
+#[tokio::main(flavor = "multi_thread", worker_threads = 2)]
+async fn main() {
+    let args: Vec<String> = std::env::args().collect();
+    let steps = args.iter().position(|a| a == "--steps").map_or(40_960, |i| args[i + 1].parse().unwrap());
+    let bag = PathBuf::from(args.iter().rev().find(|a| !a.starts_with('-') && !a.ends_with("throughput") && a.parse::<u64>().is_err()).expect("a demonstration bag"));
+    measure("in process, 8 copies", bag.clone(), steps, None).await;
+    let context = DdsConfig::loopback(DOMAIN).context().unwrap();
+    let stops = vec![sim("/bench_a", 8)];
+    let env = LockstepEnv::connect(&context, &["/bench_a".into()], Task::HalfCheetah, Duration::from_secs(30)).await.unwrap();
+    measure("over ROS 2, one sim node with 8 copies", bag.clone(), steps, Some(env)).await;
+    let stops = [stops, vec![sim("/bench_b", 4), sim("/bench_c", 4)]].concat();
+    let env = LockstepEnv::connect(&context, &["/bench_b".into(), "/bench_c".into()], Task::HalfCheetah, Duration::from_secs(30)).await.unwrap();
+    measure("over ROS 2, two sim nodes with 4 copies each", bag, steps, Some(env)).await;
+    for stop in stops {
+        let _ = stop.send(());
+    }
+    let _ = support::repo_root;
+}
