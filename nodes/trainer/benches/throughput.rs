@@ -5,9 +5,6 @@
 //!
 //! `cargo bench -p wgail-trainer-node --bench throughput -- [--steps N] BAG`
 
-#[path = "../tests/support/mod.rs"]
-mod support;
-
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
@@ -79,14 +76,13 @@ async fn main() {
     let bag = PathBuf::from(args.iter().rev().find(|a| !a.starts_with('-') && !a.ends_with("throughput") && a.parse::<u64>().is_err()).expect("a demonstration bag"));
     measure("in process, 8 copies", bag.clone(), steps, None).await;
     let context = DdsConfig::loopback(DOMAIN).context().unwrap();
-    let stops = vec![sim("/bench_a", 8)];
+    let mut stops = vec![sim("/bench_a", 8)];
     let env = LockstepEnv::connect(&context, &["/bench_a".into()], Task::HalfCheetah, Duration::from_secs(30)).await.unwrap();
     measure("over ROS 2, one sim node with 8 copies", bag.clone(), steps, Some(env)).await;
-    let stops = [stops, vec![sim("/bench_b", 4), sim("/bench_c", 4)]].concat();
+    stops.extend([sim("/bench_b", 4), sim("/bench_c", 4)]);
     let env = LockstepEnv::connect(&context, &["/bench_b".into(), "/bench_c".into()], Task::HalfCheetah, Duration::from_secs(30)).await.unwrap();
     measure("over ROS 2, two sim nodes with 4 copies each", bag, steps, Some(env)).await;
     for stop in stops {
         let _ = stop.send(());
     }
-    let _ = support::repo_root;
 }
