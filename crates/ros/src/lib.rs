@@ -9,9 +9,11 @@ mod dds;
 pub mod qos;
 pub mod raw;
 pub mod topics;
+mod warn;
 
 pub use args::DdsArgs;
 pub use dds::{DdsConfig, DdsError, Network};
+pub use warn::RateLimitedWarning;
 
 use ros2_client::{
     Client, MessageTypeName, Name, Node, Publisher, QosProfile, Server, ServiceMapping, ServiceTypeName, Subscription,

@@ -13,7 +13,7 @@ use tokio::time::timeout;
 use wgail_msgs::builtin_interfaces::Time;
 use wgail_msgs::std_msgs::{Float64MultiArray, Header};
 use wgail_msgs::{EnvSpec, EpisodeEvent, Observation, Reset, ResetRequest, ResetResponse, StepRecord};
-use wgail_ros::qos;
+use wgail_ros::{qos, RateLimitedWarning};
 use wgail_ros::topics::{self, sim as leaf};
 
 use crate::args::OperatorArgs;
@@ -28,28 +28,6 @@ pub enum Progress<'a> {
     Acted { demo: usize, step: u64 },
     /// Demonstration `demo` ended.
     Ended { demo: usize, summary: &'a DemoSummary },
-}
-
-/// Warns at most once a second, saying how many warnings it held back.
-struct RateLimitedWarning {
-    last: Option<Instant>,
-    held_back: u64,
-}
-
-impl RateLimitedWarning {
-    fn new() -> Self {
-        RateLimitedWarning { last: None, held_back: 0 }
-    }
-
-    fn warn(&mut self, message: impl FnOnce() -> String) {
-        if self.last.is_some_and(|at| at.elapsed() < Duration::from_secs(1)) {
-            self.held_back += 1;
-            return;
-        }
-        tracing::warn!("{} ({} similar warnings held back)", message(), self.held_back);
-        self.last = Some(Instant::now());
-        self.held_back = 0;
-    }
 }
 
 /// The operator's side of the sim's interface (`msgs/README.md`).

@@ -12,35 +12,13 @@ use wgail_msgs::sensor_msgs::JointState;
 use wgail_msgs::std_msgs::{Float64MultiArray, Header};
 use wgail_msgs::{EnvSpec, Observation, Reset, SimStatus, Step, StepRecord};
 use wgail_ros::topics::{self, sim as leaf};
-use wgail_ros::qos;
+use wgail_ros::{qos, RateLimitedWarning};
 
 use crate::args::{Mode, SimArgs};
 use crate::command::Counters;
 use crate::copy::EnvCopy;
 use crate::lockstep::LockstepSim;
 use crate::streaming::StreamingSim;
-
-/// Warns at most once a second, saying how many warnings it held back.
-struct RateLimitedWarning {
-    last: Option<Instant>,
-    held_back: u64,
-}
-
-impl RateLimitedWarning {
-    fn new() -> Self {
-        RateLimitedWarning { last: None, held_back: 0 }
-    }
-
-    fn warn(&mut self, message: impl FnOnce() -> String) {
-        if self.last.is_some_and(|at| at.elapsed() < Duration::from_secs(1)) {
-            self.held_back += 1;
-            return;
-        }
-        tracing::warn!("{} ({} similar warnings held back)", message(), self.held_back);
-        self.last = Some(Instant::now());
-        self.held_back = 0;
-    }
-}
 
 struct Outputs {
     step_record: Publisher<StepRecord>,

@@ -10,7 +10,7 @@ use std::sync::Arc;
 use std::time::Duration;
 
 use anyhow::{Context as _, Result};
-use wgail_msgs::{builtin_interfaces::Time, std_msgs::Header, DemoWeight, DemoWeights, TrainerStatus};
+use wgail_msgs::{builtin_interfaces::Time, std_msgs::Header, DemoWeights, TrainerStatus};
 use wgail_ros::{qos, topics};
 
 use wgail_rl::vector_env::VectorEnv;
@@ -31,18 +31,7 @@ pub fn demo_weights_message(update: &WeightsUpdate) -> DemoWeights {
         iteration: update.iteration,
         env_steps: update.env_steps,
         beta: update.beta,
-        demos: update
-            .demos
-            .iter()
-            .map(|d| DemoWeight {
-                demo_id: d.demo_id.clone(),
-                operator_name: d.operator_name.clone(),
-                steps: d.steps,
-                mean_weight: d.mean_weight,
-                min_weight: d.min_weight,
-                max_weight: d.max_weight,
-            })
-            .collect(),
+        demos: update.demos.clone(),
     }
 }
 

@@ -11,6 +11,7 @@ use anyhow::{bail, Context as _, Result};
 use rand::SeedableRng;
 use serde::{Deserialize, Serialize};
 use wgail_bag::weights::{DatasetRef, PairWeight, WeightsFile};
+use wgail_msgs::DemoWeight;
 use wgail_rl::checkpoint::{self, Provenance};
 use wgail_rl::eval::final_figures;
 use wgail_rl::gail::{per_demo_summary, Demonstrations, WeightedGail};
@@ -26,17 +27,6 @@ pub const WEIGHTS_HISTORY_FILE: &str = "weights_history.jsonl";
 pub const SUMMARY_FILE: &str = "summary.json";
 pub const REPORT_DIR: &str = "report";
 
-/// One demonstration's weight, as `/wgail/demo_weights` carries it.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct DemoWeightRow {
-    pub demo_id: String,
-    pub operator_name: String,
-    pub steps: u32,
-    pub mean_weight: f64,
-    pub min_weight: f64,
-    pub max_weight: f64,
-}
-
 /// Every demonstration's weight at one point of training.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct WeightsUpdate {
@@ -44,7 +34,8 @@ pub struct WeightsUpdate {
     pub env_steps: u64,
     pub beta: f64,
     pub estimation: u64,
-    pub demos: Vec<DemoWeightRow>,
+    /// As `/wgail/demo_weights` carries them.
+    pub demos: Vec<DemoWeight>,
 }
 
 /// Progress after one iteration, as `/wgail/trainer_status` carries it.
@@ -114,7 +105,7 @@ fn weights_update(demos: &Demonstrations, gail: Option<&WeightedGail>, iteration
         .into_iter()
         .zip(&demos.demos)
         .zip(steps)
-        .map(|(((mean, min, max), info), steps)| DemoWeightRow {
+        .map(|(((mean, min, max), info), steps)| DemoWeight {
             demo_id: info.demo_id.clone(),
             operator_name: info.operator_name.clone(),
             steps,
