@@ -168,24 +168,9 @@ fn train_new(args: TrainArgs) -> Result<()> {
     drive(ppo, &args.out, &provenance(), &args.common)
 }
 
-/// The latest checkpoint of a run directory, or the directory itself if it is a checkpoint.
-fn resolve_checkpoint(path: &Path) -> Result<PathBuf> {
-    if path.join("state.json").exists() {
-        return Ok(path.to_owned());
-    }
-    let dir = path.join(train::CHECKPOINTS_DIR);
-    let latest = std::fs::read_dir(&dir)
-        .with_context(|| format!("{} is neither a checkpoint nor a run directory", path.display()))?
-        .filter_map(|entry| entry.ok().map(|e| e.path()))
-        .filter(|p| p.join("state.json").exists())
-        .max();
-    latest.with_context(|| format!("{}: no checkpoints", dir.display()))
-}
-
 fn resume(args: ResumeArgs) -> Result<()> {
-    let checkpoint = resolve_checkpoint(&args.checkpoint)?;
-    // checkpoints/step-N/ lives two levels under its run directory.
-    let run = checkpoint.parent().and_then(Path::parent).context("a checkpoint sits in <run>/checkpoints/")?.to_owned();
+    let checkpoint = train::resolve_checkpoint(&args.checkpoint)?;
+    let run = train::run_of_checkpoint(&checkpoint).context("a checkpoint sits in <run>/checkpoints/")?.to_owned();
     tch::set_num_threads(args.common.torch_threads);
     let (ppo, provenance) = checkpoint::resume(&checkpoint, wgail_rl::training_device(), args.steps)?;
     println!("resuming {} at {} env steps", checkpoint.display(), ppo.counters.env_steps);
@@ -195,7 +180,7 @@ fn resume(args: ResumeArgs) -> Result<()> {
 fn drive(mut ppo: Ppo, run: &Path, provenance: &Provenance, common: &CommonArgs) -> Result<()> {
     let options = TrainOptions::new(common.checkpoint_every);
     let stop = options.stop.clone();
-    ctrlc_like_stop(stop)?;
+    stop_on_signal(stop)?;
     let bar = if common.quiet { ProgressBar::hidden() } else { ProgressBar::new(ppo.config.total_steps) };
     bar.set_style(
         ProgressStyle::with_template("{spinner} [{elapsed_precise}] {wide_bar} {human_pos}/{human_len} steps, {per_sec}, eta {eta} | {msg}")?,
@@ -231,7 +216,7 @@ fn drive(mut ppo: Ppo, run: &Path, provenance: &Provenance, common: &CommonArgs)
 }
 
 /// SIGINT or SIGTERM asks training to stop after the current iteration, with a checkpoint.
-fn ctrlc_like_stop(stop: std::sync::Arc<std::sync::atomic::AtomicBool>) -> Result<()> {
+fn stop_on_signal(stop: std::sync::Arc<std::sync::atomic::AtomicBool>) -> Result<()> {
     let runtime = tokio::runtime::Builder::new_current_thread().enable_all().build()?;
     std::thread::Builder::new().name("stop-signal".into()).spawn(move || {
         runtime.block_on(wgail_ros::shutdown_signal());
@@ -247,7 +232,7 @@ fn plot_learning_curve(run: &Path) -> Result<()> {
 }
 
 fn eval(args: EvalArgs) -> Result<()> {
-    let checkpoint = resolve_checkpoint(&args.checkpoint)?;
+    let checkpoint = train::resolve_checkpoint(&args.checkpoint)?;
     let loaded = checkpoint::load_policy(&checkpoint)?;
     let mut env = Env::new(loaded.task)?;
     let evaluation = evaluate(&loaded.policy, &mut env, args.episodes, loaded.counters.env_steps)?;
@@ -281,7 +266,7 @@ fn eval(args: EvalArgs) -> Result<()> {
 }
 
 fn export(args: ExportArgs) -> Result<()> {
-    let checkpoint = resolve_checkpoint(&args.checkpoint)?;
+    let checkpoint = train::resolve_checkpoint(&args.checkpoint)?;
     let (ppo, provenance) = checkpoint::resume(&checkpoint, wgail_rl::Device::Cpu, None)?;
     checkpoint::save(&ppo, &args.out, &provenance, false)?;
     println!("wrote the policy of {} to {}", checkpoint.display(), args.out.display());

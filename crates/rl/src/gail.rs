@@ -98,6 +98,14 @@ impl Demonstrations {
     pub fn is_empty(&self) -> bool {
         self.demo_of_pair.is_empty()
     }
+
+    pub fn observation_tensor(&self, device: Device) -> Tensor {
+        Tensor::from_slice(&self.observations).view([-1, self.observation_dim as i64]).to_device(device)
+    }
+
+    pub fn action_tensor(&self, device: Device) -> Tensor {
+        Tensor::from_slice(&self.actions).view([-1, self.action_dim as i64]).to_device(device)
+    }
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -202,16 +210,6 @@ impl Discriminator {
             hits.to_kind(Kind::Float).mean(Kind::Float).detach()
         };
         (loss.detach(), accuracy(&agent_logits, true), accuracy(&demo_logits, false))
-    }
-}
-
-impl Demonstrations {
-    pub fn observation_tensor(&self, device: Device) -> Tensor {
-        Tensor::from_slice(&self.observations).view([-1, self.observation_dim as i64]).to_device(device)
-    }
-
-    pub fn action_tensor(&self, device: Device) -> Tensor {
-        Tensor::from_slice(&self.actions).view([-1, self.action_dim as i64]).to_device(device)
     }
 }
 

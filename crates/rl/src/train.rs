@@ -25,7 +25,7 @@ pub enum TrainError {
     Env(#[from] wgail_envs::EnvError),
     #[error(transparent)]
     Step(#[from] crate::vector_env::StepError),
-    #[error("{path}: {source}")]
+    #[error("{path}")] // the source follows in the error chain
     Io { path: PathBuf, source: std::io::Error },
 }
 
@@ -74,6 +74,30 @@ impl TrainOptions {
 
 pub fn checkpoint_dir(run: &Path, env_steps: u64) -> PathBuf {
     run.join(CHECKPOINTS_DIR).join(format!("step-{env_steps:09}"))
+}
+
+/// `path` itself if it is a checkpoint, else the latest checkpoint of the run directory `path`.
+pub fn resolve_checkpoint(path: &Path) -> Result<PathBuf, TrainError> {
+    if path.join("state.json").exists() {
+        return Ok(path.to_owned());
+    }
+    let dir = path.join(CHECKPOINTS_DIR);
+    let not_found = |what: &str| TrainError::Io {
+        path: path.to_owned(),
+        source: std::io::Error::new(std::io::ErrorKind::NotFound, what.to_owned()),
+    };
+    let entries = std::fs::read_dir(&dir).map_err(|_| not_found("neither a checkpoint nor a run directory"))?;
+    // Checkpoint names are zero-padded step counts, so the greatest name is the latest.
+    entries
+        .filter_map(|entry| entry.ok().map(|e| e.path()))
+        .filter(|p| p.join("state.json").exists())
+        .max()
+        .ok_or_else(|| not_found("a run directory without checkpoints"))
+}
+
+/// The run directory a checkpoint belongs to (`<run>/checkpoints/step-N/`).
+pub fn run_of_checkpoint(checkpoint: &Path) -> Option<&Path> {
+    checkpoint.parent().and_then(Path::parent)
 }
 
 fn mean(values: impl ExactSizeIterator<Item = f64>) -> Option<f64> {

@@ -4,7 +4,7 @@
 //! iteration, with a checkpoint and all outputs written.
 
 use std::future::Future;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use std::time::Duration;
@@ -54,20 +54,6 @@ fn status_message(run: &str, method: Method, p: &Progress) -> TrainerStatus {
     }
 }
 
-/// A run directory's latest checkpoint, or the path itself if it is one.
-pub fn resolve_checkpoint(path: &Path) -> Result<PathBuf> {
-    if path.join("state.json").exists() {
-        return Ok(path.to_owned());
-    }
-    let dir = path.join(wgail_rl::train::CHECKPOINTS_DIR);
-    std::fs::read_dir(&dir)
-        .with_context(|| format!("{} is neither a checkpoint nor a run directory", path.display()))?
-        .filter_map(|entry| entry.ok().map(|e| e.path()))
-        .filter(|p| p.join("state.json").exists())
-        .max()
-        .with_context(|| format!("{}: no checkpoints", dir.display()))
-}
-
 /// Trains until the budget or `shutdown`, publishing as it goes; returns the run's summary.
 /// `on_progress` sees every iteration (the CLI draws its progress bar with it).
 pub async fn run(
@@ -76,7 +62,7 @@ pub async fn run(
     on_progress: impl FnMut(&Progress) + Send + 'static,
 ) -> Result<(Summary, PathBuf)> {
     let context = args.dds.config()?.context()?;
-    let checkpoint = args.resume.as_deref().map(resolve_checkpoint).transpose()?;
+    let checkpoint = args.resume.as_deref().map(wgail_rl::train::resolve_checkpoint).transpose()?;
     let mut config = match &checkpoint {
         Some(checkpoint) => crate::run::saved_config(checkpoint)?,
         None => args.trainer_config()?,

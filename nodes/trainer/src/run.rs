@@ -128,7 +128,7 @@ fn write_json(path: &Path, value: &impl Serialize) -> Result<()> {
 }
 
 fn run_dir_of(checkpoint_dir: &Path) -> Result<PathBuf> {
-    Ok(checkpoint_dir.parent().and_then(Path::parent).context("a checkpoint sits in <run>/checkpoints/")?.to_owned())
+    Ok(train::run_of_checkpoint(checkpoint_dir).context("a checkpoint sits in <run>/checkpoints/")?.to_owned())
 }
 
 /// The trainer config of the run a checkpoint belongs to.
