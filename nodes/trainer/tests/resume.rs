@@ -1,0 +1,69 @@
+//! A trainer run stopped midway and resumed from its checkpoint ends where an uninterrupted run
+//! does: policy, discriminator, weights and the weights history.
+
+mod support;
+
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+
+use wgail_envs::Task;
+use wgail_rl::gail::{DiscriminatorConfig, WeightSchedule};
+use wgail_rl::ppo::PpoConfig;
+use wgail_rl::train::{checkpoint_dir, resolve_checkpoint};
+use wgail_trainer_node::config::{Method, TrainerConfig};
+use wgail_trainer_node::run::{Event, Trainer, WEIGHTS_HISTORY_FILE};
+
+fn config() -> TrainerConfig {
+    TrainerConfig {
+        method: Method::Wgail,
+        schedule: WeightSchedule { warmup_steps: 256, interval_steps: 256, stop_steps: 1024 },
+        ppo: PpoConfig { task: Task::Hopper, seed: 4, total_steps: 1024, num_envs: 2, steps_per_env: 64, minibatch_size: 64, epochs: 2, eval_interval_steps: 512, eval_episodes: 1, ..PpoConfig::default() },
+        discriminator: DiscriminatorConfig { batch_size: 64, ..Default::default() },
+        checkpoint_interval_steps: 256,
+        ..TrainerConfig::default()
+    }
+}
+
+#[test]
+fn a_stopped_and_resumed_run_equals_an_uninterrupted_one() {
+    let dir = tempfile::tempdir().unwrap();
+    let operators = [
+        support::Operator { name: "steady", confidence: 0.9, demos: 2, steps: 80, act: Box::new(|_| vec![0.2, -0.1, 0.3]) },
+        support::Operator { name: "wobbly", confidence: 0.2, demos: 2, steps: 80, act: Box::new(|o: &[f64]| o[..3].iter().map(|x| (x * 9.0).sin()).collect()) },
+    ];
+    let bags = vec![support::write_bag(&dir.path().join("bag"), Task::Hopper, &operators, 7)];
+
+    let mut straight = Trainer::new(config(), &bags, &dir.path().join("straight"), None).unwrap();
+    straight.run(Arc::new(AtomicBool::new(false)), |_| {}).unwrap();
+
+    let cut = dir.path().join("cut");
+    let mut first = Trainer::new(config(), &bags, &cut, None).unwrap();
+    let stop = Arc::new(AtomicBool::new(false));
+    let summary = first
+        .run(stop.clone(), |event| {
+            if let Event::Progress(p) = event {
+                if p.env_steps >= 384 {
+                    stop.store(true, Ordering::SeqCst);
+                }
+            }
+        })
+        .unwrap();
+    assert!(summary.stopped_early);
+    drop(first);
+    let latest = resolve_checkpoint(&cut).unwrap();
+    assert_eq!(latest, checkpoint_dir(&cut, 512), "the stop wrote a checkpoint");
+    let mut resumed = Trainer::resume(&latest, &bags, None).unwrap();
+    resumed.run(Arc::new(AtomicBool::new(false)), |_| {}).unwrap();
+
+    let (a, b) = (straight.gail.as_ref().unwrap(), resumed.gail.as_ref().unwrap());
+    assert_eq!(a.weights, b.weights, "weights differ after resuming");
+    assert!(a.discriminator.params.equal(&b.discriminator.params), "the discriminator differs");
+    assert_eq!(straight.ppo.net.params_to_vec(), resumed.ppo.net.params_to_vec(), "the policy differs");
+    let history = |run: &std::path::Path| std::fs::read_to_string(run.join(WEIGHTS_HISTORY_FILE)).unwrap();
+    assert_eq!(history(&cut), history(&dir.path().join("straight")), "the weights history differs");
+
+    // Another bag is refused: its hash differs from the one the run recorded.
+    let other = support::write_bag(&dir.path().join("other"), Task::Hopper, &operators, 8);
+    let err = Trainer::resume(&latest, &[other], None).err().expect("other bags are refused");
+    assert!(format!("{err:#}").contains("other bags"), "{err:#}");
+}
