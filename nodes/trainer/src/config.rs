@@ -79,3 +79,22 @@ impl Default for TrainerConfig {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_documented_config_file_is_the_default() {
+        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../configs/trainer.yaml");
+        let text = std::fs::read_to_string(path).unwrap();
+        let parsed: TrainerConfig = serde_saphyr::from_str(&text).unwrap();
+        assert_eq!(parsed, TrainerConfig::default(), "configs/trainer.yaml drifted from TrainerConfig::default()");
+    }
+
+    #[test]
+    fn an_unknown_field_is_an_error_that_names_it() {
+        let err = serde_saphyr::from_str::<TrainerConfig>("betta: 2\n").unwrap_err();
+        assert!(err.to_string().contains("betta"), "{err}");
+    }
+}

@@ -1,0 +1,45 @@
+# The trainer's defaults (wgail train --config configs/trainer.yaml), every field spelled out.
+# A test checks that this file equals TrainerConfig::default(); copy it to change a run.
+method: wgail              # wgail | gail | inverse_d | confidence | bc
+beta: 1.0                  # Eq. 19's β (the reference code's default)
+normalize_weights: true    # rescale the weights to mean 1 after each estimation
+schedule:                  # in env steps: w = 1 until warmup, then every interval, until stop
+  warmup_steps: 100000
+  interval_steps: 100000
+  stop_steps: 1000000
+discriminator:             # D(s, a): tanh MLP on (s, a) scaled by the demonstrations' statistics
+  hidden: [100, 100]
+  learning_rate: 0.001
+  updates_per_round: 4     # discriminator steps per rollout
+  batch_size: 1024         # agent and demonstration pairs per step
+ppo:
+  task: HalfCheetah-v5
+  seed: 1
+  total_steps: 1000000
+  num_envs: 8
+  steps_per_env: 256       # 8 × 256 = 2,048 steps per update
+  minibatch_size: 64
+  epochs: 10
+  learning_rate: 0.0003
+  anneal_learning_rate: true
+  gamma: 0.99
+  gae_lambda: 0.95
+  clip_coef: 0.2
+  clip_value_loss: true
+  entropy_coef: 0.0
+  value_coef: 0.5
+  max_grad_norm: 0.5
+  normalize_advantages: true
+  normalize_rewards: true
+  hidden: [64, 64]
+  adam_epsilon: 0.00001
+  env_threads: 2
+  eval_interval_steps: 20480
+  eval_episodes: 5
+bc:                        # behavior cloning (method: bc)
+  epochs: 50
+  batch_size: 64
+  learning_rate: 0.001
+  max_grad_norm: 0.5
+checkpoint_interval_steps: 100000
+publish_period_s: 5.0      # /wgail/demo_weights also goes out at least this often
