@@ -117,6 +117,18 @@ fn weights_update(demos: &Demonstrations, gail: Option<&WeightedGail>, iteration
     WeightsUpdate { iteration, env_steps, beta, estimation, demos: rows }
 }
 
+/// Keeps the history rows up to `env_steps`, so a resumed run does not repeat the rows an
+/// interrupted run wrote after its last checkpoint.
+fn truncate_history(path: &Path, env_steps: u64) -> Result<()> {
+    let Ok(text) = std::fs::read_to_string(path) else { return Ok(()) };
+    let kept: String = text
+        .lines()
+        .filter(|line| serde_json::from_str::<WeightsUpdate>(line).is_ok_and(|u| u.env_steps <= env_steps))
+        .map(|line| format!("{line}\n"))
+        .collect();
+    std::fs::write(path, kept).with_context(|| format!("writing {}", path.display()))
+}
+
 fn append_json_line(path: &Path, value: &impl Serialize) -> Result<()> {
     let mut file = std::fs::OpenOptions::new().create(true).append(true).open(path).with_context(|| format!("opening {}", path.display()))?;
     writeln!(file, "{}", serde_json::to_string(value)?).with_context(|| format!("writing {}", path.display()))
@@ -217,6 +229,7 @@ impl Trainer {
         if let Some(gail) = &mut gail {
             gail.load_state(checkpoint_dir)?;
         }
+        truncate_history(&run_dir.join(WEIGHTS_HISTORY_FILE), ppo.counters.env_steps)?;
         Ok(Trainer { config, run_dir, data, ppo, gail, provenance })
     }
 

@@ -52,6 +52,11 @@ fn a_stopped_and_resumed_run_equals_an_uninterrupted_one() {
     drop(first);
     let latest = resolve_checkpoint(&cut).unwrap();
     assert_eq!(latest, checkpoint_dir(&cut, 512), "the stop wrote a checkpoint");
+    // Resume from the earlier checkpoint at 256 steps: the history rows written after it
+    // (the estimation at 512) must not be repeated.
+    std::fs::remove_dir_all(&latest).unwrap();
+    let latest = resolve_checkpoint(&cut).unwrap();
+    assert_eq!(latest, checkpoint_dir(&cut, 256));
     let mut resumed = Trainer::resume(&latest, &bags, None).unwrap();
     resumed.run(Arc::new(AtomicBool::new(false)), |_| {}).unwrap();
 
