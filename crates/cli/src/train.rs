@@ -38,6 +38,9 @@ pub fn train(args: TrainerArgs) -> Result<()> {
         let confidence = o.confidence.map_or("-".to_owned(), |c| format!("{c:.2}"));
         println!("{operator:<16} {:>6} {:>8} {:>12.3} {confidence:>11}", o.demos, o.pairs, o.mean_weight);
     }
+    if let Some(auc) = summary.best_operator_auc {
+        println!("ROC AUC of the weights for the most confident operator's pairs: {auc:.3}");
+    }
     println!("run: {}  (weights.jsonl, summary.json, checkpoints/, report/)", run.display());
     Ok(())
 }

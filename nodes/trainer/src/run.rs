@@ -71,6 +71,10 @@ pub struct Summary {
     pub final_x: Option<f64>,
     /// Per operator: demonstrations, pairs, and the mean weight over its pairs.
     pub operators: BTreeMap<String, OperatorWeight>,
+    /// ROC AUC of the per-pair weight for "from the most confident operator" against the rest:
+    /// how well the weights pick out the best source. For evaluation only; training never reads
+    /// the confidence (except `confidence`, the 2IWIL-style baseline). `None` without two classes.
+    pub best_operator_auc: Option<f64>,
     pub stopped_early: bool,
 }
 
@@ -115,6 +119,33 @@ fn weights_update(demos: &Demonstrations, gail: Option<&WeightedGail>, iteration
         })
         .collect();
     WeightsUpdate { iteration, env_steps, beta, estimation, demos: rows }
+}
+
+/// The ROC AUC of `scores` for the positives against the rest (the Mann–Whitney statistic,
+/// ties counting one half); `None` unless both classes are present.
+pub fn roc_auc(scores: &[f64], positive: &[bool]) -> Option<f64> {
+    let mut ranked: Vec<(f64, bool)> = scores.iter().copied().zip(positive.iter().copied()).collect();
+    ranked.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let positives = positive.iter().filter(|&&p| p).count() as f64;
+    let negatives = positive.len() as f64 - positives;
+    if positives == 0.0 || negatives == 0.0 {
+        return None;
+    }
+    // Sum the (average) ranks of the positives, giving tied scores their mean rank.
+    let (mut rank_sum, mut start) = (0.0, 0);
+    while start < ranked.len() {
+        let end = ranked[start..].iter().position(|r| r.0 != ranked[start].0).map_or(ranked.len(), |n| start + n);
+        let mean_rank = (start + 1 + end) as f64 / 2.0;
+        rank_sum += mean_rank * ranked[start..end].iter().filter(|r| r.1).count() as f64;
+        start = end;
+    }
+    Some((rank_sum - positives * (positives + 1.0) / 2.0) / (positives * negatives))
+}
+
+fn best_operator_auc(demos: &Demonstrations, weights: &[f64]) -> Option<f64> {
+    let best = demos.demos.iter().filter_map(|d| d.confidence).fold(f64::NEG_INFINITY, f64::max);
+    let positive: Vec<bool> = demos.demo_of_pair.iter().map(|&d| demos.demos[d as usize].confidence == Some(best)).collect();
+    roc_auc(weights, &positive)
 }
 
 /// Keeps the history rows up to `env_steps`, so a resumed run does not repeat the rows an
@@ -343,10 +374,25 @@ impl Trainer {
             final_return: figures.map(|f| f.0),
             final_x: figures.map(|f| f.1),
             operators,
+            best_operator_auc: best_operator_auc(&self.data.demos, &weights),
             stopped_early,
         };
         write_json(&self.run_dir.join(SUMMARY_FILE), &summary)?;
         crate::report::write(&self.run_dir)?;
         Ok(summary)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::roc_auc;
+
+    #[test]
+    fn roc_auc_counts_ordered_pairs_and_halves_ties() {
+        assert_eq!(roc_auc(&[0.1, 0.2, 0.8, 0.9], &[false, false, true, true]), Some(1.0));
+        assert_eq!(roc_auc(&[0.9, 0.8, 0.2, 0.1], &[false, false, true, true]), Some(0.0));
+        // Positives {0.5, 0.3}, negatives {0.5, 0.1}: pairs won 1 + 0.5 (tie) + 1 + 0 = 2.5 of 4.
+        assert_eq!(roc_auc(&[0.5, 0.3, 0.5, 0.1], &[true, true, false, false]), Some(0.625));
+        assert_eq!(roc_auc(&[1.0, 1.0], &[true, true]), None);
     }
 }
