@@ -56,6 +56,13 @@ impl PolicySnapshot {
         }
     }
 
+    /// [`PolicySnapshot::clip`] into a buffer: rollouts call it every env step.
+    pub fn clip_into(&self, action: &[f32], out: &mut [f64]) {
+        for ((o, &a), (lo, hi)) in out.iter_mut().zip(action).zip(self.action_low.iter().zip(&self.action_high)) {
+            *o = (a as f64).clamp(*lo, *hi);
+        }
+    }
+
     pub fn clip(&self, action: impl Iterator<Item = f64>) -> Vec<f64> {
         action
             .zip(self.action_low.iter().zip(&self.action_high))

@@ -311,8 +311,7 @@ impl Ppo {
             let sampled = &mut rollout.actions[rows.start * ad..rows.end * ad];
             for (i, (obs, action)) in normalized.chunks(od).zip(sampled.chunks_mut(ad)).enumerate() {
                 self.policy.sample_normalized(obs, &mut self.rng, action);
-                let clipped = self.policy.clip(action.iter().map(|&a| a as f64));
-                env_actions[i * ad..(i + 1) * ad].copy_from_slice(&clipped);
+                self.policy.clip_into(action, &mut env_actions[i * ad..(i + 1) * ad]);
             }
             rollout.applied_actions.extend(env_actions.iter().map(|&a| a as f32));
             let step = self.env.step(&env_actions)?;
