@@ -3,6 +3,7 @@
 mod bag;
 mod collect;
 mod doctor;
+mod launch;
 mod msgs;
 mod ppo;
 mod train;
@@ -19,6 +20,9 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
+    /// Bring up the nodes of a launch description (by default the demo, configs/demo.yaml) and
+    /// bring them down on Ctrl-C; a node that dies is reported and the rest stop cleanly.
+    Launch(launch::Args),
     /// Check that libtorch, MuJoCo, the task models and DDS work on this machine.
     Doctor(doctor::Args),
     /// Inspect the wgail_msgs interfaces and the standard ones the stack uses.
@@ -41,9 +45,13 @@ enum Command {
     /// Run the trainer node: weighted GAIL (or a baseline) on demonstration bags; the weights go
     /// out on /wgail/demo_weights.
     Train(wgail_trainer_node::args::TrainerArgs),
+    /// Run the policy node: drive a streaming sim or a robot bridge with a trained checkpoint,
+    /// within the bounds, and evaluate it.
+    Drive(wgail_policy_node::PolicyArgs),
     /// Watch /wgail/demo_weights as a table, without ROS installed.
     Weights(train::WeightsArgs),
-    /// Redraw a trainer run's plots (learning curve, weights per demonstration and operator).
+    /// Redraw a trainer run's plots and print its summary: the weights per operator, the
+    /// evaluations, and where the bag, the checkpoints and the report are.
     Report {
         /// The run directory.
         run: std::path::PathBuf,
@@ -60,6 +68,12 @@ fn main() -> std::process::ExitCode {
     unsafe { wgail_envs::route_mujoco_messages_to_log() };
     wgail_ros::init_logging();
     let result = match Cli::parse().command {
+        Command::Launch(args) => {
+            return launch::run(args).unwrap_or_else(|err| {
+                eprintln!("wgail: error: {err:#}");
+                std::process::ExitCode::FAILURE
+            })
+        }
         Command::Doctor(args) => doctor::run(args),
         Command::Msgs(command) => msgs::run(command),
         Command::Bag(command) => bag::run(command),
@@ -75,6 +89,11 @@ fn main() -> std::process::ExitCode {
         Command::Operate(args) => run_node(async {
             let summary = wgail_operator_node::run(args, wgail_ros::shutdown_signal()).await?;
             println!("{summary}");
+            Ok(())
+        }),
+        Command::Drive(args) => run_node(async {
+            let evaluation = wgail_policy_node::run(args, wgail_ros::shutdown_signal()).await?;
+            println!("{evaluation}");
             Ok(())
         }),
         Command::Collect(args) => collect::run(args),

@@ -2,7 +2,7 @@
 //! live weights table for people without ROS, and a run's plots.
 
 use std::collections::BTreeMap;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::time::Duration;
 
 use anyhow::{Context as _, Result};
@@ -10,7 +10,9 @@ use futures::StreamExt;
 use indicatif::{ProgressBar, ProgressStyle};
 use wgail_msgs::DemoWeights;
 use wgail_ros::{qos, topics, DdsArgs};
+use wgail_policy_node::Evaluation;
 use wgail_trainer_node::args::TrainerArgs;
+use wgail_trainer_node::run::Summary;
 
 pub fn train(args: TrainerArgs) -> Result<()> {
     let quiet = args.quiet;
@@ -29,9 +31,16 @@ pub fn train(args: TrainerArgs) -> Result<()> {
         ));
     }))?;
     bar.finish_and_clear();
-    println!("{} on {} ({} env steps){}", summary.method.name(), summary.task, summary.env_steps, if summary.stopped_early { ", stopped early: resume with --resume" } else { "" });
+    print_summary(&summary, &run);
+    Ok(())
+}
+
+/// A run's outcome for people: the weights per operator, the figures, and where things are.
+fn print_summary(summary: &Summary, run: &Path) {
+    let stopped = if summary.stopped_early { ", stopped early: resume with --resume" } else { "" };
+    println!("{} on {} ({} env steps){stopped}", summary.method.name(), summary.task, summary.env_steps);
     if let (Some(ret), Some(x)) = (summary.final_return, summary.final_x) {
-        println!("final return {ret:.1}, final x {x:.2} (mean of the last evaluations)");
+        println!("final return {ret:.1}, final x {x:.2} (in-process evaluations, mean of the last ones)");
     }
     println!("{:<16} {:>6} {:>8} {:>12} {:>11}", "operator", "demos", "pairs", "mean weight", "confidence");
     for (operator, o) in &summary.operators {
@@ -41,8 +50,31 @@ pub fn train(args: TrainerArgs) -> Result<()> {
     if let Some(auc) = summary.best_operator_auc {
         println!("ROC AUC of the weights for the most confident operator's pairs: {auc:.3}");
     }
-    println!("run: {}  (weights.jsonl, summary.json, checkpoints/, report/)", run.display());
-    Ok(())
+    let evaluation_file = run.join(EVALUATION_FILE);
+    match std::fs::read_to_string(&evaluation_file).ok().map(|text| serde_json::from_str::<Evaluation>(&text)) {
+        Some(Ok(evaluation)) => println!("policy node: {evaluation}"),
+        Some(Err(e)) => println!("policy node: {} is unreadable: {e}", evaluation_file.display()),
+        None => {}
+    }
+    for bag in bags_of(run) {
+        println!("bag:         {bag}");
+    }
+    match wgail_rl::train::resolve_checkpoint(run) {
+        Ok(latest) => println!("checkpoint:  {}", latest.display()),
+        Err(_) => println!("checkpoints: none in {}", run.display()),
+    }
+    println!("report:      {}", run.join(wgail_trainer_node::run::REPORT_DIR).display());
+    println!("run:         {}  (summary.json, weights.jsonl, metrics.jsonl, config.yaml, provenance.json)", run.display());
+}
+
+/// Where the policy node's evaluation of a run goes (`wgail drive --out <run>/evaluation.json`).
+const EVALUATION_FILE: &str = "evaluation.json";
+
+/// The bags a run was trained on, from its provenance.
+fn bags_of(run: &Path) -> Vec<String> {
+    let provenance = std::fs::read_to_string(run.join("provenance.json")).ok();
+    let value = provenance.and_then(|text| serde_json::from_str::<serde_json::Value>(&text).ok()).unwrap_or_default();
+    value["bags"].as_array().into_iter().flatten().filter_map(|b| b["path"].as_str().map(str::to_owned)).collect()
 }
 
 #[derive(clap::Args)]
@@ -56,6 +88,9 @@ pub struct WeightsArgs {
     /// Also list every demonstration, not only the operators.
     #[arg(long)]
     demos: bool,
+    /// Print every message, also the periodic ones whose weights have not changed.
+    #[arg(long)]
+    every: bool,
     #[command(flatten)]
     dds: DdsArgs,
 }
@@ -84,7 +119,8 @@ fn print_table(message: &DemoWeights, demos: bool) {
     }
 }
 
-/// Subscribes to `/wgail/demo_weights` and prints each message as a table.
+/// Subscribes to `/wgail/demo_weights` and prints a table whenever the weights change, until
+/// SIGINT or SIGTERM.
 pub fn watch(args: WeightsArgs) -> Result<()> {
     let runtime = tokio::runtime::Builder::new_multi_thread().enable_all().build()?;
     runtime.block_on(async {
@@ -93,27 +129,40 @@ pub fn watch(args: WeightsArgs) -> Result<()> {
         let subscription = wgail_ros::subscription::<DemoWeights>(&mut node, topics::DEMO_WEIGHTS, &qos::demo_weights())?;
         let stream = subscription.async_stream();
         futures::pin_mut!(stream);
+        let shutdown = wgail_ros::shutdown_signal();
+        tokio::pin!(shutdown);
+        let mut printed: Option<Vec<wgail_msgs::DemoWeight>> = None;
         loop {
-            let next = tokio::time::timeout(Duration::from_secs_f64(args.timeout), stream.next()).await;
+            let next = tokio::select! {
+                _ = &mut shutdown => return Ok(()),
+                next = tokio::time::timeout(Duration::from_secs_f64(args.timeout), stream.next()) => next,
+            };
             match next {
                 Err(_) => anyhow::bail!("no {} message within {} s (is a trainer running on this domain?)", topics::DEMO_WEIGHTS, args.timeout),
                 Ok(None) => return Ok(()),
                 Ok(Some(Err(e))) => tracing::warn!("{}: a sample could not be read: {e:?}", topics::DEMO_WEIGHTS),
                 Ok(Some(Ok((message, _)))) => {
+                    if !args.every && printed.as_ref() == Some(&message.demos) {
+                        continue; // a periodic repeat of weights already shown
+                    }
                     print_table(&message, args.demos);
                     if args.once {
                         return Ok(());
                     }
                     println!();
+                    printed = Some(message.demos);
                 }
             }
         }
     })
 }
 
-/// Redraws a trainer run's plots into `<run>/report/`.
+/// Redraws a trainer run's plots into `<run>/report/` and prints its summary.
 pub fn report(run: PathBuf) -> Result<()> {
     wgail_trainer_node::report::write(&run).with_context(|| format!("drawing the report of {}", run.display()))?;
-    println!("report: {}", run.join(wgail_trainer_node::run::REPORT_DIR).display());
+    let path = run.join(wgail_trainer_node::run::SUMMARY_FILE);
+    let text = std::fs::read_to_string(&path).with_context(|| format!("reading {}", path.display()))?;
+    let summary: Summary = serde_json::from_str(&text).with_context(|| format!("{}: not a trainer summary", path.display()))?;
+    print_summary(&summary, &run);
     Ok(())
 }

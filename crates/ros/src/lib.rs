@@ -26,10 +26,13 @@ use wgail_msgs::{RosMessage, RosService};
 /// cannot leave, so it is silent unless asked: `RUST_LOG=rustdds=warn` shows it.
 pub const DEFAULT_LOG_FILTER: &str = "info,rustdds=off,ros2_client=error,mujoco=warn";
 
-/// Logs to stderr, filtered by `RUST_LOG` or else [`DEFAULT_LOG_FILTER`].
+/// Logs to stderr, filtered by `RUST_LOG` or else [`DEFAULT_LOG_FILTER`]; in colour only on a
+/// terminal, so logs piped to a launcher or a file stay plain text.
 pub fn init_logging() {
+    use std::io::IsTerminal as _;
     tracing_subscriber::fmt()
         .with_env_filter(tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| DEFAULT_LOG_FILTER.into()))
+        .with_ansi(std::io::stderr().is_terminal())
         .with_writer(std::io::stderr)
         .init();
 }

@@ -49,10 +49,9 @@ pub mod args;
 pub mod demo;
 pub mod imperfection;
 mod node;
-pub mod skill;
 
 pub use args::OperatorArgs;
 pub use demo::{DemoOutcome, DemoSummary, OperatorSummary};
 pub use imperfection::{ImperfectOperator, Imperfection, MistakeKind, OperatorAction};
 pub use node::{run, run_with_progress, Progress};
-pub use skill::{Skill, SkillError};
+pub use wgail_policy_node::skill::{self, ReturnSource, Skill, SkillError};

@@ -5,21 +5,22 @@ use std::collections::HashMap;
 use std::future::Future;
 use std::time::{Duration, Instant};
 
-use anyhow::{anyhow, bail, Result};
+use anyhow::{anyhow, Result};
 use futures::{FutureExt, StreamExt};
 use rand::RngExt;
-use ros2_client::{Client, Context, MessageInfo, Node, Publisher, Subscription};
+use ros2_client::{MessageInfo, Publisher};
 use tokio::time::timeout;
 use wgail_msgs::builtin_interfaces::Time;
-use wgail_msgs::std_msgs::{Float64MultiArray, Header};
-use wgail_msgs::{EnvSpec, EpisodeEvent, Observation, Reset, ResetRequest, ResetResponse, StepRecord};
+use wgail_msgs::std_msgs::Header;
+use wgail_msgs::{EpisodeEvent, Observation, ResetRequest, StepRecord};
+use wgail_policy_node::client::{screen_sample, StreamingClient};
+use wgail_ros::topics::sim as leaf;
 use wgail_ros::{qos, RateLimitedWarning};
-use wgail_ros::topics::{self, sim as leaf};
 
 use crate::args::OperatorArgs;
 use crate::demo::{DemoLog, DemoOutcome, DemoSummary, OperatorSummary};
 use crate::imperfection::ImperfectOperator;
-use crate::skill::Skill;
+use wgail_policy_node::Skill;
 
 /// What [`run_with_progress`] reports as it goes.
 #[derive(Debug)]
@@ -30,61 +31,23 @@ pub enum Progress<'a> {
     Ended { demo: usize, summary: &'a DemoSummary },
 }
 
-/// The operator's side of the sim's interface (`msgs/README.md`).
+/// The operator's side of the sim's interface (`msgs/README.md`): a driver's, plus the
+/// episode events that mark its demonstrations.
 struct Graph {
-    context: Context,
-    node: Node,
-    namespace: String,
-    env_spec: Subscription<EnvSpec>,
-    observations: Subscription<Observation>,
-    records: Subscription<StepRecord>,
-    commands: Publisher<Float64MultiArray>,
+    sim: StreamingClient,
     events: Publisher<EpisodeEvent>,
-    reset: Client<ResetRequest, ResetResponse>,
 }
 
 impl Graph {
     fn new(args: &OperatorArgs) -> Result<Graph> {
-        let context = args.dds.config()?.context()?;
-        let mut node = wgail_ros::spinning_node(&context, &args.namespace, "wgail_operator")?;
-        let name = |l: &str| topics::under(&args.namespace, l);
-        Ok(Graph {
-            env_spec: wgail_ros::subscription(&mut node, &name(leaf::ENV_SPEC), &qos::latched())?,
-            observations: wgail_ros::subscription(&mut node, &name(leaf::OBSERVATION), &qos::reliable_stream(10))?,
-            records: wgail_ros::subscription(&mut node, &name(leaf::STEP_RECORD), &qos::reliable_stream(1000))?,
-            commands: wgail_ros::publisher(&mut node, &name(leaf::COMMAND), &qos::reliable_stream(10))?,
-            events: wgail_ros::publisher(&mut node, &name(leaf::EPISODE_EVENTS), &qos::reliable_stream(100))?,
-            reset: wgail_ros::client::<Reset>(&mut node, &name(leaf::RESET))?,
-            namespace: args.namespace.clone(),
-            context,
-            node,
-        })
+        let mut sim = StreamingClient::new(&args.dds, &args.namespace, "wgail_operator")?;
+        let events_topic = sim.name(leaf::EPISODE_EVENTS);
+        let events = wgail_ros::publisher(&mut sim.node, &events_topic, &qos::reliable_stream(100))?;
+        Ok(Graph { sim, events })
     }
 
     fn name(&self, leaf: &str) -> String {
-        topics::under(&self.namespace, leaf)
-    }
-
-    /// Readers of `topic` in other participants, as discovery knows them.
-    fn remote_readers(&self, topic: &str) -> usize {
-        let dds_name = format!("rt{topic}");
-        self.context.domain_participant().discovered_readers().iter().filter(|r| r.subscription_topic_data.topic_name == dds_name).count()
-    }
-
-    /// Waits for the sim: its env spec, its reset service and its command subscription.
-    async fn find_sim(&self, wait: Duration) -> Result<EnvSpec> {
-        let spec_topic = self.name(leaf::ENV_SPEC);
-        let (spec, _) = timeout(wait, self.env_spec.async_take())
-            .await
-            .map_err(|_| anyhow!("no env spec on {spec_topic} within {wait:?}: is a sim running on {}?", self.namespace))?
-            .map_err(|e| anyhow!("the env spec on {spec_topic} is undecodable: {e:?}"))?;
-        timeout(wait, self.reset.wait_for_service(&self.node))
-            .await
-            .map_err(|_| anyhow!("the sim's {} service did not appear within {wait:?}", self.name(leaf::RESET)))?;
-        timeout(wait, self.commands.wait_for_subscription(&self.node))
-            .await
-            .map_err(|_| anyhow!("nothing subscribed to {} within {wait:?}", self.name(leaf::COMMAND)))?;
-        Ok(spec)
+        self.sim.name(leaf)
     }
 
     /// Waits until a recorder (anything) subscribes to the episode events and the step records.
@@ -92,26 +55,11 @@ impl Graph {
         let started = Instant::now();
         let (events, records) = (self.name(leaf::EPISODE_EVENTS), self.name(leaf::STEP_RECORD));
         let missing = || anyhow!("no recorder: nothing subscribed to {events} and {records} within {wait:?} (start `wgail record`, or leave out --wait-for-recorder)");
-        timeout(wait, self.events.wait_for_subscription(&self.node)).await.map_err(|_| missing())?;
-        while self.remote_readers(&records) == 0 {
-            if started.elapsed() > wait {
-                return Err(missing());
-            }
-            tokio::time::sleep(Duration::from_millis(50)).await;
+        timeout(wait, self.events.wait_for_subscription(&self.sim.node)).await.map_err(|_| missing())?;
+        if !self.sim.wait_for_reader(&records, wait.saturating_sub(started.elapsed())).await {
+            return Err(missing());
         }
         Ok(())
-    }
-
-    async fn call_reset(&self, request: ResetRequest, wait: Duration) -> Result<ResetResponse> {
-        let service = self.name(leaf::RESET);
-        let response = timeout(wait, self.reset.async_call_service(request))
-            .await
-            .map_err(|_| anyhow!("{service} did not answer within {wait:?}"))?
-            .map_err(|e| anyhow!("calling {service}: {e:?}"))?;
-        if !response.success {
-            bail!("{service} refused the reset: {}", response.message);
-        }
-        Ok(response)
     }
 }
 
@@ -144,7 +92,7 @@ pub async fn run_with_progress(
     let skill = Skill::load(&args.checkpoint)?;
     let graph = Graph::new(&args)?;
     let wait = Duration::from_secs_f64(args.discovery_timeout);
-    let spec = graph.find_sim(wait).await?;
+    let spec = graph.sim.find_sim(wait).await?;
     skill.check_against(&spec, &args.namespace)?;
     if args.wait_for_recorder {
         graph.find_recorder(wait).await?;
@@ -173,8 +121,8 @@ pub async fn run_with_progress(
         bad_input: RateLimitedWarning::new(),
         last_stamp: Time::default(),
     };
-    let mut observation_stream = Box::pin(graph.observations.async_stream());
-    let mut record_stream = Box::pin(graph.records.async_stream());
+    let mut observation_stream = Box::pin(graph.sim.observations.async_stream());
+    let mut record_stream = Box::pin(graph.sim.records.async_stream());
     let shutdown = shutdown.fuse();
     tokio::pin!(shutdown);
     let stale = Duration::from_secs_f64(args.stale_timeout);
@@ -217,7 +165,7 @@ pub async fn run_with_progress(
                 }
                 Some(sample) = observation_stream.next() => {
                     // Act on the newest observation of this demonstration; older ones are moot.
-                    let waiting = std::iter::from_fn(|| graph.observations.take().transpose()).take(256);
+                    let waiting = std::iter::from_fn(|| graph.sim.observations.take().transpose()).take(256);
                     let mut batch: Vec<Observation> = std::iter::once(sample)
                         .chain(waiting)
                         .filter_map(|sample| state.screen(sample))
@@ -244,11 +192,7 @@ pub async fn run_with_progress(
                         next_step += 1;
                     }
                     let action = hand.act(&intended);
-                    graph
-                        .commands
-                        .async_publish(Float64MultiArray::from_vec(action.values.clone()))
-                        .await
-                        .map_err(|e| anyhow!("publishing on {}: {e:?}", graph.name(leaf::COMMAND)))?;
+                    graph.sim.publish_command(action.values.clone()).await?;
                     state.logs[current].commanded(observation.step, &action);
                     next_step = observation.step + 1;
                     on_progress(Progress::Acted { demo, step: observation.step });
@@ -352,16 +296,13 @@ impl OperatorState<'_> {
         let seed = self.args.seed.wrapping_add(demo as u64);
         let demo_id = format!("{}-{:08x}", self.args.operator_name, rand::rng().random::<u32>());
         let request = ResetRequest { env_indices: vec![], seeds: vec![seed], demo_ids: vec![demo_id.clone()] };
-        self.graph.call_reset(request, wait).await?;
+        self.graph.sim.call_reset(request, wait).await?;
         Ok(Started { demo_id, seed })
     }
 
-    /// Resets the sim into an unnamed episode, so it stops adding steps to the demonstration
-    /// just ended (the sim steps whatever comes in). Best effort: a sim that is gone is no harm.
+    /// Resets the sim out of the demonstration just ended (see [`StreamingClient::park`]).
     async fn park(&self) {
-        if let Err(e) = self.graph.call_reset(ResetRequest::default(), Duration::from_secs(1)).await {
-            tracing::warn!("could not park the sim after the last demonstration: {e:#}");
-        }
+        self.graph.sim.park().await;
     }
 
     async fn publish_event(&self, kind: u8, demo_id: &str, note: String) -> Result<()> {
@@ -384,24 +325,18 @@ impl OperatorState<'_> {
     /// An observation that can be acted on, or `None` for bad input (counted, and logged at
     /// most once a second).
     fn screen<E: std::fmt::Debug>(&mut self, sample: Result<(Observation, MessageInfo), E>) -> Option<Observation> {
-        let topic = || self.graph.name(leaf::OBSERVATION);
-        let expected = self.skill.policy.observation_dim();
-        let problem = match sample {
-            Err(e) => format!("dropped an undecodable observation on {}: {e:?}", topic()),
-            Ok((observation, _)) => {
-                if observation.values.len() != expected {
-                    format!("skipped an observation on {} with {} values; the task has {expected}", topic(), observation.values.len())
-                } else if let Some(i) = observation.values.iter().position(|v| !v.is_finite()) {
-                    format!("skipped an observation on {} whose value [{i}] is {}", topic(), observation.values[i])
-                } else {
-                    self.last_stamp = observation.header.stamp;
-                    return Some(observation);
-                }
+        let topic = self.graph.name(leaf::OBSERVATION);
+        match screen_sample(sample, self.skill.policy.observation_dim(), &topic) {
+            Ok(observation) => {
+                self.last_stamp = observation.header.stamp;
+                Some(observation)
             }
-        };
-        self.bad_observations += 1;
-        self.bad_input.warn(|| problem);
-        None
+            Err(problem) => {
+                self.bad_observations += 1;
+                self.bad_input.warn(|| problem);
+                None
+            }
+        }
     }
 
     /// Counts a step record against the demonstration it names; returns it with its index

@@ -42,6 +42,10 @@ pub struct TrainerArgs {
     /// Seconds between periodic publications of /wgail/demo_weights.
     #[arg(long)]
     pub publish_period: Option<f64>,
+    /// Set one config field, by its path in the config file (repeatable), after --config and
+    /// before the flags above: `--set schedule.warmup_steps=40960 --set ppo.num_envs=4`.
+    #[arg(long = "set", value_name = "FIELD=VALUE")]
+    pub overrides: Vec<String>,
     /// Hide the progress bar.
     #[arg(long)]
     pub quiet: bool,
@@ -60,6 +64,9 @@ impl TrainerArgs {
             }
             None => TrainerConfig::default(),
         };
+        for assignment in &self.overrides {
+            config = with_field_set(&config, assignment)?;
+        }
         if let Some(method) = self.method {
             config.method = method;
         }
@@ -76,5 +83,54 @@ impl TrainerArgs {
             config.publish_period_s = period;
         }
         Ok(config)
+    }
+}
+
+/// `config` with one field set from `path.to.field=VALUE` (VALUE as YAML); an unknown field is
+/// an error that lists the fields there are.
+fn with_field_set(config: &TrainerConfig, assignment: &str) -> anyhow::Result<TrainerConfig> {
+    use anyhow::{anyhow, Context as _};
+    let (path, value) = assignment.split_once('=').ok_or_else(|| anyhow!("--set {assignment}: expected FIELD=VALUE"))?;
+    let value: serde_json::Value =
+        serde_saphyr::from_str(value).with_context(|| format!("--set {assignment}: the value is not YAML"))?;
+    let mut tree = serde_json::to_value(config)?;
+    let mut slot = &mut tree;
+    for field in path.split('.') {
+        let fields = slot.as_object_mut().ok_or_else(|| anyhow!("--set {assignment}: {path} goes below a value that has no fields"))?;
+        let known = fields.keys().cloned().collect::<Vec<_>>().join(", ");
+        slot = fields.get_mut(field).ok_or_else(|| anyhow!("--set {assignment}: no field '{field}' (there are: {known})"))?;
+    }
+    *slot = value;
+    serde_json::from_value(tree).with_context(|| format!("--set {assignment}: not a valid value for {path}"))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use clap::Parser;
+
+    #[derive(Parser)]
+    struct Cli {
+        #[command(flatten)]
+        trainer: TrainerArgs,
+    }
+
+    fn config(args: &[&str]) -> anyhow::Result<TrainerConfig> {
+        Cli::try_parse_from([&["wgail-trainer", "--bag", "b"], args].concat()).unwrap().trainer.trainer_config()
+    }
+
+    #[test]
+    fn set_changes_one_field_by_its_path_and_flags_win() {
+        let c = config(&["--set", "schedule.warmup_steps=40960", "--set", "ppo.hidden=[32, 32]", "--set", "method=gail", "--method", "bc"]).unwrap();
+        assert_eq!((c.schedule.warmup_steps, c.ppo.hidden.as_slice(), c.method), (40960, &[32, 32][..], Method::Bc));
+    }
+
+    #[test]
+    fn set_names_what_is_wrong() {
+        let err = |args: &[&str]| format!("{:#}", config(args).unwrap_err());
+        assert!(err(&["--set", "schedule.warmup=1"]).contains("no field 'warmup' (there are: "), "{}", err(&["--set", "schedule.warmup=1"]));
+        assert!(err(&["--set", "beta"]).contains("expected FIELD=VALUE"));
+        assert!(err(&["--set", "beta.x=1"]).contains("goes below a value that has no fields"));
+        assert!(err(&["--set", "ppo.num_envs=-3"]).contains("not a valid value for ppo.num_envs"));
     }
 }

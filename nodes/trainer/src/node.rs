@@ -75,13 +75,22 @@ pub async fn run(
         config.ppo.num_envs = env.num_envs();
         Some(Box::new(env))
     };
-    let trainer = match &checkpoint {
-        Some(checkpoint) => Trainer::resume(checkpoint, &args.bags, env)?,
-        None => {
-            let out = args.out.clone().context("--out names the run directory (or --resume an old one)")?;
-            Trainer::new(config, &args.bags, &out, env)?
-        }
+    enum Start {
+        Resume(PathBuf),
+        New(PathBuf),
+    }
+    let start = match checkpoint {
+        Some(checkpoint) => Start::Resume(checkpoint),
+        None => Start::New(args.out.clone().context("--out names the run directory (or --resume an old one)")?),
     };
+    // Off the runtime's threads: a lockstep env blocks on its service calls, from the first reset.
+    let bags = args.bags.clone();
+    let trainer = tokio::task::spawn_blocking(move || match start {
+        Start::Resume(checkpoint) => Trainer::resume(&checkpoint, &bags, env),
+        Start::New(out) => Trainer::new(config, &bags, &out, env),
+    })
+    .await
+    .context("the trainer's set-up panicked")??;
     let run_dir = trainer.run_dir.clone();
     let (method, publish_period) = (trainer.config.method, Duration::from_secs_f64(trainer.config.publish_period_s.max(0.1)));
 

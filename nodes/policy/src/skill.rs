@@ -1,5 +1,6 @@
-//! The operator's skill: a PPO policy loaded from a checkpoint, checked against the sim it is
-//! to drive, and what it is worth (its evaluation return).
+//! A skill: a trained policy loaded from a checkpoint (a PPO expert's or a trainer run's),
+//! checked against the sim it is to drive, and what it is worth (its evaluation return). The
+//! policy node drives with it, and the operator node errs with it.
 
 use std::path::{Path, PathBuf};
 
@@ -13,6 +14,8 @@ use wgail_rl::policy::PolicySnapshot;
 pub enum SkillError {
     #[error("cannot load the skill: {0}")]
     Checkpoint(CheckpointError),
+    #[error("cannot load the skill")]
+    Run(#[source] wgail_rl::train::TrainError),
     #[error("{checkpoint} holds a policy for {skill}, but the sim on {namespace} serves {sim}")]
     WrongTask { checkpoint: PathBuf, skill: Task, namespace: String, sim: String },
     #[error("{checkpoint}: the policy takes {what} of {skill} values, the sim on {namespace} has {sim}")]
@@ -20,7 +23,7 @@ pub enum SkillError {
     /// The bounds as `(low, high)` text.
     #[error("{checkpoint}: the policy's action bounds {skill} differ from the sim's {sim} on {namespace}")]
     WrongBounds { checkpoint: PathBuf, skill: String, namespace: String, sim: String },
-    #[error("the sim on {namespace} runs in {mode} mode; an operator needs a streaming sim")]
+    #[error("the sim on {namespace} runs in {mode} mode; driving it needs a streaming sim")]
     NotStreaming { namespace: String, mode: String },
 }
 
@@ -46,6 +49,12 @@ impl Skill {
     pub fn load(dir: &Path) -> Result<Skill, SkillError> {
         let loaded = checkpoint::load_policy(dir).map_err(SkillError::Checkpoint)?;
         Ok(Skill { checkpoint: dir.to_owned(), task: loaded.task, policy: loaded.policy.clone(), loaded })
+    }
+
+    /// Loads a checkpoint, or the latest checkpoint of a run directory (a trainer's or PPO's).
+    pub fn load_latest(path: &Path) -> Result<Skill, SkillError> {
+        let dir = wgail_rl::train::resolve_checkpoint(path).map_err(SkillError::Run)?;
+        Skill::load(&dir)
     }
 
     /// The action the skill intends for a raw observation (the policy's mean, within bounds).
@@ -145,7 +154,7 @@ mod tests {
         let mut lockstep = spec_of(Task::InvertedPendulum);
         lockstep.mode = "lockstep".into();
         let err = skill.check_against(&lockstep, "/sim1").unwrap_err();
-        assert_eq!(err.to_string(), "the sim on /sim1 runs in lockstep mode; an operator needs a streaming sim");
+        assert_eq!(err.to_string(), "the sim on /sim1 runs in lockstep mode; driving it needs a streaming sim");
 
         let mut wider = spec_of(Task::InvertedPendulum);
         wider.observation_names.push("extra".into());

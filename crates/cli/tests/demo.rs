@@ -1,0 +1,191 @@
+//! The README's demo, small: `wgail launch configs/demo.yaml` brings up the real node binaries
+//! as separate processes over loopback DDS: a streaming sim, two operators and the recorder
+//! make a bag; the trainer trains on it against a lockstep sim node and publishes
+//! `/wgail/demo_weights` (which this test subscribes to, as a foreign process would); the
+//! policy node evaluates the result. SIGINT brings it all down cleanly, and a node that dies is
+//! reported. It needs the workspace's binaries beside `wgail`
+//! (`cargo test --workspace` builds them).
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
+
+use futures::StreamExt;
+use wgail_bag::{Dataset, ReadMode};
+use wgail_msgs::DemoWeights;
+use wgail_policy_node::{EpisodeEnd, Evaluation};
+use wgail_ros::{qos, topics, DdsConfig};
+
+const DOMAIN: u16 = 171;
+
+fn repo_root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..")
+}
+
+/// Every `/wgail/demo_weights` message on the domain, gathered on a thread of its own.
+fn gather_weights(domain: u16) -> Arc<Mutex<Vec<DemoWeights>>> {
+    let gathered = Arc::new(Mutex::new(Vec::new()));
+    let sink = gathered.clone();
+    std::thread::spawn(move || {
+        let runtime = tokio::runtime::Builder::new_multi_thread().worker_threads(1).enable_all().build().unwrap();
+        runtime.block_on(async move {
+            let context = DdsConfig::loopback(domain).context().unwrap();
+            let mut node = wgail_ros::spinning_node(&context, "/demo_test", "weights_listener").unwrap();
+            let subscription = wgail_ros::subscription::<DemoWeights>(&mut node, topics::DEMO_WEIGHTS, &qos::demo_weights()).unwrap();
+            let mut stream = Box::pin(subscription.async_stream());
+            // Bounded: the launch below is over well within this.
+            while let Ok(Some(sample)) = tokio::time::timeout(Duration::from_secs(300), stream.next()).await {
+                if let Ok((message, _)) = sample {
+                    sink.lock().unwrap().push(message);
+                }
+            }
+        });
+    });
+    gathered
+}
+
+/// The small demo's parameters, on `domain`.
+fn small_demo(domain: u16) -> Vec<String> {
+    [
+        format!("/**.domain={domain}"),
+        "good_operator.demos=1".into(),
+        "poor_operator.demos=1".into(),
+        "good_operator.max_steps=400".into(),
+        "poor_operator.max_steps=400".into(),
+        "trainer.steps=8192".into(),
+        "trainer.set.schedule.warmup_steps=2048".into(),
+        "trainer.set.schedule.interval_steps=2048".into(),
+        "trainer.set.schedule.stop_steps=8192".into(),
+        "trainer.set.checkpoint_interval_steps=4096".into(),
+        "trainer.publish_period=0.5".into(),
+        "policy.episodes=1".into(),
+    ]
+    .into()
+}
+
+fn launch_command(run_dir: &Path, params: &[String]) -> Command {
+    let mut command = Command::new(env!("CARGO_BIN_EXE_wgail"));
+    command.current_dir(repo_root()).args(["launch", "configs/demo.yaml", "--run-dir"]).arg(run_dir);
+    command.args(params.iter().flat_map(|p| ["-p", p.as_str()]));
+    command
+}
+
+fn launch(run_dir: &Path) -> std::process::Output {
+    launch_command(run_dir, &small_demo(DOMAIN)).output().expect("run wgail launch")
+}
+
+#[test]
+fn the_demo_records_trains_publishes_weights_and_evaluates_through_the_real_nodes() {
+    let dir = tempfile::tempdir().unwrap();
+    let run_dir = dir.path().join("demo");
+    let weights = gather_weights(DOMAIN);
+    let output = launch(&run_dir);
+    let stdout = String::from_utf8_lossy(&output.stdout);
+    assert!(output.status.success(), "wgail launch failed ({}):\n{stdout}\n{}", output.status, String::from_utf8_lossy(&output.stderr));
+
+    // The bag: one demonstration per operator, as the recorder wrote it.
+    let dataset = Dataset::read(&[run_dir.join("bag")], ReadMode::Strict).unwrap();
+    let mut operators: Vec<&str> = dataset.demonstrations.iter().map(|d| d.operator_name.as_str()).collect();
+    operators.sort();
+    assert_eq!(operators, ["good", "poor"]);
+    assert!(dataset.demonstrations.iter().all(|d| d.len() >= 390), "400-step demonstrations");
+
+    // The weights, as a subscriber in another process saw them: re-estimated, for both operators.
+    let weights = weights.lock().unwrap().clone();
+    let last = weights.last().unwrap_or_else(|| panic!("no /wgail/demo_weights message arrived:\n{stdout}"));
+    assert!(last.env_steps >= 8192 && last.iteration >= 4, "{last:?}");
+    let mut named: Vec<&str> = last.demos.iter().map(|d| d.operator_name.as_str()).collect();
+    named.sort();
+    assert_eq!(named, ["good", "poor"]);
+    assert!(last.demos.iter().any(|d| d.mean_weight != 1.0), "the weights were re-estimated: {last:?}");
+
+    // The evaluation by the policy node, over ROS, of the trainer's latest checkpoint.
+    let evaluation: Evaluation = serde_json::from_str(&std::fs::read_to_string(run_dir.join("train/evaluation.json")).unwrap()).unwrap();
+    assert_eq!(evaluation.episodes.len(), 1);
+    assert_eq!(evaluation.episodes[0].end, EpisodeEnd::Truncated);
+    assert!(evaluation.checkpoint.ends_with("checkpoints/step-000008192"), "{}", evaluation.checkpoint.display());
+
+    // What the user reads: every node's ending, and the summary with its table and paths.
+    for node in ["sim", "recorder", "good_operator", "poor_operator", "train_sim", "trainer", "weights", "policy", "summary"] {
+        assert!(stdout.lines().any(|l| l.starts_with(node) && (l.contains("finished") || l.contains("stopped"))), "{node} did not end cleanly:\n{stdout}");
+    }
+    assert!(stdout.contains("[summary] good "), "{stdout}");
+    assert!(stdout.contains("[summary] policy node: "), "{stdout}");
+    assert!(run_dir.join("logs/trainer.log").exists() && run_dir.join("train/report/learning_curve.png").exists());
+}
+
+#[test]
+fn sigint_brings_the_stack_down_with_the_bag_finished_and_a_checkpoint_written() {
+    let domain = 173;
+    let dir = tempfile::tempdir().unwrap();
+    let run_dir = dir.path().join("demo");
+    let weights = gather_weights(domain);
+    let mut params = small_demo(domain);
+    params.push("trainer.steps=10000000".into()); // far more than it gets before the SIGINT
+    let mut child = launch_command(&run_dir, &params).stdout(Stdio::piped()).stderr(Stdio::null()).spawn().unwrap();
+    let started = Instant::now();
+    // Training has begun once the trainer published its first weights; give it an iteration more.
+    while weights.lock().unwrap().is_empty() {
+        assert!(started.elapsed() < Duration::from_secs(120), "the trainer never published");
+        std::thread::sleep(Duration::from_millis(100));
+    }
+    std::thread::sleep(Duration::from_secs(2));
+    // SAFETY: kill(2) on the launcher's own pid, which this test spawned and has not reaped.
+    assert_eq!(unsafe { libc::kill(child.id() as i32, libc::SIGINT) }, 0);
+    let output = wait_output(&mut child, Duration::from_secs(90));
+    assert_eq!(output.status.code(), Some(130), "an interrupted launch exits 130:\n{}", output.stdout);
+
+    for node in ["sim", "train_sim", "trainer", "weights"] {
+        assert!(output.stdout.lines().any(|l| l.starts_with(node) && l.contains("stopped")), "{node} was not stopped:\n{}", output.stdout);
+    }
+    assert!(output.stdout.lines().any(|l| l.starts_with("policy") && l.contains("not started")), "{}", output.stdout);
+    Dataset::read(&[run_dir.join("bag")], ReadMode::Strict).expect("the bag was finished");
+    let summary: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(run_dir.join("train/summary.json")).unwrap()).unwrap();
+    assert_eq!(summary["stopped_early"], true);
+    let latest = wgail_rl::train::resolve_checkpoint(&run_dir.join("train")).expect("a checkpoint was written at the SIGINT");
+    assert!(latest.ends_with(format!("checkpoints/step-{:09}", summary["env_steps"].as_u64().unwrap())), "{}", latest.display());
+}
+
+#[test]
+fn a_node_that_dies_is_reported_and_the_rest_stop_cleanly() {
+    let domain = 174;
+    let dir = tempfile::tempdir().unwrap();
+    let mut params = small_demo(domain);
+    params.push("good_operator.checkpoint=/nonexistent/ckpt".into());
+    let output = launch_command(&dir.path().join("demo"), &params).output().unwrap();
+    let stdout = String::from_utf8_lossy(&output.stdout);
+    assert_eq!(output.status.code(), Some(1), "{stdout}");
+    assert!(stdout.contains("[launch] good_operator died: exit status 1"), "{stdout}");
+    assert!(stdout.contains("/nonexistent/ckpt/state.json"), "the operator's own error is shown:\n{stdout}");
+    for (node, state) in [("sim", "stopped"), ("recorder", "stopped"), ("train_sim", "stopped"), ("poor_operator", "not started"), ("trainer", "not started")] {
+        assert!(stdout.lines().any(|l| l.starts_with(node) && l.contains(state)), "{node} should be {state}:\n{stdout}");
+    }
+}
+
+struct TextOutput {
+    status: std::process::ExitStatus,
+    stdout: String,
+}
+
+/// The child's exit and output, killing it past `limit`.
+fn wait_output(child: &mut std::process::Child, limit: Duration) -> TextOutput {
+    let mut stdout = child.stdout.take().unwrap();
+    let reader = std::thread::spawn(move || {
+        let mut text = String::new();
+        let _ = std::io::Read::read_to_string(&mut stdout, &mut text);
+        text
+    });
+    let started = Instant::now();
+    let status = loop {
+        if let Some(status) = child.try_wait().unwrap() {
+            break status;
+        }
+        if started.elapsed() > limit {
+            let _ = child.kill();
+            panic!("wgail launch did not exit within {limit:?} of the SIGINT");
+        }
+        std::thread::sleep(Duration::from_millis(50));
+    };
+    TextOutput { status, stdout: reader.join().unwrap() }
+}

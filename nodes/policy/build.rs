@@ -1,0 +1,1 @@
+fn main() { wgail_build::emit_runtime_rpaths() }

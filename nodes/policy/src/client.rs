@@ -1,0 +1,135 @@
+//! The client side of a streaming sim's interface (`msgs/README.md`): what the policy node and
+//! the operator node both need to drive a sim, or a robot bridge that serves the same names.
+
+use std::time::{Duration, Instant};
+
+use anyhow::{anyhow, bail, Result};
+use ros2_client::{Client, Context, MessageInfo, Node, Publisher, Subscription};
+use tokio::time::timeout;
+use wgail_msgs::std_msgs::Float64MultiArray;
+use wgail_msgs::{EnvSpec, Observation, Reset, ResetRequest, ResetResponse, StepRecord};
+use wgail_ros::topics::{self, sim as leaf};
+use wgail_ros::{qos, DdsArgs};
+
+/// A node's subscriptions, publisher and reset client on one sim namespace.
+pub struct StreamingClient {
+    pub context: Context,
+    pub node: Node,
+    pub namespace: String,
+    pub env_spec: Subscription<EnvSpec>,
+    pub observations: Subscription<Observation>,
+    pub records: Subscription<StepRecord>,
+    pub commands: Publisher<Float64MultiArray>,
+    pub reset: Client<ResetRequest, ResetResponse>,
+}
+
+impl StreamingClient {
+    /// A node named `node_name` under `namespace`, on the DDS domain `dds` says.
+    pub fn new(dds: &DdsArgs, namespace: &str, node_name: &str) -> Result<StreamingClient> {
+        let context = dds.config()?.context()?;
+        let mut node = wgail_ros::spinning_node(&context, namespace, node_name)?;
+        let name = |l: &str| topics::under(namespace, l);
+        Ok(StreamingClient {
+            env_spec: wgail_ros::subscription(&mut node, &name(leaf::ENV_SPEC), &qos::latched())?,
+            observations: wgail_ros::subscription(&mut node, &name(leaf::OBSERVATION), &qos::reliable_stream(10))?,
+            records: wgail_ros::subscription(&mut node, &name(leaf::STEP_RECORD), &qos::reliable_stream(1000))?,
+            commands: wgail_ros::publisher(&mut node, &name(leaf::COMMAND), &qos::reliable_stream(10))?,
+            reset: wgail_ros::client::<Reset>(&mut node, &name(leaf::RESET))?,
+            namespace: namespace.to_owned(),
+            context,
+            node,
+        })
+    }
+
+    /// The full name of a leaf of the sim's namespace.
+    pub fn name(&self, leaf: &str) -> String {
+        topics::under(&self.namespace, leaf)
+    }
+
+    /// Readers of `topic` in other participants, as discovery knows them.
+    pub fn remote_readers(&self, topic: &str) -> usize {
+        let dds_name = format!("rt{topic}");
+        self.context.domain_participant().discovered_readers().iter().filter(|r| r.subscription_topic_data.topic_name == dds_name).count()
+    }
+
+    /// Waits for the sim: its env spec, its reset service and its command subscription.
+    pub async fn find_sim(&self, wait: Duration) -> Result<EnvSpec> {
+        let spec_topic = self.name(leaf::ENV_SPEC);
+        let (spec, _) = timeout(wait, self.env_spec.async_take())
+            .await
+            .map_err(|_| anyhow!("no env spec on {spec_topic} within {wait:?}: is a sim running on {}?", self.namespace))?
+            .map_err(|e| anyhow!("the env spec on {spec_topic} is undecodable: {e:?}"))?;
+        timeout(wait, self.reset.wait_for_service(&self.node))
+            .await
+            .map_err(|_| anyhow!("the sim's {} service did not appear within {wait:?}", self.name(leaf::RESET)))?;
+        timeout(wait, self.commands.wait_for_subscription(&self.node))
+            .await
+            .map_err(|_| anyhow!("nothing subscribed to {} within {wait:?}", self.name(leaf::COMMAND)))?;
+        Ok(spec)
+    }
+
+    /// Calls `<ns>/reset`; a refusal is an error with the sim's message.
+    pub async fn call_reset(&self, request: ResetRequest, wait: Duration) -> Result<ResetResponse> {
+        let service = self.name(leaf::RESET);
+        let response = timeout(wait, self.reset.async_call_service(request))
+            .await
+            .map_err(|_| anyhow!("{service} did not answer within {wait:?}"))?
+            .map_err(|e| anyhow!("calling {service}: {e:?}"))?;
+        if !response.success {
+            bail!("{service} refused the reset: {}", response.message);
+        }
+        Ok(response)
+    }
+
+    /// Resets the sim into an unnamed episode, so it stops adding steps to the episode just
+    /// ended (a streaming sim steps whatever comes in). Best effort: a sim that is gone is no harm.
+    pub async fn park(&self) {
+        if let Err(e) = self.call_reset(ResetRequest::default(), Duration::from_secs(1)).await {
+            tracing::warn!("could not park the sim on {}: {e:#}", self.namespace);
+        }
+    }
+
+    pub async fn publish_command(&self, action: Vec<f64>) -> Result<()> {
+        self.commands
+            .async_publish(Float64MultiArray::from_vec(action))
+            .await
+            .map_err(|e| anyhow!("publishing on {}: {e:?}", self.name(leaf::COMMAND)))
+    }
+
+    /// Waits until something in another participant reads `topic`, up to `wait`.
+    pub async fn wait_for_reader(&self, topic: &str, wait: Duration) -> bool {
+        let started = Instant::now();
+        while self.remote_readers(topic) == 0 {
+            if started.elapsed() > wait {
+                return false;
+            }
+            tokio::time::sleep(Duration::from_millis(50)).await;
+        }
+        true
+    }
+}
+
+/// Why an observation cannot be acted on, or `None` when it can: the wrong length for the
+/// policy, or a value that is not finite.
+pub fn observation_problem(observation: &Observation, expected_dim: usize, topic: &str) -> Option<String> {
+    if observation.values.len() != expected_dim {
+        return Some(format!("skipped an observation on {topic} with {} values; the task has {expected_dim}", observation.values.len()));
+    }
+    let i = observation.values.iter().position(|v| !v.is_finite())?;
+    Some(format!("skipped an observation on {topic} whose value [{i}] is {}", observation.values[i]))
+}
+
+/// An observation sample as it came off the wire, or the problem with it.
+pub fn screen_sample<E: std::fmt::Debug>(
+    sample: Result<(Observation, MessageInfo), E>,
+    expected_dim: usize,
+    topic: &str,
+) -> Result<Observation, String> {
+    match sample {
+        Err(e) => Err(format!("dropped an undecodable observation on {topic}: {e:?}")),
+        Ok((observation, _)) => match observation_problem(&observation, expected_dim, topic) {
+            Some(problem) => Err(problem),
+            None => Ok(observation),
+        },
+    }
+}
