@@ -9,7 +9,7 @@ CARGO ?= cargo
 .PHONY: demo test setup build
 
 demo: build
-	$(CARGO) run --release --quiet -p wgail-cli --bin wgail -- doctor
+	$(CARGO) run --release --quiet -p wgail-cli --bin wgail -- launch configs/demo.yaml
 
 test:
 	scripts/setup --test

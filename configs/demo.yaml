@@ -72,13 +72,13 @@ trainer:                   # WGAIL on the bag, rolling out on /train0
     bag: ${run_dir}/bag
     out: ${run_dir}/train
     sim: /train0
-    steps: 204800
+    steps: 409600          # about 3 minutes here; the weights separate within the first 100k
     publish_period: 5.0
     set:                   # trainer config fields (configs/trainer.yaml), scaled to the budget
       schedule.warmup_steps: 40960
       schedule.interval_steps: 20480
-      schedule.stop_steps: 204800
-      checkpoint_interval_steps: 40960
+      schedule.stop_steps: 204800   # the early stop: no estimations in the second half
+      checkpoint_interval_steps: 102400
 
 weights:                   # the live weights table, as `wgail weights` prints it
   executable: wgail
