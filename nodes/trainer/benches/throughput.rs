@@ -3,7 +3,9 @@
 //! iteration counted. Settings: 8 copies × 256 steps per update, batch 64, 10 epochs, demo
 //! batch 1,024, 4 discriminator steps per round.
 //!
-//! `cargo bench -p wgail-trainer-node --bench throughput -- [--steps N] BAG`
+//! `cargo bench -p wgail-trainer-node --bench throughput -- [--steps N] [--in-process-only] BAG`
+//!
+//! In process, it runs with 1 and with 2 env threads (the trainer's default is 2).
 
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -20,8 +22,9 @@ use wgail_trainer_node::run::Trainer;
 
 const DOMAIN: u16 = 126;
 
-fn config(steps: u64) -> TrainerConfig {
+fn config(steps: u64, env_threads: usize) -> TrainerConfig {
     let mut config = TrainerConfig::default();
+    config.ppo.env_threads = env_threads;
     config.ppo.task = Task::HalfCheetah;
     config.ppo.total_steps = steps;
     config.ppo.eval_interval_steps = u64::MAX;
@@ -48,13 +51,13 @@ fn sim(namespace: &str, copies: u32) -> tokio::sync::oneshot::Sender<()> {
     stop
 }
 
-async fn measure(label: &str, bag: PathBuf, steps: u64, env: Option<LockstepEnv>) {
+async fn measure(label: &str, bag: PathBuf, steps: u64, env_threads: usize, env: Option<LockstepEnv>) {
     let dir = tempfile::tempdir().unwrap();
     let round_trips = env.as_ref().map(|e| e.round_trips.clone());
     let (wall, iterations) = tokio::task::spawn_blocking(move || {
         tch::set_num_threads(1);
         let env = env.map(|e| Box::new(e) as Box<dyn VectorEnv>);
-        let mut trainer = Trainer::new(config(steps), &[bag], &dir.path().join("run"), env).unwrap();
+        let mut trainer = Trainer::new(config(steps, env_threads), &[bag], &dir.path().join("run"), env).unwrap();
         let start = Instant::now();
         trainer.run(Arc::new(AtomicBool::new(false)), |_| {}).unwrap();
         (start.elapsed().as_secs_f64(), trainer.ppo.counters.updates)
@@ -74,14 +77,18 @@ async fn main() {
     let args: Vec<String> = std::env::args().collect();
     let steps = args.iter().position(|a| a == "--steps").map_or(40_960, |i| args[i + 1].parse().unwrap());
     let bag = PathBuf::from(args.iter().rev().find(|a| !a.starts_with('-') && !a.ends_with("throughput") && a.parse::<u64>().is_err()).expect("a demonstration bag"));
-    measure("in process, 8 copies", bag.clone(), steps, None).await;
+    measure("in process, 8 copies, 1 env thread", bag.clone(), steps, 1, None).await;
+    measure("in process, 8 copies, 2 env threads", bag.clone(), steps, 2, None).await;
+    if args.iter().any(|a| a == "--in-process-only") {
+        return;
+    }
     let context = DdsConfig::loopback(DOMAIN).context().unwrap();
     let mut stops = vec![sim("/bench_a", 8)];
     let env = LockstepEnv::connect(&context, &["/bench_a".into()], Task::HalfCheetah, Duration::from_secs(30)).await.unwrap();
-    measure("over ROS 2, one sim node with 8 copies", bag.clone(), steps, Some(env)).await;
+    measure("over ROS 2, one sim node with 8 copies", bag.clone(), steps, 1, Some(env)).await;
     stops.extend([sim("/bench_b", 4), sim("/bench_c", 4)]);
     let env = LockstepEnv::connect(&context, &["/bench_b".into(), "/bench_c".into()], Task::HalfCheetah, Duration::from_secs(30)).await.unwrap();
-    measure("over ROS 2, two sim nodes with 4 copies each", bag, steps, Some(env)).await;
+    measure("over ROS 2, two sim nodes with 4 copies each", bag, steps, 1, Some(env)).await;
     for stop in stops {
         let _ = stop.send(());
     }

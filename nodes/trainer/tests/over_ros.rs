@@ -127,6 +127,7 @@ async fn the_trainer_node_publishes_weights_that_a_cyclone_subscriber_decodes() 
         sims: vec![],
         discovery_timeout: 30.0,
         publish_period: Some(0.5),
+        overrides: vec![],
         quiet: true,
         dds: DdsArgs { domain: Some(domain), loopback: true },
     };
