@@ -19,6 +19,13 @@ use wgail_ros::{qos, topics, DdsConfig};
 
 const DOMAIN: u16 = 171;
 
+/// One whole stack at a time: each is about nine processes, and two cores.
+static ONE_STACK_AT_A_TIME: Mutex<()> = Mutex::new(());
+
+fn one_stack_at_a_time() -> std::sync::MutexGuard<'static, ()> {
+    ONE_STACK_AT_A_TIME.lock().unwrap_or_else(|poisoned| poisoned.into_inner())
+}
+
 fn repo_root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..")
 }
@@ -71,18 +78,20 @@ fn launch_command(run_dir: &Path, params: &[String]) -> Command {
     command
 }
 
-fn launch(run_dir: &Path) -> std::process::Output {
-    launch_command(run_dir, &small_demo(DOMAIN)).output().expect("run wgail launch")
+/// Runs a launch to its end, bounded: past `limit` it is interrupted and killed.
+fn launch(run_dir: &Path, params: &[String], limit: Duration) -> TextOutput {
+    Launcher::spawn(launch_command(run_dir, params)).finish(limit)
 }
 
 #[test]
 fn the_demo_records_trains_publishes_weights_and_evaluates_through_the_real_nodes() {
+    let _stack = one_stack_at_a_time();
     let dir = tempfile::tempdir().unwrap();
     let run_dir = dir.path().join("demo");
     let weights = gather_weights(DOMAIN);
-    let output = launch(&run_dir);
-    let stdout = String::from_utf8_lossy(&output.stdout);
-    assert!(output.status.success(), "wgail launch failed ({}):\n{stdout}\n{}", output.status, String::from_utf8_lossy(&output.stderr));
+    let output = launch(&run_dir, &small_demo(DOMAIN), Duration::from_secs(300));
+    let stdout = &output.stdout;
+    assert!(output.status.success(), "wgail launch failed ({}):\n{stdout}", output.status);
 
     // The bag: one demonstration per operator, as the recorder wrote it.
     let dataset = Dataset::read(&[run_dir.join("bag")], ReadMode::Strict).unwrap();
@@ -117,23 +126,26 @@ fn the_demo_records_trains_publishes_weights_and_evaluates_through_the_real_node
 
 #[test]
 fn sigint_brings_the_stack_down_with_the_bag_finished_and_a_checkpoint_written() {
+    let _stack = one_stack_at_a_time();
     let domain = 173;
     let dir = tempfile::tempdir().unwrap();
     let run_dir = dir.path().join("demo");
     let weights = gather_weights(domain);
     let mut params = small_demo(domain);
     params.push("trainer.steps=10000000".into()); // far more than it gets before the SIGINT
-    let mut child = launch_command(&run_dir, &params).stdout(Stdio::piped()).stderr(Stdio::null()).spawn().unwrap();
+    let mut launcher = Launcher::spawn(launch_command(&run_dir, &params));
     let started = Instant::now();
     // Training has begun once the trainer published its first weights; give it an iteration more.
     while weights.lock().unwrap().is_empty() {
-        assert!(started.elapsed() < Duration::from_secs(120), "the trainer never published");
+        if started.elapsed() > Duration::from_secs(120) || launcher.has_exited() {
+            let output = launcher.finish(Duration::ZERO);
+            panic!("the trainer never published weights ({}):\n{}", output.status, output.stdout);
+        }
         std::thread::sleep(Duration::from_millis(100));
     }
     std::thread::sleep(Duration::from_secs(2));
-    // SAFETY: kill(2) on the launcher's own pid, which this test spawned and has not reaped.
-    assert_eq!(unsafe { libc::kill(child.id() as i32, libc::SIGINT) }, 0);
-    let output = wait_output(&mut child, Duration::from_secs(90));
+    launcher.interrupt();
+    let output = launcher.finish(Duration::from_secs(90));
     assert_eq!(output.status.code(), Some(130), "an interrupted launch exits 130:\n{}", output.stdout);
 
     for node in ["sim", "train_sim", "trainer", "weights"] {
@@ -149,12 +161,13 @@ fn sigint_brings_the_stack_down_with_the_bag_finished_and_a_checkpoint_written()
 
 #[test]
 fn a_node_that_dies_is_reported_and_the_rest_stop_cleanly() {
+    let _stack = one_stack_at_a_time();
     let domain = 174;
     let dir = tempfile::tempdir().unwrap();
     let mut params = small_demo(domain);
     params.push("good_operator.checkpoint=/nonexistent/ckpt".into());
-    let output = launch_command(&dir.path().join("demo"), &params).output().unwrap();
-    let stdout = String::from_utf8_lossy(&output.stdout);
+    let output = launch(&dir.path().join("demo"), &params, Duration::from_secs(120));
+    let stdout = &output.stdout;
     assert_eq!(output.status.code(), Some(1), "{stdout}");
     assert!(stdout.contains("[launch] good_operator died: exit status 1"), "{stdout}");
     assert!(stdout.contains("/nonexistent/ckpt/state.json"), "the operator's own error is shown:\n{stdout}");
@@ -168,24 +181,49 @@ struct TextOutput {
     stdout: String,
 }
 
-/// The child's exit and output, killing it past `limit`.
-fn wait_output(child: &mut std::process::Child, limit: Duration) -> TextOutput {
-    let mut stdout = child.stdout.take().unwrap();
-    let reader = std::thread::spawn(move || {
-        let mut text = String::new();
-        let _ = std::io::Read::read_to_string(&mut stdout, &mut text);
-        text
-    });
-    let started = Instant::now();
-    let status = loop {
-        if let Some(status) = child.try_wait().unwrap() {
-            break status;
-        }
-        if started.elapsed() > limit {
-            let _ = child.kill();
-            panic!("wgail launch did not exit within {limit:?} of the SIGINT");
-        }
-        std::thread::sleep(Duration::from_millis(50));
-    };
-    TextOutput { status, stdout: reader.join().unwrap() }
+/// A running `wgail launch` whose output is gathered as it comes.
+struct Launcher {
+    child: std::process::Child,
+    reader: std::thread::JoinHandle<String>,
+}
+
+impl Launcher {
+    fn spawn(mut command: Command) -> Launcher {
+        let mut child = command.stdout(Stdio::piped()).stderr(Stdio::null()).spawn().expect("run wgail launch");
+        let mut stdout = child.stdout.take().unwrap();
+        let reader = std::thread::spawn(move || {
+            let mut text = String::new();
+            let _ = std::io::Read::read_to_string(&mut stdout, &mut text);
+            text
+        });
+        Launcher { child, reader }
+    }
+
+    fn has_exited(&mut self) -> bool {
+        self.child.try_wait().unwrap().is_some()
+    }
+
+    fn interrupt(&self) {
+        // SAFETY: kill(2) on the launcher's own pid, which this test spawned and has not reaped.
+        assert_eq!(unsafe { libc::kill(self.child.id() as i32, libc::SIGINT) }, 0);
+    }
+
+    /// The exit and the output, after at most `limit` (then the launcher is interrupted twice,
+    /// which kills what still runs, and the output tells where it stood).
+    fn finish(mut self, limit: Duration) -> TextOutput {
+        let started = Instant::now();
+        let status = loop {
+            if let Some(status) = self.child.try_wait().unwrap() {
+                break status;
+            }
+            if started.elapsed() > limit {
+                self.interrupt();
+                std::thread::sleep(Duration::from_millis(200));
+                self.interrupt();
+                break self.child.wait().unwrap();
+            }
+            std::thread::sleep(Duration::from_millis(50));
+        };
+        TextOutput { status, stdout: self.reader.join().unwrap() }
+    }
 }

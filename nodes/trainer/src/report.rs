@@ -10,13 +10,18 @@ use wgail_rl::train::{read_metrics, METRICS_FILE};
 
 use crate::run::{WeightsUpdate, REPORT_DIR, WEIGHTS_HISTORY_FILE};
 
-/// `learning_curve.png` in `out_dir` from `run/metrics.jsonl`.
+/// `learning_curve.png` in `out_dir` from `run/metrics.jsonl`; none yet for a run stopped
+/// before its first finished episode or evaluation.
 pub fn learning_curve(run: &Path, out_dir: &Path, title: &str) -> Result<()> {
     let rows = read_metrics(&run.join(METRICS_FILE))?;
     let series = [
         Series { label: "train episode return".into(), points: rows.iter().filter_map(|r| Some((r.env_steps as f64, r.episode_return?))).collect() },
         Series { label: "eval return (mean action)".into(), points: rows.iter().filter_map(|r| Some((r.env_steps as f64, r.eval_return?))).collect() },
     ];
+    if series.iter().all(|s| s.points.iter().all(|(_, y)| !y.is_finite())) {
+        tracing::info!("no learning curve yet: {} has no finished episode or evaluation", run.join(METRICS_FILE).display());
+        return Ok(());
+    }
     let plot = LinePlot { title, x_label: "env steps", y_label: "episode return (env reward)", series: &series, bands: &[] };
     write_line_plot(&out_dir.join("learning_curve.png"), &plot)?;
     Ok(())
@@ -79,4 +84,18 @@ pub fn write(run: &Path) -> Result<()> {
     let bars: Vec<(String, f64)> = final_by_operator.into_iter().map(|(op, (sum, n))| (op.to_owned(), sum / n.max(1.0))).collect();
     write_bar_plot(&out.join("final_weights.png"), &format!("mean weight per operator at {} env steps", last.env_steps), "mean weight", &bars)?;
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_run_stopped_before_any_episode_ended_has_no_learning_curve_yet() {
+        let run = tempfile::tempdir().unwrap();
+        let row = r#"{"env_steps":2048,"update":1,"episodes":0,"episode_return":null,"episode_final_x":null,"eval_return":null,"eval_final_x":null,"policy_loss":0.0,"value_loss":1.0,"entropy":8.0,"approx_kl":0.0,"clip_fraction":0.1,"grad_norm":1.0,"explained_variance":0.0,"learning_rate":0.0003,"steps_per_s":5000.0,"rollout_s":0.1,"update_s":0.3}"#;
+        std::fs::write(run.path().join(METRICS_FILE), format!("{row}\n")).unwrap();
+        learning_curve(run.path(), &run.path().join(REPORT_DIR), "t").unwrap();
+        assert!(!run.path().join(REPORT_DIR).join("learning_curve.png").exists());
+    }
 }

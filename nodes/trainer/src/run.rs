@@ -378,7 +378,10 @@ impl Trainer {
             stopped_early,
         };
         write_json(&self.run_dir.join(SUMMARY_FILE), &summary)?;
-        crate::report::write(&self.run_dir)?;
+        // The data is saved; a plot that cannot be drawn must not fail the run (`wgail report` redraws).
+        if let Err(e) = crate::report::write(&self.run_dir) {
+            tracing::warn!("the report of {} was not drawn: {e:#}", self.run_dir.display());
+        }
         Ok(summary)
     }
 }
