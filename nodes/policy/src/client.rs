@@ -26,7 +26,12 @@ pub struct StreamingClient {
 impl StreamingClient {
     /// A node named `node_name` under `namespace`, on the DDS domain `dds` says.
     pub fn new(dds: &DdsArgs, namespace: &str, node_name: &str) -> Result<StreamingClient> {
-        let context = dds.config()?.context()?;
+        StreamingClient::on(&dds.config()?.context()?, namespace, node_name)
+    }
+
+    /// A node named `node_name` under `namespace`, in an existing DDS participant.
+    pub fn on(context: &Context, namespace: &str, node_name: &str) -> Result<StreamingClient> {
+        let context = context.clone();
         let mut node = wgail_ros::spinning_node(&context, namespace, node_name)?;
         let name = |l: &str| topics::under(namespace, l);
         Ok(StreamingClient {

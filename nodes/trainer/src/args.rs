@@ -36,6 +36,10 @@ pub struct TrainerArgs {
     /// their total number of copies.
     #[arg(long = "sim", value_name = "NAMESPACE")]
     pub sims: Vec<String>,
+    /// The --sim namespaces are streaming sims or robot bridges, one copy each, stepping at
+    /// their own control rate, instead of lockstep sims stepping on request.
+    #[arg(long, requires = "sims")]
+    pub streaming: bool,
     /// Seconds to wait for each sim node's env spec and services.
     #[arg(long, default_value_t = 30.0)]
     pub discovery_timeout: f64,

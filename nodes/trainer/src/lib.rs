@@ -8,6 +8,7 @@
 pub mod config;
 pub mod demos;
 pub mod lockstep;
+pub mod streaming;
 pub mod report;
 pub mod run;
 pub mod args;

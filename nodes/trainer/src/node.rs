@@ -17,6 +17,7 @@ use wgail_rl::vector_env::VectorEnv;
 
 use crate::args::TrainerArgs;
 use crate::lockstep::LockstepEnv;
+use crate::streaming::StreamingEnv;
 use crate::config::Method;
 use crate::run::{Event, Progress, Summary, Trainer, WeightsUpdate};
 
@@ -61,20 +62,27 @@ pub async fn run(
     shutdown: impl Future<Output = ()>,
     on_progress: impl FnMut(&Progress) + Send + 'static,
 ) -> Result<(Summary, PathBuf)> {
-    let context = args.dds.config()?.context()?;
+    let dds = args.dds.config()?;
+    let context = dds.context()?;
     let checkpoint = args.resume.as_deref().map(wgail_rl::train::resolve_checkpoint).transpose()?;
     let mut config = match &checkpoint {
         Some(checkpoint) => crate::run::saved_config(checkpoint)?,
         None => args.trainer_config()?,
     };
+    let discovery = Duration::from_secs_f64(args.discovery_timeout);
+    let mut streaming_counters = None;
     let env: Option<Box<dyn VectorEnv>> = if args.sims.is_empty() {
         None
-    } else {
-        let discovery = Duration::from_secs_f64(args.discovery_timeout);
-        let env = LockstepEnv::connect(&context, &args.sims, config.ppo.task, discovery).await?;
-        config.ppo.num_envs = env.num_envs();
+    } else if args.streaming {
+        let env = StreamingEnv::connect(&dds, &args.sims, config.ppo.task, discovery).await?;
+        streaming_counters = Some(env.counters.clone());
         Some(Box::new(env))
+    } else {
+        Some(Box::new(LockstepEnv::connect(&context, &args.sims, config.ppo.task, discovery).await?))
     };
+    if let Some(env) = &env {
+        config.ppo.num_envs = env.num_envs();
+    }
     enum Start {
         Resume(PathBuf),
         New(PathBuf),
@@ -149,6 +157,15 @@ pub async fn run(
         if let Message::Weights(update) = message {
             publish(&weights_publisher, demo_weights_message(&update)).await;
         }
+    }
+    if let Some(counters) = streaming_counters {
+        let load = |c: &std::sync::atomic::AtomicU64| c.load(Ordering::Relaxed);
+        tracing::info!(
+            "streaming rollouts: {} steps, {} late, {} episodes cut to resync",
+            load(&counters.steps),
+            load(&counters.late_steps),
+            load(&counters.resyncs)
+        );
     }
     Ok((summary, run_dir))
 }

@@ -125,6 +125,7 @@ async fn the_trainer_node_publishes_weights_that_a_cyclone_subscriber_decodes() 
         steps: Some(1 << 20),
         seed: None,
         sims: vec![],
+        streaming: false,
         discovery_timeout: 30.0,
         publish_period: Some(0.5),
         overrides: vec![],

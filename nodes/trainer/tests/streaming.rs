@@ -1,0 +1,85 @@
+//! The trainer on streaming sims, as on a robot bridge: two streaming sim nodes over loopback
+//! DDS, one copy each, stepping at their own control rate; the trainer's commands are what
+//! they apply, episodes cut by the PPO updates are resynced, and training runs to its budget.
+
+mod support;
+
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+use std::time::Duration;
+
+use tokio::sync::oneshot;
+use wgail_envs::Task;
+use wgail_rl::gail::WeightSchedule;
+use wgail_rl::ppo::PpoConfig;
+use wgail_ros::{DdsArgs, DdsConfig};
+use wgail_sim_node::{Mode, SimArgs};
+use wgail_trainer_node::config::{Method, TrainerConfig};
+use wgail_trainer_node::run::Trainer;
+use wgail_trainer_node::streaming::StreamingEnv;
+
+fn streaming_sim(namespace: &str, domain: u16) -> (oneshot::Sender<()>, tokio::task::JoinHandle<anyhow::Result<()>>) {
+    let args = SimArgs {
+        task: Task::HalfCheetah,
+        mode: Mode::Streaming,
+        namespace: namespace.into(),
+        num_envs: 1,
+        // 10 ms of wall time per 50 ms step: slack for a loaded 2-core machine.
+        real_time_factor: 5.0,
+        command_timeout: 0.5,
+        auto_reset: false,
+        seed: 0,
+        dds: DdsArgs { domain: Some(domain), loopback: true },
+    };
+    let (stop, stopped) = oneshot::channel::<()>();
+    (stop, tokio::spawn(wgail_sim_node::run(args, async move {
+        let _ = stopped.await;
+    })))
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn training_on_two_streaming_sims_steps_at_their_rate_and_resyncs_after_updates() {
+    let domain = 164;
+    let dir = tempfile::tempdir().unwrap();
+    let bag = support::repo_root().join("bags/halfcheetah-good-poor");
+    let sims = [streaming_sim("/stream_a", domain), streaming_sim("/stream_b", domain)];
+    let namespaces = ["/stream_a".to_owned(), "/stream_b".to_owned()];
+    let env = StreamingEnv::connect(&DdsConfig::loopback(domain), &namespaces, Task::HalfCheetah, Duration::from_secs(30)).await.unwrap();
+    let counters = env.counters.clone();
+
+    let config = TrainerConfig {
+        method: Method::Wgail,
+        schedule: WeightSchedule { warmup_steps: 256, interval_steps: 256, stop_steps: 1024 },
+        ppo: PpoConfig { task: Task::HalfCheetah, seed: 3, total_steps: 1024, num_envs: 2, steps_per_env: 256, minibatch_size: 64, epochs: 2, eval_interval_steps: 100_000, eval_episodes: 1, ..PpoConfig::default() },
+        discriminator: wgail_rl::gail::DiscriminatorConfig { batch_size: 64, ..Default::default() },
+        checkpoint_interval_steps: 100_000,
+        ..TrainerConfig::default()
+    };
+    let run_dir = dir.path().join("run");
+    let summary = tokio::time::timeout(
+        Duration::from_secs(120),
+        tokio::task::spawn_blocking(move || {
+            let mut trainer = Trainer::new(config, &[bag], &run_dir, Some(Box::new(env))).unwrap();
+            trainer.run(Arc::new(AtomicBool::new(false)), |_| {}).unwrap()
+        }),
+    )
+    .await
+    .expect("training on streaming sims stalled")
+    .unwrap();
+    for (stop, task) in sims {
+        let _ = stop.send(());
+        task.await.unwrap().unwrap();
+    }
+
+    assert_eq!(summary.env_steps, 1024);
+    let (steps, late, resyncs) = (counters.steps.load(Ordering::Relaxed), counters.late_steps.load(Ordering::Relaxed), counters.resyncs.load(Ordering::Relaxed));
+    assert_eq!(steps, 1024, "two copies, 512 vector steps");
+    // Two rollouts of 512; the update between leaves both sims stepping on alone: one cut each
+    // (and maybe another where the machine stalled the trainer for 4 control steps).
+    assert!((2..=6).contains(&resyncs), "{resyncs} resyncs");
+    // Timing is the machine's; that the trainer's commands are what the sims mostly apply is not.
+    assert!(late < steps / 2, "{late} of {steps} steps applied something else than the trainer's command");
+    eprintln!("streaming rollouts: {steps} steps, {late} late, {resyncs} resyncs");
+    let operators: Vec<&String> = summary.operators.keys().collect();
+    assert_eq!(operators, ["good", "poor"]);
+}
