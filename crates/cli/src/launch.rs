@@ -56,18 +56,21 @@ pub fn run(args: Args) -> Result<ExitCode> {
     Ok(ExitCode::from(u8::try_from(outcome.exit_code()).unwrap_or(1)))
 }
 
-/// Counts SIGINT and SIGTERM on a thread of their own: the first starts the shutdown, a second
+/// Counts SIGINT, SIGTERM and SIGHUP on a thread of their own: the first starts the shutdown, a second
 /// kills what still runs.
 fn count_signals(interrupts: Arc<AtomicUsize>) -> Result<()> {
     use tokio::signal::unix::{signal, SignalKind};
     let runtime = tokio::runtime::Builder::new_current_thread().enable_all().build()?;
-    let (mut interrupt, mut terminate) = runtime.block_on(async { Ok::<_, std::io::Error>((signal(SignalKind::interrupt())?, signal(SignalKind::terminate())?)) })?;
+    let (mut interrupt, mut terminate, mut hangup) = runtime.block_on(async {
+        Ok::<_, std::io::Error>((signal(SignalKind::interrupt())?, signal(SignalKind::terminate())?, signal(SignalKind::hangup())?))
+    })?;
     std::thread::spawn(move || {
         runtime.block_on(async move {
             loop {
                 tokio::select! {
                     _ = interrupt.recv() => {}
                     _ = terminate.recv() => {}
+                    _ = hangup.recv() => {} // the terminal closed: stop the nodes, do not orphan them
                 }
                 interrupts.fetch_add(1, Ordering::SeqCst);
             }

@@ -46,11 +46,14 @@ pub struct Outcome {
 }
 
 impl Outcome {
-    /// 1 when a node failed (even if also interrupted: the failure is the news), 130 when
-    /// interrupted, 0 when clean.
+    /// 1 when a node failed (even if also interrupted: the failure is the news), or had to be
+    /// killed in a launch nobody interrupted (its SIGINT cleanup, a bag's end say, did not
+    /// happen); 130 when interrupted; 0 when clean.
     pub fn exit_code(&self) -> i32 {
+        let killed = self.nodes.iter().any(|node| node.state == NodeState::Killed);
         match (&self.failed, self.interrupted) {
             (Some(_), _) => 1,
+            (None, false) if killed => 1,
             (None, true) => 130,
             (None, false) => 0,
         }

@@ -567,13 +567,18 @@ impl Supervisor<'_, '_> {
 
     fn start(&mut self, index: usize) {
         let slot = &mut self.slots[index];
-        let spawned = Command::new(&slot.program)
-            .args(&slot.node.arguments)
-            .stdin(Stdio::null())
-            .stdout(Stdio::piped())
-            .stderr(Stdio::piped())
-            .process_group(0)
-            .spawn();
+        let mut command = Command::new(&slot.program);
+        command.args(&slot.node.arguments).stdin(Stdio::null()).stdout(Stdio::piped()).stderr(Stdio::piped()).process_group(0);
+        // SAFETY: prctl is async-signal-safe; between fork and exec it only sets this flag.
+        // A node whose launcher dies without stopping it (SIGKILL, a panic) gets SIGINT then,
+        // instead of running on alone in its own process group.
+        unsafe {
+            command.pre_exec(|| {
+                libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGINT);
+                Ok(())
+            });
+        }
+        let spawned = command.spawn();
         let name = slot.node.name.clone();
         match spawned {
             Ok(mut child) => {

@@ -58,6 +58,11 @@ impl EpisodeTally {
         &self.result.demo_id
     }
 
+    /// Step records counted so far.
+    pub fn recorded_steps(&self) -> u64 {
+        self.result.steps
+    }
+
     /// The node sent `command` for the observation of `step`.
     pub fn answered(&mut self, step: u64, command: Vec<f64>) {
         self.answers.insert(step, command);
@@ -111,6 +116,20 @@ pub fn mean_std(values: &[f64]) -> Option<(f64, f64)> {
 }
 
 impl Evaluation {
+    /// No episodes yet.
+    pub fn empty(checkpoint: &std::path::Path, task: &str, namespace: &str) -> Evaluation {
+        Evaluation {
+            checkpoint: checkpoint.to_owned(),
+            task: task.to_owned(),
+            namespace: namespace.to_owned(),
+            episodes: Vec::new(),
+            commands: 0,
+            clipped_commands: 0,
+            bad_observations: 0,
+            stale_periods: 0,
+        }
+    }
+
     /// Episodes that ran to the env's own end (terminated or truncated): the ones that count.
     pub fn complete(&self) -> impl Iterator<Item = &EpisodeResult> {
         self.episodes.iter().filter(|e| matches!(e.end, EpisodeEnd::Terminated | EpisodeEnd::Truncated))

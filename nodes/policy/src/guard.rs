@@ -17,7 +17,8 @@ pub struct CommandGuard {
     low: Vec<f64>,
     high: Vec<f64>,
     stale_after: Duration,
-    last_observation: Instant,
+    /// `None` until the first observation (or episode start): no staleness before then.
+    last_observation: Option<Instant>,
     stale: bool,
     /// Commands with at least one value clipped to the bounds.
     pub clipped: u64,
@@ -26,10 +27,10 @@ pub struct CommandGuard {
 }
 
 impl CommandGuard {
-    /// A guard for the bounds `low..=high`, counting staleness from `now`.
-    pub fn new(low: &[f64], high: &[f64], stale_after: Duration, now: Instant) -> CommandGuard {
+    /// A guard for the bounds `low..=high`; staleness counts from the first observation.
+    pub fn new(low: &[f64], high: &[f64], stale_after: Duration) -> CommandGuard {
         assert_eq!(low.len(), high.len(), "the bounds' lengths differ");
-        CommandGuard { low: low.to_vec(), high: high.to_vec(), stale_after, last_observation: now, stale: false, clipped: 0, stale_periods: 0 }
+        CommandGuard { low: low.to_vec(), high: high.to_vec(), stale_after, last_observation: None, stale: false, clipped: 0, stale_periods: 0 }
     }
 
     /// The command for an action: each value clamped into its bounds.
@@ -43,14 +44,14 @@ impl CommandGuard {
 
     /// An observation came at `now`.
     pub fn observed(&mut self, now: Instant) -> Option<Freshness> {
-        let gap = now.saturating_duration_since(self.last_observation);
-        self.last_observation = now;
+        let gap = self.last_observation.map_or(Duration::ZERO, |last| now.saturating_duration_since(last));
+        self.last_observation = Some(now);
         std::mem::take(&mut self.stale).then_some(Freshness::Resumed { after: gap })
     }
 
     /// Whether the observations went stale by `now`; reported once per stale period.
     pub fn check(&mut self, now: Instant) -> Option<Freshness> {
-        let gap = now.saturating_duration_since(self.last_observation);
+        let gap = now.saturating_duration_since(self.last_observation?);
         if self.stale || gap < self.stale_after {
             return None;
         }
@@ -61,7 +62,7 @@ impl CommandGuard {
 
     /// Starts the staleness clock over at `now`, fresh: a new episode began.
     pub fn rearm(&mut self, now: Instant) {
-        self.last_observation = now;
+        self.last_observation = Some(now);
         self.stale = false;
     }
 
@@ -70,9 +71,10 @@ impl CommandGuard {
         !self.stale
     }
 
-    /// When the observations go stale if none comes before.
-    pub fn deadline(&self) -> Instant {
-        self.last_observation + self.stale_after
+    /// When the observations go stale if none comes before; `None` before the first one, and
+    /// while they are stale already.
+    pub fn deadline(&self) -> Option<Instant> {
+        self.last_observation.filter(|_| !self.stale).map(|last| last + self.stale_after)
     }
 }
 
@@ -82,8 +84,7 @@ mod tests {
 
     #[test]
     fn commands_are_clipped_into_the_bounds_and_counted() {
-        let now = Instant::now();
-        let mut guard = CommandGuard::new(&[-1.0, -0.5], &[1.0, 0.5], Duration::from_secs(1), now);
+        let mut guard = CommandGuard::new(&[-1.0, -0.5], &[1.0, 0.5], Duration::from_secs(1));
         assert_eq!(guard.command(&[0.3, -0.2]), [0.3, -0.2]);
         assert_eq!(guard.clipped, 0);
         assert_eq!(guard.command(&[7.0, -3.0]), [1.0, -0.5]);
@@ -95,14 +96,18 @@ mod tests {
     fn stale_observations_stop_commanding_once_until_one_comes_again() {
         let start = Instant::now();
         let timeout = Duration::from_millis(500);
-        let mut guard = CommandGuard::new(&[-1.0], &[1.0], timeout, start);
+        let mut guard = CommandGuard::new(&[-1.0], &[1.0], timeout);
+        assert_eq!(guard.check(start + Duration::from_secs(60)), None, "nothing is stale before the first observation");
+        assert_eq!(guard.deadline(), None);
+        assert_eq!(guard.observed(start), None);
         assert_eq!(guard.check(start + Duration::from_millis(499)), None);
         assert!(guard.may_command());
-        assert_eq!(guard.deadline(), start + timeout);
+        assert_eq!(guard.deadline(), Some(start + timeout));
 
         let late = start + Duration::from_millis(600);
         assert_eq!(guard.check(late), Some(Freshness::WentStale { for_: Duration::from_millis(600) }));
         assert!(!guard.may_command());
+        assert_eq!(guard.deadline(), None, "no deadline while stale");
         assert_eq!(guard.check(late + Duration::from_secs(5)), None, "said once");
 
         let back = start + Duration::from_secs(2);

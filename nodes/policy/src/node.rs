@@ -6,7 +6,7 @@ use std::time::{Duration, Instant};
 
 use anyhow::{Context as _, Result};
 use futures::{FutureExt, StreamExt};
-use wgail_msgs::{Observation, ResetRequest};
+use wgail_msgs::{EnvSpec, Observation, ResetRequest, StepRecord};
 use wgail_ros::topics::sim as leaf;
 use wgail_ros::RateLimitedWarning;
 
@@ -17,12 +17,21 @@ use crate::guard::{CommandGuard, Freshness};
 use crate::skill::Skill;
 
 /// Drives the sim until the episodes are done or `shutdown` completes; returns the evaluation.
+/// An error after some episodes still writes what was evaluated to `--out`.
 pub async fn run(args: PolicyArgs, shutdown: impl Future<Output = ()>) -> Result<Evaluation> {
     args.validate().map_err(anyhow::Error::msg)?;
     let skill = Skill::load_latest(&args.checkpoint)?;
     let client = StreamingClient::new(&args.dds, &args.namespace, "wgail_policy")?;
     let wait = Duration::from_secs_f64(args.discovery_timeout);
-    let spec = client.find_sim(wait).await?;
+    let shutdown = shutdown.fuse();
+    tokio::pin!(shutdown);
+    let spec = tokio::select! {
+        spec = client.find_sim(wait) => spec?,
+        _ = &mut shutdown => {
+            tracing::info!("shut down before the sim on {} was found", args.namespace);
+            return Ok(Evaluation::empty(&skill.checkpoint, skill.task.id(), &args.namespace));
+        }
+    };
     skill.check_against(&spec, &args.namespace)?;
     tracing::info!(
         "driving {} ({}) with {}{}",
@@ -32,82 +41,13 @@ pub async fn run(args: PolicyArgs, shutdown: impl Future<Output = ()>) -> Result
         if args.episodes > 0 { format!(" for {} episode(s)", args.episodes) } else { " until shut down".into() }
     );
 
-    let stale_after = Duration::from_secs_f64(args.stale_timeout);
-    let mut driver = Driver {
-        args: &args,
-        skill: &skill,
-        client: &client,
-        guard: CommandGuard::new(&spec.action_low, &spec.action_high, stale_after, Instant::now()),
-        current: None,
-        next_step: 0,
-        results: Vec::new(),
-        commands: 0,
-        bad_observations: 0,
-        bad_input: RateLimitedWarning::new(),
-    };
-    let mut observations = Box::pin(client.observations.async_stream());
-    let mut records = Box::pin(client.records.async_stream());
-    let shutdown = shutdown.fuse();
-    tokio::pin!(shutdown);
-    let resetting = args.episodes > 0;
-    if resetting {
-        driver.start(0, wait).await?;
-    }
-
-    loop {
-        let deadline = driver.guard.deadline();
-        tokio::select! {
-            _ = &mut shutdown => {
-                driver.finish_current(EpisodeEnd::Shutdown, resetting).await;
-                break;
-            }
-            Some(sample) = records.next() => match sample {
-                Ok((record, _)) => driver.on_record(&record),
-                Err(e) => {
-                    let topic = client.name(leaf::STEP_RECORD);
-                    driver.bad_input.warn(|| format!("dropped an undecodable step record on {topic}: {e:?}"));
-                }
-            },
-            Some(sample) = observations.next() => {
-                // Act on the newest observation; older waiting ones are moot, the sim stepped past them.
-                let waiting = std::iter::from_fn(|| client.observations.take().transpose()).take(256);
-                let newest = std::iter::once(sample).chain(waiting).filter_map(|s| driver.screen(s)).max_by_key(|o| o.step);
-                if let Some(observation) = newest {
-                    driver.act(observation).await?;
-                }
-            }
-            _ = tokio::time::sleep_until(deadline.into()), if driver.guard.may_command() => {
-                if let Some(Freshness::WentStale { for_ }) = driver.guard.check(Instant::now()) {
-                    tracing::warn!("no observation on {} for {:.1} s: stopped commanding", client.name(leaf::OBSERVATION), for_.as_secs_f64());
-                    if resetting {
-                        driver.finish_current(EpisodeEnd::Stale, false).await;
-                    }
-                }
-            }
-        }
-        if resetting && driver.current.is_none() {
-            let done = driver.results.len();
-            if done == args.episodes {
-                break;
-            }
-            driver.start(done, wait).await?;
-        }
-    }
-
-    let evaluation = Evaluation {
-        checkpoint: skill.checkpoint.clone(),
-        task: spec.task.clone(),
-        namespace: args.namespace.clone(),
-        commands: driver.commands,
-        clipped_commands: driver.guard.clipped,
-        bad_observations: driver.bad_observations,
-        stale_periods: driver.guard.stale_periods,
-        episodes: driver.results,
-    };
+    let mut driver = Driver::new(&args, &skill, &client, &spec);
+    let driven = driver.drive(wait, &mut shutdown).await;
+    let evaluation = driver.evaluation(&spec);
     if let Some(path) = &args.out {
         write_evaluation(path, &evaluation)?;
     }
-    Ok(evaluation)
+    driven.map(|()| evaluation)
 }
 
 /// Writes an evaluation as pretty JSON.
@@ -129,23 +69,111 @@ struct Driver<'a> {
     current: Option<EpisodeTally>,
     /// The lowest step still to answer in the current episode.
     next_step: u64,
+    /// The step whose observation cuts an episode (--max-steps), unless the sim truncates first.
+    step_limit: Option<u64>,
+    /// Set once the limit's observation came: the episode ends with the record before it.
+    cutting: bool,
+    /// The episode that ended last and the step of its final observation, which gets no answer.
+    ended: Option<(String, u64)>,
     results: Vec<EpisodeResult>,
     commands: u64,
     bad_observations: u64,
     bad_input: RateLimitedWarning,
 }
 
-impl Driver<'_> {
+impl<'a> Driver<'a> {
+    fn new(args: &'a PolicyArgs, skill: &'a Skill, client: &'a StreamingClient, spec: &EnvSpec) -> Driver<'a> {
+        // The sim truncates by itself at its episode limit; below it this node cuts and resets.
+        let episode_limit = (spec.max_episode_steps > 0).then_some(u64::from(spec.max_episode_steps));
+        let step_limit = args.max_steps.filter(|&limit| episode_limit.is_none_or(|episode| limit < episode));
+        Driver {
+            args,
+            skill,
+            client,
+            guard: CommandGuard::new(&spec.action_low, &spec.action_high, Duration::from_secs_f64(args.stale_timeout)),
+            current: None,
+            next_step: 0,
+            step_limit,
+            cutting: false,
+            ended: None,
+            results: Vec::new(),
+            commands: 0,
+            bad_observations: 0,
+            bad_input: RateLimitedWarning::new(),
+        }
+    }
+
+    fn resetting(&self) -> bool {
+        self.args.episodes > 0
+    }
+
+    async fn drive(&mut self, wait: Duration, shutdown: &mut (impl Future<Output = ()> + Unpin)) -> Result<()> {
+        let client = self.client;
+        let mut observations = Box::pin(client.observations.async_stream());
+        let mut records = Box::pin(client.records.async_stream());
+        loop {
+            if self.resetting() && self.current.is_none() {
+                let done = self.results.len();
+                if done == self.args.episodes {
+                    return Ok(());
+                }
+                tokio::select! {
+                    started = self.start(done, wait) => started?,
+                    _ = &mut *shutdown => return Ok(()),
+                }
+            }
+            let deadline = self.guard.deadline();
+            tokio::select! {
+                _ = &mut *shutdown => {
+                    let park = self.resetting();
+                    self.finish_current(EpisodeEnd::Shutdown, park).await;
+                    return Ok(());
+                }
+                Some(sample) = records.next() => match sample {
+                    Ok((record, _)) => self.on_record(&record).await,
+                    Err(e) => {
+                        let topic = client.name(leaf::STEP_RECORD);
+                        self.bad_input.warn(|| format!("dropped an undecodable step record on {topic}: {e:?}"));
+                    }
+                },
+                Some(sample) = observations.next() => {
+                    // Act on the newest observation of the episode; older ones are moot, the sim stepped past them.
+                    let waiting = std::iter::from_fn(|| client.observations.take().transpose()).take(256);
+                    let screened: Vec<Observation> = std::iter::once(sample).chain(waiting).filter_map(|s| self.screen(s)).collect();
+                    let newest = screened.into_iter().filter(|o| self.to_answer(o)).max_by_key(|o| o.step);
+                    if let Some(observation) = newest {
+                        self.act(observation).await?;
+                    }
+                }
+                _ = tokio::time::sleep_until(deadline.unwrap_or_else(Instant::now).into()), if deadline.is_some() => {
+                    if let Some(Freshness::WentStale { for_ }) = self.guard.check(Instant::now()) {
+                        let topic = client.name(leaf::OBSERVATION);
+                        let of = self.current.as_ref().filter(|_| self.resetting()).map_or(String::new(), |t| format!(" of {}", t.demo_id()));
+                        tracing::warn!("no observation{of} on {topic} for {:.1} s: stopped commanding", for_.as_secs_f64());
+                        if self.resetting() {
+                            self.finish_current(EpisodeEnd::Stale, false).await;
+                        }
+                    }
+                }
+            }
+        }
+    }
+
     /// Resets the sim into episode `k`, with its seed and a demo id of its own.
     async fn start(&mut self, k: usize, wait: Duration) -> Result<()> {
         let seed = self.args.seed.wrapping_add(k as u64);
         let demo_id = format!("policy-{k:04}-{seed}");
         let request = ResetRequest { env_indices: vec![], seeds: vec![seed], demo_ids: vec![demo_id.clone()] };
         self.client.call_reset(request, wait).await?;
-        self.current = Some(EpisodeTally::new(demo_id, Some(seed)));
-        self.next_step = 0;
+        self.begin(demo_id, Some(seed));
         self.guard.rearm(Instant::now());
         Ok(())
+    }
+
+    fn begin(&mut self, demo_id: String, seed: Option<u64>) {
+        self.current = Some(EpisodeTally::new(demo_id, seed));
+        self.next_step = 0;
+        self.cutting = false;
     }
 
     /// Ends the current episode, if any; `park` resets the sim out of it when the sim would
@@ -168,6 +196,7 @@ impl Driver<'_> {
             result.episode_return,
             result.final_x
         );
+        self.ended = Some((result.demo_id.clone(), self.next_step.max(result.steps)));
         self.results.push(result);
         true
     }
@@ -184,29 +213,53 @@ impl Driver<'_> {
         }
     }
 
-    /// Whether an observation belongs to the episode being driven. Without resets of its own,
-    /// the node follows the sim: a new demo id, or a step count that starts over, is a new episode.
-    fn follow(&mut self, observation: &Observation) -> bool {
-        if self.args.episodes > 0 {
-            return self.current.as_ref().is_some_and(|t| t.demo_id() == observation.demo_id) && observation.step >= self.next_step;
+    /// Whether an observation gets an answer: one of the episode driven, not yet answered, or,
+    /// without resets of its own, any but the final observation of an episode that ended.
+    fn to_answer(&self, observation: &Observation) -> bool {
+        if self.cutting {
+            return false;
         }
-        let same = self.current.as_ref().is_some_and(|t| t.demo_id() == observation.demo_id && observation.step >= self.next_step);
-        if !same {
-            self.conclude(EpisodeEnd::CutByReset);
-            self.current = Some(EpisodeTally::new(observation.demo_id.clone(), None));
+        let current = self.current.as_ref().filter(|t| t.demo_id() == observation.demo_id);
+        if self.resetting() {
+            return current.is_some() && observation.step >= self.next_step;
         }
-        true
+        let final_of_ended = self.ended.as_ref().is_some_and(|(id, step)| *id == observation.demo_id && observation.step >= *step);
+        current.map_or(!final_of_ended, |_| observation.step >= self.next_step || observation.step == 0)
+    }
+
+    /// Without resets of its own, the node follows the sim: a new demo id, or a step count that
+    /// starts over, begins a new episode (and cuts the one before, if it had not ended). Here
+    /// for an observation to answer: a step 0 after answers is a new episode's.
+    fn follow(&mut self, demo_id: &str, step: u64) {
+        let same = self.current.as_ref().is_some_and(|t| t.demo_id() == demo_id) && !(step == 0 && self.next_step > 0);
+        if !self.resetting() && !same {
+            self.start_following(demo_id);
+        }
+    }
+
+    /// [`Driver::follow`] for a step record, which may come before its episode's first answer:
+    /// a step below the ones recorded is a new episode's; the ended episode's records are not.
+    fn follow_record(&mut self, record: &StepRecord) {
+        let same = self.current.as_ref().is_some_and(|t| t.demo_id() == record.demo_id && record.step >= t.recorded_steps());
+        let of_ended = self.current.is_none() && self.ended.as_ref().is_some_and(|(id, _)| *id == record.demo_id && record.step > 0);
+        if !self.resetting() && !same && !of_ended {
+            self.start_following(&record.demo_id);
+        }
+    }
+
+    fn start_following(&mut self, demo_id: &str) {
+        self.conclude(EpisodeEnd::CutByReset);
+        self.ended = None;
+        self.begin(demo_id.to_owned(), None);
     }
 
     async fn act(&mut self, observation: Observation) -> Result<()> {
-        if !self.follow(&observation) {
-            return Ok(());
-        }
+        self.follow(&observation.demo_id, observation.step);
         if let Some(Freshness::Resumed { after }) = self.guard.observed(Instant::now()) {
             tracing::info!("observations on {} resumed after {:.1} s: commanding again", self.client.name(leaf::OBSERVATION), after.as_secs_f64());
         }
-        if self.args.max_steps.is_some_and(|limit| observation.step >= limit) {
-            self.finish_current(EpisodeEnd::StepLimit, true).await;
+        if self.step_limit.is_some_and(|limit| observation.step >= limit) {
+            self.cutting = true; // the record of the step before ends it
             return Ok(());
         }
         let command = self.guard.command(&self.skill.policy.mean(&observation.values));
@@ -219,10 +272,24 @@ impl Driver<'_> {
         Ok(())
     }
 
-    fn on_record(&mut self, record: &wgail_msgs::StepRecord) {
+    async fn on_record(&mut self, record: &StepRecord) {
+        self.follow_record(record);
         let Some(tally) = self.current.as_mut().filter(|t| t.demo_id() == record.demo_id) else { return };
         if let Some(end) = tally.record(record) {
             self.conclude(end);
+        } else if self.step_limit.is_some_and(|limit| record.step + 1 >= limit) {
+            self.finish_current(EpisodeEnd::StepLimit, true).await;
+        }
+    }
+
+    fn evaluation(&self, spec: &EnvSpec) -> Evaluation {
+        Evaluation {
+            commands: self.commands,
+            clipped_commands: self.guard.clipped,
+            bad_observations: self.bad_observations,
+            stale_periods: self.guard.stale_periods,
+            episodes: self.results.clone(),
+            ..Evaluation::empty(&self.skill.checkpoint, &spec.task, &self.args.namespace)
         }
     }
 }

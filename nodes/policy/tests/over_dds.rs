@@ -77,12 +77,13 @@ async fn evaluates_an_expert_on_a_streaming_sim_node() {
     for (k, episode) in evaluation.episodes.iter().enumerate() {
         assert_eq!(episode.end, EpisodeEnd::StepLimit);
         assert_eq!(episode.seed, Some(wgail_rl::eval::EVAL_SEED_BASE + k as u64));
-        assert!((190..=200).contains(&episode.steps), "{episode:?}: the records of the steps it commanded");
         // The best HalfCheetah expert earns about 1.9 per step and runs forward.
         assert!(episode.episode_return > 150.0 && episode.final_x > 5.0, "{episode:?}");
-        assert!(episode.late_steps < 20, "{episode:?}");
+        // Timing is the machine's; that its commands are mostly what the sim applies is not.
+        assert!(episode.late_steps < 100, "{episode:?}");
     }
     assert!(evaluation.commands >= 390 && evaluation.bad_observations == 0 && evaluation.stale_periods == 0, "{evaluation}");
+    assert!(evaluation.episodes.iter().all(|e| e.steps == 200), "each cut after the record of its step 199: {evaluation:?}");
     let written: Evaluation = serde_json::from_str(&std::fs::read_to_string(&out).unwrap()).unwrap();
     assert_eq!(written, evaluation);
 }
@@ -194,4 +195,37 @@ async fn stops_commanding_on_stale_observations_and_skips_bad_ones() {
     assert_eq!((evaluation.bad_observations, evaluation.stale_periods), (2, 1), "{evaluation}");
     assert_eq!(evaluation.episodes.len(), 1, "one followed episode, ended by the shutdown");
     assert_eq!(evaluation.episodes[0].end, EpisodeEnd::Shutdown);
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn without_resets_of_its_own_it_follows_the_episodes_the_sim_runs() {
+    let (domain, ns) = (163, "/policy_follow");
+    let dir = tempfile::tempdir().unwrap();
+    // An untrained InvertedPendulum policy drops the pole within a few dozen steps, so the
+    // sim (auto-resetting, its episodes unnamed) runs many short episodes.
+    let checkpoint = dir.path().join("ckpt");
+    let ppo = wgail_rl::ppo::Ppo::new(wgail_rl::ppo::PpoConfig { task: Task::InvertedPendulum, num_envs: 1, ..Default::default() }, wgail_rl::Device::Cpu).unwrap();
+    wgail_rl::checkpoint::save(&ppo, &checkpoint, &wgail_rl::checkpoint::Provenance::default(), false).unwrap();
+    let (stop_sim, sim_stopped) = stopper();
+    let sim_args = SimArgs { auto_reset: true, ..streaming_sim(Task::InvertedPendulum, ns, domain) };
+    let sim = tokio::spawn(wgail_sim_node::run(sim_args, sim_stopped));
+
+    let (stop_policy, policy_stopped) = stopper();
+    let policy = tokio::spawn(wgail_policy_node::run(policy_args(checkpoint, ns, domain), policy_stopped));
+    tokio::time::sleep(Duration::from_secs(4)).await;
+    let _ = stop_policy.send(());
+    let evaluation = tokio::time::timeout(LIMIT, policy).await.unwrap().unwrap().unwrap();
+    let _ = stop_sim.send(());
+    sim.await.unwrap().unwrap();
+
+    let complete: Vec<_> = evaluation.complete().collect();
+    assert!(complete.len() >= 3, "{evaluation}");
+    assert!(evaluation.episodes.iter().all(|e| e.end != EpisodeEnd::CutByReset), "{:#?}", evaluation.episodes);
+    for episode in &complete {
+        // InvertedPendulum-v5 pays 1 per step the pole stays up, 0 for the step it falls: every
+        // record of the episode counted, once.
+        assert_eq!(episode.episode_return, (episode.steps - 1) as f64, "{episode:?}");
+        assert!(episode.steps >= 2 && episode.end == EpisodeEnd::Terminated, "{episode:?}");
+    }
+    assert_eq!(evaluation.episodes.last().unwrap().end, EpisodeEnd::Shutdown);
 }

@@ -13,7 +13,9 @@
 //! - when the copy is further on (it was left alone, as during a PPO update), the transition
 //!   cannot be completed: the episode is cut there, reported as truncated with reward 0 and
 //!   the held observation as its final one (PPO bootstraps its value), and the copy is reset.
-//!   These are *resyncs*; a rollout after an update starts with one per copy;
+//!   These are *resyncs*; a rollout after an update starts with one per copy, so with rollouts
+//!   shorter than the task's episodes the training-episode figures are of cut episodes (the
+//!   evaluations, in process, are not affected);
 //! - our sim applies the zero action in the tick that serves a reset, so an episode starts for
 //!   the learner after that step, from the observation of step 1 (its reward is not counted).
 
@@ -54,6 +56,8 @@ struct Copy {
     observation: Vec<f64>,
     /// Observations of this episode past the held one, taken off the topic early.
     seen: Vec<Observation>,
+    /// x of the root after the latest step, for an episode cut to resync.
+    x_position: f64,
 }
 
 pub struct StreamingEnv {
@@ -154,9 +158,9 @@ impl Copy {
         let empty = StepInfo { reward: 0.0, reward_terms: [0.0; MAX_REWARD_TERMS], x_position: 0.0, terminated: false, truncated: false };
         let target = self.newest_step();
         if target - self.step > MAX_LAG_STEPS {
-            let held = self.observation.clone();
+            let (held, x_position) = (self.observation.clone(), self.x_position);
             self.reset(index, None).await?;
-            let info = StepInfo { truncated: true, ..empty };
+            let info = StepInfo { truncated: true, x_position, ..empty };
             return Ok(CopyStep { next: self.observation.clone(), final_observation: Some(held), info, late: false, resynced: true });
         }
         self.client.publish_command(action.to_vec()).await.map_err(|e| remote(self.namespace(), format!("{e:#}")))?;
@@ -165,6 +169,7 @@ impl Copy {
         for step in self.step..=target {
             let record = self.record_of(step).await?;
             info = StepInfo { reward: info.reward + record.reward, x_position: record.x_position, terminated: record.terminated, truncated: record.truncated, ..empty };
+            self.x_position = record.x_position;
             self.step = step;
             if step == target {
                 late |= record.action_applied != action;
@@ -201,7 +206,12 @@ impl StreamingEnv {
             if spec.observation_names.len() != local.observation_dim() || spec.action_names.len() != local.action_dim() {
                 bail!("sim {namespace}: {}-dim observations and {}-dim actions, {task} has {} and {}", spec.observation_names.len(), spec.action_names.len(), local.observation_dim(), local.action_dim());
             }
-            copies.push(Copy { client, demo_id: String::new(), step: 0, episodes: 0, observation: vec![0.0; local.observation_dim()], seen: Vec::new() });
+            // The policy learns within the task's bounds; a bridge clipping to others would
+            // apply something else than every command.
+            if spec.action_low != local.action_low || spec.action_high != local.action_high {
+                bail!("sim {namespace}: action bounds {:?} to {:?}, {task} has {:?} to {:?}", spec.action_low, spec.action_high, local.action_low, local.action_high);
+            }
+            copies.push(Copy { client, demo_id: String::new(), step: 0, episodes: 0, observation: vec![0.0; local.observation_dim()], seen: Vec::new(), x_position: 0.0 });
         }
         let empty = StepInfo { reward: 0.0, reward_terms: [0.0; MAX_REWARD_TERMS], x_position: 0.0, terminated: false, truncated: false };
         let rows = copies.len() * local.observation_dim();

@@ -1,6 +1,7 @@
 //! The trainer on streaming sims, as on a robot bridge: two streaming sim nodes over loopback
-//! DDS, one copy each, stepping at their own control rate; the trainer's commands are what
-//! they apply, episodes cut by the PPO updates are resynced, and training runs to its budget.
+//! DDS, one copy each, stepping at their own control rate; a copy left alone (as during a PPO
+//! update) is cut and reset, the trainer's commands are what they mostly apply, and training
+//! runs to its budget.
 
 mod support;
 
@@ -12,6 +13,7 @@ use tokio::sync::oneshot;
 use wgail_envs::Task;
 use wgail_rl::gail::WeightSchedule;
 use wgail_rl::ppo::PpoConfig;
+use wgail_rl::vector_env::VectorEnv;
 use wgail_ros::{DdsArgs, DdsConfig};
 use wgail_sim_node::{Mode, SimArgs};
 use wgail_trainer_node::config::{Method, TrainerConfig};
@@ -38,15 +40,42 @@ fn streaming_sim(namespace: &str, domain: u16) -> (oneshot::Sender<()>, tokio::t
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
-async fn training_on_two_streaming_sims_steps_at_their_rate_and_resyncs_after_updates() {
+async fn a_copy_left_alone_is_cut_and_reset_and_training_runs_to_its_budget() {
     let domain = 164;
     let dir = tempfile::tempdir().unwrap();
     let bag = support::repo_root().join("bags/halfcheetah-good-poor");
     let sims = [streaming_sim("/stream_a", domain), streaming_sim("/stream_b", domain)];
     let namespaces = ["/stream_a".to_owned(), "/stream_b".to_owned()];
-    let env = StreamingEnv::connect(&DdsConfig::loopback(domain), &namespaces, Task::HalfCheetah, Duration::from_secs(30)).await.unwrap();
-    let counters = env.counters.clone();
+    let dds = DdsConfig::loopback(domain);
 
+    // The env alone: steps at the sims' rate, then a pause (as a PPO update is) cuts both copies.
+    let mut env = StreamingEnv::connect(&dds, &namespaces, Task::HalfCheetah, Duration::from_secs(30)).await.unwrap();
+    let counters = env.counters.clone();
+    let env = tokio::task::spawn_blocking(move || {
+        let actions = vec![0.1; 2 * 6];
+        env.reset(Some(7)).unwrap();
+        for _ in 0..20 {
+            let step = env.step(&actions).unwrap();
+            assert!(step.infos.iter().all(|i| !i.done() && i.reward.is_finite()));
+        }
+        let held = env.observations().to_vec();
+        std::thread::sleep(Duration::from_millis(300)); // 30 control steps at 5x real time
+        let step = env.step(&actions).unwrap();
+        assert!(step.infos.iter().all(|i| i.truncated && i.reward == 0.0), "{:?}", step.infos);
+        assert_eq!(step.final_observations, held, "the cut episodes end at the observations held");
+        let step = env.step(&actions).unwrap();
+        assert!(step.infos.iter().all(|i| !i.done()), "the new episodes go on");
+        env
+    })
+    .await
+    .unwrap();
+    assert_eq!(counters.resyncs.load(Ordering::Relaxed), 2);
+    assert_eq!(counters.steps.load(Ordering::Relaxed), 2 * 22);
+    drop(env);
+
+    // Training on them, to the budget.
+    let env = StreamingEnv::connect(&dds, &namespaces, Task::HalfCheetah, Duration::from_secs(30)).await.unwrap();
+    let counters = env.counters.clone();
     let config = TrainerConfig {
         method: Method::Wgail,
         schedule: WeightSchedule { warmup_steps: 256, interval_steps: 256, stop_steps: 1024 },
@@ -74,12 +103,9 @@ async fn training_on_two_streaming_sims_steps_at_their_rate_and_resyncs_after_up
     assert_eq!(summary.env_steps, 1024);
     let (steps, late, resyncs) = (counters.steps.load(Ordering::Relaxed), counters.late_steps.load(Ordering::Relaxed), counters.resyncs.load(Ordering::Relaxed));
     assert_eq!(steps, 1024, "two copies, 512 vector steps");
-    // Two rollouts of 512; the update between leaves both sims stepping on alone: one cut each
-    // (and maybe another where the machine stalled the trainer for 4 control steps).
-    assert!((2..=6).contains(&resyncs), "{resyncs} resyncs");
+    eprintln!("streaming rollouts: {steps} steps, {late} late, {resyncs} resyncs");
     // Timing is the machine's; that the trainer's commands are what the sims mostly apply is not.
     assert!(late < steps / 2, "{late} of {steps} steps applied something else than the trainer's command");
-    eprintln!("streaming rollouts: {steps} steps, {late} late, {resyncs} resyncs");
     let operators: Vec<&String> = summary.operators.keys().collect();
     assert_eq!(operators, ["good", "poor"]);
 }

@@ -393,3 +393,15 @@ fn the_outcome_records_resolved_command_lines() {
         run.outcome
     );
 }
+
+#[test]
+fn a_node_killed_on_a_planned_stop_fails_the_launch() {
+    let dir = tempfile::tempdir().unwrap();
+    let nodes = [
+        ("quick", "exit 0", ""),
+        ("stubborn", "trap '' INT; while true; do sleep 0.05; done", "stop_after: [quick]"),
+    ];
+    let run = run(&description(&nodes, dir.path()), &options(Duration::from_millis(300)), None);
+    assert_eq!(run.outcome.state("stubborn"), Some(NodeState::Killed));
+    assert_eq!(run.outcome.exit_code(), 1, "its SIGINT cleanup did not happen: {}", run.outcome);
+}
