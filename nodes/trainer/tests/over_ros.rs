@@ -10,7 +10,7 @@ use std::time::Duration;
 use tokio::sync::oneshot;
 use wgail_envs::Task;
 use wgail_ros::{DdsArgs, DdsConfig};
-use wgail_sim_node::{Mode, SimArgs};
+use wgail_sim_node::Mode;
 use wgail_trainer_node::config::{Method, TrainerConfig};
 use wgail_trainer_node::lockstep::LockstepEnv;
 use wgail_trainer_node::run::Trainer;
@@ -40,24 +40,6 @@ fn config(num_envs: usize) -> TrainerConfig {
     }
 }
 
-fn sim(namespace: &str, domain: u16, copies: u32) -> (oneshot::Sender<()>, tokio::task::JoinHandle<anyhow::Result<()>>) {
-    let args = SimArgs {
-        task: Task::HalfCheetah,
-        mode: Mode::Lockstep,
-        namespace: namespace.into(),
-        num_envs: copies,
-        real_time_factor: 1.0,
-        command_timeout: 0.5,
-        auto_reset: false,
-        seed: 0,
-        dds: DdsArgs { domain: Some(domain), loopback: true },
-    };
-    let (stop, stopped) = oneshot::channel::<()>();
-    (stop, tokio::spawn(wgail_sim_node::run(args, async move {
-        let _ = stopped.await;
-    })))
-}
-
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn rollouts_on_two_lockstep_sim_nodes_train_exactly_as_in_process() {
     let domain = 122;
@@ -74,8 +56,8 @@ async fn rollouts_on_two_lockstep_sim_nodes_train_exactly_as_in_process() {
     .await
     .unwrap();
 
-    let (stop_a, sim_a) = sim("/sim_a", domain, 3);
-    let (stop_b, sim_b) = sim("/sim_b", domain, 1);
+    let (stop_a, sim_a) = support::sim_node(Mode::Lockstep, "/sim_a", domain, 3, 1.0);
+    let (stop_b, sim_b) = support::sim_node(Mode::Lockstep, "/sim_b", domain, 1, 1.0);
     let context = DdsConfig::loopback(domain).context().unwrap();
     let env = LockstepEnv::connect(&context, &["/sim_a".into(), "/sim_b".into()], Task::HalfCheetah, Duration::from_secs(30)).await.unwrap();
     let round_trips = env.round_trips.clone();

@@ -9,42 +9,25 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use std::time::Duration;
 
-use tokio::sync::oneshot;
 use wgail_envs::Task;
 use wgail_rl::gail::WeightSchedule;
 use wgail_rl::ppo::PpoConfig;
 use wgail_rl::vector_env::VectorEnv;
-use wgail_ros::{DdsArgs, DdsConfig};
-use wgail_sim_node::{Mode, SimArgs};
+use wgail_ros::DdsConfig;
+use wgail_sim_node::Mode;
 use wgail_trainer_node::config::{Method, TrainerConfig};
 use wgail_trainer_node::run::Trainer;
 use wgail_trainer_node::streaming::StreamingEnv;
 
-fn streaming_sim(namespace: &str, domain: u16) -> (oneshot::Sender<()>, tokio::task::JoinHandle<anyhow::Result<()>>) {
-    let args = SimArgs {
-        task: Task::HalfCheetah,
-        mode: Mode::Streaming,
-        namespace: namespace.into(),
-        num_envs: 1,
-        // 10 ms of wall time per 50 ms step: slack for a loaded 2-core machine.
-        real_time_factor: 5.0,
-        command_timeout: 0.5,
-        auto_reset: false,
-        seed: 0,
-        dds: DdsArgs { domain: Some(domain), loopback: true },
-    };
-    let (stop, stopped) = oneshot::channel::<()>();
-    (stop, tokio::spawn(wgail_sim_node::run(args, async move {
-        let _ = stopped.await;
-    })))
-}
+/// 10 ms of wall time per 50 ms step: slack for a loaded 2-core machine.
+const REAL_TIME_FACTOR: f64 = 5.0;
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_copy_left_alone_is_cut_and_reset_and_training_runs_to_its_budget() {
     let domain = 164;
     let dir = tempfile::tempdir().unwrap();
     let bag = support::repo_root().join("bags/halfcheetah-good-poor");
-    let sims = [streaming_sim("/stream_a", domain), streaming_sim("/stream_b", domain)];
+    let sims = ["/stream_a", "/stream_b"].map(|ns| support::sim_node(Mode::Streaming, ns, domain, 1, REAL_TIME_FACTOR));
     let namespaces = ["/stream_a".to_owned(), "/stream_b".to_owned()];
     let dds = DdsConfig::loopback(domain);
 

@@ -1,6 +1,7 @@
 #![allow(dead_code)] // each test file uses a part of it
 //! Demonstration bags for the trainer's tests, written with the bag library from in-process
-//! episodes: what the recorder would write from the sim node, without the DDS round trip.
+//! episodes: what the recorder would write from the sim node, without the DDS round trip; and
+//! HalfCheetah sim nodes to roll out on.
 
 use std::path::{Path, PathBuf};
 
@@ -81,4 +82,23 @@ pub fn write_bag(dir: &Path, task: Task, operators: &[Operator], seed: u64) -> P
 /// The repository root, for the shipped experts.
 pub fn repo_root() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../..").canonicalize().unwrap()
+}
+
+/// A HalfCheetah sim node on loopback DDS, running until the sender is used or dropped.
+pub fn sim_node(mode: wgail_sim_node::Mode, namespace: &str, domain: u16, copies: u32, real_time_factor: f64) -> (tokio::sync::oneshot::Sender<()>, tokio::task::JoinHandle<anyhow::Result<()>>) {
+    let args = wgail_sim_node::SimArgs {
+        task: Task::HalfCheetah,
+        mode,
+        namespace: namespace.into(),
+        num_envs: copies,
+        real_time_factor,
+        command_timeout: 0.5,
+        auto_reset: false,
+        seed: 0,
+        dds: wgail_ros::DdsArgs { domain: Some(domain), loopback: true },
+    };
+    let (stop, stopped) = tokio::sync::oneshot::channel::<()>();
+    (stop, tokio::spawn(wgail_sim_node::run(args, async move {
+        let _ = stopped.await;
+    })))
 }
