@@ -252,7 +252,8 @@ fn a_node_ignoring_sigint_is_killed_after_the_grace() {
     let run = run(
         &description(&nodes, dir.path()),
         &options(Duration::from_millis(300)),
-        Some(Duration::from_millis(100)),
+        // Late enough that the shell has set its trap on a loaded machine.
+        Some(Duration::from_millis(500)),
     );
     assert!(
         run.launch_lines()
@@ -398,7 +399,8 @@ fn the_outcome_records_resolved_command_lines() {
 fn a_node_killed_on_a_planned_stop_fails_the_launch() {
     let dir = tempfile::tempdir().unwrap();
     let nodes = [
-        ("quick", "exit 0", ""),
+        // Late enough that the other shell has set its trap when the SIGINT comes.
+        ("quick", "sleep 0.3; exit 0", ""),
         ("stubborn", "trap '' INT; while true; do sleep 0.05; done", "stop_after: [quick]"),
     ];
     let run = run(&description(&nodes, dir.path()), &options(Duration::from_millis(300)), None);
