@@ -125,21 +125,7 @@ mod tests {
     }
 
     fn spec_of(task: Task) -> EnvSpec {
-        let env = Env::new(task).unwrap();
-        let spec = env.spec();
-        EnvSpec {
-            task: task.id().into(),
-            mode: "streaming".into(),
-            num_envs: 1,
-            observation_names: spec.observation_names.clone(),
-            action_names: spec.action_names.clone(),
-            action_low: spec.action_low.clone(),
-            action_high: spec.action_high.clone(),
-            reward_term_names: spec.reward_term_names.clone(),
-            control_period_s: spec.control_period_s,
-            max_episode_steps: spec.max_episode_steps,
-            ..Default::default()
-        }
+        wgail_sim_node::env_spec_message(Env::new(task).unwrap().spec(), wgail_sim_node::Mode::Streaming, 1)
     }
 
     #[test]

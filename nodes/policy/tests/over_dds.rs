@@ -128,18 +128,7 @@ async fn stops_commanding_on_stale_observations_and_skips_bad_ones() {
         }
     });
     spec_publisher
-        .async_publish(EnvSpec {
-            task: task.id().into(),
-            mode: "streaming".into(),
-            num_envs: 1,
-            observation_names: spec.observation_names.clone(),
-            action_names: spec.action_names.clone(),
-            action_low: spec.action_low.clone(),
-            action_high: spec.action_high.clone(),
-            control_period_s: spec.control_period_s,
-            max_episode_steps: spec.max_episode_steps,
-            ..Default::default()
-        })
+        .async_publish(wgail_sim_node::env_spec_message(spec, Mode::Streaming, 1))
         .await
         .unwrap();
 

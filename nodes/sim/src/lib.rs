@@ -18,4 +18,4 @@ mod node;
 pub mod streaming;
 
 pub use args::{Mode, SimArgs};
-pub use node::run;
+pub use node::{env_spec_message, run};

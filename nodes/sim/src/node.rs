@@ -16,7 +16,6 @@ use wgail_ros::{qos, RateLimitedWarning};
 
 use crate::args::{Mode, SimArgs};
 use crate::command::Counters;
-use crate::copy::EnvCopy;
 use crate::lockstep::LockstepSim;
 use crate::streaming::StreamingSim;
 
@@ -46,13 +45,13 @@ impl Outputs {
     }
 }
 
-fn env_spec_message(copy: &EnvCopy, args: &SimArgs) -> EnvSpec {
-    let spec = copy.env().spec();
+/// The `<ns>/env_spec` message of an environment served in `mode` with `num_envs` copies.
+pub fn env_spec_message(spec: &wgail_envs::EnvSpec, mode: Mode, num_envs: u32) -> EnvSpec {
     EnvSpec {
         header: Header { stamp: Time::now(), frame_id: String::new() },
         task: spec.task.id().to_owned(),
-        mode: args.mode.as_str().to_owned(),
-        num_envs: args.num_envs,
+        mode: mode.as_str().to_owned(),
+        num_envs,
         observation_names: spec.observation_names.clone(),
         action_names: spec.action_names.clone(),
         action_low: spec.action_low.clone(),
@@ -79,13 +78,13 @@ pub async fn run(args: SimArgs, shutdown: impl Future<Output = ()>) -> Result<()
     match args.mode {
         Mode::Streaming => {
             let sim = StreamingSim::new(args.task, args.seed, args.command_timeout, args.auto_reset)?;
-            let _ = env_spec.async_publish(env_spec_message(sim.copy(), &args)).await;
+            let _ = env_spec.async_publish(env_spec_message(sim.copy().env().spec(), args.mode, args.num_envs)).await;
             tracing::info!("{} streaming on {} at {}x real time", args.task, args.namespace, args.real_time_factor);
             run_streaming(sim, &args, &mut node, outputs, shutdown).await
         }
         Mode::Lockstep => {
             let sim = LockstepSim::new(args.task, args.num_envs, args.seed)?;
-            let _ = env_spec.async_publish(env_spec_message(&sim.copies()[0], &args)).await;
+            let _ = env_spec.async_publish(env_spec_message(sim.copies()[0].env().spec(), args.mode, args.num_envs)).await;
             tracing::info!("{} in lockstep on {} with {} copies", args.task, args.namespace, args.num_envs);
             run_lockstep(sim, &args, &mut node, outputs, shutdown).await
         }
