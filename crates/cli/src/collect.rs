@@ -10,17 +10,20 @@
 //! bag is read back and checked.
 //!
 //! **The stages** (Wang et al. 2021, after Wu et al. 2019): Stage 1 is ckpt1 + ckpt2, Stage 2 is
-//! ckpt1 + ckpt3, Stage 3 all three. With n demonstrations per checkpoint, every stage holds 2n
-//! demonstrations, so all stages have the same number of pairs (10,000 by default: n = 5 of
-//! 1000 steps): Stages 1 and 2 take all n of each of their checkpoints, and Stage 3 splits its 2n
-//! as evenly as three ways allow, the remainder to the lower checkpoints first (5 → 4 + 3 + 3).
-//! Each stage takes a checkpoint's demonstrations in the order they were recorded.
+//! ckpt1 + ckpt3, Stage 3 all three, each of the same number of state-action pairs (10,000 by
+//! default, as in the paper) and with its checkpoints' pairs as even as whole demonstrations
+//! allow. Each checkpoint records whole demonstrations until it holds half a stage, the most a
+//! stage takes from one. A stage then takes, in turn, the next recorded demonstration of its
+//! checkpoint with the fewest pairs so far (the lower one on a tie), until it holds its pairs.
+//! With 1000-step demonstrations that is 5 + 5 for Stages 1 and 2 and 4 + 3 + 3 for Stage 3;
+//! on Hopper, where the worse checkpoints fall early, the lower checkpoints give more and
+//! shorter demonstrations for the same pairs.
 
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
-use anyhow::{bail, ensure, Context as _, Result};
+use anyhow::{anyhow, bail, ensure, Context as _, Result};
 use indicatif::{ProgressBar, ProgressStyle};
 use tokio::sync::{oneshot, watch};
 use wgail_bag::{filter, merge, Dataset, Demonstration, ReadMode, Selection};
@@ -45,9 +48,12 @@ pub struct Args {
     /// stage2/ stage3/, and collection.json (what went into each bag).
     #[arg(long, short)]
     out: PathBuf,
-    /// Demonstrations recorded per checkpoint (at least 2). Every stage holds twice as many;
-    /// Stage 3 splits them over its three checkpoints, the remainder to the lower ones first.
-    #[arg(long, default_value_t = 5)]
+    /// State-action pairs per stage. Each checkpoint records whole demonstrations until it
+    /// holds half this many; each stage takes them as evenly as it can from its checkpoints.
+    #[arg(long, default_value_t = 10_000, value_name = "PAIRS")]
+    pairs_per_stage: u64,
+    /// Demonstrations each checkpoint records at least, however many pairs they hold.
+    #[arg(long, default_value_t = 1)]
     demos_per_checkpoint: usize,
     /// Steps per demonstration (fewer where the episode terminates first).
     #[arg(long, default_value_t = 1000)]
@@ -63,7 +69,8 @@ pub struct Args {
     /// by the best's (clamped to [0, 1]).
     #[arg(long, value_delimiter = ',', value_name = "C1,C2,C3")]
     confidences: Option<Vec<f64>>,
-    /// Seed of the first demonstration; the next ones, over the checkpoints in turn, count up.
+    /// Seed of ckpt1's first demonstration; the next ones count up, and ckpt2's and ckpt3's
+    /// start 2^20 and 2^21 further on, so no two demonstrations share a seed.
     #[arg(long, default_value_t = 0)]
     seed: u64,
     /// Operators send their skill's mean action instead of sampling its Gaussian.
@@ -89,11 +96,23 @@ pub struct Args {
     dds: DdsArgs,
 }
 
-/// How many of each checkpoint's demonstrations each stage takes (see the module docs).
-fn stage_plan(per_checkpoint: usize) -> [[usize; 3]; 3] {
-    let total = 2 * per_checkpoint;
-    let third = |k: usize| total / 3 + usize::from(k < total % 3);
-    [[per_checkpoint, per_checkpoint, 0], [per_checkpoint, 0, per_checkpoint], [third(0), third(1), third(2)]]
+/// Seeds of one checkpoint's demonstrations start this far from the previous checkpoint's.
+const SEEDS_PER_CHECKPOINT: u64 = 1 << 20;
+
+/// How many of each member's demonstrations (their lengths, in recorded order) a stage of
+/// `pairs` takes: the next one of the member with the fewest pairs so far, the lower member on a
+/// tie, until the stage holds `pairs` and at least one demonstration of every member. `None`
+/// names the member that ran out first.
+fn stage_take(lengths: &[Vec<u64>], pairs: u64) -> Result<Vec<usize>, usize> {
+    let mut taken = vec![0usize; lengths.len()];
+    let mut held = vec![0u64; lengths.len()];
+    while held.iter().sum::<u64>() < pairs || taken.contains(&0) {
+        let member = (0..lengths.len()).min_by_key(|&m| (held[m], m)).expect("a stage has members");
+        let next = *lengths[member].get(taken[member]).ok_or(member)?;
+        taken[member] += 1;
+        held[member] += next;
+    }
+    Ok(taken)
 }
 
 /// Each checkpoint's confidence: its return over the best one's, within [0, 1].
@@ -154,6 +173,11 @@ pub fn run(mut args: Args) -> Result<()> {
 }
 
 impl Args {
+    /// Pairs each checkpoint records at least: half a stage, the most a stage takes from one.
+    fn pairs_per_checkpoint(&self) -> u64 {
+        self.pairs_per_stage.div_ceil(2)
+    }
+
     /// The factor in use: the flag's, or the per-task default `run` resolved.
     fn real_time_factor(&self) -> f64 {
         self.real_time_factor.expect("run resolves the real-time factor before recording")
@@ -161,7 +185,8 @@ impl Args {
 }
 
 fn validate(args: &Args) -> Result<()> {
-    ensure!(args.demos_per_checkpoint >= 2, "--demos-per-checkpoint {} must be at least 2, so Stage 3 holds all three checkpoints", args.demos_per_checkpoint);
+    ensure!(args.pairs_per_stage >= 1, "--pairs-per-stage must be at least 1");
+    ensure!(args.demos_per_checkpoint >= 1, "--demos-per-checkpoint must be at least 1");
     ensure!(args.steps_per_demo >= 1, "--steps-per-demo must be at least 1");
     if let Some(factor) = args.real_time_factor {
         ensure!(factor.is_finite() && factor > 0.0, "--real-time-factor {factor} must be a positive number");
@@ -223,7 +248,8 @@ async fn record_all(args: &Args, operators: &[Operator]) -> Result<Vec<Recorded>
         wgail_ros::shutdown_signal().await;
         let _ = interrupt.send(true);
     });
-    let steps_each = args.demos_per_checkpoint as u64 * args.steps_per_demo;
+    // Each checkpoint records about half a stage (a little more, its last demonstration whole).
+    let steps_each = args.pairs_per_checkpoint();
     let bar = if args.quiet { ProgressBar::hidden() } else { ProgressBar::new(3 * steps_each) };
     bar.set_style(ProgressStyle::with_template("{msg:>16} [{elapsed_precise}] {wide_bar} {pos}/{len} steps, eta {eta}")?);
     let mut recorded = Vec::new();
@@ -264,7 +290,7 @@ async fn record_one(
     // One namespace per operator, as in streaming mode; it also keeps each recording from
     // matching what the previous one left in discovery.
     let namespace = format!("/{}", operator.name);
-    let first_seed = args.seed.wrapping_add((index * args.demos_per_checkpoint) as u64);
+    let first_seed = args.seed.wrapping_add(index as u64 * SEEDS_PER_CHECKPOINT);
     let sim = SimArgs {
         task: operator.skill.task,
         mode: Mode::Streaming,
@@ -298,6 +324,7 @@ async fn record_one(
         mistake_steps: args.mistake_steps,
         mistake_kind: args.mistake_kind,
         demos: args.demos_per_checkpoint,
+        min_pairs: Some(args.pairs_per_checkpoint()),
         max_steps: Some(args.steps_per_demo),
         seed: first_seed,
         stale_timeout: 5.0,
@@ -314,15 +341,17 @@ async fn record_one(
     let shutdown = async move {
         let _ = interrupted.wait_for(|stop| *stop).await;
     };
-    let steps = args.steps_per_demo;
-    let demos = args.demos_per_checkpoint;
     let name = operator.name;
+    let mut pairs_before = 0;
     let summary = wgail_operator_node::run_with_progress(operator_args, shutdown, &mut |progress| match progress {
         Progress::Acted { demo, step } => {
-            bar.set_message(format!("{name} demo {}/{demos}", demo + 1));
-            bar.set_position(base + demo as u64 * steps + step + 1);
+            bar.set_message(format!("{name} demo {}", demo + 1));
+            bar.set_position(base + (pairs_before + step + 1).min(args.pairs_per_checkpoint()));
         }
-        Progress::Ended { demo, .. } => bar.set_position(base + (demo as u64 + 1) * steps),
+        Progress::Ended { summary, .. } => {
+            pairs_before += summary.steps;
+            bar.set_position(base + pairs_before.min(args.pairs_per_checkpoint()));
+        }
     })
     .await;
     // What is still on its way to the recorder gets there before it finishes the bag.
@@ -355,6 +384,16 @@ fn check_recording(args: &Args, operator: &Operator, summary: &OperatorSummary) 
     let recorded: BTreeSet<&str> = dataset.demonstrations.iter().map(|d| d.demo_id.as_str()).collect();
     let given: BTreeSet<&str> = summary.demos.iter().map(|d| d.demo_id.as_str()).collect();
     ensure!(recorded == given, "{}: the bag holds demonstrations {recorded:?}, the operator gave {given:?}", bag.display());
+    ensure!(
+        dataset.pairs() as u64 >= args.pairs_per_checkpoint() && summary.demos.len() >= args.demos_per_checkpoint,
+        "{}: {} demonstrations of {} pairs in all; --pairs-per-stage {} needs {} pairs from each checkpoint (and --demos-per-checkpoint {} demonstrations)",
+        bag.display(),
+        summary.demos.len(),
+        dataset.pairs(),
+        args.pairs_per_stage,
+        args.pairs_per_checkpoint(),
+        args.demos_per_checkpoint
+    );
     for given in &summary.demos {
         let demo = dataset.demonstrations.iter().find(|d| d.demo_id == given.demo_id).expect("the sets are equal");
         ensure!(
@@ -412,10 +451,16 @@ fn in_recorded_order(recorded: &Recorded) -> Vec<&Demonstration> {
 }
 
 fn build_stages(args: &Args, operators: &[Operator], recorded: &[Recorded]) -> Result<Vec<Stage>> {
-    let plan = stage_plan(args.demos_per_checkpoint);
     let mut stages = Vec::new();
-    for ((name, members), counts) in STAGES.iter().zip(plan) {
+    for (name, members) in STAGES {
         let bag = args.out.join(name);
+        let lengths: Vec<Vec<u64>> = members.iter().map(|&m| in_recorded_order(&recorded[m]).iter().map(|d| d.len() as u64).collect()).collect();
+        let takes = stage_take(&lengths, args.pairs_per_stage)
+            .map_err(|short| anyhow!("{} has too few pairs for {name}: record more of it", operators[members[short]].name))?;
+        let mut counts = [0; 3];
+        for (&member, take) in members.iter().zip(takes) {
+            counts[member] = take;
+        }
         let mut parts = Vec::new();
         let mut scratch = Vec::new();
         let mut chosen: Vec<&Demonstration> = Vec::new();
@@ -468,7 +513,7 @@ fn check_stage(name: &'static str, bag: PathBuf, counts: [usize; 3], operators: 
 
 fn print_tables(args: &Args, task: Task, operators: &[Operator], recorded: &[Recorded], stages: &[Stage]) {
     println!();
-    println!("{task}: {} demonstrations of up to {} steps per checkpoint, at {}x real time", args.demos_per_checkpoint, args.steps_per_demo, args.real_time_factor());
+    println!("{task}: stages of {} pairs, from demonstrations of up to {} steps, at {}x real time", args.pairs_per_stage, args.steps_per_demo, args.real_time_factor());
     println!();
     println!("{:<10} {:>10} {:>10} {:>6} {:>7} {:>5}  bag", "checkpoint", "return", "confidence", "demos", "pairs", "late");
     for (operator, recorded) in operators.iter().zip(recorded) {
@@ -525,7 +570,7 @@ fn write_collection_json(args: &Args, task: Task, operators: &[Operator], record
         })
         .collect();
     let collection = serde_json::json!({
-        "task": task, "demos_per_checkpoint": args.demos_per_checkpoint, "steps_per_demo": args.steps_per_demo,
+        "task": task, "pairs_per_stage": args.pairs_per_stage, "min_demos_per_checkpoint": args.demos_per_checkpoint, "steps_per_demo": args.steps_per_demo,
         "real_time_factor": args.real_time_factor(), "imperfection": {
             "mean_action": args.mean_action, "noise_std": args.noise_std, "mistake_prob": args.mistake_prob, "mistake_steps": args.mistake_steps,
             "mistake_kind": format!("{:?}", args.mistake_kind),
@@ -543,16 +588,30 @@ mod tests {
     use super::*;
 
     #[test]
-    fn every_stage_holds_twice_the_demonstrations_per_checkpoint() {
-        assert_eq!(stage_plan(5), [[5, 5, 0], [5, 0, 5], [4, 3, 3]]);
-        assert_eq!(stage_plan(2), [[2, 2, 0], [2, 0, 2], [2, 1, 1]]);
-        assert_eq!(stage_plan(3), [[3, 3, 0], [3, 0, 3], [2, 2, 2]]);
-        for n in 2..40 {
-            let plan = stage_plan(n);
-            assert!(plan.iter().all(|stage| stage.iter().sum::<usize>() == 2 * n), "n = {n}: {plan:?}");
-            assert!(plan[2].iter().all(|&c| c >= 1 && c <= n), "Stage 3 takes from every checkpoint: {plan:?}");
-            assert!(plan[2].windows(2).all(|w| w[0] >= w[1] && w[0] - w[1] <= 1), "as even as can be, lower first: {plan:?}");
-        }
+    fn equal_length_demonstrations_split_as_the_paper_does() {
+        let thousands = |n: usize| vec![1000; n];
+        assert_eq!(stage_take(&[thousands(5), thousands(5)], 10_000), Ok(vec![5, 5]));
+        assert_eq!(stage_take(&[thousands(5), thousands(5), thousands(5)], 10_000), Ok(vec![4, 3, 3]));
+        assert_eq!(stage_take(&[vec![50; 2], vec![50; 2], vec![50; 2]], 200), Ok(vec![2, 1, 1]));
+    }
+
+    #[test]
+    fn early_ending_demonstrations_are_taken_until_each_checkpoint_gives_its_share_of_pairs() {
+        // A checkpoint that falls early gives many short demonstrations, a good one few long ones.
+        let falls = vec![150, 200, 170, 180, 160, 190, 210, 140, 175, 185, 165, 195, 155, 205, 150, 200, 170, 180, 160, 190, 210, 140, 175, 185, 165, 195, 155, 205, 180, 180];
+        let runs = vec![1000, 640, 820, 1000, 900, 760];
+        let takes = stage_take(&[falls.clone(), runs.clone()], 5_000).unwrap();
+        let held = |lengths: &[u64], take: usize| lengths[..take].iter().sum::<u64>();
+        let (a, b) = (held(&falls, takes[0]), held(&runs, takes[1]));
+        assert!(a + b >= 5_000, "the stage holds its pairs: {a} + {b}");
+        assert!(a.abs_diff(b) <= 1000, "as even as whole demonstrations allow: {a} against {b}");
+        assert!(takes[0] > takes[1], "more of the short ones: {takes:?}");
+    }
+
+    #[test]
+    fn every_checkpoint_is_in_its_stage_and_running_out_names_the_one_short() {
+        assert_eq!(stage_take(&[vec![1000], vec![1000], vec![1000]], 1_500), Ok(vec![1, 1, 1]));
+        assert_eq!(stage_take(&[vec![100; 10], vec![100; 2]], 1_000), Err(1));
     }
 
     #[test]

@@ -49,7 +49,7 @@ fn collect_records_each_checkpoint_once_and_cuts_the_three_stages_from_them() {
     let dir = tempfile::tempdir().unwrap();
     let checkpoints: Vec<PathBuf> = (1..=3).map(|seed| checkpoint(Task::HalfCheetah, seed, dir.path())).collect();
     let out = dir.path().join("collection");
-    let args = ["--demos-per-checkpoint", "2", "--steps-per-demo", "50", "--confidences", "0.2,0.5,1", "--real-time-factor", "5", "--domain", "103", "--loopback", "--quiet"];
+    let args = ["--pairs-per-stage", "200", "--steps-per-demo", "50", "--confidences", "0.2,0.5,1", "--real-time-factor", "5", "--domain", "103", "--loopback", "--quiet"];
     let output = collect(&checkpoints, &out, &args);
     let printed = text(&output);
     assert!(output.status.success(), "{printed}");
@@ -121,7 +121,37 @@ fn collect_refuses_mixed_tasks_and_bad_settings_before_recording() {
 
     let miscounted = collect(&cheetahs, &out, &["--confidences", "0.2,0.5"]);
     assert!(text(&miscounted).contains("--confidences takes three values"), "{}", text(&miscounted));
-    let too_few = collect(&cheetahs, &out, &["--demos-per-checkpoint", "1"]);
-    assert!(text(&too_few).contains("--demos-per-checkpoint 1 must be at least 2"), "{}", text(&too_few));
+    let empty = collect(&cheetahs, &out, &["--pairs-per-stage", "0"]);
+    assert!(text(&empty).contains("--pairs-per-stage must be at least 1"), "{}", text(&empty));
     assert!(!out.exists(), "nothing is written when collect refuses");
+}
+
+#[test]
+fn collect_sizes_the_stages_by_pairs_where_episodes_end_early() {
+    // Untrained Hopper policies fall within tens of steps, so each checkpoint needs many
+    // demonstrations for its half stage, and their lengths differ.
+    let dir = tempfile::tempdir().unwrap();
+    let checkpoints: Vec<PathBuf> = (1..=3).map(|seed| checkpoint(Task::Hopper, seed, dir.path())).collect();
+    let out = dir.path().join("collection");
+    let args = ["--pairs-per-stage", "300", "--confidences", "0.2,0.5,1", "--domain", "176", "--loopback", "--quiet"];
+    let output = collect(&checkpoints, &out, &args);
+    let printed = text(&output);
+    assert!(output.status.success(), "{printed}");
+
+    let mut longest = 0;
+    for name in ["ckpt1", "ckpt2", "ckpt3"] {
+        let dataset = Dataset::read(&[out.join(name)], ReadMode::Strict).unwrap();
+        assert!(dataset.pairs() >= 150, "{name} records half a stage: {} pairs", dataset.pairs());
+        assert!(dataset.demonstrations.len() >= 2, "{name}: the episodes end early, so it takes several");
+        longest = longest.max(dataset.demonstrations.iter().map(|d| d.len()).max().unwrap());
+    }
+    for (stage, members) in [("stage1", &["ckpt1", "ckpt2"][..]), ("stage2", &["ckpt1", "ckpt3"]), ("stage3", &["ckpt1", "ckpt2", "ckpt3"])] {
+        let dataset = Dataset::read(&[out.join(stage)], ReadMode::Strict).unwrap();
+        assert!((300..300 + longest).contains(&dataset.pairs()), "{stage} holds its 300 pairs, at most one demonstration over: {}", dataset.pairs());
+        let pairs_of = |name: &str| dataset.demonstrations.iter().filter(|d| d.operator_name == name).map(|d| d.len()).sum::<usize>();
+        let shares: Vec<usize> = members.iter().map(|m| pairs_of(m)).collect();
+        assert!(shares.iter().all(|&p| p > 0), "{stage}: every checkpoint gives pairs: {shares:?}");
+        let (low, high) = (shares.iter().min().unwrap(), shares.iter().max().unwrap());
+        assert!(high - low <= longest, "{stage}: as even as whole demonstrations allow: {shares:?}");
+    }
 }

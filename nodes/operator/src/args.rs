@@ -40,6 +40,10 @@ pub struct OperatorArgs {
     /// Demonstrations to give, one after the other.
     #[arg(long, default_value_t = 1)]
     pub demos: usize,
+    /// After --demos, go on giving whole demonstrations until they hold at least this many
+    /// state-action pairs (for tasks whose episodes end early, such as Hopper's falls).
+    #[arg(long, value_name = "PAIRS")]
+    pub min_pairs: Option<u64>,
     /// Stop a demonstration after this many steps; by default it runs until the episode ends.
     #[arg(long)]
     pub max_steps: Option<u64>,
@@ -62,6 +66,11 @@ pub struct OperatorArgs {
 }
 
 impl OperatorArgs {
+    /// Whether to give another demonstration after `given` of them holding `pairs` pairs.
+    pub fn wants_another(&self, given: usize, pairs: u64) -> bool {
+        given < self.demos || self.min_pairs.is_some_and(|min| pairs < min)
+    }
+
     pub fn imperfection(&self) -> Imperfection {
         Imperfection {
             noise_std: self.noise_std,
@@ -115,7 +124,7 @@ mod tests {
     #[test]
     fn defaults_are_a_perfect_operator_on_sim0() {
         let args = parse(&[]);
-        assert_eq!((args.namespace.as_str(), args.demos, args.max_steps, args.confidence), ("/sim0", 1, None, None));
+        assert_eq!((args.namespace.as_str(), args.demos, args.min_pairs, args.max_steps, args.confidence), ("/sim0", 1, None, None, None));
         assert_eq!(args.imperfection(), Imperfection { mistake_steps: 10, ..Imperfection::NONE });
         args.validate().unwrap();
     }
@@ -130,5 +139,15 @@ mod tests {
         assert!(err(&["--max-steps", "0"]).starts_with("--max-steps"));
         assert!(err(&["--stale-timeout", "0"]).starts_with("--stale-timeout 0"));
         assert!(err(&["--namespace", "sim0"]).contains("must be absolute"));
+    }
+
+    #[test]
+    fn demonstrations_go_on_past_the_count_until_they_hold_the_pairs() {
+        let counted = parse(&["--demos", "2"]);
+        assert_eq!((counted.wants_another(1, 0), counted.wants_another(2, 0)), (true, false));
+        let sized = parse(&["--demos", "2", "--min-pairs", "300"]);
+        assert!(sized.wants_another(1, 500), "at least --demos of them");
+        assert!(sized.wants_another(2, 299) && sized.wants_another(7, 299));
+        assert!(!sized.wants_another(2, 300));
     }
 }

@@ -108,6 +108,16 @@ impl DemoLog {
         }
     }
 
+    /// The pairs the finished demonstration holds: at a step limit, every step below it, even
+    /// where some records are still on their way; none when it was aborted (not a whole one).
+    pub fn pairs(&self) -> u64 {
+        match &self.summary.outcome {
+            Some(DemoOutcome::StepLimit) => self.step_limit,
+            Some(DemoOutcome::Aborted(_)) => 0,
+            _ => self.summary.steps,
+        }
+    }
+
     pub fn finish(&mut self, outcome: DemoOutcome) {
         self.summary.outcome = Some(outcome);
     }

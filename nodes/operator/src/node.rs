@@ -101,8 +101,9 @@ pub async fn run_with_progress(
     let episode_limit = (spec.max_episode_steps > 0).then_some(u64::from(spec.max_episode_steps));
     let step_limit = args.max_steps.or(episode_limit).unwrap_or(u64::MAX);
     let sim_stops_at_limit = episode_limit.is_some_and(|limit| step_limit >= limit);
+    let until_pairs = args.min_pairs.map_or(String::new(), |pairs| format!(", and on until they hold {pairs} pairs"));
     tracing::info!(
-        "{} drives {} ({}) with {}: {} demonstration(s) of at most {} steps",
+        "{} drives {} ({}) with {}: {} demonstration(s) of at most {} steps{until_pairs}",
         args.operator_name,
         args.namespace,
         spec.task,
@@ -128,7 +129,10 @@ pub async fn run_with_progress(
     let stale = Duration::from_secs_f64(args.stale_timeout);
     let mut prepared: Option<Started> = None;
 
-    'demos: for demo in 0..args.demos {
+    // Pairs of the demonstrations given so far, as their step records count them.
+    let mut pairs_given = 0u64;
+    let mut demo = 0usize;
+    'demos: while args.wants_another(demo, pairs_given) {
         let started = match prepared.take() {
             Some(started) => started,
             None => tokio::select! {
@@ -210,7 +214,7 @@ pub async fn run_with_progress(
             Ending::StepLimit => {
                 state.logs[current].finish(DemoOutcome::StepLimit);
                 // The sim steps on until a reset reaches it, so reset before anything else.
-                if demo + 1 < args.demos {
+                if args.wants_another(demo + 1, pairs_given + step_limit) {
                     prepared = Some(tokio::select! {
                         started = state.start(demo + 1, wait) => started?,
                         _ = &mut shutdown => {
@@ -249,6 +253,8 @@ pub async fn run_with_progress(
             summary.mistake_steps
         );
         on_progress(Progress::Ended { demo, summary });
+        pairs_given += state.logs[current].pairs();
+        demo += 1;
     }
 
     // The last step records may still be on their way; wait for them, briefly.
