@@ -19,6 +19,7 @@ use ros2_client::{
     Client, MessageTypeName, Name, Node, Publisher, QosProfile, Server, ServiceMapping, ServiceTypeName, Subscription,
 };
 use rustdds::Topic;
+use std::time::Duration;
 use wgail_msgs::{RosMessage, RosService};
 
 /// The log filter nodes start with when `RUST_LOG` is unset. RustDDS logs, at length, every
@@ -69,6 +70,28 @@ pub fn spinning_node(context: &ros2_client::Context, namespace: &str, name: &str
     let spinner = node.spinner().map_err(|e| DdsError::create(format!("spinner of {namespace}/{name}"), e))?;
     tokio::spawn(spinner.spin());
     Ok(node)
+}
+
+/// How often [`matched_within`] re-arms a wait.
+const MATCH_RECHECK: Duration = Duration::from_millis(250);
+
+/// Waits up to `within` for one of ros2-client's match waits (`Client::wait_for_service`,
+/// `Publisher::wait_for_subscription`, …), made afresh by `wait`, to resolve; true if it did.
+/// Those waits hear of matches through a bounded channel of 8 events that drops the rest of a
+/// burst (many nodes starting at once), and could then wait forever on a match already made.
+/// Each new wait first reads the match table, which is always current, so re-arming one every
+/// quarter second finds such a match.
+pub async fn matched_within<Wait: std::future::Future<Output = ()>>(within: Duration, mut wait: impl FnMut() -> Wait) -> bool {
+    let deadline = tokio::time::Instant::now() + within;
+    loop {
+        let left = deadline.saturating_duration_since(tokio::time::Instant::now());
+        if left.is_zero() {
+            return false;
+        }
+        if tokio::time::timeout(left.min(MATCH_RECHECK), wait()).await.is_ok() {
+            return true;
+        }
+    }
 }
 
 /// The ROS 2 type name of a message type, as ros2-client wants it.
@@ -133,6 +156,32 @@ where
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[tokio::test]
+    async fn a_match_the_first_wait_missed_is_found_by_a_fresh_one() {
+        // Like a ros2-client wait whose event was dropped: only a wait made after the match
+        // (the third) sees it.
+        let mut made = 0;
+        let found = matched_within(Duration::from_secs(5), || {
+            made += 1;
+            let sees_the_match = made >= 3;
+            async move {
+                if !sees_the_match {
+                    std::future::pending::<()>().await;
+                }
+            }
+        })
+        .await;
+        assert!(found);
+        assert_eq!(made, 3);
+    }
+
+    #[tokio::test]
+    async fn no_match_is_false_at_the_deadline() {
+        let started = tokio::time::Instant::now();
+        assert!(!matched_within(Duration::from_millis(600), std::future::pending::<()>).await);
+        assert!(started.elapsed() >= Duration::from_millis(600));
+    }
 
     #[test]
     fn topic_names_split_into_namespace_and_base() {

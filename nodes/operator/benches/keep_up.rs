@@ -84,6 +84,7 @@ async fn one_factor(checkpoint: &Path, bags: &Path, real_time_factor: f64, demos
         mistake_steps: 1,
         mistake_kind: MistakeKind::Random,
         demos,
+        min_pairs: None,
         max_steps: None,
         seed: 0,
         stale_timeout: 5.0,

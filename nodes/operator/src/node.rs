@@ -9,7 +9,6 @@ use anyhow::{anyhow, Result};
 use futures::{FutureExt, StreamExt};
 use rand::RngExt;
 use ros2_client::{MessageInfo, Publisher};
-use tokio::time::timeout;
 use wgail_msgs::builtin_interfaces::Time;
 use wgail_msgs::std_msgs::Header;
 use wgail_msgs::{EpisodeEvent, Observation, ResetRequest, StepRecord};
@@ -55,7 +54,9 @@ impl Graph {
         let started = Instant::now();
         let (events, records) = (self.name(leaf::EPISODE_EVENTS), self.name(leaf::STEP_RECORD));
         let missing = || anyhow!("no recorder: nothing subscribed to {events} and {records} within {wait:?} (start `wgail record`, or leave out --wait-for-recorder)");
-        timeout(wait, self.events.wait_for_subscription(&self.sim.node)).await.map_err(|_| missing())?;
+        if !wgail_ros::matched_within(wait, || self.events.wait_for_subscription(&self.sim.node)).await {
+            return Err(missing());
+        }
         if !self.sim.wait_for_reader(&records, wait.saturating_sub(started.elapsed())).await {
             return Err(missing());
         }

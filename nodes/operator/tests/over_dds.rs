@@ -93,6 +93,7 @@ fn operator_args(checkpoint: &Path, namespace: &str, domain: u16, name: &str) ->
         mistake_steps: 10,
         mistake_kind: MistakeKind::Random,
         demos: 1,
+        min_pairs: None,
         max_steps: None,
         seed: 0,
         stale_timeout: 5.0,

@@ -64,12 +64,12 @@ impl StreamingClient {
             .await
             .map_err(|_| anyhow!("no env spec on {spec_topic} within {wait:?}: is a sim running on {}?", self.namespace))?
             .map_err(|e| anyhow!("the env spec on {spec_topic} is undecodable: {e:?}"))?;
-        timeout(wait, self.reset.wait_for_service(&self.node))
-            .await
-            .map_err(|_| anyhow!("the sim's {} service did not appear within {wait:?}", self.name(leaf::RESET)))?;
-        timeout(wait, self.commands.wait_for_subscription(&self.node))
-            .await
-            .map_err(|_| anyhow!("nothing subscribed to {} within {wait:?}", self.name(leaf::COMMAND)))?;
+        if !wgail_ros::matched_within(wait, || self.reset.wait_for_service(&self.node)).await {
+            bail!("the sim's {} service did not appear within {wait:?}", self.name(leaf::RESET));
+        }
+        if !wgail_ros::matched_within(wait, || self.commands.wait_for_subscription(&self.node)).await {
+            bail!("nothing subscribed to {} within {wait:?}", self.name(leaf::COMMAND));
+        }
         Ok(spec)
     }
 

@@ -68,7 +68,7 @@ async fn a_recorded_demonstration_reads_back_and_rosbags_reads_the_bag() {
     // Let the recorder discover the publishers and match their QoS.
     tokio::time::sleep(Duration::from_secs(4)).await;
 
-    tokio::time::timeout(LIMIT, reset.wait_for_service(&node)).await.unwrap();
+    assert!(wgail_ros::matched_within(LIMIT, || reset.wait_for_service(&node)).await, "the sim's reset service never appeared");
     let demo_id = "steady-0000abcd";
     let start = EpisodeEvent { kind: EpisodeEvent::START, demo_id: demo_id.into(), operator_name: "steady".into(), has_confidence: true, confidence: 0.9, ..Default::default() };
     events.async_publish(start.clone()).await.unwrap();

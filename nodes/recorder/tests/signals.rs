@@ -58,7 +58,7 @@ async fn sigterm_finishes_the_bag_and_exits_zero() {
     let mut node = wgail_ros::spinning_node(&context, "/sigterm_test", "publisher").unwrap();
     let publisher = wgail_ros::publisher::<StepRecord>(&mut node, &format!("{ns}/step_record"), &qos::reliable_stream(1000)).unwrap();
     let mut recorder = spawn_recorder(&bag_dir, domain, ns);
-    tokio::time::timeout(Duration::from_secs(30), publisher.wait_for_subscription(&node)).await.expect("the recorder never subscribed");
+    assert!(wgail_ros::matched_within(Duration::from_secs(30), || publisher.wait_for_subscription(&node)).await, "the recorder never subscribed");
     let sent = publish_records(&publisher, 1.0).await;
     tokio::time::sleep(Duration::from_millis(500)).await;
 
@@ -87,7 +87,7 @@ async fn after_sigkill_mid_recording_every_flushed_message_is_recovered() {
     let mut node = wgail_ros::spinning_node(&context, "/sigkill_test", "publisher").unwrap();
     let publisher = wgail_ros::publisher::<StepRecord>(&mut node, &format!("{ns}/step_record"), &qos::reliable_stream(1000)).unwrap();
     let mut recorder = spawn_recorder(&crashed, domain, ns);
-    tokio::time::timeout(Duration::from_secs(30), publisher.wait_for_subscription(&node)).await.expect("the recorder never subscribed");
+    assert!(wgail_ros::matched_within(Duration::from_secs(30), || publisher.wait_for_subscription(&node)).await, "the recorder never subscribed");
 
     // Publish for 1.5 s, and kill the recorder at 1.0 s, in the middle of the stream.
     let publishing = tokio::spawn(async move {

@@ -55,8 +55,8 @@ async fn lockstep_over_ros_is_the_in_process_env_and_survives_bad_requests() {
     let reset = wgail_ros::client::<Reset>(&mut node, &name(leaf::RESET)).unwrap();
     let step = wgail_ros::client::<Step>(&mut node, &name(leaf::STEP)).unwrap();
     let records = wgail_ros::subscription::<StepRecord>(&mut node, &name(leaf::STEP_RECORD), &qos::reliable_stream(1000)).unwrap();
-    tokio::time::timeout(LIMIT, reset.wait_for_service(&node)).await.expect("reset service never appeared");
-    tokio::time::timeout(LIMIT, step.wait_for_service(&node)).await.expect("step service never appeared");
+    assert!(wgail_ros::matched_within(LIMIT, || reset.wait_for_service(&node)).await, "reset service never appeared");
+    assert!(wgail_ros::matched_within(LIMIT, || step.wait_for_service(&node)).await, "step service never appeared");
 
     let seeds = vec![5, 6, 7];
     let response = reset.async_call_service(ResetRequest { seeds: seeds.clone(), ..Default::default() }).await.unwrap();
@@ -124,7 +124,7 @@ async fn streaming_steps_at_its_rate_takes_commands_and_counts_bad_ones() {
     assert_eq!((spec.observation_names.len(), spec.action_names.len()), (17, 6));
     assert!((spec.control_period_s - 0.05).abs() < 1e-12);
 
-    tokio::time::timeout(LIMIT, reset.wait_for_service(&node)).await.expect("reset service never appeared");
+    assert!(wgail_ros::matched_within(LIMIT, || reset.wait_for_service(&node)).await, "reset service never appeared");
     let response = reset
         .async_call_service(ResetRequest { seeds: vec![1], demo_ids: vec!["tester-0000beef".into()], ..Default::default() })
         .await
@@ -132,7 +132,7 @@ async fn streaming_steps_at_its_rate_takes_commands_and_counts_bad_ones() {
     assert!(response.success);
 
     // A valid command, two bad ones, then one out of bounds, which must show up clipped.
-    tokio::time::timeout(LIMIT, commands.wait_for_subscription(&node)).await.expect("the sim never subscribed");
+    assert!(wgail_ros::matched_within(LIMIT, || commands.wait_for_subscription(&node)).await, "the sim never subscribed");
     let out_of_bounds = vec![2.0, -3.0, 0.5, 0.0, 0.0, 0.0];
     for data in [vec![0.1; 6], vec![0.0; 4], vec![f64::NAN; 6], out_of_bounds.clone()] {
         commands.async_publish(Float64MultiArray::from_vec(data)).await.unwrap();
@@ -175,7 +175,7 @@ async fn a_flood_of_bad_commands_does_not_stall_the_sim() {
     let (_context, mut node) = client_node(domain);
     let status = wgail_ros::subscription::<SimStatus>(&mut node, &name(leaf::STATUS), &qos::reliable_stream(10)).unwrap();
     let commands = wgail_ros::publisher::<Float64MultiArray>(&mut node, &name(leaf::COMMAND), &qos::reliable_stream(10)).unwrap();
-    tokio::time::timeout(LIMIT, commands.wait_for_subscription(&node)).await.expect("the sim never subscribed");
+    assert!(wgail_ros::matched_within(LIMIT, || commands.wait_for_subscription(&node)).await, "the sim never subscribed");
 
     let flood_started = std::time::Instant::now();
     for _ in 0..2000 {

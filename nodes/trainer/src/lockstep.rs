@@ -79,8 +79,12 @@ impl LockstepEnv {
             let reset = wgail_ros::client::<Reset>(&mut node, &topics::under(namespace, topics::sim::RESET))?;
             let step = wgail_ros::client::<Step>(&mut node, &topics::under(namespace, topics::sim::STEP))?;
             let missing = |name: &str| format!("sim {namespace}: no {name} service within {} s", discovery.as_secs());
-            tokio::time::timeout(discovery, reset.wait_for_service(&node)).await.map_err(|_| anyhow::anyhow!(missing("reset")))?;
-            tokio::time::timeout(discovery, step.wait_for_service(&node)).await.map_err(|_| anyhow::anyhow!(missing("step")))?;
+            if !wgail_ros::matched_within(discovery, || reset.wait_for_service(&node)).await {
+                bail!(missing("reset"));
+            }
+            if !wgail_ros::matched_within(discovery, || step.wait_for_service(&node)).await {
+                bail!(missing("step"));
+            }
             sims.push(Sim { namespace: namespace.clone(), copies: spec.num_envs as usize, reset, step });
         }
         let copies: usize = sims.iter().map(|s| s.copies).sum();
