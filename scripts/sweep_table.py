@@ -23,11 +23,17 @@ def spread(values, digits=1):
 def main() -> None:
     root = Path(sys.argv[1])
     runs = defaultdict(list)
+    unfinished = []
     for path in sorted(root.glob("*/stage*/*/summary.json")):
         summary = json.loads(path.read_text())
+        if summary.get("stopped_early"):
+            unfinished.append(str(path.parent))  # interrupted: the sweep resumes it
+            continue
         task, stage, method = path.parts[-4], path.parts[-3], summary["method"]
         runs[(task, stage, method)].append(summary)
     print(f"# Sweep results ({root})\n")
+    if unfinished:
+        print(f"Left out, unfinished: {', '.join(unfinished)}\n")
     print("| task | stage | method | runs | env steps | final x | final return |")
     print("|---|---|---|---:|---:|---|---|")
     for (task, stage, method), summaries in sorted(runs.items()):

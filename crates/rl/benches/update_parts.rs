@@ -55,7 +55,7 @@ fn main() {
     let mut adam = Adam::new(&net.params, 1e-5);
     let ours = time("hand gradient: loss + backward + clip + Adam", iterations, || {
         loss_and_gradient(&mut net, &batch, &coefficients);
-        clip_grad_norm(&mut net.grad, 0.5);
+        let _ = clip_grad_norm(&mut net.grad, 0.5);
         adam.step(&mut net.params, &net.grad, 1e-4);
     });
 
@@ -66,7 +66,7 @@ fn main() {
         loss_and_gradient(&mut net, &batch, &coefficients);
     });
     time("  of which: gradient clipping", iterations, || {
-        clip_grad_norm(&mut net.grad, 0.5);
+        let _ = clip_grad_norm(&mut net.grad, 0.5);
     });
     time("  of which: Adam", iterations, || adam.step(&mut net.params, &net.grad, 1e-4));
 
@@ -99,7 +99,7 @@ fn main() {
     });
     let single = Tensor::from_slice(&observation).view([1, obs_dim]);
     let rollout_tch = time("rollout inference, 1 observation: libtorch", 20_000, || {
-        std::hint::black_box(net.mean(&single));
+        let _ = std::hint::black_box(net.mean(&single));
     });
     println!("nalgebra inference speed-up: {:.1}x", rollout_tch / rollout_nalgebra);
 }
