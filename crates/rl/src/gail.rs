@@ -117,13 +117,18 @@ pub struct DiscriminatorConfig {
     pub updates_per_round: usize,
     /// Agent and demonstration pairs per discriminator step.
     pub batch_size: usize,
+    /// λ of a gradient penalty `λ·E[(‖∇ logit D(x̂)‖ − 1)²]` at points x̂ between agent and
+    /// demonstration pairs (WGAN-GP, as Kostrikov et al.'s DAC applies it to GAIL), in D's
+    /// scaled input space. It keeps D from saturating, so −log D does not vanish on agent
+    /// pairs. 0, the default, is the paper's and the reference code's plain D.
+    pub gradient_penalty: f64,
 }
 
 impl Default for DiscriminatorConfig {
     /// The reference code's 2×100 tanh MLP and Adam at 1e-3; the imitation library's 4 steps
     /// of 1,024-pair batches per round.
     fn default() -> Self {
-        DiscriminatorConfig { hidden: vec![100, 100], learning_rate: 1e-3, updates_per_round: 4, batch_size: 1024 }
+        DiscriminatorConfig { hidden: vec![100, 100], learning_rate: 1e-3, updates_per_round: 4, batch_size: 1024, gradient_penalty: 0.0 }
     }
 }
 
@@ -163,8 +168,12 @@ pub struct Discriminator {
 
 /// One discriminator round's figures.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
 pub struct DiscriminatorStats {
+    /// The Eq. 3 loss, without the gradient penalty.
     pub loss: f64,
+    /// The gradient penalty's term, λ included (0 when it is off).
+    pub gradient_penalty: f64,
     /// Fraction of agent pairs with D > ½ and of demonstration pairs with D < ½.
     pub agent_accuracy: f64,
     pub demo_accuracy: f64,
@@ -192,25 +201,66 @@ impl Discriminator {
 
     /// Logits `[batch]` for raw observations `[batch, obs]` and actions `[batch, act]`.
     pub fn logits(&self, observations: &Tensor, actions: &Tensor) -> Tensor {
-        let input = (Tensor::cat(&[observations, actions], 1) - &self.input_mean) * &self.input_inv_std;
-        mlp_output(&self.slots, &self.params, &input).squeeze_dim(-1)
+        self.logits_of_scaled(&self.scaled(observations, actions))
     }
 
-    /// One Adam step on Eq. 3 for the given pairs.
-    pub fn step(&mut self, agent: (&Tensor, &Tensor), demo: (&Tensor, &Tensor), demo_weights: &Tensor) -> (Tensor, Tensor, Tensor) {
-        let agent_logits = self.logits(agent.0, agent.1);
-        let demo_logits = self.logits(demo.0, demo.1);
+    /// D's input: `(s, a)` scaled by the demonstrations' mean and standard deviation.
+    fn scaled(&self, observations: &Tensor, actions: &Tensor) -> Tensor {
+        (Tensor::cat(&[observations, actions], 1) - &self.input_mean) * &self.input_inv_std
+    }
+
+    fn logits_of_scaled(&self, input: &Tensor) -> Tensor {
+        mlp_output(&self.slots, &self.params, input).squeeze_dim(-1)
+    }
+
+    /// `λ·mean((‖∇ logit(x̂)‖ − 1)²)` at `x̂ = ε·demo + (1 − ε)·agent`, row by row, for scaled
+    /// inputs `[n, d]` and mixing fractions `ε` `[n, 1]`; differentiable in D's parameters.
+    pub fn gradient_penalty(&self, agent: &Tensor, demo: &Tensor, mix: &Tensor) -> Tensor {
+        let rest = mix.ones_like() - mix;
+        let between = (mix * demo + rest * agent).detach().set_requires_grad(true);
+        let logits = self.logits_of_scaled(&between);
+        let gradient = Tensor::run_backward(&[logits.sum(Kind::Float)], &[&between], true, true).remove(0);
+        let norm = (gradient.square().sum_dim_intlist(-1, false, Kind::Float) + 1e-12).sqrt();
+        (norm - 1.0).square().mean(Kind::Float) * self.config.gradient_penalty
+    }
+
+    /// One Adam step on Eq. 3 for the given pairs, plus the gradient penalty when `mix` (one
+    /// mixing fraction in [0, 1] per row of the smaller batch) is given and λ > 0.
+    pub fn step(&mut self, agent: (&Tensor, &Tensor), demo: (&Tensor, &Tensor), demo_weights: &Tensor, mix: Option<&Tensor>) -> StepFigures {
+        let (agent_input, demo_input) = (self.scaled(agent.0, agent.1), self.scaled(demo.0, demo.1));
+        let agent_logits = self.logits_of_scaled(&agent_input);
+        let demo_logits = self.logits_of_scaled(&demo_input);
         let loss = weighted_discriminator_loss(&agent_logits, &demo_logits, demo_weights);
+        let penalty = match mix {
+            Some(mix) if self.config.gradient_penalty > 0.0 => {
+                let rows = mix.size()[0];
+                self.gradient_penalty(&agent_input.narrow(0, 0, rows), &demo_input.narrow(0, 0, rows), mix)
+            }
+            _ => Tensor::zeros([], (Kind::Float, loss.device())),
+        };
         self.params.zero_grad();
-        loss.backward();
+        (&loss + &penalty).backward();
         let grad = self.params.grad();
         self.adam.step(&mut self.params, &grad, self.config.learning_rate);
         let accuracy = |logits: &Tensor, agent: bool| {
             let hits = if agent { logits.gt(0.0) } else { logits.lt(0.0) };
             hits.to_kind(Kind::Float).mean(Kind::Float).detach()
         };
-        (loss.detach(), accuracy(&agent_logits, true), accuracy(&demo_logits, false))
+        StepFigures {
+            loss: loss.detach(),
+            gradient_penalty: penalty.detach(),
+            agent_accuracy: accuracy(&agent_logits, true),
+            demo_accuracy: accuracy(&demo_logits, false),
+        }
     }
+}
+
+/// What one discriminator step reports, as scalar tensors (read once per round).
+pub struct StepFigures {
+    pub loss: Tensor,
+    pub gradient_penalty: Tensor,
+    pub agent_accuracy: Tensor,
+    pub demo_accuracy: Tensor,
 }
 
 /// Each demonstration's weight summary: (mean, min, max) over its pairs.
@@ -329,23 +379,30 @@ impl RewardSource for WeightedGail {
         let agent_actions = f(&rollout.applied_actions, rollout.action_dim);
         let weights = Tensor::from_slice(&self.weights.iter().map(|&w| w as f32).collect::<Vec<_>>()).to_device(self.device);
         let batch = self.discriminator.config.batch_size;
-        let (mut loss, mut agent_acc, mut demo_acc) = (0.0, 0.0, 0.0);
+        let (mut loss, mut penalty, mut agent_acc, mut demo_acc) = (0.0, 0.0, 0.0, 0.0);
         let rounds = self.discriminator.config.updates_per_round;
         for _ in 0..rounds {
-            let agent_index = self.sample_rows(rollout.len(), batch.min(rollout.len()));
+            let agent_rows = batch.min(rollout.len());
+            let agent_index = self.sample_rows(rollout.len(), agent_rows);
             let demo_index = self.sample_rows(self.demos.len(), batch);
+            let mix = (self.discriminator.config.gradient_penalty > 0.0).then(|| {
+                let fractions: Vec<f32> = (0..agent_rows.min(batch)).map(|_| self.rng.random::<f32>()).collect();
+                Tensor::from_slice(&fractions).view([-1, 1]).to_device(self.device)
+            });
             let agent = (agent_obs.index_select(0, &agent_index), agent_actions.index_select(0, &agent_index));
             let demo = (self.demo_observations.index_select(0, &demo_index), self.demo_actions.index_select(0, &demo_index));
-            let (l, a, d) = self.discriminator.step((&agent.0, &agent.1), (&demo.0, &demo.1), &weights.index_select(0, &demo_index));
-            loss += l.double_value(&[]);
-            agent_acc += a.double_value(&[]);
-            demo_acc += d.double_value(&[]);
+            let step = self.discriminator.step((&agent.0, &agent.1), (&demo.0, &demo.1), &weights.index_select(0, &demo_index), mix.as_ref());
+            loss += step.loss.double_value(&[]);
+            penalty += step.gradient_penalty.double_value(&[]);
+            agent_acc += step.agent_accuracy.double_value(&[]);
+            demo_acc += step.demo_accuracy.double_value(&[]);
         }
         let rewards = tch::no_grad(|| gail_reward(&self.discriminator.logits(&agent_obs, &agent_actions)));
         let rewards: Vec<f64> = to_vec_f32(&rewards).into_iter().map(f64::from).collect();
         let n = rounds.max(1) as f64;
         self.last_stats = DiscriminatorStats {
             loss: loss / n,
+            gradient_penalty: penalty / n,
             agent_accuracy: agent_acc / n,
             demo_accuracy: demo_acc / n,
             mean_reward: rewards.iter().sum::<f64>() / rewards.len().max(1) as f64,
@@ -393,6 +450,7 @@ impl RewardSource for WeightedGail {
         let s = &self.last_stats;
         let mut row = serde_json::Map::new();
         row.insert("disc_loss".into(), s.loss.into());
+        row.insert("disc_gradient_penalty".into(), s.gradient_penalty.into());
         row.insert("disc_agent_accuracy".into(), s.agent_accuracy.into());
         row.insert("disc_demo_accuracy".into(), s.demo_accuracy.into());
         row.insert("gail_reward".into(), s.mean_reward.into());
@@ -535,5 +593,63 @@ mod tests {
         let coarse: Vec<u64> = (1..=5).map(|i| i * 64).filter(|&t| s.due(t - 64, t)).collect();
         assert_eq!(coarse, vec![128, 192, 256]);
         assert!(!WeightSchedule { warmup_steps: 0, interval_steps: 10, stop_steps: 0 }.due(0, 5));
+    }
+
+    fn two_pairs() -> Demonstrations {
+        Demonstrations {
+            observation_dim: 2,
+            action_dim: 1,
+            observations: vec![0.0, 1.0, 2.0, -1.0],
+            actions: vec![0.5, -0.5],
+            demo_of_pair: vec![0, 0],
+            demos: vec![DemoInfo { demo_id: "d".into(), operator_name: "op".into(), confidence: None }],
+        }
+    }
+
+    #[test]
+    fn the_gradient_penalty_of_a_linear_d_is_lambda_times_the_squared_distance_of_its_norm_from_1() {
+        // With no hidden layer, logit = w·x + b everywhere, so ∇ = w at every x̂ and the
+        // penalty is λ(‖w‖ − 1)² whatever the points and their mixing.
+        let config = DiscriminatorConfig { hidden: vec![], gradient_penalty: 10.0, ..DiscriminatorConfig::default() };
+        let mut d = Discriminator::new(&two_pairs(), config, Device::Cpu, &mut ChaCha8Rng::seed_from_u64(3));
+        // Orthogonal initialization gives ‖w‖ = 1 exactly, where the penalty is 0; move off it.
+        tch::no_grad(|| d.params.copy_(&Tensor::from_slice(&[0.6f32, -1.2, 2.0, 0.1])));
+        let w: Vec<f32> = to_vec_f32(&d.params.detach().narrow(0, 0, 3));
+        let norm = w.iter().map(|v| v * v).sum::<f32>().sqrt() as f64;
+        let agent = Tensor::from_slice(&[0.3f32, -2.0, 1.0, 4.0, 0.0, -1.0]).view([2, 3]);
+        let demo = Tensor::from_slice(&[1.0f32, 1.0, 1.0, -3.0, 2.0, 0.5]).view([2, 3]);
+        let mix = Tensor::from_slice(&[0.25f32, 0.9]).view([2, 1]);
+        let penalty = d.gradient_penalty(&agent, &demo, &mix);
+        assert!((penalty.double_value(&[]) - 10.0 * (norm - 1.0).powi(2)).abs() < 1e-4, "{penalty:?} against ‖w‖ = {norm}");
+
+        // And it is a loss in D's parameters: its gradient is λ·2(‖w‖ − 1)·w/‖w‖ on w.
+        penalty.backward();
+        let grad = to_vec_f32(&d.params.grad().narrow(0, 0, 3));
+        for (g, v) in grad.iter().zip(&w) {
+            let expected = 10.0 * 2.0 * (norm - 1.0) * f64::from(*v) / norm;
+            assert!((f64::from(*g) - expected).abs() < 1e-3, "{grad:?} against {expected}");
+        }
+    }
+
+    #[test]
+    fn without_lambda_a_step_is_plain_eq_3() {
+        let demos = two_pairs();
+        let (obs, act) = (demos.observation_tensor(Device::Cpu), demos.action_tensor(Device::Cpu));
+        let weights = Tensor::ones([2], (Kind::Float, Device::Cpu));
+        let mix = Tensor::from_slice(&[0.5f32, 0.5]).view([2, 1]);
+        let mut plain = Discriminator::new(&demos, DiscriminatorConfig::default(), Device::Cpu, &mut ChaCha8Rng::seed_from_u64(1));
+        let mut penalized = Discriminator::new(
+            &demos,
+            DiscriminatorConfig { gradient_penalty: 10.0, ..DiscriminatorConfig::default() },
+            Device::Cpu,
+            &mut ChaCha8Rng::seed_from_u64(1),
+        );
+        let agent = (&obs.flip([0]), &act.flip([0]));
+        let a = plain.step(agent, (&obs, &act), &weights, Some(&mix));
+        let b = penalized.step(agent, (&obs, &act), &weights, Some(&mix));
+        assert_eq!(a.gradient_penalty.double_value(&[]), 0.0, "λ = 0 adds nothing");
+        assert_eq!(a.loss.double_value(&[]), b.loss.double_value(&[]), "the same D before its step");
+        assert!(b.gradient_penalty.double_value(&[]) > 0.0);
+        assert!(!plain.params.detach().allclose(&penalized.params.detach(), 1e-7, 1e-9, false), "the penalty moves D differently");
     }
 }
