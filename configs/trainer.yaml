@@ -12,7 +12,7 @@ discriminator:             # D(s, a): tanh MLP on (s, a) scaled by the demonstra
   learning_rate: 0.001
   updates_per_round: 4     # discriminator steps per rollout
   batch_size: 1024         # agent and demonstration pairs per step
-  gradient_penalty: 0.0    # λ of a WGAN-GP penalty on D (0: the paper's plain D; see RESULTS.md)
+  gradient_penalty: 10.0   # λ of a WGAN-GP penalty on D, as DAC's (0: the paper's plain D; RESULTS.md)
 ppo:
   task: HalfCheetah-v5
   seed: 1

@@ -120,15 +120,18 @@ pub struct DiscriminatorConfig {
     /// λ of a gradient penalty `λ·E[(‖∇ logit D(x̂)‖ − 1)²]` at points x̂ between agent and
     /// demonstration pairs (WGAN-GP, as Kostrikov et al.'s DAC applies it to GAIL), in D's
     /// scaled input space. It keeps D from saturating, so −log D does not vanish on agent
-    /// pairs. 0, the default, is the paper's and the reference code's plain D.
+    /// pairs; without it (0, the paper's and the reference code's plain D) our GAIL could not
+    /// imitate the best HalfCheetah demonstrator alone (RESULTS.md). A config that leaves it
+    /// out predates it, and gets 0.
+    #[serde(default)]
     pub gradient_penalty: f64,
 }
 
 impl Default for DiscriminatorConfig {
     /// The reference code's 2×100 tanh MLP and Adam at 1e-3; the imitation library's 4 steps
-    /// of 1,024-pair batches per round.
+    /// of 1,024-pair batches per round; DAC's gradient penalty of λ = 10.
     fn default() -> Self {
-        DiscriminatorConfig { hidden: vec![100, 100], learning_rate: 1e-3, updates_per_round: 4, batch_size: 1024, gradient_penalty: 0.0 }
+        DiscriminatorConfig { hidden: vec![100, 100], learning_rate: 1e-3, updates_per_round: 4, batch_size: 1024, gradient_penalty: 10.0 }
     }
 }
 
@@ -632,12 +635,20 @@ mod tests {
     }
 
     #[test]
+    fn a_config_from_before_the_penalty_gets_none() {
+        let old: DiscriminatorConfig = serde_json::from_str(r#"{"hidden":[100,100],"learning_rate":0.001,"updates_per_round":4,"batch_size":1024}"#).unwrap();
+        assert_eq!(old.gradient_penalty, 0.0);
+        assert_eq!(DiscriminatorConfig::default().gradient_penalty, 10.0);
+    }
+
+    #[test]
     fn without_lambda_a_step_is_plain_eq_3() {
         let demos = two_pairs();
         let (obs, act) = (demos.observation_tensor(Device::Cpu), demos.action_tensor(Device::Cpu));
         let weights = Tensor::ones([2], (Kind::Float, Device::Cpu));
         let mix = Tensor::from_slice(&[0.5f32, 0.5]).view([2, 1]);
-        let mut plain = Discriminator::new(&demos, DiscriminatorConfig::default(), Device::Cpu, &mut ChaCha8Rng::seed_from_u64(1));
+        let plain_config = DiscriminatorConfig { gradient_penalty: 0.0, ..DiscriminatorConfig::default() };
+        let mut plain = Discriminator::new(&demos, plain_config, Device::Cpu, &mut ChaCha8Rng::seed_from_u64(1));
         let mut penalized = Discriminator::new(
             &demos,
             DiscriminatorConfig { gradient_penalty: 10.0, ..DiscriminatorConfig::default() },
