@@ -101,7 +101,7 @@ const SEEDS_PER_CHECKPOINT: u64 = 1 << 20;
 
 /// How many of each member's demonstrations (their lengths, in recorded order) a stage of
 /// `pairs` takes: the next one of the member with the fewest pairs so far, the lower member on a
-/// tie, until the stage holds `pairs` and at least one demonstration of every member. `None`
+/// tie, until the stage holds `pairs` and at least one demonstration of every member. `Err`
 /// names the member that ran out first.
 fn stage_take(lengths: &[Vec<u64>], pairs: u64) -> Result<Vec<usize>, usize> {
     let mut taken = vec![0usize; lengths.len()];
