@@ -32,6 +32,12 @@ fn config(steps: u64, env_threads: usize) -> TrainerConfig {
     config
 }
 
+/// Without D's gradient penalty (the paper's plain D), to show in the same run what it costs.
+fn plain_d(mut config: TrainerConfig) -> TrainerConfig {
+    config.discriminator.gradient_penalty = 0.0;
+    config
+}
+
 fn sim(namespace: &str, copies: u32) -> tokio::sync::oneshot::Sender<()> {
     let args = SimArgs {
         task: Task::HalfCheetah,
@@ -51,13 +57,13 @@ fn sim(namespace: &str, copies: u32) -> tokio::sync::oneshot::Sender<()> {
     stop
 }
 
-async fn measure(label: &str, bag: PathBuf, steps: u64, env_threads: usize, env: Option<LockstepEnv>) {
+async fn measure(label: &str, bag: PathBuf, steps: u64, config: TrainerConfig, env: Option<LockstepEnv>) {
     let dir = tempfile::tempdir().unwrap();
     let round_trips = env.as_ref().map(|e| e.round_trips.clone());
     let (wall, iterations) = tokio::task::spawn_blocking(move || {
         tch::set_num_threads(1);
         let env = env.map(|e| Box::new(e) as Box<dyn VectorEnv>);
-        let mut trainer = Trainer::new(config(steps, env_threads), &[bag], &dir.path().join("run"), env).unwrap();
+        let mut trainer = Trainer::new(config, &[bag], &dir.path().join("run"), env).unwrap();
         let start = Instant::now();
         trainer.run(Arc::new(AtomicBool::new(false)), |_| {}).unwrap();
         (start.elapsed().as_secs_f64(), trainer.ppo.counters.updates)
@@ -77,18 +83,19 @@ async fn main() {
     let args: Vec<String> = std::env::args().collect();
     let steps = args.iter().position(|a| a == "--steps").map_or(40_960, |i| args[i + 1].parse().unwrap());
     let bag = PathBuf::from(args.iter().rev().find(|a| !a.starts_with('-') && !a.ends_with("throughput") && a.parse::<u64>().is_err()).expect("a demonstration bag"));
-    measure("in process, 8 copies, 1 env thread", bag.clone(), steps, 1, None).await;
-    measure("in process, 8 copies, 2 env threads", bag.clone(), steps, 2, None).await;
+    measure("in process, 8 copies, 1 env thread", bag.clone(), steps, config(steps, 1), None).await;
+    measure("in process, 8 copies, 2 env threads", bag.clone(), steps, config(steps, 2), None).await;
+    measure("in process, 8 copies, 1 env thread, plain D (no gradient penalty)", bag.clone(), steps, plain_d(config(steps, 1)), None).await;
     if args.iter().any(|a| a == "--in-process-only") {
         return;
     }
     let context = DdsConfig::loopback(DOMAIN).context().unwrap();
     let mut stops = vec![sim("/bench_a", 8)];
     let env = LockstepEnv::connect(&context, &["/bench_a".into()], Task::HalfCheetah, Duration::from_secs(30)).await.unwrap();
-    measure("over ROS 2, one sim node with 8 copies", bag.clone(), steps, 1, Some(env)).await;
+    measure("over ROS 2, one sim node with 8 copies", bag.clone(), steps, config(steps, 1), Some(env)).await;
     stops.extend([sim("/bench_b", 4), sim("/bench_c", 4)]);
     let env = LockstepEnv::connect(&context, &["/bench_b".into(), "/bench_c".into()], Task::HalfCheetah, Duration::from_secs(30)).await.unwrap();
-    measure("over ROS 2, two sim nodes with 4 copies each", bag, steps, 1, Some(env)).await;
+    measure("over ROS 2, two sim nodes with 4 copies each", bag, steps, config(steps, 1), Some(env)).await;
     for stop in stops {
         let _ = stop.send(());
     }
