@@ -5,6 +5,8 @@
 //! reward  r(s,a) = −log D(s,a) = softplus(−logit)                            ≥ 0
 //! Eq. 19  w(s,a) = [(1/D − 1)·π_θ(a|s)]^(1/(β+1))
 //!         log w  = (log π_θ(a|s) − logit D(s,a)) / (β+1)                     since 1/D − 1 = e^(−logit)
+//! GP      D minimizes −(Eq. 3) + λ·E[(‖∇ logit D(x̂)‖ − 1)²], x̂ between agent and demo pairs
+//!         (DAC's penalty, not the paper's; λ = 0 turns it off)
 //! ```
 //!
 //! The weights start at 1 (warm-up), are re-estimated for every demonstrated pair on a schedule
@@ -389,7 +391,7 @@ impl RewardSource for WeightedGail {
             let agent_index = self.sample_rows(rollout.len(), agent_rows);
             let demo_index = self.sample_rows(self.demos.len(), batch);
             let mix = (self.discriminator.config.gradient_penalty > 0.0).then(|| {
-                let fractions: Vec<f32> = (0..agent_rows.min(batch)).map(|_| self.rng.random::<f32>()).collect();
+                let fractions: Vec<f32> = (0..agent_rows).map(|_| self.rng.random::<f32>()).collect();
                 Tensor::from_slice(&fractions).view([-1, 1]).to_device(self.device)
             });
             let agent = (agent_obs.index_select(0, &agent_index), agent_actions.index_select(0, &agent_index));
