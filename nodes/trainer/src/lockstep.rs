@@ -53,6 +53,15 @@ where
     }
 }
 
+/// The actions of one step over ROS 2 must be one action per copy, or the remote end would be
+/// sent a malformed request.
+pub(crate) fn check_action_count(actions: &[f64], copies: usize, spec: &EnvSpec) -> Result<(), StepError> {
+    if actions.len() == copies * spec.action_dim() {
+        return Ok(());
+    }
+    Err(StepError::Remote(format!("{} action values for {copies} copies of {}", actions.len(), spec.task)))
+}
+
 impl LockstepEnv {
     /// Finds each namespace's sim by its latched `<ns>/env_spec` (waiting up to `discovery`),
     /// checks they all run `task` in lockstep mode, and connects to their services.
@@ -156,9 +165,7 @@ impl VectorEnv for LockstepEnv {
 
     fn step(&mut self, actions: &[f64]) -> Result<&VecStep, StepError> {
         let (od, ad) = (self.spec.observation_dim(), self.spec.action_dim());
-        if actions.len() != self.num_envs() * ad {
-            return Err(StepError::Remote(format!("{} action values for {} copies of {}", actions.len(), self.num_envs(), self.spec.task)));
-        }
+        check_action_count(actions, self.num_envs(), &self.spec)?;
         let offsets = self.offsets();
         let requests = self.sims.iter().zip(&offsets).map(|(sim, &offset)| {
             let request = StepRequest { env_indices: vec![], actions: actions[offset * ad..(offset + sim.copies) * ad].to_vec() };

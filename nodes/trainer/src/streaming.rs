@@ -31,6 +31,8 @@ use wgail_policy_node::client::StreamingClient;
 use wgail_ros::DdsConfig;
 use wgail_rl::vector_env::{StepError, VectorEnv};
 
+use crate::lockstep::check_action_count;
+
 /// How long a copy may take to step once before the rollout fails.
 const STEP_TIMEOUT: Duration = Duration::from_secs(20);
 /// A copy this many steps past the observation held has been left alone (a PPO update): its
@@ -250,9 +252,7 @@ impl VectorEnv for StreamingEnv {
 
     fn step(&mut self, actions: &[f64]) -> Result<&VecStep, StepError> {
         let (od, ad) = (self.spec.observation_dim(), self.spec.action_dim());
-        if actions.len() != self.num_envs() * ad {
-            return Err(StepError::Remote(format!("{} action values for {} copies of {}", actions.len(), self.num_envs(), self.spec.task)));
-        }
+        check_action_count(actions, self.num_envs(), &self.spec)?;
         let steps = self.copies.iter_mut().enumerate().map(|(i, copy)| copy.step(i, &actions[i * ad..(i + 1) * ad]));
         let results = self.runtime.block_on(try_join_all(steps))?;
         for (i, result) in results.into_iter().enumerate() {
