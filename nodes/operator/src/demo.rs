@@ -39,8 +39,9 @@ pub struct DemoSummary {
     pub commands: u64,
     /// Step records of this demonstration seen on `<ns>/step_record`: its (s, a) pairs.
     pub steps: u64,
-    /// Steps after the first whose commanded action was not the one chosen for that step's
-    /// observation: the command came after the sim had stepped. (The first step of every
+    /// Steps after the first whose commanded action was not the operator's answer to that step's
+    /// observation (sent, or drawn and left unsent when superseded): the command came after the
+    /// sim had stepped. (The first step of every
     /// episode applies the sim's zero action: it steps in the same tick that served the reset.)
     pub late_steps: u64,
     /// Step records at or past the step limit: the sim stepped on before the reset reached it.
@@ -56,7 +57,8 @@ pub struct DemoSummary {
 pub struct DemoLog {
     pub summary: DemoSummary,
     step_limit: u64,
-    sent: Vec<Option<Vec<f64>>>,
+    /// The operator's answer for each step's observation, sent or superseded.
+    answers: Vec<Option<Vec<f64>>>,
     last_record_step: Option<u64>,
 }
 
@@ -73,7 +75,7 @@ impl DemoLog {
             mistake_steps: 0,
             superseded_observations: 0,
         };
-        DemoLog { summary, step_limit, sent: Vec::new(), last_record_step: None }
+        DemoLog { summary, step_limit, answers: Vec::new(), last_record_step: None }
     }
 
     pub fn demo_id(&self) -> &str {
@@ -82,18 +84,24 @@ impl DemoLog {
 
     /// The operator published `action` for the observation of `step`.
     pub fn commanded(&mut self, step: u64, action: &OperatorAction) {
-        let index = step as usize;
-        if self.sent.len() <= index {
-            self.sent.resize(index + 1, None);
-        }
-        self.sent[index] = Some(action.values.clone());
+        self.answer(step, action);
         self.summary.commands += 1;
         self.summary.mistake_steps += u64::from(action.mistake.is_some());
     }
 
-    /// Observations skipped for newer ones.
-    pub fn superseded(&mut self, count: u64) {
-        self.summary.superseded_observations += count;
+    /// The observation of `step` was skipped for a newer one; `action` is what the model drew
+    /// for it, unsent. (A held mistake repeats it, so the sim may apply it all the same.)
+    pub fn superseded(&mut self, step: u64, action: &OperatorAction) {
+        self.answer(step, action);
+        self.summary.superseded_observations += 1;
+    }
+
+    fn answer(&mut self, step: u64, action: &OperatorAction) {
+        let index = step as usize;
+        if self.answers.len() <= index {
+            self.answers.resize(index + 1, None);
+        }
+        self.answers[index] = Some(action.values.clone());
     }
 
     /// A step record of this demonstration arrived.
@@ -102,7 +110,7 @@ impl DemoLog {
         self.last_record_step = Some(self.last_record_step.map_or(step, |last| last.max(step)));
         if step >= self.step_limit {
             self.summary.overrun_steps += 1;
-        } else if step > 0 && self.sent.get(step as usize).and_then(Option::as_deref) != Some(action_commanded) {
+        } else if step > 0 && self.answers.get(step as usize).and_then(Option::as_deref) != Some(action_commanded) {
             self.summary.late_steps += 1;
             tracing::debug!("{} step {step}: the sim applied {action_commanded:?}, not the answer to its observation", self.summary.demo_id);
         }
@@ -199,6 +207,20 @@ mod tests {
         log.recorded(4, &[0.7]);
         let s = &log.summary;
         assert_eq!((s.steps, s.commands, s.late_steps, s.overrun_steps), (5, 2, 2, 1));
+    }
+
+    #[test]
+    fn a_superseded_step_whose_held_answer_the_sim_applied_is_not_late() {
+        let mut log = DemoLog::new("op-00000004".into(), 0, 10);
+        let held = OperatorAction { values: vec![0.4], mistake: Some(crate::MistakeKind::Hold) };
+        log.commanded(1, &held);
+        log.recorded(1, &[0.4]);
+        log.superseded(2, &held); // drawn, unsent: the sim still held step 1's command, the same
+        log.recorded(2, &[0.4]);
+        log.superseded(3, &sent(&[0.9]));
+        log.recorded(3, &[0.4]);
+        let s = &log.summary;
+        assert_eq!((s.commands, s.superseded_observations, s.late_steps, s.mistake_steps), (1, 2, 1, 1));
     }
 
     #[test]

@@ -64,6 +64,9 @@ impl Graph {
     }
 }
 
+/// How long an operator stays after its last episode event, so a late-matched recorder gets it.
+const EVENT_DELIVERY_GRACE: Duration = Duration::from_millis(1500);
+
 /// Why a demonstration's loop stopped.
 enum Ending {
     Episode(DemoOutcome),
@@ -188,12 +191,12 @@ pub async fn run_with_progress(
                     let intended = skill.intended_action(&observation.values);
                     // The model draws once per step, acted on or not, each with its own
                     // observation where it came, so the demonstration follows from its seed.
-                    state.logs[current].superseded(observation.step - next_step);
                     while next_step < observation.step {
-                        match batch.iter().find(|o| o.step == next_step) {
+                        let unsent = match batch.iter().find(|o| o.step == next_step) {
                             Some(skipped) => hand.act(&skill.intended_action(&skipped.values)),
                             None => hand.act(&intended),
                         };
+                        state.logs[current].superseded(next_step, &unsent);
                         next_step += 1;
                     }
                     let action = hand.act(&intended);
@@ -258,12 +261,16 @@ pub async fn run_with_progress(
         demo += 1;
     }
 
-    // The last step records may still be on their way; wait for them, briefly.
-    let deadline = Instant::now() + Duration::from_secs(2);
-    let mut last_record = Instant::now();
+    // The last step records may still be on their way; wait for them, briefly. And stay a
+    // while for the last event: a recorder whose side of the match came after ours fetches it
+    // from our writer only while this participant lives (ros2-client shows no acknowledgments).
+    let ended = Instant::now();
+    let deadline = ended + Duration::from_secs(3);
+    let mut last_record = ended;
     while Instant::now() < deadline {
         let quiet = last_record.elapsed() > Duration::from_millis(200);
-        if quiet && state.logs.iter().all(DemoLog::complete) {
+        let delivered = state.logs.is_empty() || ended.elapsed() >= EVENT_DELIVERY_GRACE;
+        if quiet && delivered && state.logs.iter().all(DemoLog::complete) {
             break;
         }
         tokio::select! {
