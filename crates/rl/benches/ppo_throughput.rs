@@ -3,7 +3,8 @@
 //! nets, obs and reward normalization, 1 libtorch thread. Times rollouts plus updates, as SB3's
 //! `learn()`; no evaluation or checkpoints. Prints one JSON line.
 //!
-//! `cargo bench -p wgail-rl --bench ppo_throughput -- [--steps N] [--env-threads T]`
+//! `cargo bench -p wgail-rl --bench ppo_throughput -- [--steps N] [--env-threads T] [--fused]`
+//! (`--fused`: the update without libtorch, `fused_cpu_update`).
 
 use std::time::Instant;
 
@@ -19,6 +20,7 @@ fn arg(name: &str, default: u64) -> u64 {
 fn main() {
     let steps = arg("--steps", 100_352);
     let env_threads = arg("--env-threads", 1) as usize;
+    let fused_cpu_update = std::env::args().any(|a| a == "--fused");
     tch::set_num_threads(1);
     let config = PpoConfig {
         task: Task::HalfCheetah,
@@ -26,6 +28,7 @@ fn main() {
         num_envs: 8,
         steps_per_env: 256,
         env_threads,
+        fused_cpu_update,
         ..PpoConfig::default()
     };
     let mut ppo = Ppo::new(config, Device::Cpu).expect("HalfCheetah-v5 loads");
@@ -42,7 +45,8 @@ fn main() {
     let wall_s = start.elapsed().as_secs_f64();
     let done = ppo.counters.env_steps;
     println!(
-        "{{\"impl\": \"wgail-rl\", \"env_id\": \"HalfCheetah-v5\", \"num_envs\": 8, \"n_steps\": 256, \"env_threads\": {env_threads}, \"steps\": {done}, \"wall_s\": {wall_s:.3}, \"rollout_s\": {rollout_s:.3}, \"update_s\": {update_s:.3}, \"env_steps_per_s\": {:.1}}}",
+        "{{\"impl\": \"{}\", \"env_id\": \"HalfCheetah-v5\", \"num_envs\": 8, \"n_steps\": 256, \"env_threads\": {env_threads}, \"steps\": {done}, \"wall_s\": {wall_s:.3}, \"rollout_s\": {rollout_s:.3}, \"update_s\": {update_s:.3}, \"env_steps_per_s\": {:.1}}}",
+        if fused_cpu_update { "wgail-rl fused" } else { "wgail-rl" },
         done as f64 / wall_s
     );
 }

@@ -1,12 +1,13 @@
 //! The cost of one PPO minibatch step (batch 64, HalfCheetah's sizes, 64×64 tanh MLPs), with our
 //! hand-written gradient beside the same loss through libtorch's autograd and its Adam, in one
-//! run. `cargo bench -p wgail-rl --bench update_parts`
+//! run, and the fused step without libtorch. `cargo bench -p wgail-rl --bench update_parts`
 
 use std::time::Instant;
 
 use tch::nn::{Module, OptimizerConfig};
 use tch::{nn, Device, Kind, Tensor};
 use wgail_rl::adam::{clip_grad_norm, Adam};
+use wgail_rl::fused::{FusedPpo, MinibatchRows, OptimizerState, StepSettings};
 use wgail_rl::nets::{gaussian_log_prob, ActorCritic, Architecture};
 use wgail_rl::ppo::PpoConfig;
 use wgail_rl::ppo_loss::{loss_and_gradient, Minibatch};
@@ -90,6 +91,23 @@ fn main() {
         optimizer.step();
     });
     println!("hand gradient speed-up: {:.2}x", autograd / ours);
+
+    // The same step on host buffers, without libtorch.
+    let host = [&batch.observations, &batch.actions, &batch.old_log_probs, &batch.advantages, &batch.returns, &batch.old_values]
+        .map(wgail_rl::inference::to_vec_f32);
+    let rows_of = MinibatchRows { observations: &host[0], actions: &host[1], old_log_probs: &host[2], advantages: &host[3], returns: &host[4], old_values: &host[5] };
+    let mut fused = FusedPpo::new(net.layout.clone(), obs_dim as usize, act_dim as usize);
+    let (mut params, mut first_moment, mut second_moment, mut steps) =
+        (net.params_to_vec(), vec![0.0; net.layout.len as usize], vec![0.0; net.layout.len as usize], 0);
+    let settings = StepSettings { learning_rate: 1e-4, max_grad_norm: 0.5, beta1: 0.9, beta2: 0.999, epsilon: 1e-5 };
+    let fused_step = time("fused (no libtorch): loss + backward + clip + Adam", iterations, || {
+        let mut state = OptimizerState { params: &mut params, first_moment: &mut first_moment, second_moment: &mut second_moment, steps: &mut steps };
+        fused.step(&mut state, &rows_of, &coefficients, &settings);
+    });
+    time("  of which: loss and gradient", iterations, || {
+        fused.loss_and_gradient(&params, &rows_of, &coefficients);
+    });
+    println!("fused speed-up over the hand gradient on libtorch: {:.2}x", ours / fused_step);
 
     // Rollouts act on one observation at a time.
     let (snapshot, _) = net.policy_snapshot();

@@ -11,7 +11,8 @@ pub struct MlpSnapshot {
     layers: Vec<(DMatrix<f32>, DVector<f32>)>,
 }
 
-pub(crate) fn to_vec_f32(tensor: &Tensor) -> Vec<f32> {
+/// A tensor's values as `f32`, flattened, on the host.
+pub fn to_vec_f32(tensor: &Tensor) -> Vec<f32> {
     let flat = tensor.detach().to_device(Device::Cpu).to_kind(Kind::Float).flatten(0, -1);
     Vec::<f32>::try_from(flat).expect("a float tensor converts to Vec<f32>")
 }

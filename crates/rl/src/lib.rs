@@ -9,6 +9,7 @@ pub mod adam;
 pub mod bc;
 pub mod checkpoint;
 pub mod eval;
+pub mod fused;
 pub mod gail;
 pub mod gae;
 pub mod inference;

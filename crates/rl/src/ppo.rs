@@ -15,6 +15,8 @@ use crate::vector_env::{StepError, VectorEnv};
 
 use crate::adam::{clip_grad_norm, Adam};
 use crate::eval::{evaluate, Evaluation, DEFAULT_EVAL_EPISODES};
+use crate::fused::{FusedPpo, MinibatchRows, OptimizerState, StepFigures, StepSettings};
+use crate::inference::to_vec_f32;
 use crate::gae::{advantages, Next};
 use crate::nets::{ActorCritic, Architecture};
 use crate::normalize::{ObservationNormalizer, RewardNormalizer};
@@ -48,6 +50,9 @@ pub struct PpoConfig {
     pub adam_epsilon: f64,
     /// Threads stepping the env copies (1: in the training thread).
     pub env_threads: usize,
+    /// On the CPU, run the update without libtorch ([`crate::fused`]): same arithmetic, other
+    /// rounding, several times faster. Off by default, so earlier runs reproduce bit for bit.
+    pub fused_cpu_update: bool,
     pub eval_interval_steps: u64,
     pub eval_episodes: usize,
 }
@@ -77,6 +82,7 @@ impl Default for PpoConfig {
             hidden: vec![64, 64],
             adam_epsilon: 1e-5,
             env_threads: 1,
+            fused_cpu_update: false,
             eval_interval_steps: 20_480,
             eval_episodes: DEFAULT_EVAL_EPISODES,
         }
@@ -410,22 +416,26 @@ impl Ppo {
         let advantages_t = self.tensor(&advantages, 1).squeeze_dim(1);
         let returns_t = self.tensor(&returns, 1).squeeze_dim(1);
         let values_t = self.tensor(&values, 1).squeeze_dim(1);
-        let stats = self.optimize(&observations, &actions, &old_log_probs, &advantages_t, &returns_t, &values_t);
+        let stats = self.optimize(&Minibatch {
+            observations,
+            actions,
+            old_log_probs,
+            advantages: advantages_t,
+            returns: returns_t,
+            old_values: values_t,
+        });
 
         self.counters.updates += 1;
         self.refresh_policy();
         stats
     }
 
-    fn optimize(
-        &mut self,
-        observations: &Tensor,
-        actions: &Tensor,
-        old_log_probs: &Tensor,
-        advantages: &Tensor,
-        returns: &Tensor,
-        old_values: &Tensor,
-    ) -> UpdateStats {
+    /// The clipped-surrogate epochs over the whole rollout, `all`.
+    fn optimize(&mut self, all: &Minibatch) -> UpdateStats {
+        if self.config.fused_cpu_update && self.device == Device::Cpu {
+            return self.optimize_fused(all);
+        }
+        let Minibatch { observations, actions, old_log_probs, advantages, returns, old_values } = all;
         let config = self.config.clone();
         let coefficients = config.loss_coefficients();
         let batch = observations.size()[0] as usize;
@@ -468,8 +478,6 @@ impl Ppo {
             }
         }
         let mean = |sum: Tensor| sum.double_value(&[]) / minibatches as f64;
-        let residual_var = (returns - old_values).var(false).double_value(&[]);
-        let returns_var = returns.var(false).double_value(&[]);
         UpdateStats {
             policy_loss: mean(policy_loss_sum),
             value_loss: mean(value_loss_sum),
@@ -477,8 +485,75 @@ impl Ppo {
             approx_kl: mean(kl_sum),
             clip_fraction: mean(clip_sum),
             grad_norm: mean(grad_norm_sum),
-            explained_variance: if returns_var == 0.0 { f64::NAN } else { 1.0 - residual_var / returns_var },
+            explained_variance: explained_variance(returns, old_values),
             learning_rate,
+        }
+    }
+
+    /// [`Ppo::optimize`] on host buffers ([`crate::fused`]): the same minibatches in the same
+    /// order, and the parameters and Adam's moments copied back at the end.
+    fn optimize_fused(&mut self, all: &Minibatch) -> UpdateStats {
+        let Minibatch { observations, actions, old_log_probs, advantages, returns, old_values } = all;
+        let config = self.config.clone();
+        let coefficients = config.loss_coefficients();
+        let (od, ad) = (self.net.arch.observation_dim, self.net.arch.action_dim);
+        let columns = [od, ad, 1, 1, 1, 1];
+        let host = [observations, actions, old_log_probs, advantages, returns, old_values].map(to_vec_f32);
+        let batch = host[2].len();
+        let minibatch = config.minibatch_size.min(batch);
+        let settings = StepSettings {
+            learning_rate: self.learning_rate(),
+            max_grad_norm: config.max_grad_norm,
+            beta1: self.adam.beta1,
+            beta2: self.adam.beta2,
+            epsilon: self.adam.epsilon,
+        };
+        let mut fused = FusedPpo::new(self.net.layout.clone(), od, ad);
+        let (mut params, mut first_moment, mut second_moment) =
+            (to_vec_f32(&self.net.params), to_vec_f32(&self.adam.first_moment), to_vec_f32(&self.adam.second_moment));
+        let mut state = OptimizerState { params: &mut params, first_moment: &mut first_moment, second_moment: &mut second_moment, steps: &mut self.adam.steps };
+        let mut sums = StepFigures::default();
+        let mut minibatches = 0usize;
+        let mut order: Vec<usize> = (0..batch).collect();
+        let mut shuffled: [Vec<f32>; 6] = Default::default();
+        for _ in 0..config.epochs {
+            order.shuffle(&mut self.rng);
+            for ((into, from), &width) in shuffled.iter_mut().zip(&host).zip(&columns) {
+                into.clear();
+                into.extend(order.iter().flat_map(|&row| &from[row * width..(row + 1) * width]));
+            }
+            for start in (0..batch).step_by(minibatch) {
+                let rows = start..(start + minibatch).min(batch);
+                let [obs, act, old_logp, adv, ret, old_v] =
+                    std::array::from_fn(|i| &shuffled[i][rows.start * columns[i]..rows.end * columns[i]]);
+                let batch = MinibatchRows { observations: obs, actions: act, old_log_probs: old_logp, advantages: adv, returns: ret, old_values: old_v };
+                let figures = fused.step(&mut state, &batch, &coefficients, &settings);
+                sums.policy_loss += figures.policy_loss;
+                sums.value_loss += figures.value_loss;
+                sums.entropy += figures.entropy;
+                sums.approx_kl += figures.approx_kl;
+                sums.clip_fraction += figures.clip_fraction;
+                sums.grad_norm += figures.grad_norm;
+                minibatches += 1;
+            }
+        }
+        let device = self.device;
+        let back = |values: &[f32], into: &mut Tensor| {
+            tch::no_grad(|| into.copy_(&Tensor::from_slice(values).to_device(device)));
+        };
+        back(&params, &mut self.net.params);
+        back(&first_moment, &mut self.adam.first_moment);
+        back(&second_moment, &mut self.adam.second_moment);
+        let mean = |sum: f64| sum / minibatches as f64;
+        UpdateStats {
+            policy_loss: mean(sums.policy_loss),
+            value_loss: mean(sums.value_loss),
+            entropy: mean(sums.entropy),
+            approx_kl: mean(sums.approx_kl),
+            clip_fraction: mean(sums.clip_fraction),
+            grad_norm: mean(sums.grad_norm),
+            explained_variance: explained_variance(returns, old_values),
+            learning_rate: settings.learning_rate,
         }
     }
 
@@ -487,6 +562,17 @@ impl Ppo {
         let evaluation = evaluate(&self.policy, &mut self.eval_env, self.config.eval_episodes, self.counters.env_steps)?;
         self.evaluations.push(evaluation);
         Ok(self.evaluations.last().expect("just pushed"))
+    }
+}
+
+/// `1 − Var(R − V)/Var(R)`, NaN where the returns do not vary.
+fn explained_variance(returns: &Tensor, values: &Tensor) -> f64 {
+    let residual_var = (returns - values).var(false).double_value(&[]);
+    let returns_var = returns.var(false).double_value(&[]);
+    if returns_var == 0.0 {
+        f64::NAN
+    } else {
+        1.0 - residual_var / returns_var
     }
 }
 

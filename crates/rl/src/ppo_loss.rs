@@ -97,11 +97,37 @@ pub fn loss_and_gradient(net: &mut ActorCritic, batch: &Minibatch, c: &LossCoeff
     })
 }
 
+/// A perturbed network (so the output layers are not near zero) and a minibatch whose old
+/// log-probs sit ±0.5 from the current ones, so many ratios fall outside 1 ± 0.2.
+#[cfg(test)]
+pub(crate) fn clipping_case(seed: i64) -> (ActorCritic, Minibatch) {
+    use crate::nets::Architecture;
+    use tch::Device;
+    tch::manual_seed(seed);
+    let arch = Architecture { observation_dim: 6, action_dim: 3, hidden: vec![16, 16] };
+    let mut net = ActorCritic::new(arch, Device::Cpu, &mut rand::SeedableRng::seed_from_u64(seed as u64));
+    let moved = &net.params + Tensor::randn([net.layout.len], (Kind::Float, Device::Cpu)) * 0.3;
+    net.load_params(&moved);
+    let (rows, f) = (64, (Kind::Float, Device::Cpu));
+    let observations = Tensor::randn([rows, 6], f);
+    let actions = Tensor::randn([rows, 3], f);
+    let current = tch::no_grad(|| net.log_prob(&observations, &actions));
+    let old_values = tch::no_grad(|| net.value(&observations)) + Tensor::randn([rows], f) * 0.3;
+    let batch = Minibatch {
+        old_log_probs: &current + Tensor::randn([rows], f) * 0.5,
+        advantages: Tensor::randn([rows], f),
+        returns: Tensor::randn([rows], f),
+        old_values,
+        observations,
+        actions,
+    };
+    (net, batch)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::nets::{gaussian_log_prob, Architecture};
-    use tch::Device;
+    use crate::nets::gaussian_log_prob;
 
     /// CleanRL's loss, written with autograd in mind, as the reference.
     fn reference_loss(mean: &Tensor, log_std: &Tensor, value: &Tensor, b: &Minibatch, c: &LossCoefficients) -> Tensor {
@@ -117,28 +143,7 @@ mod tests {
 
     #[test]
     fn the_hand_gradient_matches_autograd_with_clipping_active() {
-        tch::manual_seed(11);
-        let arch = Architecture { observation_dim: 6, action_dim: 3, hidden: vec![16, 16] };
-        let mut net = ActorCritic::new(arch, Device::Cpu, &mut rand::SeedableRng::seed_from_u64(11));
-        // Perturb the parameters so the output layers are not near zero.
-        let noise = Tensor::randn([net.layout.len], (Kind::Float, Device::Cpu)) * 0.3;
-        let moved = &net.params + noise;
-        net.load_params(&moved);
-        let rows = 64;
-        let f = (Kind::Float, Device::Cpu);
-        let observations = Tensor::randn([rows, 6], f);
-        let actions = Tensor::randn([rows, 3], f);
-        // Old log-probs ±0.5 away from the current ones, so many ratios fall outside 1 ± 0.2.
-        let current = tch::no_grad(|| net.log_prob(&observations, &actions));
-        let old_values = tch::no_grad(|| net.value(&observations)) + Tensor::randn([rows], f) * 0.3;
-        let batch = Minibatch {
-            old_log_probs: &current + Tensor::randn([rows], f) * 0.5,
-            advantages: Tensor::randn([rows], f),
-            returns: Tensor::randn([rows], f),
-            old_values,
-            observations,
-            actions,
-        };
+        let (mut net, batch) = clipping_case(11);
         let c = LossCoefficients { clip_coef: 0.2, clip_value_loss: true, entropy_coef: 0.01, value_coef: 0.5, normalize_advantages: true };
 
         let terms = loss_and_gradient(&mut net, &batch, &c);

@@ -168,6 +168,42 @@ fn corrupt_or_mismatched_checkpoints_get_errors_that_name_the_file() {
 
 #[test]
 fn ppo_learns_to_balance_the_inverted_pendulum() {
+    learns_to_balance_the_inverted_pendulum(false);
+}
+
+#[test]
+fn ppo_with_the_fused_update_learns_to_balance_the_inverted_pendulum() {
+    learns_to_balance_the_inverted_pendulum(true);
+}
+
+/// One update from the same start: the fused path's parameters land where libtorch's do, up to
+/// rounding, and the same seed gives the same bits.
+#[test]
+fn the_fused_update_tracks_the_libtorch_one_and_is_deterministic() {
+    tch::set_num_threads(1);
+    let one_update = |fused_cpu_update| {
+        let mut ppo = Ppo::new(PpoConfig { fused_cpu_update, ..small(Task::Hopper, 4, 128) }, Device::Cpu).unwrap();
+        let start = params(&ppo);
+        let rollout = ppo.collect_rollout().unwrap();
+        let stats = ppo.update(&rollout, &mut EnvReward);
+        (start, params(&ppo), stats)
+    };
+    let (start, libtorch, libtorch_stats) = one_update(false);
+    let (_, fused, fused_stats) = one_update(true);
+    assert_eq!(first_difference(&fused, &one_update(true).1), None, "the fused update is not deterministic");
+    let distance = |a: &[f32], b: &[f32]| a.iter().zip(b).map(|(x, y)| f64::from(x - y).powi(2)).sum::<f64>().sqrt();
+    let (moved, apart) = (distance(&libtorch, &start), distance(&fused, &libtorch));
+    assert!(moved > 0.0 && apart < 1e-4 * moved, "the fused update ends {apart} from libtorch's, which moved {moved}");
+    for (name, ours, theirs) in [
+        ("policy loss", fused_stats.policy_loss, libtorch_stats.policy_loss),
+        ("value loss", fused_stats.value_loss, libtorch_stats.value_loss),
+        ("grad norm", fused_stats.grad_norm, libtorch_stats.grad_norm),
+    ] {
+        assert!((ours - theirs).abs() < 1e-3 * theirs.abs().max(1e-3), "{name}: {ours} vs {theirs}");
+    }
+}
+
+fn learns_to_balance_the_inverted_pendulum(fused_cpu_update: bool) {
     tch::set_num_threads(1);
     let dir = tempfile::tempdir().unwrap();
     let config = PpoConfig {
@@ -178,6 +214,7 @@ fn ppo_learns_to_balance_the_inverted_pendulum() {
         steps_per_env: 512,
         eval_interval_steps: 8_192,
         eval_episodes: 3,
+        fused_cpu_update,
         ..PpoConfig::default()
     };
     let mut ppo = Ppo::new(config, Device::Cpu).unwrap();

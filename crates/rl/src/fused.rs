@@ -1,0 +1,384 @@
+//! The PPO minibatch step on the CPU without libtorch: the loss and gradient of
+//! [`crate::ppo_loss`], then the clipping and Adam of [`crate::adam`], on plain `f32` buffers in
+//! the [`Layout`] of the flat parameter tensor, with matrixmultiply's GEMM.
+//!
+//! For networks this small, libtorch's dispatch (about 90 small ops per minibatch, ~2.5 µs
+//! each) costs more than the arithmetic. The tests check this path against the libtorch one.
+//! All buffers are row-major, one row per sample.
+
+use crate::nets::{Layout, LayerSlot, LOG_2PI};
+use crate::ppo_loss::LossCoefficients;
+
+/// One minibatch, rows aligned, as in [`crate::ppo_loss::Minibatch`].
+pub struct MinibatchRows<'a> {
+    pub observations: &'a [f32],
+    pub actions: &'a [f32],
+    pub old_log_probs: &'a [f32],
+    pub advantages: &'a [f32],
+    pub returns: &'a [f32],
+    pub old_values: &'a [f32],
+}
+
+/// The parameters and Adam's state, in [`Layout`] order.
+pub struct OptimizerState<'a> {
+    pub params: &'a mut [f32],
+    pub first_moment: &'a mut [f32],
+    pub second_moment: &'a mut [f32],
+    pub steps: &'a mut u64,
+}
+
+/// Adam's constants and the step's learning rate and gradient-norm cap.
+#[derive(Debug, Clone, Copy)]
+pub struct StepSettings {
+    pub learning_rate: f64,
+    pub max_grad_norm: f64,
+    pub beta1: f64,
+    pub beta2: f64,
+    pub epsilon: f64,
+}
+
+/// What [`crate::ppo_loss::LossTerms`] holds, plus the gradient norm before clipping.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct StepFigures {
+    pub policy_loss: f64,
+    pub value_loss: f64,
+    pub entropy: f64,
+    pub approx_kl: f64,
+    pub clip_fraction: f64,
+    pub grad_norm: f64,
+}
+
+/// The PPO step for one [`Layout`]; holds only the gradient buffer between steps.
+pub struct FusedPpo {
+    layout: Layout,
+    observation_dim: usize,
+    action_dim: usize,
+    grad: Vec<f32>,
+}
+
+impl FusedPpo {
+    pub fn new(layout: Layout, observation_dim: usize, action_dim: usize) -> FusedPpo {
+        let grad = vec![0.0; layout.len as usize];
+        FusedPpo { layout, observation_dim, action_dim, grad }
+    }
+
+    /// The gradient of the last step, before clipping.
+    pub fn gradient(&self) -> &[f32] {
+        &self.grad
+    }
+
+    /// Loss and gradient of `batch`, then gradient clipping and one Adam step on `state`.
+    pub fn step(&mut self, state: &mut OptimizerState<'_>, batch: &MinibatchRows<'_>, c: &LossCoefficients, s: &StepSettings) -> StepFigures {
+        let mut figures = self.loss_and_gradient(state.params, batch, c);
+        let norm = self.grad.iter().map(|&g| f64::from(g) * f64::from(g)).sum::<f64>().sqrt();
+        figures.grad_norm = norm;
+        let scale = (s.max_grad_norm / (norm + 1e-6)).min(1.0) as f32;
+        *state.steps += 1;
+        let bias_correction1 = 1.0 - s.beta1.powi(*state.steps as i32);
+        let bias_correction2_sqrt = (1.0 - s.beta2.powi(*state.steps as i32)).sqrt();
+        let (b1, b2, eps) = ((1.0 - s.beta1) as f32, (1.0 - s.beta2) as f32, s.epsilon as f32);
+        let (step_size, bc2) = ((s.learning_rate / bias_correction1) as f32, bias_correction2_sqrt as f32);
+        for (((p, g), m), v) in state.params.iter_mut().zip(&self.grad).zip(state.first_moment.iter_mut()).zip(state.second_moment.iter_mut()) {
+            let g = g * scale;
+            *m += b1 * (g - *m);
+            *v += b2 * (g * g - *v);
+            *p -= *m / ((*v).sqrt() / bc2 + eps) * step_size;
+        }
+        figures
+    }
+
+    /// The loss of `batch` at `params`, leaving `∂L/∂params` in the gradient buffer.
+    pub fn loss_and_gradient(&mut self, params: &[f32], batch: &MinibatchRows<'_>, c: &LossCoefficients) -> StepFigures {
+        let (od, ad) = (self.observation_dim, self.action_dim);
+        let rows = batch.observations.len() / od;
+        assert_eq!(batch.observations.len(), rows * od, "observations are not whole rows");
+        assert_eq!(batch.actions.len(), rows * ad, "actions do not match the observations' rows");
+        let n = rows as f32;
+        let log_std = &params[self.layout.log_std_offset as usize..][..ad];
+        let std: Vec<f32> = log_std.iter().map(|l| l.exp()).collect();
+
+        let policy = mlp_forward(&self.layout.policy, params, batch.observations, rows);
+        let value = mlp_forward(&self.layout.value, params, batch.observations, rows);
+
+        // Policy term.
+        let (mean, a) = (policy.output(), batch.actions);
+        let mut z = vec![0.0f32; rows * ad];
+        let mut log_ratio = vec![0.0f32; rows];
+        for r in 0..rows {
+            let mut log_prob = -0.5 * (LOG_2PI as f32) * ad as f32;
+            for d in 0..ad {
+                let zi = (a[r * ad + d] - mean[r * ad + d]) / std[d];
+                z[r * ad + d] = zi;
+                log_prob += -0.5 * zi * zi - log_std[d];
+            }
+            log_ratio[r] = log_prob - batch.old_log_probs[r];
+        }
+        let ratio: Vec<f32> = log_ratio.iter().map(|l| l.exp()).collect();
+        let advantages = normalized(batch.advantages, c.normalize_advantages);
+        let (low, high) = ((1.0 - c.clip_coef) as f32, (1.0 + c.clip_coef) as f32);
+        let mut policy_loss = 0.0f64;
+        let mut d_mean = vec![0.0f32; rows * ad];
+        let mut d_log_std: Vec<f32> = vec![-(c.entropy_coef as f32); ad];
+        for r in 0..rows {
+            let unclipped = -advantages[r] * ratio[r];
+            let clipped = -advantages[r] * ratio[r].clamp(low, high);
+            policy_loss += f64::from(unclipped.max(clipped));
+            // Where the unclipped term is the max its gradient flows; elsewhere the term is flat.
+            if unclipped >= clipped {
+                let d_log_prob = -advantages[r] / n * ratio[r];
+                for d in 0..ad {
+                    let zi = z[r * ad + d];
+                    d_mean[r * ad + d] = d_log_prob * zi / std[d];
+                    d_log_std[d] += d_log_prob * (zi * zi - 1.0);
+                }
+            }
+        }
+
+        // Value term.
+        let v = value.output();
+        let value_coef = c.value_coef as f32;
+        let mut value_loss = 0.0f64;
+        let mut d_value = vec![0.0f32; rows];
+        for r in 0..rows {
+            let error = v[r] - batch.returns[r];
+            if c.clip_value_loss {
+                let change = v[r] - batch.old_values[r];
+                let clipped_error = batch.old_values[r] + change.clamp(-c.clip_coef as f32, c.clip_coef as f32) - batch.returns[r];
+                let (plain, capped) = (error * error, clipped_error * clipped_error);
+                value_loss += 0.5 * f64::from(plain.max(capped));
+                let inside = if change.abs() < c.clip_coef as f32 { 1.0 } else { 0.0 };
+                d_value[r] = if plain >= capped { error } else { clipped_error * inside } * value_coef / n;
+            } else {
+                value_loss += 0.5 * f64::from(error * error);
+                d_value[r] = error * value_coef / n;
+            }
+        }
+
+        mlp_backward(&self.layout.policy, params, &mut self.grad, &policy, d_mean);
+        mlp_backward(&self.layout.value, params, &mut self.grad, &value, d_value);
+        self.grad[self.layout.log_std_offset as usize..][..ad].copy_from_slice(&d_log_std);
+
+        let entropy: f64 = log_std.iter().map(|&l| f64::from(l) + 0.5 * (1.0 + LOG_2PI)).sum();
+        let approx_kl = ratio.iter().zip(&log_ratio).map(|(&q, &l)| f64::from((q - 1.0) - l)).sum::<f64>() / rows as f64;
+        let clipped = ratio.iter().filter(|&&q| (q - 1.0).abs() > c.clip_coef as f32).count();
+        StepFigures {
+            policy_loss: policy_loss / rows as f64,
+            value_loss: value_loss / rows as f64,
+            entropy,
+            approx_kl,
+            clip_fraction: clipped as f64 / rows as f64,
+            grad_norm: 0.0,
+        }
+    }
+}
+
+/// `(x − mean)/(std + 1e-8)` with the unbiased std, as the libtorch path; or `x` itself.
+fn normalized(x: &[f32], normalize: bool) -> Vec<f32> {
+    if !normalize {
+        return x.to_vec();
+    }
+    let n = x.len() as f64;
+    let mean = x.iter().map(|&v| f64::from(v)).sum::<f64>() / n;
+    let var = x.iter().map(|&v| (f64::from(v) - mean).powi(2)).sum::<f64>() / (n - 1.0).max(1.0);
+    let denominator = var.sqrt() + 1e-8;
+    x.iter().map(|&v| ((f64::from(v) - mean) / denominator) as f32).collect()
+}
+
+/// An MLP's forward pass over `rows` inputs: each layer's output, tanh applied but to the last.
+struct MlpTrace<'a> {
+    input: &'a [f32],
+    outputs: Vec<Vec<f32>>,
+}
+
+impl MlpTrace<'_> {
+    fn output(&self) -> &[f32] {
+        self.outputs.last().expect("an MLP has at least one layer")
+    }
+
+    fn input_of(&self, layer: usize) -> &[f32] {
+        if layer == 0 {
+            self.input
+        } else {
+            &self.outputs[layer - 1]
+        }
+    }
+}
+
+fn weight<'p>(slot: &LayerSlot, params: &'p [f32]) -> &'p [f32] {
+    &params[slot.offset as usize..][..(slot.inputs * slot.outputs) as usize]
+}
+
+fn bias<'p>(slot: &LayerSlot, params: &'p [f32]) -> &'p [f32] {
+    &params[(slot.offset + slot.inputs * slot.outputs) as usize..][..slot.outputs as usize]
+}
+
+fn mlp_forward<'a>(slots: &[LayerSlot], params: &[f32], input: &'a [f32], rows: usize) -> MlpTrace<'a> {
+    let mut trace = MlpTrace { input, outputs: Vec::with_capacity(slots.len()) };
+    for (i, slot) in slots.iter().enumerate() {
+        let (inputs, outputs) = (slot.inputs as usize, slot.outputs as usize);
+        // y = b + x·Wᵀ, with W [out, in] row-major, so Wᵀ has strides (1, in).
+        let mut y: Vec<f32> = bias(slot, params).repeat(rows);
+        let x = trace.input_of(i);
+        gemm(rows, inputs, outputs, Strided(x, inputs, 1), Strided(weight(slot, params), 1, inputs), (&mut y, outputs), 1.0);
+        if i + 1 < slots.len() {
+            y.iter_mut().for_each(|v| *v = tanh(*v));
+        }
+        trace.outputs.push(y);
+    }
+    trace
+}
+
+/// Writes the parameter gradient of `Σ d_output · output` into the slots' places in `grad`:
+/// `dW = dᵀ·x`, `db = Σ d`, then `d ← (d·W)·tanh'` for the layer below.
+fn mlp_backward(slots: &[LayerSlot], params: &[f32], grad: &mut [f32], trace: &MlpTrace<'_>, d_output: Vec<f32>) {
+    let mut d = d_output;
+    let rows = trace.input.len() / slots[0].inputs as usize;
+    for i in (0..slots.len()).rev() {
+        let slot = &slots[i];
+        let (inputs, outputs) = (slot.inputs as usize, slot.outputs as usize);
+        let below = trace.input_of(i);
+        let weight_grad = &mut grad[slot.offset as usize..][..inputs * outputs];
+        gemm(outputs, rows, inputs, Strided(&d, 1, outputs), Strided(below, inputs, 1), (weight_grad, inputs), 0.0);
+        let bias_grad = &mut grad[(slot.offset as usize + inputs * outputs)..][..outputs];
+        bias_grad.fill(0.0);
+        for row in d.chunks_exact(outputs) {
+            bias_grad.iter_mut().zip(row).for_each(|(b, g)| *b += g);
+        }
+        if i > 0 {
+            let mut below_d = vec![0.0f32; rows * inputs];
+            gemm(rows, outputs, inputs, Strided(&d, outputs, 1), Strided(weight(slot, params), inputs, 1), (&mut below_d, inputs), 0.0);
+            below_d.iter_mut().zip(below).for_each(|(g, &h)| *g *= 1.0 - h * h);
+            d = below_d;
+        }
+    }
+}
+
+/// A matrix in a slice: (data, row stride, column stride).
+struct Strided<'a>(&'a [f32], usize, usize);
+
+/// `c ← a·b + beta·c` for `a` `[m, k]`, `b` `[k, n]` and a row-major `c` `[m, n]` (given with
+/// its row stride).
+fn gemm(m: usize, k: usize, n: usize, a: Strided<'_>, b: Strided<'_>, c: (&mut [f32], usize), beta: f32) {
+    let last = |rows: usize, cols: usize, rs: usize, cs: usize| (rows - 1) * rs + (cols - 1) * cs;
+    assert!(m > 0 && k > 0 && n > 0, "empty matrix product");
+    assert!(last(m, k, a.1, a.2) < a.0.len() && last(k, n, b.1, b.2) < b.0.len(), "a factor is out of its slice");
+    assert!(last(m, n, c.1, 1) < c.0.len(), "the product is out of its slice");
+    // SAFETY: the asserts above keep every strided index of the three matrices in bounds, and
+    // `c` is borrowed mutably, so it aliases neither factor.
+    unsafe {
+        matrixmultiply::sgemm(
+            m, k, n, 1.0,
+            a.0.as_ptr(), a.1 as isize, a.2 as isize,
+            b.0.as_ptr(), b.1 as isize, b.2 as isize,
+            beta,
+            c.0.as_mut_ptr(), c.1 as isize, 1,
+        );
+    }
+}
+
+/// `tanh` as a rational function (Eigen's `ptanh` for floats), branch-free so it vectorizes;
+/// within a few units in the last place of `f32::tanh`.
+#[inline]
+fn tanh(x: f32) -> f32 {
+    const CLAMP: f32 = 7.905_311;
+    let x = x.clamp(-CLAMP, CLAMP);
+    let x2 = x * x;
+    let p = x2 * (x2 * (x2 * (x2 * (x2 * (x2 * -2.760_768_5e-16 + 2.000_187_9e-13) + -8.604_672e-11) + 5.122_297e-8) + 1.485_722_4e-5)
+        + 6.372_619_3e-4)
+        + 4.893_524_6e-3;
+    let q = x2 * (x2 * (x2 * 1.198_258_4e-6 + 1.185_347_1e-4) + 2.268_434_6e-3) + 4.893_525e-3;
+    x * p / q
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::adam::{clip_grad_norm, Adam};
+    use crate::inference::to_vec_f32;
+    use crate::ppo_loss::{clipping_case as case, loss_and_gradient, Minibatch};
+
+    fn host(batch: &Minibatch) -> [Vec<f32>; 6] {
+        [&batch.observations, &batch.actions, &batch.old_log_probs, &batch.advantages, &batch.returns, &batch.old_values].map(to_vec_f32)
+    }
+
+    fn rows(h: &[Vec<f32>; 6]) -> MinibatchRows<'_> {
+        MinibatchRows { observations: &h[0], actions: &h[1], old_log_probs: &h[2], advantages: &h[3], returns: &h[4], old_values: &h[5] }
+    }
+
+    fn coefficients(clip_value_loss: bool, normalize_advantages: bool) -> LossCoefficients {
+        LossCoefficients { clip_coef: 0.2, clip_value_loss, entropy_coef: 0.01, value_coef: 0.5, normalize_advantages }
+    }
+
+    #[test]
+    fn the_loss_and_gradient_match_the_libtorch_path() {
+        for (seed, clip_value_loss, normalize) in [(3, true, true), (4, false, false)] {
+            let (mut net, batch) = case(seed);
+            let c = coefficients(clip_value_loss, normalize);
+            let terms = loss_and_gradient(&mut net, &batch, &c);
+            let expected = to_vec_f32(&net.grad);
+            let mut fused = FusedPpo::new(net.layout.clone(), 6, 3);
+            let data = host(&batch);
+            let figures = fused.loss_and_gradient(&net.params_to_vec(), &rows(&data), &c);
+
+            let scale = expected.iter().fold(0.0f32, |m, g| m.max(g.abs()));
+            let difference = expected.iter().zip(fused.gradient()).fold(0.0f32, |m, (e, g)| m.max((e - g).abs()));
+            assert!(difference < 1e-5 * scale.max(1.0), "seed {seed}: the gradient differs by {difference} (max {scale})");
+            for (name, ours, theirs) in [
+                ("policy loss", figures.policy_loss, terms.policy_loss.double_value(&[])),
+                ("value loss", figures.value_loss, terms.value_loss.double_value(&[])),
+                ("entropy", figures.entropy, terms.entropy.double_value(&[])),
+                ("approx kl", figures.approx_kl, terms.approx_kl.double_value(&[])),
+                ("clip fraction", figures.clip_fraction, terms.clip_fraction.double_value(&[])),
+            ] {
+                assert!((ours - theirs).abs() < 1e-5 * theirs.abs().max(1.0), "seed {seed}: {name} {ours} vs {theirs}");
+            }
+            assert!(figures.clip_fraction > 0.2, "the clipped branch should be taken ({})", figures.clip_fraction);
+        }
+    }
+
+    #[test]
+    fn a_step_clips_and_moves_like_the_libtorch_adam() {
+        let (mut net, batch) = case(5);
+        let c = coefficients(true, true);
+        let (max_grad_norm, learning_rate) = (0.5, 3e-4);
+        let mut adam = Adam::new(&net.params, 1e-5);
+        let data = host(&batch);
+        let mut fused = FusedPpo::new(net.layout.clone(), 6, 3);
+        let (mut params, mut m, mut v, mut steps) = (net.params_to_vec(), vec![0.0; net.layout.len as usize], vec![0.0; net.layout.len as usize], 0);
+        let settings = StepSettings { learning_rate, max_grad_norm, beta1: adam.beta1, beta2: adam.beta2, epsilon: adam.epsilon };
+        for _ in 0..3 {
+            let _ = loss_and_gradient(&mut net, &batch, &c);
+            let norm = clip_grad_norm(&mut net.grad, max_grad_norm).double_value(&[]);
+            adam.step(&mut net.params, &net.grad, learning_rate);
+            let mut state = OptimizerState { params: &mut params, first_moment: &mut m, second_moment: &mut v, steps: &mut steps };
+            let figures = fused.step(&mut state, &rows(&data), &c, &settings);
+            assert!(norm > max_grad_norm && (figures.grad_norm - norm).abs() < 1e-5 * norm, "norm {} vs {norm}", figures.grad_norm);
+        }
+        assert_eq!((steps, adam.steps), (3, 3));
+        let expected = net.params_to_vec();
+        let moved = expected.iter().zip(&case(5).0.params_to_vec()).fold(0.0f32, |d, (a, b)| d.max((a - b).abs()));
+        let difference = expected.iter().zip(&params).fold(0.0f32, |d, (a, b)| d.max((a - b).abs()));
+        assert!(difference < 1e-3 * moved, "the parameters differ by {difference}, having moved by up to {moved}");
+        let moments = to_vec_f32(&adam.first_moment).iter().zip(&m).fold(0.0f32, |d, (a, b)| d.max((a - b).abs()));
+        assert!(moments < 1e-6, "the first moments differ by {moments}");
+    }
+
+    #[test]
+    fn the_rational_tanh_is_within_a_few_ulp() {
+        let worst = (-200_000..=200_000)
+            .map(|i| i as f32 * 1e-4)
+            .map(|x| (f64::from(tanh(x)) - f64::from(x).tanh()).abs())
+            .fold(0.0, f64::max);
+        assert!(worst < 5e-7, "max error {worst}");
+        assert_eq!((tanh(100.0), tanh(-100.0)), (1.0, -1.0));
+    }
+
+    #[test]
+    fn gemm_follows_the_strides() {
+        // a = [[1, 2], [3, 4]] row-major; b = aᵀ through the strides.
+        let a = [1.0f32, 2.0, 3.0, 4.0];
+        let mut c = [1.0f32; 4];
+        gemm(2, 2, 2, Strided(&a, 2, 1), Strided(&a, 1, 2), (&mut c, 2), 1.0);
+        assert_eq!(c, [6.0, 12.0, 12.0, 26.0]);
+    }
+}
