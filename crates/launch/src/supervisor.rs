@@ -569,12 +569,17 @@ impl Supervisor<'_, '_> {
         let slot = &mut self.slots[index];
         let mut command = Command::new(&slot.program);
         command.args(&slot.node.arguments).stdin(Stdio::null()).stdout(Stdio::piped()).stderr(Stdio::piped()).process_group(0);
-        // SAFETY: prctl is async-signal-safe; between fork and exec it only sets this flag.
+        // SAFETY: prctl and signal are async-signal-safe; between fork and exec they only set
+        // the child's death signal and dispositions.
         // A node whose launcher dies without stopping it (SIGKILL, a panic) gets SIGINT then,
-        // instead of running on alone in its own process group.
+        // instead of running on alone in its own process group. And SIGINT, the stop signal,
+        // must reach it: a launcher started as a background job (`wgail launch … &` in a
+        // script) inherits SIGINT and SIGQUIT ignored, and a shell cannot trap those.
         unsafe {
             command.pre_exec(|| {
                 libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGINT);
+                libc::signal(libc::SIGINT, libc::SIG_DFL);
+                libc::signal(libc::SIGQUIT, libc::SIG_DFL);
                 Ok(())
             });
         }

@@ -407,3 +407,30 @@ fn a_node_killed_on_a_planned_stop_fails_the_launch() {
     assert_eq!(run.outcome.state("stubborn"), Some(NodeState::Killed));
     assert_eq!(run.outcome.exit_code(), 1, "its SIGINT cleanup did not happen: {}", run.outcome);
 }
+
+#[test]
+fn a_launcher_that_inherited_sigint_ignored_still_stops_its_nodes_cleanly() {
+    // As when started as a background job of a script. Process-wide, which is harmless to
+    // the other tests: every child gets the default disposition back.
+    // SAFETY: setting a signal's disposition; nothing here relies on a SIGINT handler.
+    let previous = unsafe { libc::signal(libc::SIGINT, libc::SIG_IGN) };
+    let dir = tempfile::tempdir().unwrap();
+    let nodes = [
+        ("server", STOPPABLE, "stop_after: [client]"),
+        ("client", "sleep 0.3", ""),
+    ];
+    let run = run(
+        &description(&nodes, dir.path()),
+        &options(Duration::from_secs(2)),
+        None,
+    );
+    // SAFETY: as above.
+    unsafe { libc::signal(libc::SIGINT, previous) };
+    assert_eq!(
+        run.outcome.state("server"),
+        Some(NodeState::Stopped(Exit::Code(0))),
+        "{}",
+        run.outcome
+    );
+    assert!(run.position("server", "got INT") < run.position("launch", "server stopped"));
+}
