@@ -5,7 +5,8 @@
 //!
 //! `cargo bench -p wgail-trainer-node --bench throughput -- [--steps N] [--in-process-only] BAG`
 //!
-//! In process, it runs with 1 and with 2 env threads (the trainer's default is 2).
+//! In process, it runs with 1 and with 2 env threads (the trainer's default is 2), without D's
+//! gradient penalty, and with the PPO update run without libtorch (`ppo.fused_cpu_update`).
 
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -35,6 +36,12 @@ fn config(steps: u64, env_threads: usize) -> TrainerConfig {
 /// Without D's gradient penalty (the paper's plain D), to show in the same run what it costs.
 fn plain_d(mut config: TrainerConfig) -> TrainerConfig {
     config.discriminator.gradient_penalty = 0.0;
+    config
+}
+
+/// With the PPO update run without libtorch (`ppo.fused_cpu_update`).
+fn fused(mut config: TrainerConfig) -> TrainerConfig {
+    config.ppo.fused_cpu_update = true;
     config
 }
 
@@ -86,6 +93,8 @@ async fn main() {
     measure("in process, 8 copies, 1 env thread", bag.clone(), steps, config(steps, 1), None).await;
     measure("in process, 8 copies, 2 env threads", bag.clone(), steps, config(steps, 2), None).await;
     measure("in process, 8 copies, 1 env thread, plain D (no gradient penalty)", bag.clone(), steps, plain_d(config(steps, 1)), None).await;
+    measure("in process, 8 copies, 1 env thread, fused PPO update", bag.clone(), steps, fused(config(steps, 1)), None).await;
+    measure("in process, 8 copies, 2 env threads, fused PPO update", bag.clone(), steps, fused(config(steps, 2)), None).await;
     if args.iter().any(|a| a == "--in-process-only") {
         return;
     }
