@@ -35,7 +35,7 @@ ppo:
   hidden: [64, 64]
   adam_epsilon: 0.00001
   env_threads: 2
-  fused_cpu_update: false  # true: the PPO update without libtorch on the CPU, ~3.5x faster, rounded differently
+  fused_cpu_update: false  # true: the PPO update without libtorch on the CPU, 3.8x faster (BENCHMARKS.md)
   eval_interval_steps: 20480
   eval_episodes: 5
 bc:                        # behavior cloning (method: bc)
