@@ -48,6 +48,17 @@ pub struct StepFigures {
     pub grad_norm: f64,
 }
 
+impl std::ops::AddAssign for StepFigures {
+    fn add_assign(&mut self, other: StepFigures) {
+        self.policy_loss += other.policy_loss;
+        self.value_loss += other.value_loss;
+        self.entropy += other.entropy;
+        self.approx_kl += other.approx_kl;
+        self.clip_fraction += other.clip_fraction;
+        self.grad_norm += other.grad_norm;
+    }
+}
+
 /// The PPO step for one [`Layout`]; holds only the gradient buffer between steps.
 pub struct FusedPpo {
     layout: Layout,

@@ -526,14 +526,8 @@ impl Ppo {
                 let rows = start..(start + minibatch).min(batch);
                 let [obs, act, old_logp, adv, ret, old_v] =
                     std::array::from_fn(|i| &shuffled[i][rows.start * columns[i]..rows.end * columns[i]]);
-                let batch = MinibatchRows { observations: obs, actions: act, old_log_probs: old_logp, advantages: adv, returns: ret, old_values: old_v };
-                let figures = fused.step(&mut state, &batch, &coefficients, &settings);
-                sums.policy_loss += figures.policy_loss;
-                sums.value_loss += figures.value_loss;
-                sums.entropy += figures.entropy;
-                sums.approx_kl += figures.approx_kl;
-                sums.clip_fraction += figures.clip_fraction;
-                sums.grad_norm += figures.grad_norm;
+                let minibatch_rows = MinibatchRows { observations: obs, actions: act, old_log_probs: old_logp, advantages: adv, returns: ret, old_values: old_v };
+                sums += fused.step(&mut state, &minibatch_rows, &coefficients, &settings);
                 minibatches += 1;
             }
         }
