@@ -72,3 +72,19 @@ fn a_stopped_and_resumed_run_equals_an_uninterrupted_one() {
     let err = Trainer::resume(&latest, &[other], None).err().expect("other bags are refused");
     assert!(format!("{err:#}").contains("other bags"), "{err:#}");
 }
+
+#[test]
+fn bags_of_another_task_are_refused_with_a_hint_and_no_run_is_started() {
+    let dir = tempfile::tempdir().unwrap();
+    let operators = [support::Operator { name: "steady", confidence: 0.9, demos: 1, steps: 20, act: Box::new(|_| vec![0.2, -0.1, 0.3]) }];
+    let bags = vec![support::write_bag(&dir.path().join("bag"), Task::Hopper, &operators, 7)];
+    let mut cheetah = config();
+    cheetah.ppo.task = Task::HalfCheetah;
+    let run_dir = dir.path().join("run");
+    let err = match Trainer::new(cheetah, &bags, &run_dir, None) {
+        Ok(_) => panic!("a HalfCheetah trainer took Hopper's bags"),
+        Err(err) => format!("{err:#}"),
+    };
+    assert_eq!(err, "the bags hold 11-dim observations and 3-dim actions, HalfCheetah-v5 has 17 and 6 (name the bags' task with --set ppo.task=…)");
+    assert!(!run_dir.exists(), "nothing is written for a refused run");
+}
