@@ -41,8 +41,8 @@ pub struct DemoSummary {
     pub steps: u64,
     /// Steps after the first whose commanded action was not the operator's answer to that step's
     /// observation (sent, or drawn and left unsent when superseded): the command came after the
-    /// sim had stepped. (The first step of every
-    /// episode applies the sim's zero action: it steps in the same tick that served the reset.)
+    /// sim had stepped. (The first step of every episode applies the sim's zero action: it
+    /// steps in the same tick that served the reset.)
     pub late_steps: u64,
     /// Step records at or past the step limit: the sim stepped on before the reset reached it.
     pub overrun_steps: u64,
