@@ -288,7 +288,7 @@ fn gemm(m: usize, k: usize, n: usize, a: Strided<'_>, b: Strided<'_>, c: (&mut [
 }
 
 /// `tanh` as a rational function (Eigen's `ptanh` for floats), branch-free so it vectorizes;
-/// within a few units in the last place of `f32::tanh`.
+/// within 5e-7 of `tanh` everywhere (the test below).
 #[inline]
 fn tanh(x: f32) -> f32 {
     const CLAMP: f32 = 7.905_311;
