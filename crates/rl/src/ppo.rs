@@ -358,7 +358,7 @@ impl Ppo {
             return vec![];
         }
         let obs = self.tensor(observations, self.policy.observation_dim());
-        crate::inference::to_vec_f32(&self.net.value(&obs))
+        to_vec_f32(&self.net.value(&obs))
     }
 
     /// The learning rate of the next update.
