@@ -10,12 +10,9 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
-use crate::models::{load_model, ModelError, Task};
+use crate::models::{load_model, ModelError};
 use crate::spec::EnvSpec;
-use crate::tasks::{self, Outcome, ResetNoise};
-
-/// Reward terms a task reports beside its reward, labelled by [`EnvSpec::reward_term_names`].
-pub const MAX_REWARD_TERMS: usize = 4;
+use crate::tasks::{self, Outcome, ResetNoise, Task, MAX_REWARD_TERMS};
 
 /// What one step returns beside the observation.
 #[derive(Debug, Clone, Copy, PartialEq)]

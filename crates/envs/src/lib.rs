@@ -16,10 +16,10 @@ mod tasks;
 mod vector;
 
 pub use logging::route_mujoco_messages_to_log;
-pub use env::{Env, EnvError, EnvSnapshot, StepInfo, MAX_REWARD_TERMS};
-pub use models::{load_model, model_path, models_dir, ModelError, Task};
+pub use env::{Env, EnvError, EnvSnapshot, StepInfo};
+pub use models::{load_model, model_path, models_dir, ModelError};
 pub use spec::{EnvSpec, JointInfo, MAX_EPISODE_STEPS};
-pub use tasks::{reset_noise, ResetNoise};
+pub use tasks::{reset_noise, ResetNoise, Task, UnknownTask, MAX_REWARD_TERMS};
 pub use vector::{VecEnv, VecEnvSnapshot, VecStep};
 
 /// The version of the libmujoco this process runs on, e.g. `"3.17.0"`.

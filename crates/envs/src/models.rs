@@ -1,82 +1,13 @@
 //! Where the MuJoCo model XMLs of the tasks live, and loading them.
 
 use std::path::{Path, PathBuf};
-use std::str::FromStr;
 
 use mujoco_rs::wrappers::MjModel;
 
-/// The tasks of the paper (plus a fast smoke task), by their Gymnasium ids.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
-pub enum Task {
-    HalfCheetah,
-    Hopper,
-    Walker2d,
-    Ant,
-    InvertedPendulum,
-}
-
-impl Task {
-    pub const ALL: [Task; 5] =
-        [Task::HalfCheetah, Task::Hopper, Task::Walker2d, Task::Ant, Task::InvertedPendulum];
-
-    /// The Gymnasium environment id.
-    pub fn id(self) -> &'static str {
-        match self {
-            Task::HalfCheetah => "HalfCheetah-v5",
-            Task::Hopper => "Hopper-v5",
-            Task::Walker2d => "Walker2d-v5",
-            Task::Ant => "Ant-v5",
-            Task::InvertedPendulum => "InvertedPendulum-v5",
-        }
-    }
-
-    /// The model file Gymnasium 1.4.0 loads for this id by default.
-    pub fn xml_file(self) -> &'static str {
-        match self {
-            Task::HalfCheetah => "half_cheetah.xml",
-            Task::Hopper => "hopper.xml",
-            Task::Walker2d => "walker2d_v5.xml",
-            Task::Ant => "ant.xml",
-            Task::InvertedPendulum => "inverted_pendulum.xml",
-        }
-    }
-}
-
-impl std::fmt::Display for Task {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(self.id())
-    }
-}
-
-// Serialized as the Gymnasium id, so files stay readable and survive reordering the enum.
-impl serde::Serialize for Task {
-    fn serialize<S: serde::Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
-        serializer.serialize_str(self.id())
-    }
-}
-
-impl<'de> serde::Deserialize<'de> for Task {
-    fn deserialize<D: serde::Deserializer<'de>>(deserializer: D) -> Result<Self, D::Error> {
-        let id = String::deserialize(deserializer)?;
-        id.parse().map_err(serde::de::Error::custom)
-    }
-}
-
-impl FromStr for Task {
-    type Err = ModelError;
-
-    fn from_str(id: &str) -> Result<Self, Self::Err> {
-        Task::ALL
-            .into_iter()
-            .find(|task| task.id() == id)
-            .ok_or_else(|| ModelError::UnknownTask(id.to_owned()))
-    }
-}
+use crate::tasks::Task;
 
 #[derive(Debug, thiserror::Error)]
 pub enum ModelError {
-    #[error("unknown task '{0}'; known tasks: HalfCheetah-v5, Hopper-v5, Walker2d-v5, Ant-v5, InvertedPendulum-v5")]
-    UnknownTask(String),
     #[error("model directory not configured: set WGAIL_MODELS_DIR, or run scripts/setup and build through cargo")]
     NoModelsDir,
     #[error("model file {} not found (run scripts/setup to extract the models from the gymnasium wheel)", .0.display())]

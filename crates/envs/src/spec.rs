@@ -3,7 +3,7 @@
 use mujoco_rs::wrappers::mj_model::MjtObjBase;
 use mujoco_rs::wrappers::MjModel;
 
-use crate::models::Task;
+use crate::tasks::Task;
 use crate::tasks;
 
 /// Gymnasium's `TimeLimit` for every task here.

@@ -6,8 +6,81 @@ use rand::RngExt;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
 
-use crate::env::MAX_REWARD_TERMS;
-use crate::models::Task;
+/// The tasks of the paper (plus a fast smoke task), by their Gymnasium ids.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Task {
+    HalfCheetah,
+    Hopper,
+    Walker2d,
+    Ant,
+    InvertedPendulum,
+}
+
+impl Task {
+    pub const ALL: [Task; 5] =
+        [Task::HalfCheetah, Task::Hopper, Task::Walker2d, Task::Ant, Task::InvertedPendulum];
+
+    /// The Gymnasium environment id.
+    pub fn id(self) -> &'static str {
+        match self {
+            Task::HalfCheetah => "HalfCheetah-v5",
+            Task::Hopper => "Hopper-v5",
+            Task::Walker2d => "Walker2d-v5",
+            Task::Ant => "Ant-v5",
+            Task::InvertedPendulum => "InvertedPendulum-v5",
+        }
+    }
+
+    /// The model file Gymnasium 1.4.0 loads for this id by default.
+    pub fn xml_file(self) -> &'static str {
+        match self {
+            Task::HalfCheetah => "half_cheetah.xml",
+            Task::Hopper => "hopper.xml",
+            Task::Walker2d => "walker2d_v5.xml",
+            Task::Ant => "ant.xml",
+            Task::InvertedPendulum => "inverted_pendulum.xml",
+        }
+    }
+}
+
+impl std::fmt::Display for Task {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.id())
+    }
+}
+
+// Serialized as the Gymnasium id, so files stay readable and survive reordering the enum.
+impl serde::Serialize for Task {
+    fn serialize<S: serde::Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
+        serializer.serialize_str(self.id())
+    }
+}
+
+impl<'de> serde::Deserialize<'de> for Task {
+    fn deserialize<D: serde::Deserializer<'de>>(deserializer: D) -> Result<Self, D::Error> {
+        let id = String::deserialize(deserializer)?;
+        id.parse().map_err(serde::de::Error::custom)
+    }
+}
+
+impl std::str::FromStr for Task {
+    type Err = UnknownTask;
+
+    fn from_str(id: &str) -> Result<Self, Self::Err> {
+        Task::ALL
+            .into_iter()
+            .find(|task| task.id() == id)
+            .ok_or_else(|| UnknownTask(id.to_owned()))
+    }
+}
+
+/// A task id that is none of [`Task::ALL`].
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("unknown task '{0}'; known tasks: HalfCheetah-v5, Hopper-v5, Walker2d-v5, Ant-v5, InvertedPendulum-v5")]
+pub struct UnknownTask(pub String);
+
+/// Reward terms a task reports beside its reward, labelled by [`crate::EnvSpec::reward_term_names`].
+pub const MAX_REWARD_TERMS: usize = 4;
 
 type Data = MjData<Box<MjModel>>;
 

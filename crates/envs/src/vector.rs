@@ -13,7 +13,7 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use crate::env::{Env, EnvError, EnvSnapshot, StepInfo};
-use crate::models::Task;
+use crate::tasks::Task;
 use crate::spec::EnvSpec;
 
 /// The result of one vector step, one row per copy.

@@ -1,10 +1,14 @@
 //! The launch file: parsed, checked, overridden and translated into command lines, so the
 //! supervisor only ever sees programs, arguments and start/stop dependencies.
 
-use crate::overrides::{self, Override};
-use crate::yaml::{self, Yaml};
 use std::path::{Path, PathBuf};
+
+use overrides::Override;
 use thiserror::Error;
+
+use crate::yaml::{self, Yaml};
+
+mod overrides;
 
 /// The key under which parameters shared by every node live.
 pub const GLOBAL_NODE: &str = "/**";

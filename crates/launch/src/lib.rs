@@ -83,7 +83,6 @@
 mod description;
 mod lines;
 mod outcome;
-mod overrides;
 mod resolve;
 mod supervisor;
 mod yaml;

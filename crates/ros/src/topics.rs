@@ -9,7 +9,7 @@ pub const TRAINER_STATUS: &str = "/wgail/trainer_status";
 /// Sim time (`rosgraph_msgs/msg/Clock`).
 pub const CLOCK: &str = "/clock";
 
-/// The name of `leaf` under a sim namespace: `ns("/sim0", "env_spec")` is `/sim0/env_spec`.
+/// The name of `leaf` under a sim namespace: `under("/sim0", "env_spec")` is `/sim0/env_spec`.
 pub fn under(namespace: &str, leaf: &str) -> String {
     let namespace = namespace.trim_end_matches('/');
     if namespace.is_empty() {

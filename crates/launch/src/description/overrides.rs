@@ -1,7 +1,7 @@
 //! `NODE.KEY=VALUE` overrides from the command line, applied to `ros__parameters` so a run can
 //! change one setting without editing the launch file.
 
-use crate::description::{Parameters, Problem, GLOBAL_NODE};
+use super::{Parameters, Problem, GLOBAL_NODE};
 use crate::yaml::{self, Yaml};
 
 /// One parsed override: `trainer.set.schedule.warmup_steps=2048` has node `trainer`, key `set`
