@@ -38,6 +38,10 @@ pub enum BagError {
     BadWeights { path: PathBuf, line: usize, message: String },
     #[error("{}: already exists and is not empty; choose a new bag directory", .0.display())]
     OutputExists(PathBuf),
+    #[error("{} needs more pairs than {member} holds: record more of it", stage.display())]
+    StageShort { stage: PathBuf, member: String },
+    #[error("{}: {message}", bag.display())]
+    StageMismatch { bag: PathBuf, message: String },
 }
 
 impl BagError {

@@ -38,7 +38,7 @@ enum Command {
     /// Run the operator node: drive a streaming sim with a PPO checkpoint, imperfectly, like a teleoperator.
     Operate(wgail_operator_node::OperatorArgs),
     /// Record the paper's Stage 1, 2 and 3 demonstration bags from three checkpoints of a task.
-    Collect(collect::Args),
+    Collect(wgail_collect::CollectArgs),
     /// Train and evaluate policies on the env reward (the experts behind the operators): PPO, or
     /// TRPO with `algorithm: trpo` in the config (configs/trpo.yaml).
     #[command(subcommand)]

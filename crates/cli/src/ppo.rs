@@ -7,9 +7,12 @@ use std::sync::atomic::Ordering;
 use anyhow::{bail, Context as _, Result};
 use indicatif::{ProgressBar, ProgressStyle};
 use wgail_envs::{Env, Task};
+use wgail_experiment::provenance::provenance;
 use wgail_rl::checkpoint::{self, Provenance};
 use wgail_rl::eval::{evaluate, final_figures, FINAL_EVALUATIONS};
-use wgail_rl::ppo::{EnvReward, Ppo, PpoConfig};
+use wgail_rl::config::PpoConfig;
+use wgail_rl::learner::OnPolicyLearner;
+use wgail_rl::reward::EnvReward;
 use wgail_rl::train::{self, TrainOptions};
 
 #[derive(clap::Subcommand)]
@@ -150,16 +153,6 @@ fn load_config(args: &TrainArgs) -> Result<PpoConfig> {
     Ok(config)
 }
 
-/// The commit this binary was built from (`-dirty` if the tree had changes); `None` outside git.
-pub fn git_commit() -> Option<String> {
-    Some(env!("WGAIL_GIT_COMMIT")).filter(|c| !c.is_empty()).map(str::to_owned)
-}
-
-pub fn provenance() -> Provenance {
-    let created_unix_s = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map_or(0, |d| d.as_secs());
-    Provenance { git_commit: git_commit(), created_unix_s, dataset: None }
-}
-
 fn train_new(args: TrainArgs) -> Result<()> {
     let config = load_config(&args)?;
     if args.out.join(train::METRICS_FILE).exists() {
@@ -169,8 +162,8 @@ fn train_new(args: TrainArgs) -> Result<()> {
     let config_path = args.out.join("config.yaml");
     std::fs::write(&config_path, serde_saphyr::to_string(&config)?).with_context(|| format!("writing {}", config_path.display()))?;
     tch::set_num_threads(args.common.torch_threads);
-    let ppo = Ppo::new(config, wgail_rl::training_device())?;
-    drive(ppo, &args.out, &provenance(), &args.common)
+    let ppo = OnPolicyLearner::new(config, wgail_rl::training_device())?;
+    drive(ppo, &args.out, &provenance(None), &args.common)
 }
 
 fn resume(args: ResumeArgs) -> Result<()> {
@@ -182,7 +175,7 @@ fn resume(args: ResumeArgs) -> Result<()> {
     drive(ppo, &run, &provenance, &args.common)
 }
 
-fn drive(mut ppo: Ppo, run: &Path, provenance: &Provenance, common: &CommonArgs) -> Result<()> {
+fn drive(mut ppo: OnPolicyLearner, run: &Path, provenance: &Provenance, common: &CommonArgs) -> Result<()> {
     let options = TrainOptions::new(common.checkpoint_every);
     let stop = options.stop.clone();
     stop_on_signal(stop)?;
@@ -231,7 +224,7 @@ fn stop_on_signal(stop: std::sync::Arc<std::sync::atomic::AtomicBool>) -> Result
 }
 
 fn plot_learning_curve(run: &Path) -> Result<()> {
-    wgail_trainer_node::report::learning_curve(run, run, &format!("PPO learning curve: {}", run.display()))?;
+    wgail_experiment::report::learning_curve(run, run, &format!("PPO learning curve: {}", run.display()))?;
     println!("learning curve: {}", run.join("learning_curve.png").display());
     Ok(())
 }
@@ -278,92 +271,23 @@ fn export(args: ExportArgs) -> Result<()> {
     Ok(())
 }
 
-/// The fractions of the best return that ckpt1 and ckpt2 aim at (the paper's low and middle
-/// quality demonstrators).
-const EXPERT_TARGETS: [(&str, f64); 2] = [("ckpt1", 0.2), ("ckpt2", 0.5)];
-
-fn checkpoints_of(run: &Path) -> Result<Vec<PathBuf>> {
-    let dir = run.join(train::CHECKPOINTS_DIR);
-    let mut found: Vec<PathBuf> = std::fs::read_dir(&dir)
-        .with_context(|| format!("reading {}", dir.display()))?
-        .filter_map(|entry| entry.ok().map(|e| e.path()))
-        .filter(|p| p.join("state.json").exists())
-        .collect();
-    found.sort();
-    Ok(found)
-}
-
 fn pick_experts(args: PickArgs) -> Result<()> {
-    // The best run by its final figure (mean of its last evaluations).
-    let mut finals = Vec::new();
-    for run in &args.runs {
-        let last = checkpoints_of(run)?.pop().with_context(|| format!("{}: no checkpoints", run.display()))?;
-        let loaded = checkpoint::load_policy(&last)?;
-        let (ret, x) = final_figures(&loaded.evaluations).with_context(|| format!("{}: no evaluations", last.display()))?;
-        finals.push((run.clone(), last, loaded, ret, x));
-    }
-    let task = finals[0].2.task;
-    if let Some(other) = finals.iter().find(|f| f.2.task != task) {
-        bail!("{} is {}, not {task}", other.0.display(), other.2.task);
-    }
-    let (best_run, best_last, ..) = finals.iter().max_by(|a, b| a.3.total_cmp(&b.3)).expect("at least one run");
-
-    let mut env = Env::new(task)?;
-    let mut scored = Vec::new();
-    for checkpoint in checkpoints_of(best_run)? {
-        let loaded = checkpoint::load_policy(&checkpoint)?;
-        let evaluation = evaluate(&loaded.policy, &mut env, args.episodes, loaded.counters.env_steps)?;
-        scored.push((checkpoint, evaluation));
-    }
-    let (_, best_eval) = scored.iter().find(|(c, _)| c == best_last).expect("the last checkpoint was scored");
-    let best_return = best_eval.mean_return();
-    let mut picks = vec![];
-    for (name, fraction) in EXPERT_TARGETS {
-        let target = fraction * best_return;
-        let (checkpoint, evaluation) = scored
-            .iter()
-            .filter(|(c, _)| c != best_last)
-            .min_by(|a, b| (a.1.mean_return() - target).abs().total_cmp(&(b.1.mean_return() - target).abs()))
-            .context("the best run has only its final checkpoint")?;
-        picks.push((name, checkpoint.clone(), evaluation.clone()));
-    }
-    picks.push(("ckpt3", best_last.clone(), best_eval.clone()));
-
-    std::fs::create_dir_all(&args.out).with_context(|| format!("creating {}", args.out.display()))?;
-    let mut skills = vec![];
-    for (name, source, evaluation) in &picks {
-        let (mut ppo, provenance) = checkpoint::resume(source, wgail_rl::Device::Cpu, None)?;
-        // The export carries the evaluation it was picked by, so its quality travels with it.
-        ppo.evaluations = vec![evaluation.clone()];
-        checkpoint::save(&ppo, &args.out.join(name), &provenance, false)?;
-        skills.push(serde_json::json!({
-            "name": name, "source": source, "trained_by_commit": provenance.git_commit, "env_steps": evaluation.env_steps,
-            "episodes": evaluation.returns.len(), "mean_return": evaluation.mean_return(),
-            "mean_final_x": evaluation.mean_final_x(), "returns": evaluation.returns, "final_x": evaluation.final_x,
-            "fraction_of_best": evaluation.mean_return() / best_return,
-        }));
+    let picks = wgail_experiment::experts::pick_experts(&args.runs, args.episodes, &args.out)?;
+    for pick in &picks.skills {
+        let evaluation = &pick.evaluation;
         println!(
-            "{name}: {} at {} env steps: return {:.1}, final x {:.2} ({:.0}% of the best)",
-            source.display(), evaluation.env_steps, evaluation.mean_return(), evaluation.mean_final_x(),
-            100.0 * evaluation.mean_return() / best_return
+            "{}: {} at {} env steps: return {:.1}, final x {:.2} ({:.0}% of the best)",
+            pick.name,
+            pick.source.display(),
+            evaluation.env_steps,
+            evaluation.mean_return(),
+            evaluation.mean_final_x(),
+            100.0 * pick.fraction_of_best
         );
     }
-    let seeds: Vec<_> = finals
-        .iter()
-        .map(|(run, last, loaded, ret, x)| serde_json::json!({
-            "run": run, "seed": loaded.config.seed, "env_steps": loaded.counters.env_steps, "last_checkpoint": last,
-            "final_return": ret, "final_x": x,
-        }))
-        .collect();
-    let mean = |f: fn(&(PathBuf, PathBuf, checkpoint::LoadedPolicy, f64, f64)) -> f64| finals.iter().map(f).sum::<f64>() / finals.len() as f64;
-    let summary = serde_json::json!({
-        "task": task, "protocol": format!("mean action, {} episodes from seeds {}.., final figure = mean of the last {FINAL_EVALUATIONS} evaluations", args.episodes, wgail_rl::eval::EVAL_SEED_BASE),
-        "seeds": seeds, "seed_mean_final_return": mean(|f| f.3), "seed_mean_final_x": mean(|f| f.4),
-        "skills": skills, "picked_by_commit": git_commit(),
-    });
-    let path = args.out.join("experts.json");
-    std::fs::write(&path, serde_json::to_string_pretty(&summary)? + "\n").with_context(|| format!("writing {}", path.display()))?;
-    println!("{task}: {}-seed mean final return {:.1}, final x {:.2}; wrote {}", finals.len(), mean(|f| f.3), mean(|f| f.4), path.display());
+    let (mean_return, mean_x) = picks.seed_means();
+    let written = args.out.join(wgail_experiment::experts::EXPERTS_FILE);
+    println!("{}: {}-seed mean final return {mean_return:.1}, final x {mean_x:.2}; wrote {}", picks.task, picks.runs.len(), written.display());
     Ok(())
 }
 
@@ -393,8 +317,8 @@ mod tests {
         };
         for name in ["trpo.yaml", "trpo-value-fit.yaml"] {
             let config = config(name);
-            assert_eq!(config.algorithm, wgail_rl::ppo::Algorithm::Trpo, "{name}");
-            assert_eq!(config.trpo, wgail_rl::trpo::TrpoConfig::default(), "{name}: the file and the defaults should agree");
+            assert_eq!(config.algorithm, wgail_rl::config::Algorithm::Trpo, "{name}");
+            assert_eq!(config.trpo, wgail_rl::config::TrpoConfig::default(), "{name}: the file and the defaults should agree");
             assert_eq!((config.rollout_len(), config.gamma, config.gae_lambda), (5000, 0.995, 0.97), "{name}");
         }
         // The reference fits the value net by 30 Adam steps at 3e-4 on raw rewards.

@@ -8,11 +8,12 @@ use std::time::Duration;
 use anyhow::{Context as _, Result};
 use futures::StreamExt;
 use indicatif::{ProgressBar, ProgressStyle};
+use wgail_experiment::layout::{EVALUATION_FILE, PROVENANCE_FILE, REPORT_DIR, SUMMARY_FILE};
+use wgail_experiment::summary::Summary;
 use wgail_msgs::DemoWeights;
-use wgail_ros::{qos, topics, DdsArgs};
 use wgail_policy_node::Evaluation;
+use wgail_ros::{qos, topics, DdsArgs};
 use wgail_trainer_node::args::TrainerArgs;
-use wgail_trainer_node::run::Summary;
 
 pub fn train(args: TrainerArgs) -> Result<()> {
     let quiet = args.quiet;
@@ -63,16 +64,13 @@ fn print_summary(summary: &Summary, run: &Path) {
         Ok(latest) => println!("checkpoint:  {}", latest.display()),
         Err(_) => println!("checkpoints: none in {}", run.display()),
     }
-    println!("report:      {}", run.join(wgail_trainer_node::run::REPORT_DIR).display());
+    println!("report:      {}", run.join(REPORT_DIR).display());
     println!("run:         {}  (summary.json, weights.jsonl, metrics.jsonl, config.yaml, provenance.json)", run.display());
 }
 
-/// Where the policy node's evaluation of a run goes (`wgail drive --out <run>/evaluation.json`).
-const EVALUATION_FILE: &str = "evaluation.json";
-
 /// The bags a run was trained on, from its provenance.
 fn bags_of(run: &Path) -> Vec<String> {
-    let provenance = std::fs::read_to_string(run.join("provenance.json")).ok();
+    let provenance = std::fs::read_to_string(run.join(PROVENANCE_FILE)).ok();
     let value = provenance.and_then(|text| serde_json::from_str::<serde_json::Value>(&text).ok()).unwrap_or_default();
     value["bags"].as_array().into_iter().flatten().filter_map(|b| b["path"].as_str().map(str::to_owned)).collect()
 }
@@ -159,8 +157,8 @@ pub fn watch(args: WeightsArgs) -> Result<()> {
 
 /// Redraws a trainer run's plots into `<run>/report/` and prints its summary.
 pub fn report(run: PathBuf) -> Result<()> {
-    wgail_trainer_node::report::write(&run).with_context(|| format!("drawing the report of {}", run.display()))?;
-    let path = run.join(wgail_trainer_node::run::SUMMARY_FILE);
+    wgail_experiment::report::write(&run).with_context(|| format!("drawing the report of {}", run.display()))?;
+    let path = run.join(SUMMARY_FILE);
     let text = std::fs::read_to_string(&path).with_context(|| format!("reading {}", path.display()))?;
     let summary: Summary = serde_json::from_str(&text).with_context(|| format!("{}: not a trainer summary", path.display()))?;
     print_summary(&summary, &run);

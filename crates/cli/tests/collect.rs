@@ -8,10 +8,11 @@ use std::process::{Command, Output};
 use wgail_bag::{Dataset, ReadMode};
 use wgail_envs::Task;
 use wgail_rl::checkpoint::{self, Provenance};
-use wgail_rl::ppo::{Ppo, PpoConfig};
+use wgail_rl::config::PpoConfig;
+use wgail_rl::learner::OnPolicyLearner;
 
 fn checkpoint(task: Task, seed: u64, dir: &Path) -> PathBuf {
-    let ppo = Ppo::new(PpoConfig { task, seed, num_envs: 1, ..PpoConfig::default() }, wgail_rl::Device::Cpu).unwrap();
+    let ppo = OnPolicyLearner::new(PpoConfig { task, seed, num_envs: 1, ..PpoConfig::default() }, wgail_rl::Device::Cpu).unwrap();
     let path = dir.join(format!("{}-{seed}", task.id()));
     checkpoint::save(&ppo, &path, &Provenance::default(), false).unwrap();
     path

@@ -10,7 +10,8 @@
 use std::time::Instant;
 
 use wgail_envs::Task;
-use wgail_rl::ppo::{Algorithm, EnvReward, Ppo, PpoConfig};
+use wgail_rl::config::{Algorithm, PpoConfig};
+use wgail_rl::learner::OnPolicyLearner;
 use wgail_rl::Device;
 
 fn arg(name: &str, default: u64) -> u64 {
@@ -34,7 +35,7 @@ fn main() {
         algorithm,
         ..PpoConfig::default()
     };
-    let mut ppo = Ppo::new(config, Device::Cpu).expect("HalfCheetah-v5 loads");
+    let mut ppo = OnPolicyLearner::new(config, Device::Cpu).expect("HalfCheetah-v5 loads");
     let (mut rollout_s, mut update_s) = (0.0, 0.0);
     let start = Instant::now();
     while !ppo.is_done() {
@@ -42,7 +43,7 @@ fn main() {
         let rollout = ppo.collect_rollout().expect("the env steps");
         rollout_s += t.elapsed().as_secs_f64();
         let t = Instant::now();
-        ppo.update(&rollout, &mut EnvReward);
+        ppo.update(&rollout, rollout.env_rewards.clone());
         update_s += t.elapsed().as_secs_f64();
     }
     let wall_s = start.elapsed().as_secs_f64();

@@ -9,7 +9,7 @@ use tch::{nn, Device, Kind, Tensor};
 use wgail_rl::adam::{clip_grad_norm, Adam};
 use wgail_rl::fused::{FusedPpo, MinibatchRows, OptimizerState, StepSettings};
 use wgail_rl::nets::{gaussian_log_prob, ActorCritic, Architecture};
-use wgail_rl::ppo::PpoConfig;
+use wgail_rl::config::PpoConfig;
 use wgail_rl::ppo_loss::{loss_and_gradient, Minibatch};
 
 fn time(label: &str, iterations: u32, mut f: impl FnMut()) -> f64 {

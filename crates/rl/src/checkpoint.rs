@@ -1,6 +1,10 @@
 //! Checkpoints: a directory with `state.json` (config, counters, statistics, RNG, env
 //! snapshot, evaluations, provenance) and `tensors.safetensors` (the parameters and, for a
-//! resumable checkpoint, Adam's moments). A policy-only export leaves the training state out.
+//! resumable checkpoint, Adam's moments), and whatever a learned reward adds. A policy-only
+//! export leaves the training state out.
+//!
+//! A checkpoint is written whole into `<name>.saving/` and then renamed, so a directory under its
+//! final name is always complete, and a staging folder is never taken for a checkpoint.
 
 use std::path::{Path, PathBuf};
 
@@ -9,13 +13,14 @@ use serde::{Deserialize, Serialize};
 use tch::{Device, Kind, Tensor};
 use wgail_envs::{Task, VecEnvSnapshot};
 
-use crate::vector_env::{StepError, VectorEnv};
-
+use crate::config::PpoConfig;
 use crate::eval::Evaluation;
+use crate::learner::{snapshot_of, Counters, OnPolicyLearner};
 use crate::nets::{Architecture, Layout};
 use crate::normalize::{ObservationNormalizer, RewardNormalizer};
 use crate::policy::PolicySnapshot;
-use crate::ppo::{snapshot_of, Counters, EpisodeTracker, Ppo, PpoConfig};
+use crate::rollout::EpisodeTracker;
+use crate::vector_env::{StepError, VectorEnv};
 
 pub const FORMAT: &str = "wgail-ppo-checkpoint/1";
 const STATE_FILE: &str = "state.json";
@@ -95,29 +100,69 @@ fn io(path: &Path) -> impl FnOnce(std::io::Error) -> CheckpointError + '_ {
     move |source| CheckpointError::Io { path: path.to_owned(), source }
 }
 
-/// Writes `ppo` to `dir` (replacing it), through a temporary directory renamed at the end, so
-/// a crash mid-save never leaves a half-written checkpoint under the final name.
-pub fn save(ppo: &Ppo, dir: &Path, provenance: &Provenance, resumable: bool) -> Result<(), CheckpointError> {
-    let spec = ppo.env.spec();
+/// The suffix of the folder a checkpoint is written in before it gets its name.
+pub const STAGING_SUFFIX: &str = ".saving";
+
+/// Where the checkpoint `dir` is written before it is complete.
+pub fn staging_dir(dir: &Path) -> PathBuf {
+    let mut name = dir.file_name().unwrap_or_default().to_owned();
+    name.push(STAGING_SUFFIX);
+    dir.with_file_name(name)
+}
+
+/// Whether `dir` is a staging folder, never a checkpoint.
+pub fn is_staging(dir: &Path) -> bool {
+    dir.file_name().and_then(|name| name.to_str()).is_some_and(|name| name.ends_with(STAGING_SUFFIX))
+}
+
+/// The points of a save after which a crash leaves a different state on disk.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum SaveStage {
+    LearnerWritten,
+    MoreWritten,
+    Staged,
+    Renamed,
+}
+
+fn reached(_stage: SaveStage) {
+    #[cfg(test)]
+    crash_tests::crash_if_armed(_stage);
+}
+
+/// Writes `learner` to `dir` (replacing it); see [`save_with`].
+pub fn save(learner: &OnPolicyLearner, dir: &Path, provenance: &Provenance, resumable: bool) -> Result<(), CheckpointError> {
+    save_with(learner, dir, provenance, resumable, |_| Ok(()))
+}
+
+/// Writes `learner` to `dir` (replacing it), and with `more` whatever else the checkpoint holds
+/// (a learned reward's state), all into [`staging_dir`] first, which is renamed to `dir` last.
+pub fn save_with(
+    learner: &OnPolicyLearner,
+    dir: &Path,
+    provenance: &Provenance,
+    resumable: bool,
+    more: impl FnOnce(&Path) -> Result<(), CheckpointError>,
+) -> Result<(), CheckpointError> {
+    let spec = learner.env.spec();
     let state = State {
         format: FORMAT.to_owned(),
-        config: ppo.config.clone(),
-        architecture: ppo.net.arch.clone(),
-        counters: ppo.counters.clone(),
-        observation_normalizer: ppo.observation_normalizer.clone(),
+        config: learner.config.clone(),
+        architecture: learner.net.arch.clone(),
+        counters: learner.counters.clone(),
+        observation_normalizer: learner.observation_normalizer.clone(),
         action_low: spec.action_low.clone(),
         action_high: spec.action_high.clone(),
-        evaluations: ppo.evaluations.clone(),
+        evaluations: learner.evaluations.clone(),
         provenance: provenance.clone(),
         training: resumable.then(|| TrainingState {
-            rng: ppo.rng.clone(),
-            adam_steps: ppo.adam.steps,
-            env: ppo.env.snapshot(),
-            episodes: ppo.episodes.clone(),
-            reward_normalizer: ppo.reward_normalizer.clone(),
+            rng: learner.rng.clone(),
+            adam_steps: learner.adam.steps,
+            env: learner.env.snapshot(),
+            episodes: learner.episodes.clone(),
+            reward_normalizer: learner.reward_normalizer.clone(),
         }),
     };
-    let staging = dir.with_extension("saving");
+    let staging = staging_dir(dir);
     if staging.exists() {
         std::fs::remove_dir_all(&staging).map_err(io(&staging))?;
     }
@@ -127,19 +172,35 @@ pub fn save(ppo: &Ppo, dir: &Path, provenance: &Provenance, resumable: bool) -> 
     std::fs::write(&state_path, json).map_err(io(&state_path))?;
 
     let cpu = |t: &Tensor| t.detach().to_device(Device::Cpu).to_kind(Kind::Float);
-    let mut tensors = vec![(PARAMS, cpu(&ppo.net.params))];
+    let mut tensors = vec![(PARAMS, cpu(&learner.net.params))];
     if resumable {
-        tensors.push((FIRST_MOMENT, cpu(&ppo.adam.first_moment)));
-        tensors.push((SECOND_MOMENT, cpu(&ppo.adam.second_moment)));
+        tensors.push((FIRST_MOMENT, cpu(&learner.adam.first_moment)));
+        tensors.push((SECOND_MOMENT, cpu(&learner.adam.second_moment)));
     }
     let tensors_path = staging.join(TENSORS_FILE);
     Tensor::write_safetensors(&tensors, &tensors_path)
         .map_err(|e| CheckpointError::Tensors { path: tensors_path.clone(), message: e.to_string() })?;
+    reached(SaveStage::LearnerWritten);
+    more(&staging)?;
+    reached(SaveStage::MoreWritten);
+    sync_dir(&staging)?;
+    reached(SaveStage::Staged);
 
     if dir.exists() {
         std::fs::remove_dir_all(dir).map_err(io(dir))?;
     }
-    std::fs::rename(&staging, dir).map_err(io(dir))
+    std::fs::rename(&staging, dir).map_err(io(dir))?;
+    reached(SaveStage::Renamed);
+    Ok(())
+}
+
+/// Flushes the files of `dir` to disk, so the rename that follows never names unwritten data.
+fn sync_dir(dir: &Path) -> Result<(), CheckpointError> {
+    for entry in std::fs::read_dir(dir).map_err(io(dir))? {
+        let path = entry.map_err(io(dir))?.path();
+        std::fs::File::open(&path).and_then(|file| file.sync_all()).map_err(io(&path))?;
+    }
+    Ok(())
 }
 
 fn read_state(dir: &Path) -> Result<State, CheckpointError> {
@@ -218,7 +279,7 @@ pub fn load_policy(dir: &Path) -> Result<LoadedPolicy, CheckpointError> {
 
 /// Rebuilds a run from a resumable checkpoint, so it continues exactly where it was saved.
 /// `total_steps` may be raised to train longer. Returns the run and its provenance.
-pub fn resume(dir: &Path, device: Device, total_steps: Option<u64>) -> Result<(Ppo, Provenance), CheckpointError> {
+pub fn resume(dir: &Path, device: Device, total_steps: Option<u64>) -> Result<(OnPolicyLearner, Provenance), CheckpointError> {
     resume_on(dir, device, total_steps, None)
 }
 
@@ -228,7 +289,7 @@ pub fn resume_on(
     device: Device,
     total_steps: Option<u64>,
     env: Option<Box<dyn VectorEnv>>,
-) -> Result<(Ppo, Provenance), CheckpointError> {
+) -> Result<(OnPolicyLearner, Provenance), CheckpointError> {
     let state = read_state(dir)?;
     let training = state.training.clone().ok_or_else(|| CheckpointError::NotResumable { path: dir.to_owned() })?;
     let layout = Layout::of(&state.architecture);
@@ -237,32 +298,35 @@ pub fn resume_on(
     if let Some(total) = total_steps {
         config.total_steps = total;
     }
-    let ppo = match env {
-        Some(env) => Ppo::with_env(config, env, device),
-        None => Ppo::new(config, device),
+    let learner = match env {
+        Some(env) => OnPolicyLearner::with_env(config, env, device),
+        None => OnPolicyLearner::new(config, device),
     };
-    let mut ppo = ppo.map_err(|source| CheckpointError::Env { path: dir.to_owned(), source })?;
-    if ppo.net.arch != state.architecture {
+    let mut learner = learner.map_err(|source| CheckpointError::Env { path: dir.to_owned(), source })?;
+    if learner.net.arch != state.architecture {
         return Err(CheckpointError::Mismatch {
             path: dir.join(STATE_FILE),
             what: format!("architecture {:?} does not fit {}", state.architecture, state.config.task),
         });
     }
-    if let (Some(env), Some(_)) = (&training.env, ppo.env.snapshot()) {
-        ppo.env.restore(env).map_err(|source| CheckpointError::Env { path: dir.join(STATE_FILE), source })?;
+    if let (Some(env), Some(_)) = (&training.env, learner.env.snapshot()) {
+        learner.env.restore(env).map_err(|source| CheckpointError::Env { path: dir.join(STATE_FILE), source })?;
     }
     let on_device = |t: &Tensor| t.view([-1]).to_device(device);
     let params = on_device(tensor(&tensors, PARAMS, dir)?);
-    tch::no_grad(|| ppo.net.params.copy_(&params));
-    ppo.adam.first_moment = on_device(tensor(&tensors, FIRST_MOMENT, dir)?);
-    ppo.adam.second_moment = on_device(tensor(&tensors, SECOND_MOMENT, dir)?);
-    ppo.adam.steps = training.adam_steps;
-    ppo.observation_normalizer = state.observation_normalizer;
-    ppo.reward_normalizer = training.reward_normalizer;
-    ppo.rng = training.rng;
-    ppo.counters = state.counters;
-    ppo.episodes = training.episodes;
-    ppo.evaluations = state.evaluations;
-    ppo.refresh_policy();
-    Ok((ppo, state.provenance))
+    tch::no_grad(|| learner.net.params.copy_(&params));
+    learner.adam.first_moment = on_device(tensor(&tensors, FIRST_MOMENT, dir)?);
+    learner.adam.second_moment = on_device(tensor(&tensors, SECOND_MOMENT, dir)?);
+    learner.adam.steps = training.adam_steps;
+    learner.observation_normalizer = state.observation_normalizer;
+    learner.reward_normalizer = training.reward_normalizer;
+    learner.rng = training.rng;
+    learner.counters = state.counters;
+    learner.episodes = training.episodes;
+    learner.evaluations = state.evaluations;
+    learner.refresh_policy();
+    Ok((learner, state.provenance))
 }
+
+#[cfg(test)]
+mod crash_tests;

@@ -6,8 +6,17 @@
 //! each) costs more than the arithmetic. The tests check this path against the libtorch one.
 //! All buffers are row-major, one row per sample.
 
-use crate::nets::{Layout, LayerSlot, LOG_2PI};
-use crate::ppo_loss::LossCoefficients;
+use std::ops::Range;
+
+use rand_chacha::ChaCha8Rng;
+use tch::Tensor;
+
+use crate::adam::Adam;
+use crate::config::PpoConfig;
+use crate::inference::to_vec_f32;
+use crate::nets::{ActorCritic, LayerSlot, Layout, LOG_2PI};
+use crate::ppo_loss::{LossCoefficients, Minibatch};
+use crate::update::{explained_variance, minibatch_epochs, MinibatchSteps, UpdateStats};
 
 /// One minibatch, rows aligned, as in [`crate::ppo_loss::Minibatch`].
 pub struct MinibatchRows<'a> {
@@ -299,6 +308,85 @@ fn tanh(x: f32) -> f32 {
         + 4.893_524_6e-3;
     let q = x2 * (x2 * (x2 * 1.198_258_4e-6 + 1.185_347_1e-4) + 2.268_434_6e-3) + 4.893_525e-3;
     x * p / q
+}
+
+/// The minibatch steps of [`update`], on host copies of the rollout and of the optimizer state.
+struct HostSteps<'a> {
+    fused: FusedPpo,
+    state: OptimizerState<'a>,
+    coefficients: LossCoefficients,
+    settings: StepSettings,
+    /// observations, actions, old log-probs, advantages, returns, old values: rows of these widths.
+    host: [Vec<f32>; 6],
+    columns: [usize; 6],
+    /// `host` in the epoch's order.
+    shuffled: [Vec<f32>; 6],
+    sums: StepFigures,
+}
+
+impl MinibatchSteps for HostSteps<'_> {
+    fn shuffled(&mut self, order: &[usize]) {
+        for ((into, from), &width) in self.shuffled.iter_mut().zip(&self.host).zip(&self.columns) {
+            into.clear();
+            into.extend(order.iter().flat_map(|&row| &from[row * width..(row + 1) * width]));
+        }
+    }
+
+    fn step(&mut self, rows: Range<usize>) {
+        let [observations, actions, old_log_probs, advantages, returns, old_values] =
+            std::array::from_fn(|i| &self.shuffled[i][rows.start * self.columns[i]..rows.end * self.columns[i]]);
+        let batch = MinibatchRows { observations, actions, old_log_probs, advantages, returns, old_values };
+        self.sums += self.fused.step(&mut self.state, &batch, &self.coefficients, &self.settings);
+    }
+}
+
+/// [`crate::ppo::update`] on host buffers: the same minibatches in the same order, and the
+/// parameters and Adam's moments copied back at the end.
+pub fn update(net: &mut ActorCritic, adam: &mut Adam, rng: &mut ChaCha8Rng, all: &Minibatch, config: &PpoConfig, learning_rate: f64) -> UpdateStats {
+    let Minibatch { observations, actions, old_log_probs, advantages, returns, old_values } = all;
+    let (od, ad) = (net.arch.observation_dim, net.arch.action_dim);
+    let host = [observations, actions, old_log_probs, advantages, returns, old_values].map(to_vec_f32);
+    let batch = host[2].len();
+    let settings = StepSettings {
+        learning_rate,
+        max_grad_norm: config.max_grad_norm,
+        beta1: adam.beta1,
+        beta2: adam.beta2,
+        epsilon: adam.epsilon,
+    };
+    let (mut params, mut first_moment, mut second_moment) =
+        (to_vec_f32(&net.params), to_vec_f32(&adam.first_moment), to_vec_f32(&adam.second_moment));
+    let mut steps = HostSteps {
+        fused: FusedPpo::new(net.layout.clone(), od, ad),
+        state: OptimizerState { params: &mut params, first_moment: &mut first_moment, second_moment: &mut second_moment, steps: &mut adam.steps },
+        coefficients: config.loss_coefficients(),
+        settings,
+        host,
+        columns: [od, ad, 1, 1, 1, 1],
+        shuffled: Default::default(),
+        sums: StepFigures::default(),
+    };
+    let minibatches = minibatch_epochs(&mut steps, batch, config.minibatch_size, config.epochs, rng);
+    let sums = steps.sums;
+    let device = net.params.device();
+    let back = |values: &[f32], into: &mut Tensor| {
+        tch::no_grad(|| into.copy_(&Tensor::from_slice(values).to_device(device)));
+    };
+    back(&params, &mut net.params);
+    back(&first_moment, &mut adam.first_moment);
+    back(&second_moment, &mut adam.second_moment);
+    let mean = |sum: f64| sum / minibatches as f64;
+    UpdateStats {
+        policy_loss: mean(sums.policy_loss),
+        value_loss: mean(sums.value_loss),
+        entropy: mean(sums.entropy),
+        approx_kl: mean(sums.approx_kl),
+        clip_fraction: mean(sums.clip_fraction),
+        grad_norm: mean(sums.grad_norm),
+        explained_variance: explained_variance(returns, old_values),
+        learning_rate,
+        step_fraction: None,
+    }
 }
 
 #[cfg(test)]

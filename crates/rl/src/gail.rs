@@ -12,21 +12,26 @@
 //! The weights start at 1 (warm-up), are re-estimated for every demonstrated pair on a schedule
 //! counted in env steps, and are frozen after a limit (the paper's early stop: D stops
 //! approximating D* as the policy catches up). The same machinery runs the baselines: GAIL
-//! (w = 1), the paper's ablation w = 1/D, and 2IWIL-style confidence weights.
+//! (w = 1), the paper's ablation w = 1/D, and 2IWIL-style confidence weights. A checkpoint
+//! holds the discriminator and the weights through [`state`].
+
+use std::path::Path;
 
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 use tch::{Device, Kind, Tensor};
 
-use std::path::Path;
-
 use crate::adam::Adam;
 use crate::checkpoint::CheckpointError;
 use crate::inference::to_vec_f32;
 use crate::nets::{init_orthogonal, mlp_output, mlp_slots, ActorCritic, LayerSlot};
 use crate::normalize::ObservationNormalizer;
-use crate::ppo::{RewardSource, Rollout};
+
+mod state;
+use crate::learner::OnPolicyLearner;
+use crate::reward::RewardSource;
+use crate::rollout::Rollout;
 
 /// How demonstration pairs are weighted in the discriminator's demonstration term.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -122,9 +127,7 @@ pub struct DiscriminatorConfig {
     /// λ of a gradient penalty `λ·E[(‖∇ logit D(x̂)‖ − 1)²]` at points x̂ between agent and
     /// demonstration pairs (WGAN-GP, as Kostrikov et al.'s DAC applies it to GAIL), in D's
     /// scaled input space. It keeps D from saturating, so −log D does not vanish on agent
-    /// pairs; without it (0, the paper's and the reference code's plain D) our GAIL could not
-    /// imitate the best HalfCheetah demonstrator alone (RESULTS.md). A config that leaves it
-    /// out predates it, and gets 0.
+    /// pairs. 0 is the paper's plain D, and the value of a config that leaves it out.
     #[serde(default)]
     pub gradient_penalty: f64,
 }
@@ -142,6 +145,22 @@ pub fn wgail_log_weights(log_pi: &Tensor, logits: &Tensor, beta: f64) -> Tensor 
     (log_pi - logits) / (beta + 1.0)
 }
 
+/// Weights beyond e^±60 would overflow f32 arithmetic downstream; no sensible run gets near.
+pub const LOG_WEIGHT_LIMIT: f64 = 60.0;
+
+/// Weights from log-weights clamped to ±[`LOG_WEIGHT_LIMIT`]; with `mean_one`, rescaled to mean 1
+/// through log-sum-exp, so no intermediate overflows.
+pub fn weights_from_logs(log_weights: &[f64], mean_one: bool) -> Vec<f64> {
+    let clamped: Vec<f64> = log_weights.iter().map(|l| l.clamp(-LOG_WEIGHT_LIMIT, LOG_WEIGHT_LIMIT)).collect();
+    let log_mean = if mean_one {
+        let max = clamped.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        max + (clamped.iter().map(|l| (l - max).exp()).sum::<f64>() / clamped.len() as f64).ln()
+    } else {
+        0.0
+    };
+    clamped.iter().map(|l| (l - log_mean).exp()).collect()
+}
+
 /// The policy's reward, −log D = softplus(−logit), computed without overflow at any logit.
 pub fn gail_reward(logits: &Tensor) -> Tensor {
     (-logits).softplus()
@@ -155,9 +174,6 @@ pub fn weighted_discriminator_loss(agent_logits: &Tensor, demo_logits: &Tensor, 
     let demo_term = (demo_weights * (-demo_logits).log_sigmoid()).mean(Kind::Float);
     -(agent_term + demo_term)
 }
-
-/// Weights beyond e^±60 would overflow f32 arithmetic downstream; no sensible run gets near.
-const LOG_WEIGHT_LIMIT: f64 = 60.0;
 
 /// D_ψ(s, a) as a logit: a tanh MLP on `(s, a)` scaled by the demonstrations' statistics, which
 /// unlike the policy's running statistics stay fixed, so D's input does not drift.
@@ -340,7 +356,8 @@ impl WeightedGail {
         confidence.iter().map(|c| if mean > 0.0 { c / mean } else { 1.0 }).collect()
     }
 
-    /// Log-weights of every demonstrated pair under the current D (and policy, for WGAIL).
+    /// Log-weights of every demonstrated pair under the current D (and policy, for WGAIL),
+    /// before [`weights_from_logs`]; `None` for the fixed weightings.
     pub fn log_weights(&self, policy: &ActorCritic, normalizer: &ObservationNormalizer) -> Option<Vec<f64>> {
         let logits = tch::no_grad(|| self.discriminator.logits(&self.demo_observations, &self.demo_actions));
         let log_w = match self.weighting {
@@ -353,21 +370,13 @@ impl WeightedGail {
                 wgail_log_weights(&log_pi, &logits, beta)
             }
         };
-        let log_w: Vec<f64> = to_vec_f32(&log_w).into_iter().map(|v| (v as f64).clamp(-LOG_WEIGHT_LIMIT, LOG_WEIGHT_LIMIT)).collect();
-        Some(log_w)
+        Some(to_vec_f32(&log_w).into_iter().map(f64::from).collect())
     }
 
     /// Re-estimates the weights (Eq. 19 or the ablation); a no-op for fixed weightings.
     pub fn reestimate(&mut self, policy: &ActorCritic, normalizer: &ObservationNormalizer) {
         let Some(log_w) = self.log_weights(policy, normalizer) else { return };
-        self.weights = if self.normalize_weights {
-            // Mean 1 through log-sum-exp, so no intermediate overflows.
-            let max = log_w.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-            let log_mean = max + (log_w.iter().map(|l| (l - max).exp()).sum::<f64>() / log_w.len() as f64).ln();
-            log_w.iter().map(|l| (l - log_mean).exp()).collect()
-        } else {
-            log_w.iter().map(|l| l.exp()).collect()
-        };
+        self.weights = weights_from_logs(&log_w, self.normalize_weights);
         self.estimations += 1;
     }
 
@@ -415,40 +424,14 @@ impl RewardSource for WeightedGail {
         rewards
     }
 
-    fn after_update(&mut self, ppo: &crate::ppo::Ppo, steps_before: u64) {
-        if self.schedule.due(steps_before, ppo.counters.env_steps) {
-            self.reestimate(&ppo.net, &ppo.observation_normalizer);
+    fn after_update(&mut self, learner: &OnPolicyLearner, steps_before: u64) {
+        if self.schedule.due(steps_before, learner.counters.env_steps) {
+            self.reestimate(&learner.net, &learner.observation_normalizer);
         }
     }
 
     fn save(&self, dir: &Path) -> Result<(), CheckpointError> {
-        let state = GailState {
-            format: FORMAT.to_owned(),
-            weighting: self.weighting,
-            schedule: self.schedule,
-            normalize_weights: self.normalize_weights,
-            config: self.discriminator.config.clone(),
-            demo_ids: self.demos.demos.iter().map(|d| d.demo_id.clone()).collect(),
-            weights: self.weights.clone(),
-            estimations: self.estimations,
-            adam_steps: self.discriminator.adam.steps,
-            rng: self.rng.clone(),
-            last_stats: self.last_stats,
-        };
-        let path = dir.join(STATE_FILE);
-        let json = serde_json::to_vec(&state).map_err(|source| CheckpointError::State { path: path.clone(), source })?;
-        std::fs::write(&path, json).map_err(|source| CheckpointError::Io { path, source })?;
-        let d = &self.discriminator;
-        let cpu = |t: &Tensor| t.detach().to_device(Device::Cpu);
-        let tensors = [
-            ("params", cpu(&d.params)),
-            ("adam.first_moment", cpu(&d.adam.first_moment)),
-            ("adam.second_moment", cpu(&d.adam.second_moment)),
-            ("input_mean", cpu(&d.input_mean)),
-            ("input_inv_std", cpu(&d.input_inv_std)),
-        ];
-        let path = dir.join(TENSORS_FILE);
-        Tensor::write_safetensors(&tensors, &path).map_err(|e| CheckpointError::Tensors { path, message: e.to_string() })
+        self.save_state(dir)
     }
 
     fn metrics(&self) -> serde_json::Map<String, serde_json::Value> {
@@ -461,78 +444,6 @@ impl RewardSource for WeightedGail {
         row.insert("gail_reward".into(), s.mean_reward.into());
         row.insert("weight_estimations".into(), self.estimations.into());
         row
-    }
-}
-
-const STATE_FILE: &str = "gail.json";
-const TENSORS_FILE: &str = "gail.safetensors";
-const FORMAT: &str = "wgail-gail-state/1";
-
-/// The discriminator and weights of a run, as a checkpoint holds them beside PPO's state.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-struct GailState {
-    format: String,
-    weighting: Weighting,
-    schedule: WeightSchedule,
-    normalize_weights: bool,
-    config: DiscriminatorConfig,
-    demo_ids: Vec<String>,
-    weights: Vec<f64>,
-    estimations: u64,
-    adam_steps: u64,
-    rng: ChaCha8Rng,
-    last_stats: DiscriminatorStats,
-}
-
-impl WeightedGail {
-    /// Restores the state [`RewardSource::save`] wrote, after checking it belongs to these
-    /// demonstrations.
-    pub fn load_state(&mut self, dir: &Path) -> Result<(), CheckpointError> {
-        let path = dir.join(STATE_FILE);
-        let bytes = std::fs::read(&path).map_err(|source| CheckpointError::Io { path: path.clone(), source })?;
-        let state: GailState = serde_json::from_slice(&bytes).map_err(|source| CheckpointError::State { path: path.clone(), source })?;
-        if state.format != FORMAT {
-            return Err(CheckpointError::Format { path, found: state.format });
-        }
-        let ids: Vec<&str> = self.demos.demos.iter().map(|d| d.demo_id.as_str()).collect();
-        if state.demo_ids.iter().map(String::as_str).ne(ids.iter().copied()) || state.weights.len() != self.demos.len() {
-            return Err(CheckpointError::Mismatch {
-                path,
-                what: format!(
-                    "saved for {} demonstrations and {} pairs, the bags hold {} and {}",
-                    state.demo_ids.len(),
-                    state.weights.len(),
-                    ids.len(),
-                    self.demos.len()
-                ),
-            });
-        }
-        let tensors_path = dir.join(TENSORS_FILE);
-        let tensors = Tensor::read_safetensors(&tensors_path)
-            .map_err(|e| CheckpointError::Tensors { path: tensors_path.clone(), message: e.to_string() })?;
-        let find = |name: &'static str| {
-            tensors
-                .iter()
-                .find(|(n, _)| n == name)
-                .map(|(_, t)| t.to_device(self.device))
-                .ok_or_else(|| CheckpointError::MissingTensor { path: tensors_path.clone(), name })
-        };
-        let (params, first, second) = (find("params")?, find("adam.first_moment")?, find("adam.second_moment")?);
-        let expected = self.discriminator.params.numel() as i64;
-        if params.numel() as i64 != expected {
-            return Err(CheckpointError::TensorSize { path: tensors_path, name: "params", expected, got: params.numel() as i64 });
-        }
-        tch::no_grad(|| self.discriminator.params.copy_(&params));
-        self.discriminator.adam.first_moment = first;
-        self.discriminator.adam.second_moment = second;
-        self.discriminator.adam.steps = state.adam_steps;
-        self.discriminator.input_mean = find("input_mean")?;
-        self.discriminator.input_inv_std = find("input_inv_std")?;
-        self.weights = state.weights;
-        self.estimations = state.estimations;
-        self.rng = state.rng;
-        self.last_stats = state.last_stats;
-        Ok(())
     }
 }
 
@@ -554,6 +465,18 @@ mod tests {
         // β = 0: w = (1/D − 1)·π = 2; β = 3: w = 2^(1/4).
         assert!((wgail_log_weights(&scalar_tensor(&[0.5f32.ln()]), &scalar_tensor(&[0.25f32.ln()]), 0.0).exp().double_value(&[0]) - 2.0).abs() < 1e-6);
         assert!((wgail_log_weights(&scalar_tensor(&[0.5f32.ln()]), &scalar_tensor(&[0.25f32.ln()]), 3.0).exp().double_value(&[0]) - 2f64.powf(0.25)).abs() < 1e-6);
+    }
+
+    #[test]
+    fn weights_from_logs_have_mean_1_without_overflow_and_are_clamped() {
+        let weights = weights_from_logs(&[0.0, 2f64.ln(), 800.0, -800.0], true);
+        assert!(weights.iter().all(|w| w.is_finite()), "{weights:?}");
+        assert!((weights.iter().sum::<f64>() / 4.0 - 1.0).abs() < 1e-12, "mean 1: {weights:?}");
+        assert!((weights[1] / weights[0] - 2.0).abs() < 1e-12, "ratios kept below the limit");
+        assert!((weights[2] / weights[0] - LOG_WEIGHT_LIMIT.exp()).abs() / LOG_WEIGHT_LIMIT.exp() < 1e-12, "clamped at e^60");
+        let raw = weights_from_logs(&[0.0, 1.0, -100.0], false);
+        assert_eq!(raw, vec![1.0, 1f64.exp(), (-LOG_WEIGHT_LIMIT).exp()]);
+        assert_eq!(weights_from_logs(&[3.0; 5], true), vec![1.0; 5]);
     }
 
     #[test]

@@ -1,25 +1,33 @@
 //! The RL and WGAIL core on libtorch, with no ROS in it.
 //!
-//! - [`ppo`]: PPO (or [`trpo`]'s update) on the vectorized env with a pluggable reward;
-//! - [`checkpoint`]: everything a run needs to resume exactly;
+//! - [`learner`]: the on-policy learner, updated by [`ppo`], [`fused`] or [`trpo`], on
+//!   [`rollout`]s of the vectorized env with a [`reward`] source; [`gail`] is one;
+//! - [`train`]: the loop around it, with metrics and [`checkpoint`]s that resume exactly;
 //! - [`eval`]: the project's one evaluation protocol;
-//! - [`policy`]: a trained policy frozen for acting (rollouts, operators, the policy node).
+//! - [`policy`]: a trained policy frozen for acting (rollouts, operators, the policy node), and
+//!   [`skill`]: one loaded from a checkpoint, checked against a sim's env spec.
 
 pub mod adam;
 pub mod bc;
 pub mod checkpoint;
+pub mod config;
 pub mod eval;
 pub mod fused;
 pub mod gail;
 pub mod gae;
 pub mod inference;
+pub mod learner;
 pub mod nets;
 pub mod normalize;
 pub mod policy;
 pub mod ppo;
 pub mod ppo_loss;
+pub mod reward;
+pub mod rollout;
+pub mod skill;
 pub mod train;
 pub mod trpo;
+pub mod update;
 pub mod vector_env;
 
 pub use tch::Device;

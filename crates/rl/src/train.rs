@@ -1,8 +1,8 @@
-//! The training loop around [`Ppo`]: rollouts and updates until the step budget, evaluations
-//! on their interval, JSONL metrics, and resumable checkpoints. Progress display and plots are
-//! the caller's, through the per-iteration report.
+//! The training loop around [`OnPolicyLearner`]: rollouts, rewards and updates until the step
+//! budget, evaluations on their interval, JSONL metrics, and resumable checkpoints. Progress
+//! display and plots are the caller's, through the per-iteration report.
 
-use std::io::{BufRead, BufWriter, Write};
+use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
@@ -12,7 +12,10 @@ use serde::{Deserialize, Serialize};
 
 use crate::checkpoint::{self, CheckpointError, Provenance};
 use crate::eval::Evaluation;
-use crate::ppo::{Counters, EpisodeStats, Ppo, RewardSource, UpdateStats};
+use crate::learner::{Counters, OnPolicyLearner};
+use crate::reward::RewardSource;
+use crate::rollout::EpisodeStats;
+use crate::update::UpdateStats;
 
 pub const METRICS_FILE: &str = "metrics.jsonl";
 pub const CHECKPOINTS_DIR: &str = "checkpoints";
@@ -76,23 +79,47 @@ pub fn checkpoint_dir(run: &Path, env_steps: u64) -> PathBuf {
     run.join(CHECKPOINTS_DIR).join(format!("step-{env_steps:09}"))
 }
 
-/// `path` itself if it is a checkpoint, else the latest checkpoint of the run directory `path`.
+/// The complete checkpoints of the run directory `run`, oldest first.
+pub fn checkpoints(run: &Path) -> Result<Vec<PathBuf>, TrainError> {
+    let dir = run.join(CHECKPOINTS_DIR);
+    let entries = std::fs::read_dir(&dir).map_err(|source| TrainError::Io { path: dir.clone(), source })?;
+    let mut found: Vec<PathBuf> = entries
+        .filter_map(|entry| entry.ok().map(|e| e.path()))
+        .filter(|p| !checkpoint::is_staging(p) && p.join("state.json").exists())
+        .collect();
+    // Checkpoint names are zero-padded step counts, so names sort by age.
+    found.sort();
+    Ok(found)
+}
+
+/// `path` itself if it is a checkpoint, else the latest complete checkpoint of the run
+/// directory `path`.
 pub fn resolve_checkpoint(path: &Path) -> Result<PathBuf, TrainError> {
-    if path.join("state.json").exists() {
-        return Ok(path.to_owned());
-    }
-    let dir = path.join(CHECKPOINTS_DIR);
     let not_found = |what: &str| TrainError::Io {
         path: path.to_owned(),
         source: std::io::Error::new(std::io::ErrorKind::NotFound, what.to_owned()),
     };
-    let entries = std::fs::read_dir(&dir).map_err(|_| not_found("neither a checkpoint nor a run directory"))?;
-    // Checkpoint names are zero-padded step counts, so the greatest name is the latest.
-    entries
-        .filter_map(|entry| entry.ok().map(|e| e.path()))
-        .filter(|p| p.join("state.json").exists())
-        .max()
-        .ok_or_else(|| not_found("a run directory without checkpoints"))
+    if checkpoint::is_staging(path) {
+        return Err(not_found("a checkpoint that was never completed (a crash interrupted its save)"));
+    }
+    if path.join("state.json").exists() {
+        return Ok(path.to_owned());
+    }
+    if !path.join(CHECKPOINTS_DIR).is_dir() {
+        return Err(not_found("neither a checkpoint nor a run directory"));
+    }
+    checkpoints(path)?.pop().ok_or_else(|| not_found("a run directory without complete checkpoints"))
+}
+
+/// Removes the staging folders that saves interrupted by a crash left in `run`, with a warning.
+fn remove_stale_staging(run: &Path) -> Result<(), TrainError> {
+    let dir = run.join(CHECKPOINTS_DIR);
+    let Ok(entries) = std::fs::read_dir(&dir) else { return Ok(()) };
+    for path in entries.filter_map(|entry| entry.ok().map(|e| e.path())).filter(|p| checkpoint::is_staging(p)) {
+        log::warn!("removing {}: a checkpoint whose save was interrupted, never completed", path.display());
+        std::fs::remove_dir_all(&path).map_err(|source| TrainError::Io { path, source })?;
+    }
+    Ok(())
 }
 
 /// The run directory a checkpoint belongs to (`<run>/checkpoints/step-N/`).
@@ -105,31 +132,32 @@ fn mean(values: impl ExactSizeIterator<Item = f64>) -> Option<f64> {
     (n > 0).then(|| values.sum::<f64>() / n as f64)
 }
 
-/// Keeps only the metrics rows up to `env_steps`, so a run resumed from a checkpoint does not
-/// repeat the rows an interrupted run wrote after it.
-fn truncate_metrics(path: &Path, env_steps: u64) -> Result<(), TrainError> {
+/// Keeps only the rows of the JSONL file `path` (if there is one) whose `env_steps` is at most
+/// `env_steps`, so a run resumed from a checkpoint does not repeat the rows an interrupted run
+/// wrote after it. A row that does not parse (a line cut short by a crash) goes too.
+pub fn keep_rows_up_to(path: &Path, env_steps: u64) -> Result<(), TrainError> {
+    #[derive(Deserialize)]
+    struct Row {
+        env_steps: u64,
+    }
     let io = |source| TrainError::Io { path: path.to_owned(), source };
-    if !path.exists() {
-        return Ok(());
-    }
-    let kept: Vec<String> = std::io::BufReader::new(std::fs::File::open(path).map_err(io)?)
+    let text = match std::fs::read_to_string(path) {
+        Ok(text) => text,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(()),
+        Err(e) => return Err(io(e)),
+    };
+    let kept: String = text
         .lines()
-        .collect::<Result<Vec<_>, _>>()
-        .map_err(io)?
-        .into_iter()
-        .filter(|line| serde_json::from_str::<MetricsRow>(line).is_ok_and(|row| row.env_steps <= env_steps))
+        .filter(|line| serde_json::from_str::<Row>(line).is_ok_and(|row| row.env_steps <= env_steps))
+        .map(|line| format!("{line}\n"))
         .collect();
-    let mut text = kept.join("\n");
-    if !text.is_empty() {
-        text.push('\n');
-    }
-    std::fs::write(path, text).map_err(io)
+    std::fs::write(path, kept).map_err(io)
 }
 
 /// Trains until the step budget or a stop request; `run` holds the metrics and checkpoints.
 /// `on_iteration` sees each iteration's report and the reward source after it.
 pub fn train<R: RewardSource>(
-    ppo: &mut Ppo,
+    learner: &mut OnPolicyLearner,
     reward: &mut R,
     run: &Path,
     provenance: &Provenance,
@@ -137,27 +165,29 @@ pub fn train<R: RewardSource>(
     mut on_iteration: impl FnMut(&IterationReport, &R),
 ) -> Result<(), TrainError> {
     std::fs::create_dir_all(run).map_err(|source| TrainError::Io { path: run.to_owned(), source })?;
+    remove_stale_staging(run)?;
     let metrics_path = run.join(METRICS_FILE);
-    truncate_metrics(&metrics_path, ppo.counters.env_steps)?;
+    keep_rows_up_to(&metrics_path, learner.counters.env_steps)?;
     let io = |source| TrainError::Io { path: metrics_path.clone(), source };
     let file = std::fs::OpenOptions::new().create(true).append(true).open(&metrics_path).map_err(io)?;
     let mut metrics = BufWriter::new(file);
 
-    let interval = ppo.config.eval_interval_steps.max(1);
-    while !ppo.is_done() {
+    let interval = learner.config.eval_interval_steps.max(1);
+    while !learner.is_done() {
         let started = Instant::now();
-        let before = ppo.counters.env_steps;
-        let rollout = ppo.collect_rollout()?;
+        let before = learner.counters.env_steps;
+        let rollout = learner.collect_rollout()?;
         let rollout_s = started.elapsed().as_secs_f64();
-        let update_stats = ppo.update(&rollout, reward);
-        reward.after_update(ppo, before);
+        let rewards = reward.rewards(&rollout);
+        let update_stats = learner.update(&rollout, rewards);
+        reward.after_update(learner, before);
         let update_s = started.elapsed().as_secs_f64() - rollout_s;
-        let steps = ppo.counters.env_steps;
-        let evaluation = (steps / interval > before / interval || ppo.is_done()).then(|| ppo.evaluate()).transpose()?.cloned();
+        let steps = learner.counters.env_steps;
+        let evaluation = (steps / interval > before / interval || learner.is_done()).then(|| learner.evaluate()).transpose()?.cloned();
         let episodes = &rollout.finished_episodes;
         let row = MetricsRow {
             env_steps: steps,
-            update: ppo.counters.updates,
+            update: learner.counters.updates,
             episodes: episodes.len(),
             episode_return: mean(episodes.iter().map(|e| e.episode_return)),
             episode_final_x: mean(episodes.iter().map(|e| e.final_x)),
@@ -174,14 +204,13 @@ pub fn train<R: RewardSource>(
 
         let every = options.checkpoint_interval_steps.max(1);
         let stopping = options.stop.load(Ordering::SeqCst);
-        if steps / every > before / every || ppo.is_done() || stopping {
+        if steps / every > before / every || learner.is_done() || stopping {
             let dir = checkpoint_dir(run, steps);
-            checkpoint::save(ppo, &dir, provenance, true)?;
-            reward.save(&dir)?;
+            checkpoint::save_with(learner, &dir, provenance, true, |staging| reward.save(staging))?;
         }
         let report = IterationReport {
-            counters: &ppo.counters,
-            total_steps: ppo.config.total_steps,
+            counters: &learner.counters,
+            total_steps: learner.config.total_steps,
             row: &row,
             episodes,
             evaluation: evaluation.as_ref(),

@@ -14,34 +14,19 @@
 //! a state-independent log-std that Hessian is the closed form above (a test checks the two
 //! agree), which costs one forward-mode and one backward pass of the policy net.
 //!
-//! The value net is fitted separately, by Adam ([`crate::ppo::Ppo`]'s TRPO update).
+//! [`update`] then fits the value net alone, by `epochs` of Adam minibatches on ½(V − R)², as
+//! the reference code fits it.
 
-use serde::{Deserialize, Serialize};
+use std::ops::Range;
+
+use rand_chacha::ChaCha8Rng;
 use tch::{Kind, Tensor};
 
+use crate::adam::Adam;
+use crate::config::{PpoConfig, TrpoConfig};
 use crate::nets::ActorCritic;
 use crate::ppo_loss::Minibatch;
-
-/// The WGAIL reference code's TRPO settings.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct TrpoConfig {
-    /// δ, the bound on the mean KL of one step (in the quadratic model).
-    pub max_kl: f64,
-    /// Added to the Fisher, so the conjugate gradient stays well posed.
-    pub damping: f64,
-    pub cg_iterations: usize,
-    /// Halvings of the step tried before none is taken.
-    pub max_backtracks: usize,
-    /// A step is taken when its gain is at least this share of the predicted gain.
-    pub accept_ratio: f64,
-}
-
-impl Default for TrpoConfig {
-    fn default() -> Self {
-        TrpoConfig { max_kl: 0.01, damping: 0.1, cg_iterations: 10, max_backtracks: 10, accept_ratio: 0.1 }
-    }
-}
+use crate::update::{explained_variance, index_tensor, minibatch_epochs, MinibatchSteps, UpdateStats};
 
 /// What one policy step did.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -155,6 +140,58 @@ pub fn policy_step(net: &mut ActorCritic, batch: &Minibatch, normalize_advantage
         let kl = gaussian_kl(&forward.mean, &old_log_std, &net.mean(&batch.observations), net.log_std());
         PolicyStep { surrogate_gain, kl, step_fraction, grad_norm }
     })
+}
+
+/// The value net's minibatch steps on ½(V − R)². Adam sees zero gradients on the policy's
+/// parameters, so it leaves them where the policy step put them.
+struct ValueFit<'a> {
+    net: &'a mut ActorCritic,
+    adam: &'a mut Adam,
+    all: &'a Minibatch,
+    learning_rate: f64,
+    /// The observations and returns in the epoch's order.
+    shuffled: [Tensor; 2],
+    loss_sum: Tensor,
+}
+
+impl MinibatchSteps for ValueFit<'_> {
+    fn shuffled(&mut self, order: &[usize]) {
+        let index = index_tensor(order, self.all.observations.device());
+        self.shuffled = [&self.all.observations, &self.all.returns].map(|t| t.index_select(0, &index));
+    }
+
+    fn step(&mut self, rows: Range<usize>) {
+        let size = rows.len() as i64;
+        let [observations, returns] = self.shuffled.each_ref().map(|t| t.narrow(0, rows.start as i64, size));
+        tch::no_grad(|| {
+            let (value, trace) = self.net.value_forward(&observations);
+            let error = value - &returns;
+            self.loss_sum += error.square().mean(Kind::Float) * 0.5;
+            self.net.value_backward(&trace, error / size as f64);
+        });
+        self.adam.step(&mut self.net.params, &self.net.grad, self.learning_rate);
+    }
+}
+
+/// TRPO's update: the policy step on the whole rollout `all`, then the value fit.
+pub fn update(net: &mut ActorCritic, adam: &mut Adam, rng: &mut ChaCha8Rng, all: &Minibatch, config: &PpoConfig, learning_rate: f64) -> UpdateStats {
+    let step = policy_step(net, all, config.normalize_advantages, &config.trpo);
+    let batch = all.observations.size()[0] as usize;
+    let _ = net.grad.zero_();
+    let loss_sum = Tensor::zeros([], (Kind::Float, all.observations.device()));
+    let mut fit = ValueFit { net, adam, all, learning_rate, shuffled: [Tensor::new(), Tensor::new()], loss_sum };
+    let minibatches = minibatch_epochs(&mut fit, batch, config.minibatch_size, config.epochs, rng);
+    UpdateStats {
+        policy_loss: -step.surrogate_gain,
+        value_loss: fit.loss_sum.double_value(&[]) / minibatches.max(1) as f64,
+        entropy: fit.net.entropy().double_value(&[]),
+        approx_kl: step.kl,
+        clip_fraction: 0.0,
+        grad_norm: step.grad_norm,
+        explained_variance: explained_variance(&all.returns, &all.old_values),
+        learning_rate,
+        step_fraction: Some(step.step_fraction),
+    }
 }
 
 #[cfg(test)]

@@ -7,7 +7,8 @@ use std::sync::atomic::Ordering;
 use wgail_envs::{Env, Task};
 use wgail_rl::checkpoint::{self, Provenance};
 use wgail_rl::gail::{DemoInfo, Demonstrations, DiscriminatorConfig, WeightSchedule, Weighting, WeightedGail};
-use wgail_rl::ppo::{Ppo, PpoConfig};
+use wgail_rl::config::PpoConfig;
+use wgail_rl::learner::OnPolicyLearner;
 use wgail_rl::train::{self, TrainOptions};
 use wgail_rl::Device;
 
@@ -44,7 +45,7 @@ fn gail() -> WeightedGail {
     WeightedGail::new(demonstrations(), Weighting::Wgail { beta: 1.0 }, schedule, false, disc, 3, Device::Cpu)
 }
 
-fn run(ppo: &mut Ppo, gail: &mut WeightedGail, dir: &Path, options: &TrainOptions, stop_at: Option<u64>) {
+fn run(ppo: &mut OnPolicyLearner, gail: &mut WeightedGail, dir: &Path, options: &TrainOptions, stop_at: Option<u64>) {
     let stop = options.stop.clone();
     train::train(ppo, gail, dir, &Provenance::default(), options, |report, _| {
         if stop_at.is_some_and(|at| report.counters.env_steps >= at) {
@@ -57,7 +58,7 @@ fn run(ppo: &mut Ppo, gail: &mut WeightedGail, dir: &Path, options: &TrainOption
 #[test]
 fn weights_are_re_estimated_on_schedule_and_a_resumed_run_continues_exactly() {
     let straight_dir = tempfile::tempdir().unwrap();
-    let (mut ppo, mut straight) = (Ppo::new(config(), Device::Cpu).unwrap(), gail());
+    let (mut ppo, mut straight) = (OnPolicyLearner::new(config(), Device::Cpu).unwrap(), gail());
     run(&mut ppo, &mut straight, straight_dir.path(), &TrainOptions::new(256), None);
     // Re-estimations at 256, 512 and 768 steps, then frozen.
     assert_eq!(straight.estimations, 3);
@@ -67,7 +68,7 @@ fn weights_are_re_estimated_on_schedule_and_a_resumed_run_continues_exactly() {
     assert!(rows.iter().all(|r| r.reward.contains_key("disc_agent_accuracy")), "the discriminator's figures are in the metrics");
 
     let cut_dir = tempfile::tempdir().unwrap();
-    let (mut first, mut first_gail) = (Ppo::new(config(), Device::Cpu).unwrap(), gail());
+    let (mut first, mut first_gail) = (OnPolicyLearner::new(config(), Device::Cpu).unwrap(), gail());
     run(&mut first, &mut first_gail, cut_dir.path(), &TrainOptions::new(256), Some(384));
     assert_eq!(first.counters.env_steps, 512);
     drop((first, first_gail));
@@ -86,7 +87,7 @@ fn weights_are_re_estimated_on_schedule_and_a_resumed_run_continues_exactly() {
 #[test]
 fn gail_state_of_other_demonstrations_is_refused() {
     let dir = tempfile::tempdir().unwrap();
-    let (mut ppo, mut g) = (Ppo::new(PpoConfig { total_steps: 128, ..config() }, Device::Cpu).unwrap(), gail());
+    let (mut ppo, mut g) = (OnPolicyLearner::new(PpoConfig { total_steps: 128, ..config() }, Device::Cpu).unwrap(), gail());
     run(&mut ppo, &mut g, dir.path(), &TrainOptions::new(128), None);
     let mut other_demos = demonstrations();
     other_demos.demos[0].demo_id = "someone-else".into();

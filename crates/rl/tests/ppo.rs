@@ -4,7 +4,9 @@ use std::path::Path;
 
 use wgail_envs::Task;
 use wgail_rl::checkpoint::{self, CheckpointError, Provenance};
-use wgail_rl::ppo::{Algorithm, EnvReward, Ppo, PpoConfig};
+use wgail_rl::config::{Algorithm, PpoConfig};
+use wgail_rl::learner::OnPolicyLearner;
+use wgail_rl::reward::EnvReward;
 use wgail_rl::train::{self, read_metrics, TrainOptions};
 use wgail_rl::Device;
 
@@ -23,7 +25,7 @@ fn small(task: Task, seed: u64, total_steps: u64) -> PpoConfig {
     }
 }
 
-fn run(ppo: &mut Ppo, dir: &Path) {
+fn run(ppo: &mut OnPolicyLearner, dir: &Path) {
     train::train(ppo, &mut EnvReward, dir, &Provenance::default(), &TrainOptions::new(256), |_, _| {}).unwrap();
 }
 
@@ -39,7 +41,7 @@ fn resume_error(dir: &Path) -> CheckpointError {
     }
 }
 
-fn params(ppo: &Ppo) -> Vec<f32> {
+fn params(ppo: &OnPolicyLearner) -> Vec<f32> {
     ppo.net.params_to_vec()
 }
 
@@ -47,7 +49,7 @@ fn params(ppo: &Ppo) -> Vec<f32> {
 fn a_seed_fixes_the_run_and_another_seed_changes_it() {
     tch::set_num_threads(1);
     let dirs = [tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap()];
-    let mut runs: Vec<Ppo> = [1, 1, 2].iter().map(|&seed| Ppo::new(small(Task::Hopper, seed, 512), Device::Cpu).unwrap()).collect();
+    let mut runs: Vec<OnPolicyLearner> = [1, 1, 2].iter().map(|&seed| OnPolicyLearner::new(small(Task::Hopper, seed, 512), Device::Cpu).unwrap()).collect();
     for (ppo, dir) in runs.iter_mut().zip(&dirs) {
         run(ppo, dir.path());
     }
@@ -69,12 +71,12 @@ fn a_resumed_run_ends_exactly_where_an_uninterrupted_one_does() {
     tch::set_num_threads(1);
     // Hopper terminates often, so episodes and the reward normalizer's returns span the cut.
     let straight_dir = tempfile::tempdir().unwrap();
-    let mut straight = Ppo::new(small(Task::Hopper, 5, 1024), Device::Cpu).unwrap();
+    let mut straight = OnPolicyLearner::new(small(Task::Hopper, 5, 1024), Device::Cpu).unwrap();
     run(&mut straight, straight_dir.path());
 
     // Stopped at 384 steps, between the 256-step checkpoints, as a signal would stop it.
     let cut_dir = tempfile::tempdir().unwrap();
-    let mut first_part = Ppo::new(small(Task::Hopper, 5, 1024), Device::Cpu).unwrap();
+    let mut first_part = OnPolicyLearner::new(small(Task::Hopper, 5, 1024), Device::Cpu).unwrap();
     let options = TrainOptions::new(256);
     let stop = options.stop.clone();
     train::train(&mut first_part, &mut EnvReward, cut_dir.path(), &Provenance::default(), &options, |report, _| {
@@ -102,7 +104,7 @@ fn a_resumed_run_ends_exactly_where_an_uninterrupted_one_does() {
 #[test]
 fn a_policy_export_acts_like_the_trained_policy_but_cannot_resume() {
     let dir = tempfile::tempdir().unwrap();
-    let mut ppo = Ppo::new(small(Task::HalfCheetah, 3, 256), Device::Cpu).unwrap();
+    let mut ppo = OnPolicyLearner::new(small(Task::HalfCheetah, 3, 256), Device::Cpu).unwrap();
     run(&mut ppo, dir.path());
     let export = dir.path().join("policy");
     checkpoint::save(&ppo, &export, &Provenance { git_commit: Some("abc".into()), ..Default::default() }, false).unwrap();
@@ -117,7 +119,7 @@ fn a_policy_export_acts_like_the_trained_policy_but_cannot_resume() {
 #[test]
 fn corrupt_or_mismatched_checkpoints_get_errors_that_name_the_file() {
     let dir = tempfile::tempdir().unwrap();
-    let mut ppo = Ppo::new(small(Task::HalfCheetah, 3, 128), Device::Cpu).unwrap();
+    let mut ppo = OnPolicyLearner::new(small(Task::HalfCheetah, 3, 128), Device::Cpu).unwrap();
     run(&mut ppo, dir.path());
     let good = train::checkpoint_dir(dir.path(), 128);
     let copy = |name: &str| {
@@ -189,10 +191,10 @@ fn trpo_learns_to_balance_the_inverted_pendulum() {
 fn the_fused_update_tracks_the_libtorch_one_and_is_deterministic() {
     tch::set_num_threads(1);
     let one_update = |fused_cpu_update| {
-        let mut ppo = Ppo::new(PpoConfig { fused_cpu_update, ..small(Task::Hopper, 4, 128) }, Device::Cpu).unwrap();
+        let mut ppo = OnPolicyLearner::new(PpoConfig { fused_cpu_update, ..small(Task::Hopper, 4, 128) }, Device::Cpu).unwrap();
         let start = params(&ppo);
         let rollout = ppo.collect_rollout().unwrap();
-        let stats = ppo.update(&rollout, &mut EnvReward);
+        let stats = ppo.update(&rollout, rollout.env_rewards.clone());
         (start, params(&ppo), stats)
     };
     let (start, libtorch, libtorch_stats) = one_update(false);
@@ -224,7 +226,7 @@ fn learns_to_balance_the_inverted_pendulum(algorithm: PpoConfig) {
         ..algorithm
     };
     let name = format!("{:?}", config.algorithm);
-    let mut ppo = Ppo::new(config, Device::Cpu).unwrap();
+    let mut ppo = OnPolicyLearner::new(config, Device::Cpu).unwrap();
     let first = ppo.evaluate().unwrap().mean_return();
     run(&mut ppo, dir.path());
     let last = ppo.evaluations.last().unwrap().mean_return();

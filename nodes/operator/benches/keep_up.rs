@@ -14,7 +14,8 @@ use wgail_msgs::SimStatus;
 use wgail_operator_node::{MistakeKind, OperatorArgs};
 use wgail_recorder_node::RecorderArgs;
 use wgail_rl::checkpoint::{self, Provenance};
-use wgail_rl::ppo::{Ppo, PpoConfig};
+use wgail_rl::config::PpoConfig;
+use wgail_rl::learner::OnPolicyLearner;
 use wgail_ros::topics::{self, sim as leaf};
 use wgail_ros::{qos, DdsArgs, DdsConfig};
 use wgail_sim_node::{Mode, SimArgs};
@@ -128,7 +129,7 @@ fn main() {
         factors = vec![10.0, 20.0, 40.0, 80.0];
     }
     let dir = tempfile::tempdir().unwrap();
-    let ppo = Ppo::new(PpoConfig { task: Task::HalfCheetah, num_envs: 1, ..PpoConfig::default() }, wgail_rl::Device::Cpu).unwrap();
+    let ppo = OnPolicyLearner::new(PpoConfig { task: Task::HalfCheetah, num_envs: 1, ..PpoConfig::default() }, wgail_rl::Device::Cpu).unwrap();
     let checkpoint = dir.path().join("ckpt");
     checkpoint::save(&ppo, &checkpoint, &Provenance::default(), false).unwrap();
     let runtime = tokio::runtime::Builder::new_multi_thread().enable_all().build().unwrap();

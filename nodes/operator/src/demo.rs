@@ -1,6 +1,8 @@
 //! The bookkeeping of demonstrations, without ROS: what the operator sent for each step, and
 //! what the sim's step records say it applied, so the summary shows whether the operator kept up.
 
+use wgail_streaming::LateSteps;
+
 use crate::imperfection::OperatorAction;
 
 /// How a demonstration ended.
@@ -39,11 +41,9 @@ pub struct DemoSummary {
     pub commands: u64,
     /// Step records of this demonstration seen on `<ns>/step_record`: its (s, a) pairs.
     pub steps: u64,
-    /// Steps after the first whose commanded action was not the operator's answer to that step's
-    /// observation (sent, or drawn and left unsent when superseded): the command came after the
-    /// sim had stepped. Judged by value, whichever of the record and the answer comes first: a
-    /// held mistake the sim applied before its answer was logged is not late. (The first step
-    /// of every episode applies the sim's zero action: it steps in the tick that served the reset.)
+    /// Steps whose commanded action was not the operator's answer to that step's observation,
+    /// sent or drawn and left unsent when superseded ([`LateSteps`]): a held mistake the sim
+    /// applied before its answer was logged is not late.
     pub late_steps: u64,
     /// Step records at or past the step limit: the sim stepped on before the reset reached it.
     pub overrun_steps: u64,
@@ -58,11 +58,8 @@ pub struct DemoSummary {
 pub struct DemoLog {
     pub summary: DemoSummary,
     step_limit: u64,
-    /// The operator's answer for each step's observation, sent or superseded.
-    answers: Vec<Option<Vec<f64>>>,
-    /// Records (step, action commanded) that came before the operator logged its answer for
-    /// their step, as after a stall; judged when the answer is logged, or late at the end.
-    unjudged: Vec<(u64, Vec<f64>)>,
+    /// The answers, sent or superseded, against the records of the steps below the limit.
+    late: LateSteps,
     last_record_step: Option<u64>,
 }
 
@@ -79,7 +76,7 @@ impl DemoLog {
             mistake_steps: 0,
             superseded_observations: 0,
         };
-        DemoLog { summary, step_limit, answers: Vec::new(), unjudged: Vec::new(), last_record_step: None }
+        DemoLog { summary, step_limit, late: LateSteps::default(), last_record_step: None }
     }
 
     pub fn demo_id(&self) -> &str {
@@ -101,37 +98,19 @@ impl DemoLog {
     }
 
     fn answer(&mut self, step: u64, action: &OperatorAction) {
-        let index = step as usize;
-        if self.answers.len() <= index {
-            self.answers.resize(index + 1, None);
-        }
-        self.answers[index] = Some(action.values.clone());
-        if let Some(i) = self.unjudged.iter().position(|(s, _)| *s == step) {
-            let (_, commanded) = self.unjudged.swap_remove(i);
-            self.judge(step, &commanded);
-        }
-    }
-
-    /// Counts a step late when the sim applied something else than the operator's answer; the
-    /// first step applies the sim's zero action, whatever the answer.
-    fn judge(&mut self, step: u64, action_commanded: &[f64]) {
-        if step > 0 && self.answers.get(step as usize).and_then(Option::as_deref) != Some(action_commanded) {
-            self.summary.late_steps += 1;
-            tracing::debug!("{} step {step}: the sim applied {action_commanded:?}, not the answer to its observation", self.summary.demo_id);
-        }
+        self.late.answered(step, &action.values);
+        self.summary.late_steps = self.late.count();
     }
 
     /// A step record of this demonstration arrived.
     pub fn recorded(&mut self, step: u64, action_commanded: &[f64]) {
         self.summary.steps += 1;
         self.last_record_step = Some(self.last_record_step.map_or(step, |last| last.max(step)));
-        let answered = self.answers.get(step as usize).is_some_and(Option::is_some);
         if step >= self.step_limit {
             self.summary.overrun_steps += 1;
-        } else if answered || self.summary.outcome.is_some() {
-            self.judge(step, action_commanded);
         } else {
-            self.unjudged.push((step, action_commanded.to_vec()));
+            self.late.recorded(step, action_commanded);
+            self.summary.late_steps = self.late.count();
         }
     }
 
@@ -148,9 +127,8 @@ impl DemoLog {
     /// Ends the demonstration: steps it recorded but never answered were late.
     pub fn finish(&mut self, outcome: DemoOutcome) {
         self.summary.outcome = Some(outcome);
-        for (step, commanded) in std::mem::take(&mut self.unjudged) {
-            self.judge(step, &commanded);
-        }
+        self.late.finish();
+        self.summary.late_steps = self.late.count();
     }
 
     /// Whether every step record the demonstration can have has arrived: the ending record, or

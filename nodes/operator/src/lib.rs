@@ -14,8 +14,7 @@
 //! **Keeping up.** It acts on the newest observation as it arrives; older waiting ones are
 //! moot, since the sim has stepped past them. The step records tell what the sim applied, so
 //! the summary counts every step that applied something else than the operator's answer to
-//! that step's observation (`late_steps`). The first step of an episode always applies the
-//! sim's zero action: the sim steps in the same tick that served the reset.
+//! that step's observation (`late_steps`, as `wgail_streaming::LateSteps` judges them).
 //!
 //! **The imperfection model** ([`imperfection`]), applied to the skill's intended action (the
 //! policy's mean action for the observation):
@@ -54,4 +53,3 @@ pub use args::OperatorArgs;
 pub use demo::{DemoOutcome, DemoSummary, OperatorSummary};
 pub use imperfection::{ImperfectOperator, Imperfection, MistakeKind, OperatorAction};
 pub use node::{run, run_with_progress, Progress};
-pub use wgail_policy_node::skill::{self, ReturnSource, Skill, SkillError};

@@ -12,14 +12,14 @@ use ros2_client::{MessageInfo, Publisher};
 use wgail_msgs::builtin_interfaces::Time;
 use wgail_msgs::std_msgs::Header;
 use wgail_msgs::{EpisodeEvent, Observation, ResetRequest, StepRecord};
-use wgail_policy_node::client::{screen_sample, StreamingClient};
+use wgail_rl::skill::Skill;
 use wgail_ros::topics::sim as leaf;
 use wgail_ros::{qos, RateLimitedWarning};
+use wgail_streaming::{screen_sample, StreamingClient};
 
 use crate::args::OperatorArgs;
 use crate::demo::{DemoLog, DemoOutcome, DemoSummary, OperatorSummary};
 use crate::imperfection::ImperfectOperator;
-use wgail_policy_node::Skill;
 
 /// What [`run_with_progress`] reports as it goes.
 #[derive(Debug)]

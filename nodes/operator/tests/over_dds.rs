@@ -10,11 +10,13 @@ use tokio::sync::oneshot;
 use wgail_bag::{Bag, Dataset, ReadMode};
 use wgail_envs::{Env, Task};
 use wgail_msgs::{cdr, EpisodeEvent, Observation, RosMessage, SimStatus, StepRecord};
-use wgail_operator_node::{DemoOutcome, DemoSummary, ImperfectOperator, Imperfection, MistakeKind, OperatorArgs, OperatorSummary, Progress, Skill};
+use wgail_operator_node::{DemoOutcome, DemoSummary, ImperfectOperator, Imperfection, MistakeKind, OperatorArgs, OperatorSummary, Progress};
+use wgail_rl::skill::Skill;
 use wgail_recorder_node::RecorderArgs;
 use wgail_rl::checkpoint::{self, Provenance};
 use wgail_rl::nets::Layout;
-use wgail_rl::ppo::{Ppo, PpoConfig};
+use wgail_rl::config::PpoConfig;
+use wgail_rl::learner::OnPolicyLearner;
 use wgail_ros::topics::{self, sim as leaf};
 use wgail_ros::{qos, DdsArgs, DdsConfig};
 use wgail_sim_node::{Mode, SimArgs};
@@ -32,7 +34,7 @@ fn stopper() -> (oneshot::Sender<()>, impl std::future::Future<Output = ()>) {
 /// mean actions barely change from one observation to the next, so an answer to the wrong
 /// observation would not show.
 fn untrained_checkpoint(task: Task, seed: u64, dir: &Path) -> PathBuf {
-    let ppo = Ppo::new(PpoConfig { task, seed, num_envs: 1, ..PpoConfig::default() }, wgail_rl::Device::Cpu).unwrap();
+    let ppo = OnPolicyLearner::new(PpoConfig { task, seed, num_envs: 1, ..PpoConfig::default() }, wgail_rl::Device::Cpu).unwrap();
     let output_layer = *Layout::of(&ppo.net.arch).policy.last().unwrap();
     tch::no_grad(|| {
         let _ = output_layer.weight(&ppo.net.params).g_mul_scalar_(10.0);

@@ -1,11 +1,11 @@
 //! What the policy achieved, from the sim's step records (the source of truth for what was
 //! applied and what it earned), without ROS.
 
-use std::collections::HashMap;
 use std::path::PathBuf;
 
 use serde::{Deserialize, Serialize};
 use wgail_msgs::StepRecord;
+use wgail_streaming::LateSteps;
 
 /// How an episode ended.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -34,9 +34,8 @@ pub struct EpisodeResult {
     /// x of the agent's root body after the last step.
     pub final_x: f64,
     pub end: EpisodeEnd,
-    /// Steps after the first whose applied command was not the node's answer to that step's
-    /// observation (it came after the sim had stepped). The first step always applies the
-    /// sim's zero action: the sim steps in the tick that served the reset.
+    /// Steps whose applied command was not the node's answer to that step's observation
+    /// ([`LateSteps`]).
     pub late_steps: u64,
 }
 
@@ -44,14 +43,13 @@ pub struct EpisodeResult {
 #[derive(Debug, Clone)]
 pub struct EpisodeTally {
     result: EpisodeResult,
-    /// The node's command for each step's observation, until that step's record comes.
-    answers: HashMap<u64, Vec<f64>>,
+    late: LateSteps,
 }
 
 impl EpisodeTally {
     pub fn new(demo_id: String, seed: Option<u64>) -> EpisodeTally {
         let result = EpisodeResult { demo_id, seed, steps: 0, episode_return: 0.0, final_x: 0.0, end: EpisodeEnd::Shutdown, late_steps: 0 };
-        EpisodeTally { result, answers: HashMap::new() }
+        EpisodeTally { result, late: LateSteps::default() }
     }
 
     pub fn demo_id(&self) -> &str {
@@ -64,16 +62,13 @@ impl EpisodeTally {
     }
 
     /// The node sent `command` for the observation of `step`.
-    pub fn answered(&mut self, step: u64, command: Vec<f64>) {
-        self.answers.insert(step, command);
+    pub fn answered(&mut self, step: u64, command: &[f64]) {
+        self.late.answered(step, command);
     }
 
     /// A step record of this episode; returns how the episode ended, if it did.
     pub fn record(&mut self, record: &StepRecord) -> Option<EpisodeEnd> {
-        let answer = self.answers.remove(&record.step);
-        if record.step > 0 && answer.as_deref() != Some(record.action_commanded.as_slice()) {
-            self.result.late_steps += 1;
-        }
+        self.late.recorded(record.step, &record.action_commanded);
         self.result.steps += 1;
         self.result.episode_return += record.reward;
         self.result.final_x = record.x_position;
@@ -86,8 +81,9 @@ impl EpisodeTally {
         }
     }
 
-    pub fn finish(self, end: EpisodeEnd) -> EpisodeResult {
-        EpisodeResult { end, ..self.result }
+    pub fn finish(mut self, end: EpisodeEnd) -> EpisodeResult {
+        self.late.finish();
+        EpisodeResult { end, late_steps: self.late.count(), ..self.result }
     }
 }
 
@@ -172,8 +168,8 @@ mod tests {
     #[test]
     fn an_episode_sums_its_records_and_counts_late_answers() {
         let mut tally = EpisodeTally::new("policy-1".into(), Some(7));
-        tally.answered(1, vec![0.5]);
-        tally.answered(2, vec![0.25]);
+        tally.answered(1, &[0.5]);
+        tally.answered(2, &[0.25]);
         assert_eq!(tally.record(&record(0, 0.0, 1.0, 0.1, false)), None);
         assert_eq!(tally.record(&record(1, 0.5, 2.0, 0.2, false)), None);
         // The answer to step 2 came too late: the sim still held step 1's.

@@ -13,17 +13,12 @@
 //! project's evaluation seeds by default) and drives each to its end; without, it follows the
 //! episodes the sim or robot runs until it is shut down. Either way the step records give each
 //! episode's return, final x and late steps (commands that came after the sim had stepped).
-//!
-//! The operator node shares this crate's [`skill`] and [`client`].
 
 pub mod args;
-pub mod client;
 pub mod evaluation;
 pub mod guard;
 mod node;
-pub mod skill;
 
 pub use args::PolicyArgs;
 pub use evaluation::{EpisodeEnd, EpisodeResult, Evaluation};
 pub use node::{run, write_evaluation};
-pub use skill::{ReturnSource, Skill, SkillError};

@@ -10,11 +10,12 @@ use wgail_msgs::{EnvSpec, Observation, ResetRequest, StepRecord};
 use wgail_ros::topics::sim as leaf;
 use wgail_ros::RateLimitedWarning;
 
+use wgail_rl::skill::Skill;
+use wgail_streaming::{screen_sample, StreamingClient};
+
 use crate::args::PolicyArgs;
-use crate::client::{screen_sample, StreamingClient};
 use crate::evaluation::{EpisodeEnd, EpisodeResult, EpisodeTally, Evaluation};
 use crate::guard::{CommandGuard, Freshness};
-use crate::skill::Skill;
 
 /// Drives the sim until the episodes are done or `shutdown` completes; returns the evaluation.
 /// An error after some episodes still writes what was evaluated to `--out`.
@@ -267,7 +268,7 @@ impl<'a> Driver<'a> {
         self.commands += 1;
         self.next_step = observation.step + 1;
         if let Some(tally) = &mut self.current {
-            tally.answered(observation.step, command);
+            tally.answered(observation.step, &command);
         }
         Ok(())
     }

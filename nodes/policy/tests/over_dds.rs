@@ -197,7 +197,7 @@ async fn without_resets_of_its_own_it_follows_the_episodes_the_sim_runs() {
     // An untrained InvertedPendulum policy drops the pole within a few dozen steps, so the
     // sim (auto-resetting, its episodes unnamed) runs many short episodes.
     let checkpoint = dir.path().join("ckpt");
-    let ppo = wgail_rl::ppo::Ppo::new(wgail_rl::ppo::PpoConfig { task: Task::InvertedPendulum, num_envs: 1, ..Default::default() }, wgail_rl::Device::Cpu).unwrap();
+    let ppo = wgail_rl::learner::OnPolicyLearner::new(wgail_rl::config::PpoConfig { task: Task::InvertedPendulum, num_envs: 1, ..Default::default() }, wgail_rl::Device::Cpu).unwrap();
     wgail_rl::checkpoint::save(&ppo, &checkpoint, &wgail_rl::checkpoint::Provenance::default(), false).unwrap();
     let (stop_sim, sim_stopped) = stopper();
     let sim_args = SimArgs { auto_reset: true, ..streaming_sim(Task::InvertedPendulum, ns, domain) };

@@ -10,30 +10,6 @@
 
 use wgail_msgs::SimStatus;
 
-/// Counters of bad or missing input, and of work done; published as `SimStatus`.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
-pub struct Counters {
-    pub steps: u64,
-    pub episodes: u64,
-    pub commands_received: u64,
-    pub commands_rejected: u64,
-    pub commands_clipped: u64,
-    pub command_timeouts: u64,
-    pub requests_rejected: u64,
-}
-
-impl Counters {
-    pub fn write_into(&self, status: &mut SimStatus) {
-        status.steps = self.steps;
-        status.episodes = self.episodes;
-        status.commands_received = self.commands_received;
-        status.commands_rejected = self.commands_rejected;
-        status.commands_clipped = self.commands_clipped;
-        status.command_timeouts = self.command_timeouts;
-        status.requests_rejected = self.requests_rejected;
-    }
-}
-
 /// Why a command or an action row was not taken.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Rejection {
@@ -100,12 +76,12 @@ impl CommandHold {
     }
 
     /// Takes a command received at sim time `now`.
-    pub fn offer(&mut self, command: &[f64], now: f64, counters: &mut Counters) -> Result<(), Rejection> {
-        counters.commands_received += 1;
+    pub fn offer(&mut self, command: &[f64], now: f64, status: &mut SimStatus) -> Result<(), Rejection> {
+        status.commands_received += 1;
         let mut applied = Vec::with_capacity(self.bounds.dim());
         match self.bounds.admit(command, &mut applied) {
             Ok(clipped) => {
-                counters.commands_clipped += u64::from(clipped);
+                status.commands_clipped += u64::from(clipped);
                 self.commanded.clear();
                 self.commanded.extend_from_slice(command);
                 self.applied = applied;
@@ -113,7 +89,7 @@ impl CommandHold {
                 Ok(())
             }
             Err(rejection) => {
-                counters.commands_rejected += 1;
+                status.commands_rejected += 1;
                 Err(rejection)
             }
         }
@@ -126,11 +102,11 @@ impl CommandHold {
 
     /// The (commanded, applied) action for a step at sim time `now`: the held command while it
     /// is fresh, else the zero action, counted as a timeout.
-    pub fn action_at(&self, now: f64, counters: &mut Counters) -> (&[f64], &[f64]) {
+    pub fn action_at(&self, now: f64, status: &mut SimStatus) -> (&[f64], &[f64]) {
         match self.received_at {
             Some(at) if now - at <= self.timeout_s => (&self.commanded, &self.applied),
             _ => {
-                counters.command_timeouts += 1;
+                status.command_timeouts += 1;
                 (&self.zero, &self.zero)
             }
         }
@@ -159,20 +135,20 @@ mod tests {
 
     #[test]
     fn holds_a_command_until_the_timeout_then_applies_zero() {
-        let mut counters = Counters::default();
+        let mut status = SimStatus::default();
         let mut hold = CommandHold::new(bounds(), 0.1);
-        assert_eq!(hold.action_at(0.0, &mut counters).1, [0.0, 0.0], "no command yet");
-        hold.offer(&[2.0, 0.1], 0.0, &mut counters).unwrap();
-        assert!(hold.offer(&[f64::NAN, 0.0], 0.01, &mut counters).is_err());
-        let (commanded, applied) = hold.action_at(0.05, &mut counters);
+        assert_eq!(hold.action_at(0.0, &mut status).1, [0.0, 0.0], "no command yet");
+        hold.offer(&[2.0, 0.1], 0.0, &mut status).unwrap();
+        assert!(hold.offer(&[f64::NAN, 0.0], 0.01, &mut status).is_err());
+        let (commanded, applied) = hold.action_at(0.05, &mut status);
         assert_eq!((commanded, applied), (&[2.0, 0.1][..], &[1.0, 0.1][..]), "the rejected command changed nothing");
-        assert_eq!(hold.action_at(0.2, &mut counters).1, [0.0, 0.0], "stale");
-        hold.offer(&[0.5, 0.5], 0.3, &mut counters).unwrap();
+        assert_eq!(hold.action_at(0.2, &mut status).1, [0.0, 0.0], "stale");
+        hold.offer(&[0.5, 0.5], 0.3, &mut status).unwrap();
         hold.clear();
-        assert_eq!(hold.action_at(0.3, &mut counters).1, [0.0, 0.0], "cleared at reset");
+        assert_eq!(hold.action_at(0.3, &mut status).1, [0.0, 0.0], "cleared at reset");
         assert_eq!(
-            counters,
-            Counters { commands_received: 3, commands_rejected: 1, commands_clipped: 1, command_timeouts: 3, ..Default::default() }
+            status,
+            SimStatus { commands_received: 3, commands_rejected: 1, commands_clipped: 1, command_timeouts: 3, ..Default::default() }
         );
     }
 }

@@ -8,13 +8,17 @@
 use wgail_envs::{EnvError, Task};
 use wgail_msgs::{ResetRequest, ResetResponse, StepRecord, StepRequest, StepResponse};
 
-use crate::command::{ActionBounds, Counters};
+use wgail_msgs::SimStatus;
+
+use crate::args::Mode;
+use crate::command::ActionBounds;
 use crate::copy::EnvCopy;
 
 pub struct LockstepSim {
     copies: Vec<EnvCopy>,
     bounds: ActionBounds,
-    pub counters: Counters,
+    /// The counters of bad or missing input and of work done, as `<ns>/status` carries them.
+    pub status: SimStatus,
 }
 
 impl LockstepSim {
@@ -23,8 +27,8 @@ impl LockstepSim {
         let copies = (0..num_envs).map(|i| EnvCopy::new(task, i, seed + u64::from(i))).collect::<Result<Vec<_>, _>>()?;
         let spec = copies[0].env().spec();
         let bounds = ActionBounds { low: spec.action_low.clone(), high: spec.action_high.clone() };
-        let counters = Counters { episodes: u64::from(num_envs), ..Counters::default() };
-        Ok(LockstepSim { copies, bounds, counters })
+        let status = SimStatus { mode: Mode::Lockstep.as_str().to_owned(), episodes: u64::from(num_envs), ..SimStatus::default() };
+        Ok(LockstepSim { copies, bounds, status })
     }
 
     pub fn copies(&self) -> &[EnvCopy] {
@@ -57,7 +61,7 @@ impl LockstepSim {
         match self.try_reset(request) {
             Ok(response) => response,
             Err(message) => {
-                self.counters.requests_rejected += 1;
+                self.status.requests_rejected += 1;
                 ResetResponse { success: false, message, ..Default::default() }
             }
         }
@@ -76,7 +80,7 @@ impl LockstepSim {
             copy.reset(request.seeds.get(k).copied(), request.demo_ids.get(k).cloned().unwrap_or_default());
             observations.extend_from_slice(copy.observation());
         }
-        self.counters.episodes += indices.len() as u64;
+        self.status.episodes += indices.len() as u64;
         let observation_dim = self.copies[0].observation().len() as u32;
         Ok(ResetResponse { success: true, message: String::new(), observation_dim, observations })
     }
@@ -86,7 +90,7 @@ impl LockstepSim {
         match self.try_step(request, records) {
             Ok(response) => response,
             Err(message) => {
-                self.counters.requests_rejected += 1;
+                self.status.requests_rejected += 1;
                 StepResponse { success: false, message, ..Default::default() }
             }
         }
@@ -114,7 +118,7 @@ impl LockstepSim {
         }
         let mut response = StepResponse { success: true, observation_dim: self.copies[0].observation().len() as u32, ..Default::default() };
         for ((&index, row), (applied_row, clipped)) in indices.iter().zip(request.actions.chunks(act_dim)).zip(applied) {
-            self.counters.commands_clipped += u64::from(clipped);
+            self.status.commands_clipped += u64::from(clipped);
             let copy = &mut self.copies[index];
             let (record, info) = copy.step(row, &applied_row).map_err(|e| e.to_string())?;
             response.observations.extend_from_slice(copy.observation());
@@ -124,7 +128,7 @@ impl LockstepSim {
             response.truncated.push(info.truncated);
             records.push(record);
         }
-        self.counters.steps += indices.len() as u64;
+        self.status.steps += indices.len() as u64;
         Ok(response)
     }
 }
@@ -174,7 +178,7 @@ mod tests {
         }
         assert_eq!(sim.copies()[0].observation(), &before[..]);
         assert!(records.is_empty());
-        assert_eq!(sim.counters.requests_rejected, 4);
+        assert_eq!(sim.status.requests_rejected, 4);
         let response = sim.reset(&ResetRequest { env_indices: vec![0], seeds: vec![1, 2], ..Default::default() });
         assert!(response.message.contains("2 seeds for 1 copies"), "{}", response.message);
     }

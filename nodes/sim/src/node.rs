@@ -15,14 +15,12 @@ use wgail_ros::topics::{self, sim as leaf};
 use wgail_ros::{qos, RateLimitedWarning};
 
 use crate::args::{Mode, SimArgs};
-use crate::command::Counters;
 use crate::lockstep::LockstepSim;
 use crate::streaming::StreamingSim;
 
 struct Outputs {
     step_record: Publisher<StepRecord>,
     status: Publisher<SimStatus>,
-    status_message: SimStatus,
     last_status: (Instant, f64),
 }
 
@@ -34,14 +32,13 @@ impl Outputs {
     }
 
     /// Publishes the counters, with the real-time factor achieved since the last status.
-    async fn publish_status(&mut self, counters: &Counters, sim_time_s: f64) {
+    async fn publish_status(&mut self, status: &SimStatus, sim_time_s: f64) {
         let (at, sim_then) = self.last_status;
         let wall = at.elapsed().as_secs_f64();
-        self.status_message.real_time_factor = if wall > 0.0 { (sim_time_s - sim_then) / wall } else { 0.0 };
+        let real_time_factor = if wall > 0.0 { (sim_time_s - sim_then) / wall } else { 0.0 };
         self.last_status = (Instant::now(), sim_time_s);
-        self.status_message.header.stamp = Time::now();
-        counters.write_into(&mut self.status_message);
-        let _ = self.status.async_publish(self.status_message.clone()).await;
+        let header = Header { stamp: Time::now(), frame_id: String::new() };
+        let _ = self.status.async_publish(SimStatus { header, real_time_factor, ..status.clone() }).await;
     }
 }
 
@@ -71,7 +68,6 @@ pub async fn run(args: SimArgs, shutdown: impl Future<Output = ()>) -> Result<()
     let outputs = Outputs {
         step_record: wgail_ros::publisher(&mut node, &name(leaf::STEP_RECORD), &qos::reliable_stream(1000))?,
         status: wgail_ros::publisher(&mut node, &name(leaf::STATUS), &qos::reliable_stream(10))?,
-        status_message: SimStatus { mode: args.mode.as_str().to_owned(), ..Default::default() },
         last_status: (Instant::now(), 0.0),
     };
     let env_spec = wgail_ros::publisher::<EnvSpec>(&mut node, &name(leaf::ENV_SPEC), &qos::latched())?;
@@ -119,7 +115,7 @@ async fn run_streaming(
     loop {
         tokio::select! {
             _ = &mut shutdown => break,
-            _ = status_ticks.tick() => outputs.publish_status(&sim.counters, sim.copy().sim_time_s()).await,
+            _ = status_ticks.tick() => outputs.publish_status(&sim.status, sim.copy().sim_time_s()).await,
             _ = ticks.tick() => {
                 for _ in 0..MAX_INPUTS_PER_TICK {
                     match commands.take() {
@@ -130,8 +126,8 @@ async fn run_streaming(
                         }
                         Ok(None) => break,
                         Err(e) => {
-                            sim.counters.commands_received += 1;
-                            sim.counters.commands_rejected += 1;
+                            sim.status.commands_received += 1;
+                            sim.status.commands_rejected += 1;
                             bad_input.warn(|| format!("dropped an undecodable command on {}: {e:?}", name(leaf::COMMAND)));
                         }
                     }
@@ -148,7 +144,7 @@ async fn run_streaming(
                         }
                         Ok(None) => break,
                         Err(e) => {
-                            sim.counters.requests_rejected += 1;
+                            sim.status.requests_rejected += 1;
                             bad_input.warn(|| format!("dropped an undecodable reset request: {e:?}"));
                         }
                     }
@@ -164,7 +160,7 @@ async fn run_streaming(
             }
         }
     }
-    outputs.publish_status(&sim.counters, sim.copy().sim_time_s()).await;
+    outputs.publish_status(&sim.status, sim.copy().sim_time_s()).await;
     Ok(())
 }
 
@@ -184,7 +180,7 @@ async fn run_lockstep(
     loop {
         tokio::select! {
             _ = &mut shutdown => break,
-            _ = status_ticks.tick() => outputs.publish_status(&sim.counters, sim.copies()[0].sim_time_s()).await,
+            _ = status_ticks.tick() => outputs.publish_status(&sim.status, sim.copies()[0].sim_time_s()).await,
             request = resets.async_receive_request() => match request {
                 Ok((id, request)) => {
                     let response = sim.reset(&request);
@@ -194,7 +190,7 @@ async fn run_lockstep(
                     let _ = resets.async_send_response(id, response).await;
                 }
                 Err(e) => {
-                    sim.counters.requests_rejected += 1;
+                    sim.status.requests_rejected += 1;
                     bad_input.warn(|| format!("dropped an undecodable reset request: {e:?}"));
                 }
             },
@@ -209,12 +205,12 @@ async fn run_lockstep(
                     outputs.publish_records(records).await;
                 }
                 Err(e) => {
-                    sim.counters.requests_rejected += 1;
+                    sim.status.requests_rejected += 1;
                     bad_input.warn(|| format!("dropped an undecodable step request: {e:?}"));
                 }
             },
         }
     }
-    outputs.publish_status(&sim.counters, sim.copies()[0].sim_time_s()).await;
+    outputs.publish_status(&sim.status, sim.copies()[0].sim_time_s()).await;
     Ok(())
 }

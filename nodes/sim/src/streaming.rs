@@ -4,14 +4,18 @@
 use wgail_envs::{EnvError, Task};
 use wgail_msgs::{ResetRequest, ResetResponse, StepRecord};
 
-use crate::command::{ActionBounds, CommandHold, Counters, Rejection};
+use wgail_msgs::SimStatus;
+
+use crate::args::Mode;
+use crate::command::{ActionBounds, CommandHold, Rejection};
 use crate::copy::EnvCopy;
 
 pub struct StreamingSim {
     copy: EnvCopy,
     hold: CommandHold,
     auto_reset: bool,
-    pub counters: Counters,
+    /// The counters of bad or missing input and of work done, as `<ns>/status` carries them.
+    pub status: SimStatus,
 }
 
 impl StreamingSim {
@@ -19,8 +23,8 @@ impl StreamingSim {
         let copy = EnvCopy::new(task, 0, seed)?;
         let spec = copy.env().spec();
         let bounds = ActionBounds { low: spec.action_low.clone(), high: spec.action_high.clone() };
-        let counters = Counters { episodes: 1, ..Counters::default() };
-        Ok(StreamingSim { copy, hold: CommandHold::new(bounds, command_timeout_s), auto_reset, counters })
+        let status = SimStatus { mode: Mode::Streaming.as_str().to_owned(), episodes: 1, ..SimStatus::default() };
+        Ok(StreamingSim { copy, hold: CommandHold::new(bounds, command_timeout_s), auto_reset, status })
     }
 
     pub fn copy(&self) -> &EnvCopy {
@@ -30,24 +34,24 @@ impl StreamingSim {
     /// A command from `<ns>/command`.
     pub fn command(&mut self, values: &[f64]) -> Result<(), Rejection> {
         let now = self.copy.sim_time_s();
-        self.hold.offer(values, now, &mut self.counters)
+        self.hold.offer(values, now, &mut self.status)
     }
 
     /// A request to `<ns>/reset`. Streaming mode serves one copy: `env_indices` is empty or `[0]`.
     pub fn reset(&mut self, request: &ResetRequest) -> ResetResponse {
-        let rejected = |counters: &mut Counters, message: String| {
-            counters.requests_rejected += 1;
+        let rejected = |status: &mut SimStatus, message: String| {
+            status.requests_rejected += 1;
             ResetResponse { success: false, message, ..Default::default() }
         };
         if !(request.env_indices.is_empty() || request.env_indices == [0]) {
-            return rejected(&mut self.counters, format!("env_indices {:?}: a streaming sim has one copy, index 0", request.env_indices));
+            return rejected(&mut self.status, format!("env_indices {:?}: a streaming sim has one copy, index 0", request.env_indices));
         }
         if request.seeds.len() > 1 || request.demo_ids.len() > 1 {
-            return rejected(&mut self.counters, "one copy takes at most one seed and one demo id".into());
+            return rejected(&mut self.status, "one copy takes at most one seed and one demo id".into());
         }
         self.copy.reset(request.seeds.first().copied(), request.demo_ids.first().cloned().unwrap_or_default());
         self.hold.clear();
-        self.counters.episodes += 1;
+        self.status.episodes += 1;
         let observations = self.copy.observation().to_vec();
         ResetResponse { success: true, message: String::new(), observation_dim: observations.len() as u32, observations }
     }
@@ -60,13 +64,13 @@ impl StreamingSim {
             }
             self.copy.reset(None, String::new());
             self.hold.clear();
-            self.counters.episodes += 1;
+            self.status.episodes += 1;
         }
         let now = self.copy.sim_time_s();
-        let (commanded, applied) = self.hold.action_at(now, &mut self.counters);
+        let (commanded, applied) = self.hold.action_at(now, &mut self.status);
         let (commanded, applied) = (commanded.to_vec(), applied.to_vec());
         let (record, _) = self.copy.step(&commanded, &applied).expect("admitted actions have the right length and are finite");
-        self.counters.steps += 1;
+        self.status.steps += 1;
         Some(record)
     }
 }
@@ -81,7 +85,7 @@ mod tests {
         sim.command(&[5.0]).unwrap();
         let record = sim.tick().unwrap();
         assert_eq!((record.action_commanded.as_slice(), record.action_applied.as_slice()), (&[5.0][..], &[3.0][..]));
-        assert_eq!(sim.counters.commands_clipped, 1);
+        assert_eq!(sim.status.commands_clipped, 1);
         let mut steps = 1;
         while sim.tick().is_some() {
             steps += 1;
@@ -100,7 +104,7 @@ mod tests {
         let mut sim = StreamingSim::new(Task::InvertedPendulum, 0, 1.0, false).unwrap();
         let response = sim.reset(&ResetRequest { env_indices: vec![1], ..Default::default() });
         assert!(!response.success && response.message.contains("one copy, index 0"), "{}", response.message);
-        assert_eq!(sim.counters.requests_rejected, 1);
+        assert_eq!(sim.status.requests_rejected, 1);
     }
 
     #[test]
@@ -110,6 +114,6 @@ mod tests {
         for _ in 0..200 {
             assert!(sim.tick().is_some());
         }
-        assert!(sim.counters.episodes > 1);
+        assert!(sim.status.episodes > 1);
     }
 }

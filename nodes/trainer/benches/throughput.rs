@@ -17,9 +17,9 @@ use wgail_envs::Task;
 use wgail_ros::{DdsArgs, DdsConfig};
 use wgail_rl::vector_env::VectorEnv;
 use wgail_sim_node::{Mode, SimArgs};
-use wgail_trainer_node::config::TrainerConfig;
+use wgail_experiment::config::TrainerConfig;
 use wgail_trainer_node::lockstep::LockstepEnv;
-use wgail_trainer_node::run::Trainer;
+use wgail_experiment::run::Trainer;
 
 const DOMAIN: u16 = 126;
 
@@ -73,7 +73,7 @@ async fn measure(label: &str, bag: PathBuf, steps: u64, config: TrainerConfig, e
         let mut trainer = Trainer::new(config, &[bag], &dir.path().join("run"), env).unwrap();
         let start = Instant::now();
         trainer.run(Arc::new(AtomicBool::new(false)), |_| {}).unwrap();
-        (start.elapsed().as_secs_f64(), trainer.ppo.counters.updates)
+        (start.elapsed().as_secs_f64(), trainer.learner.counters.updates)
     })
     .await
     .unwrap();

@@ -5,7 +5,7 @@ use std::path::PathBuf;
 use wgail_envs::Task;
 use wgail_ros::DdsArgs;
 
-use crate::config::{Method, TrainerConfig};
+use wgail_experiment::config::{Method, TrainerConfig};
 
 #[derive(Debug, Clone, clap::Args)]
 pub struct TrainerArgs {

@@ -1,15 +1,11 @@
 //! The trainer node: weighted GAIL (and its baselines) on demonstration bags, against the
 //! in-process sim or sim nodes over ROS 2, with every demonstration's weight published on
-//! `/wgail/demo_weights`.
+//! `/wgail/demo_weights`. The run itself is `wgail_experiment`'s; this crate adapts it to ROS 2.
 //!
-//! - [`config`]: the run's settings; [`demos`]: bags in; [`run`]: the ROS-free training run;
-//! - [`report`]: its plots; [`node`]: the ROS adapter that publishes weights and status.
+//! - [`args`]: the command line; [`node`]: publishes the run's weights and status;
+//! - [`lockstep`] and [`streaming`]: rollouts on sim nodes (or robot bridges) over ROS 2.
 
-pub mod config;
-pub mod demos;
-pub mod lockstep;
-pub mod streaming;
-pub mod report;
-pub mod run;
 pub mod args;
+pub mod lockstep;
 pub mod node;
+pub mod streaming;

@@ -10,20 +10,20 @@ use std::sync::Arc;
 use std::time::Duration;
 
 use anyhow::{Context as _, Result};
+use wgail_experiment::demos::{self, BagDemonstrations};
+use wgail_experiment::layout::WeightsUpdate;
+use wgail_experiment::run::{Event, Trainer};
+use wgail_experiment::summary::Summary;
 use wgail_msgs::{builtin_interfaces::Time, std_msgs::Header, DemoWeights, TrainerStatus};
-use wgail_ros::{qos, topics};
-
 use wgail_rl::vector_env::VectorEnv;
+use wgail_ros::{qos, topics};
 
 use crate::args::TrainerArgs;
 use crate::lockstep::LockstepEnv;
 use crate::streaming::StreamingEnv;
-use crate::config::Method;
-use crate::demos::{self, BagDemonstrations};
-use crate::run::{Event, Progress, Summary, Trainer, WeightsUpdate};
 
 enum Message {
-    Progress(Progress),
+    Progress(TrainerStatus),
     Weights(WeightsUpdate),
 }
 
@@ -37,31 +37,12 @@ pub fn demo_weights_message(update: &WeightsUpdate) -> DemoWeights {
     }
 }
 
-fn status_message(run: &str, method: Method, p: &Progress) -> TrainerStatus {
-    TrainerStatus {
-        header: Header { stamp: Time::now(), frame_id: String::new() },
-        run: run.to_owned(),
-        method: method.name().to_owned(),
-        iteration: p.iteration,
-        env_steps: p.env_steps,
-        total_steps: p.total_steps,
-        steps_per_second: p.steps_per_second,
-        disc_agent_accuracy: p.disc_agent_accuracy,
-        disc_demo_accuracy: p.disc_demo_accuracy,
-        weight_estimations: p.weight_estimations,
-        mean_episode_return: p.mean_episode_return,
-        mean_episode_final_x: p.mean_episode_final_x,
-        eval_return: p.eval_return,
-        eval_final_x: p.eval_final_x,
-    }
-}
-
 /// Trains until the budget or `shutdown`, publishing as it goes; returns the run's summary.
 /// `on_progress` sees every iteration (the CLI draws its progress bar with it).
 pub async fn run(
     args: TrainerArgs,
     shutdown: impl Future<Output = ()>,
-    on_progress: impl FnMut(&Progress) + Send + 'static,
+    on_progress: impl FnMut(&TrainerStatus) + Send + 'static,
 ) -> Result<(Summary, PathBuf)> {
     let dds = args.dds.config()?;
     let context = dds.context()?;
@@ -72,7 +53,7 @@ pub async fn run(
     }
     // A new run reads its bags here, once: the task they were recorded on chooses the env.
     let (mut config, start) = match checkpoint {
-        Some(checkpoint) => (crate::run::saved_config(&checkpoint)?, Start::Resume(checkpoint)),
+        Some(checkpoint) => (wgail_experiment::layout::saved_config(&checkpoint)?, Start::Resume(checkpoint)),
         None => {
             let out = args.out.clone().context("--out names the run directory (or --resume an old one)")?;
             let mut config = args.trainer_config()?;
@@ -109,7 +90,7 @@ pub async fn run(
     .await
     .context("the trainer's set-up panicked")??;
     let run_dir = trainer.run_dir.clone();
-    let (method, publish_period) = (trainer.config.method, Duration::from_secs_f64(trainer.config.publish_period_s.max(0.1)));
+    let publish_period = Duration::from_secs_f64(trainer.config.publish_period_s.max(0.1));
 
     let mut node = wgail_ros::spinning_node(&context, "/wgail", "trainer")?;
     let weights_publisher = wgail_ros::publisher::<DemoWeights>(&mut node, topics::DEMO_WEIGHTS, &qos::demo_weights())?;
@@ -136,7 +117,6 @@ pub async fn run(
     tokio::pin!(worker);
     tokio::pin!(shutdown);
 
-    let run_name = run_dir.display().to_string();
     let mut latest: Option<DemoWeights> = None;
     let mut period = tokio::time::interval(publish_period);
     let mut shutting_down = false;
@@ -154,7 +134,9 @@ pub async fn run(
                     publish(&weights_publisher, message.clone()).await;
                     latest = Some(message);
                 }
-                Message::Progress(progress) => publish(&status_publisher, status_message(&run_name, method, &progress)).await,
+                Message::Progress(status) => {
+                    publish(&status_publisher, TrainerStatus { header: Header { stamp: Time::now(), frame_id: String::new() }, ..status }).await
+                }
             },
             _ = period.tick() => if let Some(message) = &latest {
                 publish(&weights_publisher, DemoWeights { header: Header { stamp: Time::now(), frame_id: String::new() }, ..message.clone() }).await;

@@ -7,9 +7,10 @@
 //! A streaming sim does not wait for the learner. Where it stepped on without us, the step
 //! records say what was applied:
 //! - when a command comes a little late (the copy is up to 4 steps past the observation it was
-//!   chosen from), it lands on the step after the newest observation; the rewards of the steps
-//!   between are added to that step's, and the step counts as *late*, as does any step whose
-//!   record applied something else than the command;
+//!   chosen from), it lands on the step after the newest observation, and the rewards of the
+//!   steps between are added to that step's. Each step that applied something else than the
+//!   answer to its own observation is *late* ([`LateSteps`]): a command that lands k steps after
+//!   its observation makes k + 1 of them;
 //! - when the copy is further on (it was left alone, as during a PPO update), the transition
 //!   cannot be completed: the episode is cut there, reported as truncated with reward 0 and
 //!   the held observation as its final one (PPO bootstraps its value), and the copy is reset.
@@ -27,9 +28,9 @@ use futures::future::try_join_all;
 use tokio::time::timeout;
 use wgail_envs::{Env, EnvSpec, StepInfo, Task, VecEnvSnapshot, VecStep, MAX_REWARD_TERMS};
 use wgail_msgs::{Observation, ResetRequest, StepRecord};
-use wgail_policy_node::client::StreamingClient;
-use wgail_ros::DdsConfig;
 use wgail_rl::vector_env::{StepError, VectorEnv};
+use wgail_ros::DdsConfig;
+use wgail_streaming::{LateSteps, StreamingClient};
 
 use crate::lockstep::check_action_count;
 
@@ -80,7 +81,7 @@ struct CopyStep {
     next: Vec<f64>,
     final_observation: Option<Vec<f64>>,
     info: StepInfo,
-    late: bool,
+    late_steps: u64,
     resynced: bool,
 }
 
@@ -94,7 +95,7 @@ impl Copy {
         self.episodes += 1;
         let demo_id = format!("rollout-{index}-{}", self.episodes);
         let request = ResetRequest { env_indices: vec![], seeds: seed.into_iter().collect(), demo_ids: vec![demo_id.clone()] };
-        let response = self.client.call_reset(request, STEP_TIMEOUT).await.map_err(|e| remote(self.namespace(), format!("{e:#}")))?;
+        let response = self.client.call_reset(request, STEP_TIMEOUT).await.map_err(|e| remote(self.namespace(), e))?;
         if response.observations.len() != self.observation.len() {
             return Err(remote(self.namespace(), format!("reset gave {} observation values, not {}", response.observations.len(), self.observation.len())));
         }
@@ -163,31 +164,33 @@ impl Copy {
             let (held, x_position) = (self.observation.clone(), self.x_position);
             self.reset(index, None).await?;
             let info = StepInfo { truncated: true, x_position, ..empty };
-            return Ok(CopyStep { next: self.observation.clone(), final_observation: Some(held), info, late: false, resynced: true });
+            return Ok(CopyStep { next: self.observation.clone(), final_observation: Some(held), info, late_steps: 0, resynced: true });
         }
-        self.client.publish_command(action.to_vec()).await.map_err(|e| remote(self.namespace(), format!("{e:#}")))?;
+        self.client.publish_command(action.to_vec()).await.map_err(|e| remote(self.namespace(), e))?;
         let mut info = empty;
-        let mut late = target > self.step;
+        // This transition answers the held observation alone.
+        let mut late = LateSteps::default();
+        late.answered(self.step, action);
         for step in self.step..=target {
             let record = self.record_of(step).await?;
+            late.recorded(step, &record.action_commanded);
             info = StepInfo { reward: info.reward + record.reward, x_position: record.x_position, terminated: record.terminated, truncated: record.truncated, ..empty };
             self.x_position = record.x_position;
             self.step = step;
-            if step == target {
-                late |= record.action_applied != action;
-            }
             if info.done() {
                 break;
             }
         }
+        late.finish();
+        let late_steps = late.count();
         let after = self.observation_of(self.step + 1).await?;
         if info.done() {
             self.reset(index, None).await?;
-            return Ok(CopyStep { next: self.observation.clone(), final_observation: Some(after.values), info, late, resynced: false });
+            return Ok(CopyStep { next: self.observation.clone(), final_observation: Some(after.values), info, late_steps, resynced: false });
         }
         self.observation = after.values;
         self.step += 1;
-        Ok(CopyStep { next: self.observation.clone(), final_observation: None, info, late, resynced: false })
+        Ok(CopyStep { next: self.observation.clone(), final_observation: None, info, late_steps, resynced: false })
     }
 }
 
@@ -262,7 +265,7 @@ impl VectorEnv for StreamingEnv {
             }
             self.last.infos[i] = result.info;
             self.counters.steps.fetch_add(1, Ordering::Relaxed);
-            self.counters.late_steps.fetch_add(u64::from(result.late), Ordering::Relaxed);
+            self.counters.late_steps.fetch_add(result.late_steps, Ordering::Relaxed);
             self.counters.resyncs.fetch_add(u64::from(result.resynced), Ordering::Relaxed);
         }
         Ok(&self.last)

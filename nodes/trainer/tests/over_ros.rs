@@ -13,11 +13,11 @@ use wgail_envs::Task;
 use wgail_ros::{DdsArgs, DdsConfig};
 use wgail_sim_node::Mode;
 use wgail_trainer_node::args::TrainerArgs;
-use wgail_trainer_node::config::{Method, TrainerConfig};
+use wgail_experiment::config::{Method, TrainerConfig};
 use wgail_trainer_node::lockstep::LockstepEnv;
-use wgail_trainer_node::run::Trainer;
+use wgail_experiment::run::Trainer;
 use wgail_rl::gail::WeightSchedule;
-use wgail_rl::ppo::PpoConfig;
+use wgail_rl::config::PpoConfig;
 
 fn demo_bag(dir: &std::path::Path) -> std::path::PathBuf {
     let steady = support::Operator { name: "steady", confidence: 0.9, demos: 2, steps: 120, act: Box::new(|_| vec![0.3, -0.2, 0.1, 0.3, -0.2, 0.1]) };
@@ -75,7 +75,7 @@ async fn rollouts_on_two_lockstep_sim_nodes_train_exactly_as_in_process() {
     let local = tokio::task::spawn_blocking(move || {
         let mut trainer = Trainer::new(config(4), &bags, &in_process_dir, None).unwrap();
         trainer.run(Arc::new(AtomicBool::new(false)), |_| {}).unwrap();
-        (trainer.ppo.net.params_to_vec(), trainer.gail.unwrap().weights)
+        (trainer.learner.net.params_to_vec(), trainer.gail.unwrap().weights)
     })
     .await
     .unwrap();
@@ -89,7 +89,7 @@ async fn rollouts_on_two_lockstep_sim_nodes_train_exactly_as_in_process() {
     let remote = tokio::task::spawn_blocking(move || {
         let mut trainer = Trainer::new(config(4), &[bag], &over_ros_dir, Some(Box::new(env))).unwrap();
         trainer.run(Arc::new(AtomicBool::new(false)), |_| {}).unwrap();
-        (trainer.ppo.net.params_to_vec(), trainer.gail.unwrap().weights)
+        (trainer.learner.net.params_to_vec(), trainer.gail.unwrap().weights)
     })
     .await
     .unwrap();
@@ -137,15 +137,15 @@ async fn the_trainer_node_publishes_weights_that_a_cyclone_subscriber_decodes() 
     let received: wgail_msgs::DemoWeights = serde_json::from_str(finished.stdout.trim()).unwrap_or_else(|e| panic!("no DemoWeights ({e}):\n{}", finished.stdout));
     assert_eq!(received.demos.len(), 4);
     assert_eq!(received.beta, 1.0);
-    let history = std::fs::read_to_string(run_dir.join(wgail_trainer_node::run::WEIGHTS_HISTORY_FILE)).unwrap();
-    let published: Vec<wgail_trainer_node::run::WeightsUpdate> = history.lines().map(|l| serde_json::from_str(l).unwrap()).collect();
+    let history = std::fs::read_to_string(run_dir.join(wgail_experiment::layout::WEIGHTS_HISTORY_FILE)).unwrap();
+    let published: Vec<wgail_experiment::layout::WeightsUpdate> = history.lines().map(|l| serde_json::from_str(l).unwrap()).collect();
     let matching = published.iter().find(|u| u.env_steps == received.env_steps).expect("the received weights are in the run's history");
     for (sent, got) in matching.demos.iter().zip(&received.demos) {
         assert_eq!((&sent.demo_id, &sent.operator_name, sent.steps), (&got.demo_id, &got.operator_name, got.steps));
         assert_eq!(sent.mean_weight, got.mean_weight, "{}", sent.demo_id);
     }
     assert!(summary.stopped_early, "the stop request ended training early, with outputs written");
-    assert!(run_dir.join(wgail_trainer_node::run::SUMMARY_FILE).exists());
+    assert!(run_dir.join(wgail_experiment::layout::SUMMARY_FILE).exists());
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]

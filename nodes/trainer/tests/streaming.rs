@@ -11,12 +11,12 @@ use std::time::Duration;
 
 use wgail_envs::Task;
 use wgail_rl::gail::WeightSchedule;
-use wgail_rl::ppo::PpoConfig;
+use wgail_rl::config::PpoConfig;
 use wgail_rl::vector_env::VectorEnv;
 use wgail_ros::DdsConfig;
 use wgail_sim_node::Mode;
-use wgail_trainer_node::config::{Method, TrainerConfig};
-use wgail_trainer_node::run::Trainer;
+use wgail_experiment::config::{Method, TrainerConfig};
+use wgail_experiment::run::Trainer;
 use wgail_trainer_node::streaming::StreamingEnv;
 
 /// 10 ms of wall time per 50 ms step: slack for a loaded 2-core machine.

@@ -1,15 +1,36 @@
-//! The client side of a streaming sim's interface (`msgs/README.md`): what the policy node and
-//! the operator node both need to drive a sim, or a robot bridge that serves the same names.
+//! A node's side of one streaming namespace: the env spec, observations and step records in;
+//! commands and resets out.
 
 use std::time::{Duration, Instant};
 
-use anyhow::{anyhow, bail, Result};
 use ros2_client::{Client, Context, MessageInfo, Node, Publisher, Subscription};
 use tokio::time::timeout;
 use wgail_msgs::std_msgs::Float64MultiArray;
 use wgail_msgs::{EnvSpec, Observation, Reset, ResetRequest, ResetResponse, StepRecord};
 use wgail_ros::topics::{self, sim as leaf};
-use wgail_ros::{qos, DdsArgs};
+use wgail_ros::{qos, DdsArgs, DdsError};
+
+#[derive(Debug, thiserror::Error)]
+pub enum ClientError {
+    #[error(transparent)]
+    Dds(#[from] DdsError),
+    #[error("no env spec on {topic} within {wait:?}: is a sim running on {namespace}?")]
+    NoEnvSpec { topic: String, namespace: String, wait: Duration },
+    #[error("the env spec on {topic} is undecodable: {message}")]
+    BadEnvSpec { topic: String, message: String },
+    #[error("the sim's {service} service did not appear within {wait:?}")]
+    NoService { service: String, wait: Duration },
+    #[error("nothing subscribed to {topic} within {wait:?}")]
+    NoCommandReader { topic: String, wait: Duration },
+    #[error("{service} did not answer within {wait:?}")]
+    NoAnswer { service: String, wait: Duration },
+    #[error("calling {service}: {message}")]
+    Call { service: String, message: String },
+    #[error("{service} refused the reset: {message}")]
+    Refused { service: String, message: String },
+    #[error("publishing on {topic}: {message}")]
+    Publish { topic: String, message: String },
+}
 
 /// A node's subscriptions, publisher and reset client on one sim namespace.
 pub struct StreamingClient {
@@ -25,12 +46,12 @@ pub struct StreamingClient {
 
 impl StreamingClient {
     /// A node named `node_name` under `namespace`, on the DDS domain `dds` says.
-    pub fn new(dds: &DdsArgs, namespace: &str, node_name: &str) -> Result<StreamingClient> {
+    pub fn new(dds: &DdsArgs, namespace: &str, node_name: &str) -> Result<StreamingClient, ClientError> {
         StreamingClient::on(&dds.config()?.context()?, namespace, node_name)
     }
 
     /// A node named `node_name` under `namespace`, in an existing DDS participant.
-    pub fn on(context: &Context, namespace: &str, node_name: &str) -> Result<StreamingClient> {
+    pub fn on(context: &Context, namespace: &str, node_name: &str) -> Result<StreamingClient, ClientError> {
         let context = context.clone();
         let mut node = wgail_ros::spinning_node(&context, namespace, node_name)?;
         let name = |l: &str| topics::under(namespace, l);
@@ -54,34 +75,35 @@ impl StreamingClient {
     /// Readers of `topic` in other participants, as discovery knows them.
     pub fn remote_readers(&self, topic: &str) -> usize {
         let dds_name = format!("rt{topic}");
-        self.context.domain_participant().discovered_readers().iter().filter(|r| r.subscription_topic_data.topic_name == dds_name).count()
+        let readers = self.context.domain_participant().discovered_readers();
+        readers.iter().filter(|r| r.subscription_topic_data.topic_name == dds_name).count()
     }
 
     /// Waits for the sim: its env spec, its reset service and its command subscription.
-    pub async fn find_sim(&self, wait: Duration) -> Result<EnvSpec> {
-        let spec_topic = self.name(leaf::ENV_SPEC);
+    pub async fn find_sim(&self, wait: Duration) -> Result<EnvSpec, ClientError> {
+        let topic = self.name(leaf::ENV_SPEC);
         let (spec, _) = timeout(wait, self.env_spec.async_take())
             .await
-            .map_err(|_| anyhow!("no env spec on {spec_topic} within {wait:?}: is a sim running on {}?", self.namespace))?
-            .map_err(|e| anyhow!("the env spec on {spec_topic} is undecodable: {e:?}"))?;
+            .map_err(|_| ClientError::NoEnvSpec { topic: topic.clone(), namespace: self.namespace.clone(), wait })?
+            .map_err(|e| ClientError::BadEnvSpec { topic, message: format!("{e:?}") })?;
         if !wgail_ros::matched_within(wait, || self.reset.wait_for_service(&self.node)).await {
-            bail!("the sim's {} service did not appear within {wait:?}", self.name(leaf::RESET));
+            return Err(ClientError::NoService { service: self.name(leaf::RESET), wait });
         }
         if !wgail_ros::matched_within(wait, || self.commands.wait_for_subscription(&self.node)).await {
-            bail!("nothing subscribed to {} within {wait:?}", self.name(leaf::COMMAND));
+            return Err(ClientError::NoCommandReader { topic: self.name(leaf::COMMAND), wait });
         }
         Ok(spec)
     }
 
     /// Calls `<ns>/reset`; a refusal is an error with the sim's message.
-    pub async fn call_reset(&self, request: ResetRequest, wait: Duration) -> Result<ResetResponse> {
+    pub async fn call_reset(&self, request: ResetRequest, wait: Duration) -> Result<ResetResponse, ClientError> {
         let service = self.name(leaf::RESET);
         let response = timeout(wait, self.reset.async_call_service(request))
             .await
-            .map_err(|_| anyhow!("{service} did not answer within {wait:?}"))?
-            .map_err(|e| anyhow!("calling {service}: {e:?}"))?;
+            .map_err(|_| ClientError::NoAnswer { service: service.clone(), wait })?
+            .map_err(|e| ClientError::Call { service: service.clone(), message: format!("{e:?}") })?;
         if !response.success {
-            bail!("{service} refused the reset: {}", response.message);
+            return Err(ClientError::Refused { service, message: response.message });
         }
         Ok(response)
     }
@@ -90,15 +112,15 @@ impl StreamingClient {
     /// ended (a streaming sim steps whatever comes in). Best effort: a sim that is gone is no harm.
     pub async fn park(&self) {
         if let Err(e) = self.call_reset(ResetRequest::default(), Duration::from_secs(1)).await {
-            tracing::warn!("could not park the sim on {}: {e:#}", self.namespace);
+            tracing::warn!("could not park the sim on {}: {e}", self.namespace);
         }
     }
 
-    pub async fn publish_command(&self, action: Vec<f64>) -> Result<()> {
+    pub async fn publish_command(&self, action: Vec<f64>) -> Result<(), ClientError> {
         self.commands
             .async_publish(Float64MultiArray::from_vec(action))
             .await
-            .map_err(|e| anyhow!("publishing on {}: {e:?}", self.name(leaf::COMMAND)))
+            .map_err(|e| ClientError::Publish { topic: self.name(leaf::COMMAND), message: format!("{e:?}") })
     }
 
     /// Waits until something in another participant reads `topic`, up to `wait`.
@@ -118,7 +140,8 @@ impl StreamingClient {
 /// policy, or a value that is not finite.
 pub fn observation_problem(observation: &Observation, expected_dim: usize, topic: &str) -> Option<String> {
     if observation.values.len() != expected_dim {
-        return Some(format!("skipped an observation on {topic} with {} values; the task has {expected_dim}", observation.values.len()));
+        let got = observation.values.len();
+        return Some(format!("skipped an observation on {topic} with {got} values; the task has {expected_dim}"));
     }
     let i = observation.values.iter().position(|v| !v.is_finite())?;
     Some(format!("skipped an observation on {topic} whose value [{i}] is {}", observation.values[i]))
@@ -136,5 +159,24 @@ pub fn screen_sample<E: std::fmt::Debug>(
             Some(problem) => Err(problem),
             None => Ok(observation),
         },
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn an_observation_of_the_wrong_length_or_not_finite_is_named() {
+        let observation = |values: Vec<f64>| Observation { values, ..Default::default() };
+        assert_eq!(observation_problem(&observation(vec![0.0, 1.0]), 2, "/sim0/observation"), None);
+        assert_eq!(
+            observation_problem(&observation(vec![0.0]), 2, "/sim0/observation").unwrap(),
+            "skipped an observation on /sim0/observation with 1 values; the task has 2"
+        );
+        assert_eq!(
+            observation_problem(&observation(vec![0.0, f64::NAN]), 2, "/sim0/observation").unwrap(),
+            "skipped an observation on /sim0/observation whose value [1] is NaN"
+        );
     }
 }

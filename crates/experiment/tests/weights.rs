@@ -16,9 +16,9 @@ use rand_chacha::ChaCha8Rng;
 use wgail_rl::checkpoint::load_policy;
 use wgail_rl::policy::PolicySnapshot;
 use wgail_rl::gail::WeightSchedule;
-use wgail_rl::ppo::PpoConfig;
-use wgail_trainer_node::config::{Method, TrainerConfig};
-use wgail_trainer_node::run::Trainer;
+use wgail_rl::config::PpoConfig;
+use wgail_experiment::config::{Method, TrainerConfig};
+use wgail_experiment::run::Trainer;
 
 #[test]
 fn wgail_weighs_the_good_operators_demonstrations_above_the_poor_ones() {

@@ -4,11 +4,12 @@
 use std::collections::BTreeSet;
 use std::path::PathBuf;
 
-use anyhow::{bail, Context as _, Result};
 use wgail_bag::weights::{bag_sha256, BagRef};
 use wgail_bag::{Dataset, ReadMode};
 use wgail_envs::Task;
 use wgail_rl::gail::{DemoInfo, Demonstrations};
+
+use crate::error::{ExperimentError, Result};
 
 /// The demonstrations of some bags, with where each pair came from.
 pub struct BagDemonstrations {
@@ -33,7 +34,8 @@ pub fn task_for_bags(configured: Task, named: bool, recorded: &BTreeSet<String>)
         return Ok((configured, Some(format!("the bags were recorded on {}; training on {configured}, as asked", listed()))));
     }
     let (Some(id), 1) = (recorded.first(), recorded.len()) else {
-        bail!("the bags were recorded on several tasks ({}); name the one to train on with --task", listed());
+        let several = format!("the bags were recorded on several tasks ({}); name the one to train on with --task", listed());
+        return Err(ExperimentError::Refused(several));
     };
     Ok(match id.parse::<Task>() {
         Ok(task) => (task, Some(format!("training on {task}, the task the bags were recorded on"))),
@@ -45,9 +47,9 @@ pub fn task_for_bags(configured: Task, named: bool, recorded: &BTreeSet<String>)
 /// Aborted demonstrations are left out, and said so in the warnings.
 pub fn load(bags: &[PathBuf]) -> Result<BagDemonstrations> {
     if bags.is_empty() {
-        bail!("no demonstration bags given");
+        return Err(ExperimentError::Refused("no demonstration bags given".into()));
     }
-    let dataset = Dataset::read(bags, ReadMode::Strict).context("reading the demonstration bags")?;
+    let dataset = Dataset::read(bags, ReadMode::Strict)?;
     let mut warnings = dataset.warnings.clone();
     let mut demos = Demonstrations {
         observation_dim: dataset.observation_dim,
@@ -72,7 +74,8 @@ pub fn load(bags: &[PathBuf]) -> Result<BagDemonstrations> {
         origin.extend(demo.steps.iter().map(|&step| (bag.clone(), step)));
     }
     if demos.is_empty() {
-        bail!("the bags {} hold no complete demonstration", bags.iter().map(|b| b.display().to_string()).collect::<Vec<_>>().join(", "));
+        let listed = bags.iter().map(|b| b.display().to_string()).collect::<Vec<_>>().join(", ");
+        return Err(ExperimentError::Refused(format!("the bags {listed} hold no complete demonstration")));
     }
     let bags = bags
         .iter()

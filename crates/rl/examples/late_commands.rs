@@ -2,7 +2,7 @@
 //! the zero action (a streaming sim's rule before the first command of an episode arrives), and
 //! then every `EVERY`-th step holds the previous action (a command that came after the step).
 //!
-//! cargo run --release -p wgail-policy-node --example late_commands -- CHECKPOINT EPISODES STEPS ZEROS EVERY [sampled]
+//! cargo run --release -p wgail-rl --example late_commands -- CHECKPOINT EPISODES STEPS ZEROS EVERY [sampled]
 //! (EVERY 0: no held steps after the first ones). Episodes start from the evaluation seeds. The
 //! skill acts with its mean action, or with `sampled`, draws from its Gaussian (seed 0), as an
 //! operator does by default.
@@ -13,7 +13,7 @@ use anyhow::{bail, Context as _, Result};
 use rand_chacha::rand_core::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use wgail_envs::Env;
-use wgail_policy_node::Skill;
+use wgail_rl::skill::Skill;
 use wgail_rl::eval::EVAL_SEED_BASE;
 
 fn main() -> Result<()> {

@@ -1,21 +1,22 @@
 //! A skill: a trained policy loaded from a checkpoint (a PPO expert's or a trainer run's),
-//! checked against the sim it is to drive, and what it is worth (its evaluation return). The
-//! policy node drives with it, and the operator node errs with it.
+//! checked against the sim it is to drive (its `wgail_msgs` env spec), and what it is worth (its
+//! evaluation return). The policy node drives with it, and the operator node errs with it.
 
 use std::path::{Path, PathBuf};
 
 use wgail_envs::{Env, EnvError, Task};
 use wgail_msgs::EnvSpec;
-use wgail_rl::checkpoint::{self, CheckpointError};
-use wgail_rl::eval::{evaluate, final_figures, DEFAULT_EVAL_EPISODES};
-use wgail_rl::policy::PolicySnapshot;
+use crate::checkpoint::{self, CheckpointError};
+use crate::eval::{evaluate, final_figures, DEFAULT_EVAL_EPISODES};
+use crate::policy::PolicySnapshot;
+use crate::train::{resolve_checkpoint, TrainError};
 
 #[derive(Debug, thiserror::Error)]
 pub enum SkillError {
     #[error("cannot load the skill: {0}")]
     Checkpoint(CheckpointError),
     #[error("cannot load the skill")]
-    Run(#[source] wgail_rl::train::TrainError),
+    Run(#[source] TrainError),
     #[error("{checkpoint} holds a policy for {skill}, but the sim on {namespace} serves {sim}")]
     WrongTask { checkpoint: PathBuf, skill: Task, namespace: String, sim: String },
     #[error("{checkpoint}: the policy takes {what} of {skill} values, the sim on {namespace} has {sim}")]
@@ -30,7 +31,7 @@ pub enum SkillError {
 /// What a skill's return figure came from.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum ReturnSource {
-    /// The mean of the checkpoint's last evaluations (`wgail_rl::eval::final_figures`).
+    /// The mean of the checkpoint's last evaluations ([`final_figures`]).
     CheckpointEvaluations,
     /// A fresh evaluation with the project's protocol, the checkpoint having none.
     FreshEvaluation,
@@ -53,7 +54,7 @@ impl Skill {
 
     /// Loads a checkpoint, or the latest checkpoint of a run directory (a trainer's or PPO's).
     pub fn load_latest(path: &Path) -> Result<Skill, SkillError> {
-        let dir = wgail_rl::train::resolve_checkpoint(path).map_err(SkillError::Run)?;
+        let dir = resolve_checkpoint(path).map_err(SkillError::Run)?;
         Skill::load(&dir)
     }
 
@@ -114,18 +115,31 @@ impl Skill {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use wgail_rl::checkpoint::Provenance;
-    use wgail_rl::ppo::{Ppo, PpoConfig};
-    use wgail_rl::Device;
+    use crate::checkpoint::Provenance;
+    use crate::config::PpoConfig;
+    use crate::learner::OnPolicyLearner;
+    use tch::Device;
 
     fn saved_skill(task: Task, dir: &Path) -> Skill {
-        let ppo = Ppo::new(PpoConfig { task, num_envs: 1, ..PpoConfig::default() }, Device::Cpu).unwrap();
-        checkpoint::save(&ppo, dir, &Provenance::default(), false).unwrap();
+        let learner = OnPolicyLearner::new(PpoConfig { task, num_envs: 1, ..PpoConfig::default() }, Device::Cpu).unwrap();
+        checkpoint::save(&learner, dir, &Provenance::default(), false).unwrap();
         Skill::load(dir).unwrap()
     }
 
+    /// The env spec a streaming sim of `task` publishes.
     fn spec_of(task: Task) -> EnvSpec {
-        wgail_sim_node::env_spec_message(Env::new(task).unwrap().spec(), wgail_sim_node::Mode::Streaming, 1)
+        let env = Env::new(task).unwrap();
+        let spec = env.spec();
+        EnvSpec {
+            task: task.id().into(),
+            mode: "streaming".into(),
+            num_envs: 1,
+            observation_names: spec.observation_names.clone(),
+            action_names: spec.action_names.clone(),
+            action_low: spec.action_low.clone(),
+            action_high: spec.action_high.clone(),
+            ..EnvSpec::default()
+        }
     }
 
     #[test]

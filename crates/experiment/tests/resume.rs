@@ -8,10 +8,11 @@ use std::sync::Arc;
 
 use wgail_envs::Task;
 use wgail_rl::gail::{DiscriminatorConfig, WeightSchedule};
-use wgail_rl::ppo::PpoConfig;
+use wgail_rl::config::PpoConfig;
 use wgail_rl::train::{checkpoint_dir, resolve_checkpoint};
-use wgail_trainer_node::config::{Method, TrainerConfig};
-use wgail_trainer_node::run::{Event, Trainer, WEIGHTS_HISTORY_FILE};
+use wgail_experiment::config::{Method, TrainerConfig};
+use wgail_experiment::layout::WEIGHTS_HISTORY_FILE;
+use wgail_experiment::run::{Event, Trainer};
 
 fn config() -> TrainerConfig {
     TrainerConfig {
@@ -63,7 +64,7 @@ fn a_stopped_and_resumed_run_equals_an_uninterrupted_one() {
     let (a, b) = (straight.gail.as_ref().unwrap(), resumed.gail.as_ref().unwrap());
     assert_eq!(a.weights, b.weights, "weights differ after resuming");
     assert!(a.discriminator.params.equal(&b.discriminator.params), "the discriminator differs");
-    assert_eq!(straight.ppo.net.params_to_vec(), resumed.ppo.net.params_to_vec(), "the policy differs");
+    assert_eq!(straight.learner.net.params_to_vec(), resumed.learner.net.params_to_vec(), "the policy differs");
     let history = |run: &std::path::Path| std::fs::read_to_string(run.join(WEIGHTS_HISTORY_FILE)).unwrap();
     assert_eq!(history(&cut), history(&dir.path().join("straight")), "the weights history differs");
 
@@ -71,7 +72,7 @@ fn a_stopped_and_resumed_run_equals_an_uninterrupted_one() {
     let finished = resolve_checkpoint(&dir.path().join("straight")).unwrap();
     let mut longer = Trainer::resume(&finished, &bags, Some(1280), None).unwrap();
     longer.run(Arc::new(AtomicBool::new(false)), |_| {}).unwrap();
-    assert_eq!((longer.ppo.counters.env_steps, longer.config.ppo.total_steps), (1280, 1280));
+    assert_eq!((longer.learner.counters.env_steps, longer.config.ppo.total_steps), (1280, 1280));
 
     // Another bag is refused: its hash differs from the one the run recorded.
     let other = support::write_bag(&dir.path().join("other"), Task::Hopper, &operators, 8);

@@ -3,7 +3,7 @@
 use serde::{Deserialize, Serialize};
 use wgail_rl::bc::BcConfig;
 use wgail_rl::gail::{DiscriminatorConfig, WeightSchedule, Weighting};
-use wgail_rl::ppo::PpoConfig;
+use wgail_rl::config::PpoConfig;
 
 /// The imitation method; all but `bc` train PPO on the discriminator's reward.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]

@@ -4,11 +4,11 @@
 use std::collections::BTreeMap;
 use std::path::Path;
 
-use anyhow::{Context as _, Result};
 use wgail_plot::{write_bar_plot, write_line_plot, Band, LinePlot, Series};
 use wgail_rl::train::{read_metrics, METRICS_FILE};
 
-use crate::run::{WeightsUpdate, REPORT_DIR, WEIGHTS_HISTORY_FILE};
+use crate::error::Result;
+use crate::layout::{read_history, REPORT_DIR};
 
 /// `learning_curve.png` in `out_dir` from `run/metrics.jsonl`; none yet for a run stopped
 /// before its first finished episode or evaluation.
@@ -19,21 +19,12 @@ pub fn learning_curve(run: &Path, out_dir: &Path, title: &str) -> Result<()> {
         Series { label: "eval return (mean action)".into(), points: rows.iter().filter_map(|r| Some((r.env_steps as f64, r.eval_return?))).collect() },
     ];
     if series.iter().all(|s| s.points.iter().all(|(_, y)| !y.is_finite())) {
-        tracing::info!("no learning curve yet: {} has no finished episode or evaluation", run.join(METRICS_FILE).display());
+        log::info!("no learning curve yet: {} has no finished episode or evaluation", run.join(METRICS_FILE).display());
         return Ok(());
     }
     let plot = LinePlot { title, x_label: "env steps", y_label: "episode return (env reward)", series: &series, bands: &[] };
     write_line_plot(&out_dir.join("learning_curve.png"), &plot)?;
     Ok(())
-}
-
-fn read_history(path: &Path) -> Result<Vec<WeightsUpdate>> {
-    let text = std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
-    text.lines()
-        .enumerate()
-        .filter(|(_, l)| !l.trim().is_empty())
-        .map(|(i, l)| serde_json::from_str(l).with_context(|| format!("{}: line {}", path.display(), i + 1)))
-        .collect()
 }
 
 /// Every plot of a trainer run, into `run/report/`.
@@ -42,7 +33,7 @@ pub fn write(run: &Path) -> Result<()> {
     if run.join(METRICS_FILE).exists() {
         learning_curve(run, &out, &format!("learning curve: {}", run.display()))?;
     }
-    let history = read_history(&run.join(WEIGHTS_HISTORY_FILE))?;
+    let history = read_history(run)?;
     let Some(last) = history.last() else { return Ok(()) };
 
     // One line per demonstration.

@@ -1,0 +1,4 @@
+fn main() {
+    wgail_build::emit_runtime_rpaths();
+    wgail_build::emit_git_commit();
+}

@@ -1,0 +1,20 @@
+//! Experiments, without ROS: what the trainer node and the command line run, as plain
+//! libraries.
+//!
+//! - [`run`]: one training run of weighted GAIL (or a baseline) on demonstration bags
+//!   ([`demos`]), with the settings of [`config`]; it resumes from its checkpoints, and writes
+//!   the files of [`layout`]: the weights history, [`summary`] and [`report`];
+//! - [`experts`]: picking the three operator skills of a task from expert runs;
+//! - [`provenance`]: the commit a run was made by.
+
+pub mod config;
+pub mod demos;
+mod error;
+pub mod experts;
+pub mod layout;
+pub mod provenance;
+pub mod report;
+pub mod run;
+pub mod summary;
+
+pub use error::{ExperimentError, Result};

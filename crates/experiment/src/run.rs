@@ -1,0 +1,256 @@
+//! One training run, without ROS: bags in; checkpoints, weights, metrics, plots and a summary
+//! out ([`crate::layout`]). A node publishes what the run reports through [`Event`]s.
+
+use std::path::{Path, PathBuf};
+use std::sync::atomic::AtomicBool;
+use std::sync::Arc;
+
+use rand::SeedableRng;
+use wgail_bag::weights::{BagRef, DatasetRef, PairWeight, WeightsFile};
+use wgail_msgs::{DemoWeight, TrainerStatus};
+use wgail_rl::checkpoint::{self, Provenance};
+use wgail_rl::eval::final_figures;
+use wgail_rl::gail::{per_demo_summary, Demonstrations, WeightedGail};
+use wgail_rl::learner::OnPolicyLearner;
+use wgail_rl::train::{self, keep_rows_up_to, TrainOptions};
+use wgail_rl::vector_env::VectorEnv;
+
+use crate::config::{Method, TrainerConfig};
+use crate::demos::{self, BagDemonstrations};
+use crate::error::{ExperimentError, Result};
+use crate::layout::{self, append_json_line, write_json, WeightsUpdate};
+use crate::summary::{best_operator_auc, operator_weights, Summary};
+
+pub enum Event<'a> {
+    /// After each iteration, as `/wgail/trainer_status` carries it (the node stamps the header).
+    Progress(&'a TrainerStatus),
+    /// After each re-estimation (and once at the start, with the initial weights).
+    Weights(&'a WeightsUpdate),
+}
+
+pub struct Trainer {
+    pub config: TrainerConfig,
+    pub run_dir: PathBuf,
+    pub data: BagDemonstrations,
+    pub learner: OnPolicyLearner,
+    /// Absent for BC.
+    pub gail: Option<WeightedGail>,
+    provenance: Provenance,
+}
+
+fn weights_update(demos: &Demonstrations, gail: Option<&WeightedGail>, iteration: u64, env_steps: u64, beta: f64) -> WeightsUpdate {
+    let (weights, estimation) = match gail {
+        Some(gail) => (gail.weights.clone(), gail.estimations),
+        None => (vec![1.0; demos.len()], 0),
+    };
+    let mut steps = vec![0u32; demos.demos.len()];
+    for &d in &demos.demo_of_pair {
+        steps[d as usize] += 1;
+    }
+    let rows = per_demo_summary(demos, &weights)
+        .into_iter()
+        .zip(&demos.demos)
+        .zip(steps)
+        .map(|(((mean, min, max), info), steps)| DemoWeight {
+            demo_id: info.demo_id.clone(),
+            operator_name: info.operator_name.clone(),
+            steps,
+            mean_weight: mean,
+            min_weight: min,
+            max_weight: max,
+        })
+        .collect();
+    WeightsUpdate { iteration, env_steps, beta, estimation, demos: rows }
+}
+
+fn new_gail(config: &TrainerConfig, demos: &Demonstrations, device: wgail_rl::Device) -> Option<WeightedGail> {
+    config.method.weighting(config.beta).map(|weighting| {
+        let discriminator = config.discriminator.clone();
+        WeightedGail::new(demos.clone(), weighting, config.schedule, config.normalize_weights, discriminator, config.ppo.seed, device)
+    })
+}
+
+fn hashes(bags: &[BagRef]) -> Vec<&str> {
+    bags.iter().map(|b| b.sha256.as_str()).collect()
+}
+
+impl Trainer {
+    /// A fresh run on `env` (the in-process env when `None`). Refuses a run directory that
+    /// already holds a run.
+    pub fn new(config: TrainerConfig, bags: &[PathBuf], run_dir: &Path, env: Option<Box<dyn VectorEnv>>) -> Result<Trainer> {
+        Trainer::on_demonstrations(config, demos::load(bags)?, run_dir, env)
+    }
+
+    /// A fresh run on demonstrations already read from their bags.
+    pub fn on_demonstrations(config: TrainerConfig, data: BagDemonstrations, run_dir: &Path, env: Option<Box<dyn VectorEnv>>) -> Result<Trainer> {
+        if run_dir.join(train::METRICS_FILE).exists() || run_dir.join(layout::SUMMARY_FILE).exists() {
+            return Err(ExperimentError::Refused(format!("{} already holds a run; resume it or choose another --out", run_dir.display())));
+        }
+        let device = wgail_rl::training_device();
+        let learner = match env {
+            Some(env) => OnPolicyLearner::with_env(config.ppo.clone(), env, device)?,
+            None => OnPolicyLearner::new(config.ppo.clone(), device)?,
+        };
+        let spec = learner.env.spec();
+        if spec.observation_dim() != data.demos.observation_dim || spec.action_dim() != data.demos.action_dim {
+            return Err(ExperimentError::Refused(format!(
+                "the bags hold {}-dim observations and {}-dim actions, {} has {} and {} (name the bags' task with --task)",
+                data.demos.observation_dim,
+                data.demos.action_dim,
+                spec.task,
+                spec.observation_dim(),
+                spec.action_dim()
+            )));
+        }
+        std::fs::create_dir_all(run_dir).map_err(ExperimentError::io(run_dir))?;
+        let gail = new_gail(&config, &data.demos, device);
+        let dataset = DatasetRef { bags: data.bags.clone(), run: run_dir.display().to_string() };
+        let provenance = crate::provenance::provenance(Some(serde_json::to_value(dataset).expect("a dataset reference is JSON")));
+        let config_path = run_dir.join(layout::CONFIG_FILE);
+        let config_text = serde_saphyr::to_string(&config).map_err(|e| ExperimentError::unreadable(&config_path, e))?;
+        std::fs::write(&config_path, config_text).map_err(ExperimentError::io(&config_path))?;
+        write_json(
+            &run_dir.join(layout::PROVENANCE_FILE),
+            &serde_json::json!({
+                "git_commit": provenance.git_commit, "created_unix_s": provenance.created_unix_s,
+                "command": std::env::args().collect::<Vec<_>>(), "seed": config.ppo.seed, "bags": data.bags,
+                "pairs": data.demos.len(), "demonstrations": data.demos.demos.len(), "warnings": data.warnings,
+            }),
+        )?;
+        Ok(Trainer { config, run_dir: run_dir.to_owned(), data, learner, gail, provenance })
+    }
+
+    /// Continues a run from one of its checkpoints, on the same bags (and on `env`, the
+    /// in-process env when `None`); `total_steps` may raise its budget.
+    pub fn resume(checkpoint_dir: &Path, bags: &[PathBuf], total_steps: Option<u64>, env: Option<Box<dyn VectorEnv>>) -> Result<Trainer> {
+        let run_dir = layout::run_dir_of(checkpoint_dir)?;
+        let mut config = layout::saved_config(checkpoint_dir)?;
+        let data = demos::load(bags)?;
+        let (learner, provenance) = checkpoint::resume_on(checkpoint_dir, wgail_rl::training_device(), total_steps, env)?;
+        config.ppo.total_steps = learner.config.total_steps;
+        let saved_bags: Option<DatasetRef> = provenance.dataset.clone().and_then(|d| serde_json::from_value(d).ok());
+        if saved_bags.is_some_and(|saved| hashes(&saved.bags) != hashes(&data.bags)) {
+            let path = checkpoint_dir.display();
+            return Err(ExperimentError::Refused(format!("{path} was trained on other bags (their hashes differ); resume with the same bags")));
+        }
+        let mut gail = new_gail(&config, &data.demos, learner.device);
+        if let Some(gail) = &mut gail {
+            gail.load_state(checkpoint_dir)?;
+        }
+        keep_rows_up_to(&run_dir.join(layout::WEIGHTS_HISTORY_FILE), learner.counters.env_steps)?;
+        Ok(Trainer { config, run_dir, data, learner, gail, provenance })
+    }
+
+    /// The current weights of every demonstration.
+    pub fn weights_update(&self) -> WeightsUpdate {
+        let counters = &self.learner.counters;
+        weights_update(&self.data.demos, self.gail.as_ref(), counters.updates, counters.env_steps, self.config.beta)
+    }
+
+    /// Trains until the budget or `stop`, then writes the outputs.
+    pub fn run(&mut self, stop: Arc<AtomicBool>, mut on_event: impl FnMut(Event)) -> Result<Summary> {
+        let initial = self.weights_update();
+        if self.learner.counters.env_steps == 0 {
+            append_json_line(&self.run_dir.join(layout::WEIGHTS_HISTORY_FILE), &initial)?;
+        }
+        on_event(Event::Weights(&initial));
+        match self.config.method {
+            Method::Bc => self.run_bc()?,
+            _ => self.run_gail(stop.clone(), &mut on_event)?,
+        }
+        let stopped_early = !self.learner.is_done() && self.config.method != Method::Bc;
+        self.write_outputs(stopped_early)
+    }
+
+    fn run_bc(&mut self) -> Result<()> {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(self.config.ppo.seed);
+        let learner = &mut self.learner;
+        wgail_rl::bc::behavior_cloning(&mut learner.net, &mut learner.observation_normalizer, &self.data.demos, &self.config.bc, &mut rng);
+        learner.refresh_policy();
+        learner.evaluate()?;
+        checkpoint::save(learner, &train::checkpoint_dir(&self.run_dir, 0), &self.provenance, false)?;
+        Ok(())
+    }
+
+    fn run_gail(&mut self, stop: Arc<AtomicBool>, on_event: &mut impl FnMut(Event)) -> Result<()> {
+        let options = TrainOptions { checkpoint_interval_steps: self.config.checkpoint_interval_steps, stop };
+        let gail = self.gail.as_mut().expect("GAIL methods have a discriminator");
+        let (demos, beta, history) = (&self.data.demos, self.config.beta, self.run_dir.join(layout::WEIGHTS_HISTORY_FILE));
+        let mut status = TrainerStatus {
+            run: self.run_dir.display().to_string(),
+            method: self.config.method.name().to_owned(),
+            total_steps: self.learner.config.total_steps,
+            eval_return: f64::NAN,
+            eval_final_x: f64::NAN,
+            ..TrainerStatus::default()
+        };
+        let mut estimations = gail.estimations;
+        let mut failure = None;
+        train::train(&mut self.learner, gail, &self.run_dir, &self.provenance, &options, |report, gail| {
+            if let Some(eval) = report.evaluation {
+                (status.eval_return, status.eval_final_x) = (eval.mean_return(), eval.mean_final_x());
+            }
+            let stats = &gail.last_stats;
+            status.iteration = report.counters.updates;
+            status.env_steps = report.counters.env_steps;
+            status.steps_per_second = report.row.steps_per_s;
+            status.disc_agent_accuracy = stats.agent_accuracy;
+            status.disc_demo_accuracy = stats.demo_accuracy;
+            status.weight_estimations = gail.estimations;
+            status.mean_episode_return = report.row.episode_return.unwrap_or(f64::NAN);
+            status.mean_episode_final_x = report.row.episode_final_x.unwrap_or(f64::NAN);
+            on_event(Event::Progress(&status));
+            if gail.estimations > estimations {
+                estimations = gail.estimations;
+                let update = weights_update(demos, Some(gail), report.counters.updates, report.counters.env_steps, beta);
+                if let Err(err) = append_json_line(&history, &update) {
+                    failure.get_or_insert(err);
+                }
+                on_event(Event::Weights(&update));
+            }
+        })?;
+        failure.map_or(Ok(()), Err)
+    }
+
+    fn write_outputs(&self, stopped_early: bool) -> Result<Summary> {
+        let update = self.weights_update();
+        // Per-pair weights, which `wgail bag filter --weights` reads.
+        let weights = match &self.gail {
+            Some(gail) => gail.weights.clone(),
+            None => vec![1.0; self.data.demos.len()],
+        };
+        let demos = &self.data.demos;
+        let pairs = self
+            .data
+            .origin
+            .iter()
+            .zip(&demos.demo_of_pair)
+            .zip(&weights)
+            .map(|(((bag, step), &demo), &weight)| {
+                let info = &demos.demos[demo as usize];
+                PairWeight { demo_id: info.demo_id.clone(), operator_name: info.operator_name.clone(), bag: bag.clone(), step: *step, weight }
+            })
+            .collect();
+        let file = WeightsFile { dataset: DatasetRef { bags: self.data.bags.clone(), run: self.run_dir.display().to_string() }, pairs };
+        file.write(&self.run_dir.join(layout::WEIGHTS_FILE))?;
+
+        let figures = final_figures(&self.learner.evaluations);
+        let summary = Summary {
+            method: self.config.method,
+            task: self.learner.config.task.to_string(),
+            seed: self.learner.config.seed,
+            env_steps: self.learner.counters.env_steps,
+            final_return: figures.map(|f| f.0),
+            final_x: figures.map(|f| f.1),
+            operators: operator_weights(demos, &update),
+            best_operator_auc: best_operator_auc(demos, &weights),
+            stopped_early,
+        };
+        write_json(&self.run_dir.join(layout::SUMMARY_FILE), &summary)?;
+        // The data is saved; a plot that cannot be drawn must not fail the run (`wgail report` redraws).
+        if let Err(e) = crate::report::write(&self.run_dir) {
+            log::warn!("the report of {} was not drawn: {e}", self.run_dir.display());
+        }
+        Ok(summary)
+    }
+}

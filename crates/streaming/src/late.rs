@@ -1,0 +1,114 @@
+//! Late steps. A step is *late* when the command the sim applied at it (its step record's
+//! `action_commanded`) is not the driver's answer to that step's observation: the answer came
+//! after the sim had stepped, or never. The step records are the source of truth for what was
+//! applied. A step's record and its answer may come in either order (after a stall the record
+//! comes first), so a step is judged by value once both are there, and a step recorded but never
+//! answered is late when the episode ends.
+//!
+//! The first step of an episode is never judged: the sim steps once, with the zero action, in
+//! the tick that serves the reset, before any answer can reach it.
+//!
+//! The drivers differ in what counts as an answer, on purpose:
+//! - the policy node answers with the commands it sends;
+//! - the operator node also counts the action its imperfection model drew for an observation it
+//!   skipped for a newer one: a held mistake repeats it, so the sim may apply it all the same;
+//! - a streaming rollout answers one observation per transition and judges each transition on
+//!   its own, so the steps a copy took on its own before the command landed are late.
+
+use std::collections::HashMap;
+
+/// The late steps of one episode.
+#[derive(Debug, Clone, Default)]
+pub struct LateSteps {
+    /// Answers whose step has no record yet.
+    answers: HashMap<u64, Vec<f64>>,
+    /// Records (step, command applied) whose step has no answer yet.
+    unanswered: HashMap<u64, Vec<f64>>,
+    finished: bool,
+    late: u64,
+}
+
+impl LateSteps {
+    /// The driver's answer to the observation of `step`.
+    pub fn answered(&mut self, step: u64, action: &[f64]) {
+        match self.unanswered.remove(&step) {
+            Some(commanded) => self.judge(step, Some(action), &commanded),
+            None => {
+                self.answers.insert(step, action.to_vec());
+            }
+        }
+    }
+
+    /// The step record of `step`: the sim applied `commanded`.
+    pub fn recorded(&mut self, step: u64, commanded: &[f64]) {
+        match self.answers.remove(&step) {
+            Some(answer) => self.judge(step, Some(&answer), commanded),
+            None if self.finished => self.judge(step, None, commanded),
+            None => {
+                self.unanswered.insert(step, commanded.to_vec());
+            }
+        }
+    }
+
+    /// The episode is over: the steps recorded but never answered were late, and so is any
+    /// recorded from now on.
+    pub fn finish(&mut self) {
+        self.finished = true;
+        for (step, commanded) in std::mem::take(&mut self.unanswered) {
+            self.judge(step, None, &commanded);
+        }
+    }
+
+    /// The steps judged late so far.
+    pub fn count(&self) -> u64 {
+        self.late
+    }
+
+    fn judge(&mut self, step: u64, answer: Option<&[f64]>, commanded: &[f64]) {
+        if step > 0 && answer != Some(commanded) {
+            self.late += 1;
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_step_is_late_when_the_sim_applied_another_command_than_its_answer() {
+        let mut late = LateSteps::default();
+        late.recorded(0, &[0.0]); // the zero action of the reset tick: never judged
+        late.answered(1, &[0.5]);
+        late.recorded(1, &[0.5]);
+        late.answered(2, &[0.7]);
+        late.recorded(2, &[0.5]); // the sim still held step 1's command
+        assert_eq!(late.count(), 1);
+    }
+
+    #[test]
+    fn a_record_before_its_answer_is_judged_when_the_answer_comes() {
+        let mut late = LateSteps::default();
+        late.recorded(1, &[0.4]);
+        late.recorded(2, &[0.4]);
+        assert_eq!(late.count(), 0, "not judged yet");
+        late.answered(1, &[0.4]);
+        late.answered(2, &[0.9]);
+        assert_eq!(late.count(), 1, "step 2 applied step 1's command");
+    }
+
+    #[test]
+    fn steps_never_answered_are_late_at_the_end_and_after_it() {
+        let mut late = LateSteps::default();
+        late.recorded(0, &[0.0]);
+        late.recorded(3, &[0.1]);
+        assert_eq!(late.count(), 0);
+        late.finish();
+        assert_eq!(late.count(), 1);
+        late.recorded(4, &[0.1]);
+        assert_eq!(late.count(), 2, "a record after the end is judged at once");
+        late.answered(5, &[0.2]);
+        late.recorded(5, &[0.2]);
+        assert_eq!(late.count(), 2, "an answer that was there in time is not late");
+    }
+}

@@ -1,0 +1,13 @@
+//! The client side of the streaming interface (`msgs/README.md`, "Streaming mode"): what the
+//! policy node, the operator node and the trainer's streaming rollouts need to drive a
+//! streaming sim, or a robot bridge that serves the same names.
+//!
+//! - [`StreamingClient`]: a node's subscriptions, command publisher and reset client on one
+//!   namespace, and the screening of observations as they come off the wire;
+//! - [`LateSteps`]: which steps applied something else than the driver's answer.
+
+mod client;
+mod late;
+
+pub use client::{observation_problem, screen_sample, ClientError, StreamingClient};
+pub use late::LateSteps;
