@@ -1,1 +1,3 @@
-fn main() { wgail_build::emit_runtime_rpaths() }
+fn main() {
+    wgail_build::emit_runtime_rpaths()
+}

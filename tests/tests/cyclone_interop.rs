@@ -50,8 +50,7 @@ fn demo_weights(iteration: u64) -> DemoWeights {
 async fn a_late_cyclone_subscriber_gets_the_latest_demo_weights_with_every_field() {
     let context = DdsConfig::loopback(WEIGHTS_DOMAIN).context().unwrap();
     let mut node = spinning_node(&context, "weights_publisher");
-    let publisher =
-        wgail_ros::publisher::<DemoWeights>(&mut node, topics::DEMO_WEIGHTS, &qos::demo_weights()).unwrap();
+    let publisher = wgail_ros::publisher::<DemoWeights>(&mut node, topics::DEMO_WEIGHTS, &qos::demo_weights()).unwrap();
     publisher.async_publish(demo_weights(1)).await.unwrap();
     let latest = demo_weights(2);
     publisher.async_publish(latest.clone()).await.unwrap();

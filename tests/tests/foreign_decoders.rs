@@ -7,13 +7,13 @@ use std::io::Write;
 use std::process::Stdio;
 
 use serde_json::{json, Value};
+use wgail_bag::qos::{Durability, History, Reliability};
+use wgail_bag::{BagWriter, QosProfile, Ros2McapWriter, SplitPolicy, Stamps};
 use wgail_msgs::builtin_interfaces::Time;
 use wgail_msgs::rosgraph_msgs::Clock;
 use wgail_msgs::sensor_msgs::JointState;
 use wgail_msgs::std_msgs::{Float64MultiArray, Header, MultiArrayDimension, MultiArrayLayout};
 use wgail_msgs::*;
-use wgail_bag::qos::{Durability, History, Reliability};
-use wgail_bag::{BagWriter, QosProfile, Ros2McapWriter, SplitPolicy, Stamps};
 use wgail_tests::python_peer;
 
 fn header(sec: i32) -> Header {
@@ -39,8 +39,22 @@ fn mcap_ros2_and_rosbags_decode_every_message_type_the_stack_records() {
             env_steps: 250_000,
             beta: 1.0,
             demos: vec![
-                DemoWeight { demo_id: "ckpt1-0000abcd".into(), operator_name: "ckpt1".into(), steps: 1000, mean_weight: 0.25, min_weight: 0.125, max_weight: 2.5 },
-                DemoWeight { demo_id: "ckpt3-ffff0000".into(), operator_name: "ckpt3".into(), steps: 17, mean_weight: 1.5, min_weight: 1.0, max_weight: 3.0 },
+                DemoWeight {
+                    demo_id: "ckpt1-0000abcd".into(),
+                    operator_name: "ckpt1".into(),
+                    steps: 1000,
+                    mean_weight: 0.25,
+                    min_weight: 0.125,
+                    max_weight: 2.5,
+                },
+                DemoWeight {
+                    demo_id: "ckpt3-ffff0000".into(),
+                    operator_name: "ckpt3".into(),
+                    steps: 17,
+                    mean_weight: 1.5,
+                    min_weight: 1.0,
+                    max_weight: 3.0,
+                },
             ],
         }),
         case(EnvSpec {
@@ -88,7 +102,10 @@ fn mcap_ros2_and_rosbags_decode_every_message_type_the_stack_records() {
             effort: vec![],
         }),
         case(Float64MultiArray {
-            layout: MultiArrayLayout { dim: vec![MultiArrayDimension { label: "action".into(), size: 2, stride: 2 }], data_offset: 0 },
+            layout: MultiArrayLayout {
+                dim: vec![MultiArrayDimension { label: "action".into(), size: 2, stride: 2 }],
+                data_offset: 0,
+            },
             data: vec![0.5, -1.0],
         }),
         case(Clock { clock: Time { sec: 5, nanosec: 7 } }),
@@ -124,7 +141,13 @@ fn mcap_ros2_reads_every_message_of_an_mcap_file_we_write() {
     let records = writer.add_channel::<StepRecord>("/sim0/step_record", &qos).unwrap();
     let events = writer.add_channel::<EpisodeEvent>("/sim0/episode_events", &qos).unwrap();
     let mut expected = Vec::new();
-    let start = EpisodeEvent { header: header(1), kind: EpisodeEvent::START, demo_id: "ckpt2-00c0ffee".into(), operator_name: "ckpt2".into(), ..Default::default() };
+    let start = EpisodeEvent {
+        header: header(1),
+        kind: EpisodeEvent::START,
+        demo_id: "ckpt2-00c0ffee".into(),
+        operator_name: "ckpt2".into(),
+        ..Default::default()
+    };
     writer.write(events, Stamps { log_time: 1_000, publish_time: 900 }, &start).unwrap();
     expected.push(json!({"topic": "/sim0/episode_events", "schema": "wgail_msgs/msg/EpisodeEvent", "log_time": 1_000, "publish_time": 900, "message": serde_json::to_value(&start).unwrap()}));
     for step in 0..300u64 {
@@ -168,7 +191,13 @@ fn rosbags_reads_a_split_bag_directory_and_every_file_stands_alone() {
     let stream = QosProfile::new(Reliability::Reliable, Durability::Volatile, History::KeepLast, 1000);
     let spec_topic = bag.add_topic::<EnvSpec>("/sim0/env_spec", &[latched]).unwrap();
     let record_topic = bag.add_topic::<StepRecord>("/sim0/step_record", &[stream]).unwrap();
-    let spec = EnvSpec { task: "Hopper-v5".into(), mode: "streaming".into(), num_envs: 1, control_period_s: 0.008, ..Default::default() };
+    let spec = EnvSpec {
+        task: "Hopper-v5".into(),
+        mode: "streaming".into(),
+        num_envs: 1,
+        control_period_s: 0.008,
+        ..Default::default()
+    };
     let spec_stamps = Stamps { log_time: 1_000, publish_time: 1_000 };
     bag.write(spec_topic, spec_stamps, &spec).unwrap();
     bag.carry(spec_topic, vec![(spec_stamps, wgail_msgs::cdr::encode(&spec).unwrap())]);
@@ -176,25 +205,40 @@ fn rosbags_reads_a_split_bag_directory_and_every_file_stands_alone() {
     for step in 0..records {
         // Varied values, so zstd cannot shrink the chunks to nothing and the bag splits.
         let observation: Vec<f64> = (0..11).map(|k| ((step * 31 + k * 7) % 1000) as f64 / 7.0).collect();
-        let record = StepRecord { demo_id: "ckpt1-00000001".into(), step, observation, action_applied: vec![0.5; 3], ..Default::default() };
+        let record = StepRecord {
+            demo_id: "ckpt1-00000001".into(),
+            step,
+            observation,
+            action_applied: vec![0.5; 3],
+            ..Default::default()
+        };
         bag.write(record_topic, Stamps { log_time: 2_000 + step, publish_time: 2_000 + step }, &record).unwrap();
     }
     let info = bag.finish().unwrap();
     let files = info.relative_file_paths.len();
     assert!(files >= 3, "expected the bag to split, got {files} file(s)");
-    assert_eq!(info.message_count, 1 + records + (files as u64 - 1), "records, the spec, and one carried spec per later file");
+    assert_eq!(
+        info.message_count,
+        1 + records + (files as u64 - 1),
+        "records, the spec, and one carried spec per later file"
+    );
 
     let output = python_peer("decode_with_foreign_readers.py").arg("rosbags").arg(&bag_dir).output().unwrap();
     assert!(output.status.success(), "rosbags failed:\n{}", String::from_utf8_lossy(&output.stderr));
     let rows: Vec<Value> = serde_json::from_slice(&output.stdout).unwrap();
     assert_eq!(rows.len() as u64, info.message_count, "rosbags read a different number of messages");
-    let steps: Vec<u64> = rows.iter().filter(|r| r["topic"] == "/sim0/step_record").map(|r| r["message"]["step"].as_u64().unwrap()).collect();
+    let steps: Vec<u64> = rows
+        .iter()
+        .filter(|r| r["topic"] == "/sim0/step_record")
+        .map(|r| r["message"]["step"].as_u64().unwrap())
+        .collect();
     assert_eq!(steps, (0..records).collect::<Vec<_>>());
     let first_record = rows.iter().find(|r| r["topic"] == "/sim0/step_record").unwrap();
     assert_eq!(first_record["message"]["observation"][1], json!(1.0));
 
     for file in &info.relative_file_paths {
-        let output = python_peer("decode_with_foreign_readers.py").arg("mcap").arg(bag_dir.join(file)).output().unwrap();
+        let output =
+            python_peer("decode_with_foreign_readers.py").arg("mcap").arg(bag_dir.join(file)).output().unwrap();
         assert!(output.status.success(), "{file}: {}", String::from_utf8_lossy(&output.stderr));
         let rows: Vec<Value> = serde_json::from_slice(&output.stdout).unwrap();
         assert_eq!(rows[0]["topic"], "/sim0/env_spec", "{file} does not open with the env spec");
@@ -207,17 +251,20 @@ fn rosbags_reads_a_split_bag_directory_and_every_file_stands_alone() {
 #[test]
 fn the_shipped_sample_bag_reads_in_both_foreign_readers() {
     let bag_dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../bags/halfcheetah-good-poor");
-    let ours = wgail_bag::Bag::open(&bag_dir).unwrap().read_messages(wgail_bag::ReadMode::Strict, &mut Vec::new()).unwrap();
+    let ours =
+        wgail_bag::Bag::open(&bag_dir).unwrap().read_messages(wgail_bag::ReadMode::Strict, &mut Vec::new()).unwrap();
     let output = python_peer("decode_with_foreign_readers.py").arg("rosbags").arg(&bag_dir).output().unwrap();
     assert!(output.status.success(), "rosbags failed:\n{}", String::from_utf8_lossy(&output.stderr));
     let rows: Vec<Value> = serde_json::from_slice(&output.stdout).unwrap();
     assert_eq!(rows.len(), ours.len(), "rosbags read a different number of messages");
-    let output = python_peer("decode_with_foreign_readers.py").arg("mcap").arg(bag_dir.join("bag_0.mcap")).output().unwrap();
+    let output =
+        python_peer("decode_with_foreign_readers.py").arg("mcap").arg(bag_dir.join("bag_0.mcap")).output().unwrap();
     assert!(output.status.success(), "mcap-ros2-support failed:\n{}", String::from_utf8_lossy(&output.stderr));
     let rows: Vec<Value> = serde_json::from_slice(&output.stdout).unwrap();
     assert_eq!(rows.len(), ours.len(), "mcap-ros2-support read a different number of messages");
 
     let dataset = wgail_bag::Dataset::read(&[bag_dir], wgail_bag::ReadMode::Strict).unwrap();
-    let per_operator = |name: &str| dataset.demonstrations.iter().filter(|d| d.operator_name == name && d.len() == 1000).count();
+    let per_operator =
+        |name: &str| dataset.demonstrations.iter().filter(|d| d.operator_name == name && d.len() == 1000).count();
     assert_eq!((per_operator("good"), per_operator("poor")), (3, 3));
 }

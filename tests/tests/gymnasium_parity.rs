@@ -46,7 +46,8 @@ fn every_task_matches_gymnasium_step_for_step() {
     let out = dir.path().join("trajectories.json");
     let mut recorder = python_peer("gymnasium_trajectories.py");
     recorder.arg(&out).args(["--min-steps", "300"]);
-    let finished = BoundedChild::spawn(recorder, "Gymnasium trajectory recorder").wait(std::time::Duration::from_secs(120));
+    let finished =
+        BoundedChild::spawn(recorder, "Gymnasium trajectory recorder").wait(std::time::Duration::from_secs(120));
     assert!(finished.success, "Gymnasium recorder failed:\n{}", finished.stderr);
     let recorded: BTreeMap<String, Vec<Episode>> =
         serde_json::from_str(&std::fs::read_to_string(&out).unwrap()).unwrap();
@@ -61,7 +62,11 @@ fn every_task_matches_gymnasium_step_for_step() {
             env.reset(Some(0));
             env.set_state(&episode.qpos, &episode.qvel).unwrap();
             env.observe(&mut observation).unwrap();
-            worst = worst.max(assert_close(&format!("{task} episode {e} initial observation"), &observation, &episode.initial_observation));
+            worst = worst.max(assert_close(
+                &format!("{task} episode {e} initial observation"),
+                &observation,
+                &episode.initial_observation,
+            ));
             for (t, (action, expected)) in episode.actions.iter().zip(&episode.steps).enumerate() {
                 let at = format!("{task} episode {e} step {t}");
                 let info = env.step(action, &mut observation).unwrap();
@@ -69,7 +74,8 @@ fn every_task_matches_gymnasium_step_for_step() {
                 let terms = &info.reward_terms[..expected.reward_terms.len()];
                 worst = worst.max(assert_close(&format!("{at} reward terms"), terms, &expected.reward_terms));
                 worst = worst.max(assert_close(&format!("{at} reward"), &[info.reward], &[expected.reward]));
-                worst = worst.max(assert_close(&format!("{at} x_position"), &[info.x_position], &[expected.x_position]));
+                worst =
+                    worst.max(assert_close(&format!("{at} x_position"), &[info.x_position], &[expected.x_position]));
                 assert_eq!((info.terminated, info.truncated), (expected.terminated, expected.truncated), "{at}: flags");
                 steps += 1;
                 terminations += usize::from(info.terminated);

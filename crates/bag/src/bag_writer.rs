@@ -11,7 +11,9 @@ use std::sync::Arc;
 use wgail_msgs::{cdr, definitions, RosMessage};
 
 use crate::mcap_writer::{ChannelId, Ros2McapWriter, Stamps};
-use crate::metadata::{BagInfo, Duration, FileInfo, MetadataFile, StartingTime, TopicMetadata, TopicWithCount, METADATA_VERSION};
+use crate::metadata::{
+    BagInfo, Duration, FileInfo, MetadataFile, StartingTime, TopicMetadata, TopicWithCount, METADATA_VERSION,
+};
 use crate::qos::{offered_qos_yaml, QosProfile};
 use crate::BagError;
 
@@ -149,7 +151,8 @@ impl BagWriter {
             Some(channel) => channel,
             None => {
                 let metadata = BTreeMap::from([("offered_qos_profiles".to_owned(), offered_qos_yaml(&entry.qos))]);
-                let channel = open.writer.add_channel_raw(&entry.name, &entry.type_name, &entry.schema_text, &metadata)?;
+                let channel =
+                    open.writer.add_channel_raw(&entry.name, &entry.type_name, &entry.schema_text, &metadata)?;
                 entry.channel = Some(channel);
                 channel
             }
@@ -183,7 +186,12 @@ impl BagWriter {
         let file = File::create(&path).map_err(BagError::io(&path))?;
         let len = Arc::new(AtomicU64::new(0));
         let counted = Counted { inner: BufWriter::new(file), len: Arc::clone(&len), position: 0 };
-        let info = FileInfo { path: name, starting_time: StartingTime::default(), duration: Duration::default(), message_count: 0 };
+        let info = FileInfo {
+            path: name,
+            starting_time: StartingTime::default(),
+            duration: Duration::default(),
+            message_count: 0,
+        };
         // The file grows a chunk at a time, so chunks must be well under the split size.
         let chunk_size = self.split.max_file_bytes.map_or(Ros2McapWriter::<Counted>::CHUNK_SIZE, |max| {
             (max / 4).clamp(4 * 1024, Ros2McapWriter::<Counted>::CHUNK_SIZE)
@@ -218,7 +226,13 @@ impl BagWriter {
     /// Closes the open file and writes `metadata.yaml`. Returns the bag's index.
     pub fn finish(mut self) -> Result<BagInfo, BagError> {
         self.close_open_file()?;
-        let start = self.closed.iter().filter(|f| f.message_count > 0).map(|f| f.starting_time.nanoseconds_since_epoch).min().unwrap_or(0);
+        let start = self
+            .closed
+            .iter()
+            .filter(|f| f.message_count > 0)
+            .map(|f| f.starting_time.nanoseconds_since_epoch)
+            .min()
+            .unwrap_or(0);
         let end = self
             .closed
             .iter()

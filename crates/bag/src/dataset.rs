@@ -91,7 +91,11 @@ impl Dataset {
             }
             if message.type_name == EpisodeEvent::type_name() {
                 let event: EpisodeEvent = decode(bag, message, index, &mut checked)?;
-                let entry = meta.entry(event.demo_id.clone()).or_insert((event.operator_name.clone(), event.confidence(), false));
+                let entry = meta.entry(event.demo_id.clone()).or_insert((
+                    event.operator_name.clone(),
+                    event.confidence(),
+                    false,
+                ));
                 entry.2 |= event.kind == EpisodeEvent::ABORT;
             } else if message.type_name == StepRecord::type_name() {
                 let record: StepRecord = decode(bag, message, index, &mut checked)?;
@@ -128,7 +132,10 @@ impl Dataset {
             }
         }
         if unnamed > 0 {
-            self.warnings.push(format!("{}: left out {unnamed} step records that belong to no named demonstration", bag.path.display()));
+            self.warnings.push(format!(
+                "{}: left out {unnamed} step records that belong to no named demonstration",
+                bag.path.display()
+            ));
         }
         if records.is_empty() && meta.is_empty() {
             return Err(BagError::NoDemonstrations(bag.path.clone()));
@@ -144,7 +151,10 @@ impl Dataset {
         }
         for (demo_id, steps) in records {
             let (operator_name, confidence, aborted) = meta.get(&demo_id).cloned().unwrap_or_else(|| {
-                self.warnings.push(format!("{}: demonstration {demo_id} has no episode events; its operator is unknown", bag.path.display()));
+                self.warnings.push(format!(
+                    "{}: demonstration {demo_id} has no episode events; its operator is unknown",
+                    bag.path.display()
+                ));
                 (String::new(), None, false)
             });
             let mut demo = Demonstration {
@@ -174,7 +184,14 @@ impl Dataset {
         Ok(())
     }
 
-    fn check_dim(&mut self, bag: &Bag, demo_id: &str, step: u64, what: &'static str, got: usize) -> Result<(), BagError> {
+    fn check_dim(
+        &mut self,
+        bag: &Bag,
+        demo_id: &str,
+        step: u64,
+        what: &'static str,
+        got: usize,
+    ) -> Result<(), BagError> {
         let expected = if what == "observation" { &mut self.observation_dim } else { &mut self.action_dim };
         if *expected == 0 {
             *expected = got;
@@ -182,7 +199,14 @@ impl Dataset {
         if *expected == got {
             Ok(())
         } else {
-            Err(BagError::DimensionChanged { path: bag.path.clone(), demo_id: demo_id.into(), step, what, expected: *expected, got })
+            Err(BagError::DimensionChanged {
+                path: bag.path.clone(),
+                demo_id: demo_id.into(),
+                step,
+                what,
+                expected: *expected,
+                got,
+            })
         }
     }
 }
@@ -196,7 +220,11 @@ fn decode<T: RosMessage>(
 ) -> Result<T, BagError> {
     if !checked.contains(&message.topic) {
         if message.schema_text.trim_end() != definitions::schema_text(&T::type_name())? {
-            return Err(BagError::SchemaMismatch { path: bag.path.clone(), topic: message.topic.clone(), type_name: message.type_name.clone() });
+            return Err(BagError::SchemaMismatch {
+                path: bag.path.clone(),
+                topic: message.topic.clone(),
+                type_name: message.type_name.clone(),
+            });
         }
         checked.insert(message.topic.clone());
     }

@@ -22,7 +22,6 @@ pub struct Stamps {
     pub publish_time: u64,
 }
 
-
 /// Writes ROS 2 messages into an MCAP file with the `ros2` profile.
 pub struct Ros2McapWriter<W: Write + Seek> {
     writer: mcap::Writer<W>,
@@ -110,7 +109,11 @@ mod tests {
     fn writes_a_ros2_profile_file_that_reads_back() {
         let mut writer = Ros2McapWriter::new(Cursor::new(Vec::new())).unwrap();
         let channel = writer.add_channel::<DemoWeights>("/wgail/demo_weights", &BTreeMap::new()).unwrap();
-        let message = DemoWeights { header: Header { frame_id: "a".into(), ..Default::default() }, iteration: 9, ..Default::default() };
+        let message = DemoWeights {
+            header: Header { frame_id: "a".into(), ..Default::default() },
+            iteration: 9,
+            ..Default::default()
+        };
         writer.write(channel, Stamps { log_time: 20, publish_time: 10 }, &message).unwrap();
         let bytes = writer.finish().unwrap().into_inner();
 

@@ -80,7 +80,12 @@ impl Bag {
     }
 }
 
-pub(crate) fn read_file(path: &Path, mode: ReadMode, out: &mut Vec<BagMessage>, warnings: &mut Vec<String>) -> Result<(), BagError> {
+pub(crate) fn read_file(
+    path: &Path,
+    mode: ReadMode,
+    out: &mut Vec<BagMessage>,
+    warnings: &mut Vec<String>,
+) -> Result<(), BagError> {
     let bytes = std::fs::read(path).map_err(BagError::io(path))?;
     let corrupt = |e: mcap::McapError| BagError::Corrupt { path: path.to_path_buf(), message: e.to_string() };
     let options = match mode {

@@ -34,7 +34,11 @@ pub(crate) fn write_bag(messages: &[BagMessage], output: &Path, warnings: &mut V
                 id
             }
         };
-        bag.write_serialized(id, Stamps { log_time: message.log_time, publish_time: message.publish_time }, &message.data)?;
+        bag.write_serialized(
+            id,
+            Stamps { log_time: message.log_time, publish_time: message.publish_time },
+            &message.data,
+        )?;
     }
     Ok(bag.finish()?.message_count)
 }
@@ -95,7 +99,11 @@ pub fn filter(input: &Path, output: &Path, selection: &Selection) -> Result<Filt
                     Selection::Keep(ids) => ids.contains(&demo),
                     Selection::Drop(ids) => !ids.contains(&demo),
                 };
-                if keep { kept.insert(demo) } else { dropped.insert(demo) };
+                if keep {
+                    kept.insert(demo)
+                } else {
+                    dropped.insert(demo)
+                };
                 keep
             }
         })

@@ -49,9 +49,13 @@ pub struct StageBag {
 pub fn compose_stage(members: &[StageMember], pairs: u64, out: &Path) -> Result<StageBag, BagError> {
     let stage = out.file_name().unwrap_or_default().to_string_lossy().into_owned();
     if members.is_empty() {
-        return Err(BagError::StageMismatch { bag: out.to_owned(), message: "a stage needs at least one member bag".into() });
+        return Err(BagError::StageMismatch {
+            bag: out.to_owned(),
+            message: "a stage needs at least one member bag".into(),
+        });
     }
-    let lengths: Vec<Vec<u64>> = members.iter().map(|m| m.demonstrations.iter().map(|d| d.len() as u64).collect()).collect();
+    let lengths: Vec<Vec<u64>> =
+        members.iter().map(|m| m.demonstrations.iter().map(|d| d.len() as u64).collect()).collect();
     let taken = stage_take(&lengths, pairs)
         .map_err(|short| BagError::StageShort { stage: out.to_owned(), member: members[short].name.to_owned() })?;
     let (mut parts, mut scratch, mut chosen) = (Vec::new(), Vec::new(), Vec::new());
@@ -116,8 +120,8 @@ mod tests {
     fn early_ending_demonstrations_are_taken_until_each_member_gives_its_share_of_pairs() {
         // A checkpoint that falls early gives many short demonstrations, a good one few long ones.
         let falls = vec![
-            150, 200, 170, 180, 160, 190, 210, 140, 175, 185, 165, 195, 155, 205, 150, 200, 170, 180, 160, 190, 210, 140, 175,
-            185, 165, 195, 155, 205, 180, 180,
+            150, 200, 170, 180, 160, 190, 210, 140, 175, 185, 165, 195, 155, 205, 150, 200, 170, 180, 160, 190, 210,
+            140, 175, 185, 165, 195, 155, 205, 180, 180,
         ];
         let runs = vec![1000, 640, 820, 1000, 900, 760];
         let takes = stage_take(&[falls.clone(), runs.clone()], 5_000).unwrap();

@@ -70,7 +70,10 @@ impl BagSummary {
             files: bag.files.len(),
             messages: messages.len() as u64,
             duration_s,
-            topics: topics.into_iter().map(|((topic, type_name), messages)| TopicSummary { topic, type_name, messages }).collect(),
+            topics: topics
+                .into_iter()
+                .map(|((topic, type_name), messages)| TopicSummary { topic, type_name, messages })
+                .collect(),
             operators,
             warnings,
         })
@@ -90,10 +93,18 @@ impl fmt::Display for BagSummary {
         if self.operators.is_empty() {
             writeln!(f, "\nno demonstrations")?;
         } else {
-            writeln!(f, "\n{:<24} {:>14} {:>8} {:>10} {:>14}", "operator", "demonstrations", "aborted", "pairs", "sim seconds")?;
+            writeln!(
+                f,
+                "\n{:<24} {:>14} {:>8} {:>10} {:>14}",
+                "operator", "demonstrations", "aborted", "pairs", "sim seconds"
+            )?;
             for (operator, o) in &self.operators {
                 let name = if operator.is_empty() { "(unknown)" } else { operator };
-                writeln!(f, "{:<24} {:>14} {:>8} {:>10} {:>14.2}", name, o.demonstrations, o.aborted, o.pairs, o.duration_s)?;
+                writeln!(
+                    f,
+                    "{:<24} {:>14} {:>8} {:>10} {:>14.2}",
+                    name, o.demonstrations, o.aborted, o.pairs, o.duration_s
+                )?;
             }
         }
         for warning in &self.warnings {

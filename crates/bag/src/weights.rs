@@ -74,7 +74,9 @@ impl WeightsFile {
         let file = std::fs::File::open(path).map_err(BagError::io(path))?;
         let mut lines = std::io::BufReader::new(file).lines().enumerate();
         let header: Header = match lines.next() {
-            Some((_, Ok(text))) => serde_json::from_str(&text).map_err(|e| bad(1, format!("the first row must name the dataset: {e}")))?,
+            Some((_, Ok(text))) => {
+                serde_json::from_str(&text).map_err(|e| bad(1, format!("the first row must name the dataset: {e}")))?
+            }
             Some((_, Err(e))) => return Err(BagError::Io { path: path.into(), source: e }),
             None => return Err(bad(1, "the file is empty".into())),
         };

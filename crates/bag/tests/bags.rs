@@ -25,7 +25,12 @@ impl Recording {
         let spec = bag.add_topic::<EnvSpec>("/sim0/env_spec", &qos()).unwrap();
         let events = bag.add_topic::<EpisodeEvent>("/sim0/episode_events", &qos()).unwrap();
         let records = bag.add_topic::<StepRecord>("/sim0/step_record", &qos()).unwrap();
-        bag.write(spec, Stamps { log_time: 1, publish_time: 1 }, &EnvSpec { task: "Hopper-v5".into(), ..Default::default() }).unwrap();
+        bag.write(
+            spec,
+            Stamps { log_time: 1, publish_time: 1 },
+            &EnvSpec { task: "Hopper-v5".into(), ..Default::default() },
+        )
+        .unwrap();
         Recording { bag, events, records, clock: 10 }
     }
 
@@ -46,7 +51,8 @@ impl Recording {
         let stamps = self.stamps();
         self.bag.write(self.events, stamps, &event).unwrap();
         // The open demonstration's start goes into every later file.
-        let carried = if kind == EpisodeEvent::START { vec![(stamps, wgail_msgs::cdr::encode(&event).unwrap())] } else { vec![] };
+        let carried =
+            if kind == EpisodeEvent::START { vec![(stamps, wgail_msgs::cdr::encode(&event).unwrap())] } else { vec![] };
         self.bag.carry(self.events, carried);
     }
 
@@ -55,7 +61,9 @@ impl Recording {
             let record = StepRecord {
                 demo_id: demo_id.into(),
                 step,
-                observation: (0..obs_dim).map(|k| (step * 10 + k as u64) as f64 + ((step * 7919) % 113) as f64 / 113.0).collect(),
+                observation: (0..obs_dim)
+                    .map(|k| (step * 10 + k as u64) as f64 + ((step * 7919) % 113) as f64 / 113.0)
+                    .collect(),
                 action_applied: vec![step as f64 * 0.01; 3],
                 ..Default::default()
             };
@@ -85,13 +93,19 @@ fn demonstrations_read_back_with_their_operators_across_split_files() {
     let dir = tempfile::tempdir().unwrap();
     let split = SplitPolicy { max_file_bytes: Some(16 * 1024), max_file_duration_ns: None };
     let path = two_demo_bag(dir.path(), split);
-    let files = std::fs::read_dir(&path).unwrap().filter(|e| e.as_ref().unwrap().path().extension().is_some_and(|x| x == "mcap")).count();
+    let files = std::fs::read_dir(&path)
+        .unwrap()
+        .filter(|e| e.as_ref().unwrap().path().extension().is_some_and(|x| x == "mcap"))
+        .count();
     assert!(files > 2, "the bag should have split, has {files} file(s)");
 
     let dataset = Dataset::read(&[path.clone()], ReadMode::Strict).unwrap();
     assert_eq!((dataset.observation_dim, dataset.action_dim, dataset.pairs()), (11, 3, 700));
     let [first, second] = &dataset.demonstrations[..] else { panic!("{:?}", dataset.demonstrations.len()) };
-    assert_eq!((first.demo_id.as_str(), first.operator_name.as_str(), first.confidence, first.aborted), ("ckpt1-00000001", "ckpt1", Some(0.2), false));
+    assert_eq!(
+        (first.demo_id.as_str(), first.operator_name.as_str(), first.confidence, first.aborted),
+        ("ckpt1-00000001", "ckpt1", Some(0.2), false)
+    );
     assert_eq!((second.operator_name.as_str(), second.confidence, second.aborted), ("ckpt3", None, true));
     assert_eq!(first.steps, (0..400).collect::<Vec<_>>());
     assert_eq!(&first.observations[11..13], &[10.0 + 7919.0 % 113.0 / 113.0, 11.0 + 7919.0 % 113.0 / 113.0]);
@@ -141,11 +155,19 @@ fn a_foreign_schema_for_a_known_type_is_refused() {
     let dir = tempfile::tempdir().unwrap();
     let file = dir.path().join("foreign.mcap");
     let mut writer = Ros2McapWriter::new(std::io::BufWriter::new(std::fs::File::create(&file).unwrap())).unwrap();
-    let channel = writer.add_channel_raw("/sim0/step_record", "wgail_msgs/msg/StepRecord", "float64 x\n", &BTreeMap::new()).unwrap();
-    writer.write_serialized(channel, Stamps { log_time: 1, publish_time: 1 }, &[0, 1, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0]).unwrap();
+    let channel = writer
+        .add_channel_raw("/sim0/step_record", "wgail_msgs/msg/StepRecord", "float64 x\n", &BTreeMap::new())
+        .unwrap();
+    writer
+        .write_serialized(channel, Stamps { log_time: 1, publish_time: 1 }, &[0, 1, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0])
+        .unwrap();
     writer.finish().unwrap();
     let err = Dataset::read(&[file], ReadMode::Strict).unwrap_err();
-    assert!(err.to_string().contains("topic /sim0/step_record has type wgail_msgs/msg/StepRecord with a schema that differs"), "{err}");
+    assert!(
+        err.to_string()
+            .contains("topic /sim0/step_record has type wgail_msgs/msg/StepRecord with a schema that differs"),
+        "{err}"
+    );
 }
 
 #[test]
@@ -187,7 +209,8 @@ fn an_observation_dimension_that_changes_is_named() {
     rec.bag.finish().unwrap();
     let err = Dataset::read(&[path], ReadMode::Strict).unwrap_err();
     assert!(
-        err.to_string().ends_with("demonstration ckpt1-00000002 step 0: observation has 12 values, earlier ones had 11"),
+        err.to_string()
+            .ends_with("demonstration ckpt1-00000002 step 0: observation has 12 values, earlier ones had 11"),
         "{err}"
     );
 }
@@ -228,17 +251,29 @@ fn merge_joins_bags_and_filter_keeps_or_drops_demonstrations() {
 
     // By learned weight: the weights file the trainer writes, filtered by mean weight.
     let weights = WeightsFile {
-        dataset: DatasetRef { bags: vec![BagRef { path: "merged".into(), sha256: wgail_bag::weights::bag_sha256(&merged).unwrap() }], run: "test".into() },
+        dataset: DatasetRef {
+            bags: vec![BagRef { path: "merged".into(), sha256: wgail_bag::weights::bag_sha256(&merged).unwrap() }],
+            run: "test".into(),
+        },
         pairs: [("ckpt1-00000001", 0.2), ("ckpt2-00000003", 0.9), ("ckpt3-00000002", 1.7)]
             .iter()
-            .flat_map(|(id, w)| (0..3).map(move |step| PairWeight { demo_id: id.to_string(), operator_name: String::new(), bag: "merged".into(), step, weight: *w }))
+            .flat_map(|(id, w)| {
+                (0..3).map(move |step| PairWeight {
+                    demo_id: id.to_string(),
+                    operator_name: String::new(),
+                    bag: "merged".into(),
+                    step,
+                    weight: *w,
+                })
+            })
             .collect(),
     };
     let weights_path = dir.path().join("weights.jsonl");
     weights.write(&weights_path).unwrap();
     let read_back = WeightsFile::read(&weights_path).unwrap();
     assert_eq!(read_back, weights);
-    let keep: std::collections::BTreeSet<String> = read_back.mean_weights().into_iter().filter(|(_, w)| *w >= 0.5).map(|(id, _)| id).collect();
+    let keep: std::collections::BTreeSet<String> =
+        read_back.mean_weights().into_iter().filter(|(_, w)| *w >= 0.5).map(|(id, _)| id).collect();
     let curated = dir.path().join("curated");
     filter(&merged, &curated, &Selection::Keep(keep)).unwrap();
     let curated = Dataset::read(&[curated], ReadMode::Strict).unwrap();
@@ -268,11 +303,17 @@ fn without_step_records_commands_pair_with_the_latest_observation() {
         t += 10;
         Stamps { log_time: t, publish_time: t }
     };
-    let start = EpisodeEvent { kind: EpisodeEvent::START, demo_id: "arm-00000001".into(), operator_name: "alice".into(), ..Default::default() };
+    let start = EpisodeEvent {
+        kind: EpisodeEvent::START,
+        demo_id: "arm-00000001".into(),
+        operator_name: "alice".into(),
+        ..Default::default()
+    };
     bag.write(events, at(), &start).unwrap();
     bag.write(commands, at(), &Float64MultiArray::from_vec(vec![9.0])).unwrap(); // before any observation: no pair
     for step in 0..3u64 {
-        let observation = Observation { demo_id: "arm-00000001".into(), step, values: vec![step as f64, 1.0], ..Default::default() };
+        let observation =
+            Observation { demo_id: "arm-00000001".into(), step, values: vec![step as f64, 1.0], ..Default::default() };
         bag.write(observations, at(), &observation).unwrap();
         bag.write(commands, at(), &Float64MultiArray::from_vec(vec![step as f64 * 10.0])).unwrap();
         bag.write(commands, at(), &Float64MultiArray::from_vec(vec![step as f64 * 10.0 + 1.0])).unwrap();
@@ -293,13 +334,29 @@ fn a_type_wgail_msgs_does_not_define_is_an_error_unless_salvaging() {
     // A camera topic beside one step record.
     let file = dir.path().join("foreign.mcap");
     let mut writer = Ros2McapWriter::new(std::io::BufWriter::new(std::fs::File::create(&file).unwrap())).unwrap();
-    let channel = writer.add_channel_raw("/camera/image", "sensor_msgs/msg/Image", "uint32 height\n", &BTreeMap::new()).unwrap();
+    let channel =
+        writer.add_channel_raw("/camera/image", "sensor_msgs/msg/Image", "uint32 height\n", &BTreeMap::new()).unwrap();
     writer.write_serialized(channel, Stamps { log_time: 1, publish_time: 1 }, &[0, 1, 0, 0, 1, 0, 0, 0]).unwrap();
     let records = writer.add_channel::<StepRecord>("/sim0/step_record", &BTreeMap::new()).unwrap();
-    writer.write(records, Stamps { log_time: 2, publish_time: 2 }, &StepRecord { demo_id: "x-00000001".into(), observation: vec![0.0; 11], action_applied: vec![0.0; 3], ..Default::default() }).unwrap();
+    writer
+        .write(
+            records,
+            Stamps { log_time: 2, publish_time: 2 },
+            &StepRecord {
+                demo_id: "x-00000001".into(),
+                observation: vec![0.0; 11],
+                action_applied: vec![0.0; 3],
+                ..Default::default()
+            },
+        )
+        .unwrap();
     writer.finish().unwrap();
     let err = Dataset::read(&[file.clone()], ReadMode::Strict).unwrap_err();
-    assert!(err.to_string().contains("topic /camera/image has type 'sensor_msgs/msg/Image', which wgail-msgs does not define"), "{err}");
+    assert!(
+        err.to_string()
+            .contains("topic /camera/image has type 'sensor_msgs/msg/Image', which wgail-msgs does not define"),
+        "{err}"
+    );
     let salvaged = Dataset::read(&[file], ReadMode::Salvage).unwrap();
     assert_eq!(salvaged.pairs(), 1);
     assert!(salvaged.warnings.iter().any(|w| w.contains("left out 1 messages")), "{:?}", salvaged.warnings);

@@ -44,7 +44,9 @@ pub fn emit_git_commit() {
     let dirty = git(&["status", "--porcelain", "--untracked-files=no"]).is_some_and(|s| !s.is_empty());
     let value = if commit.is_empty() || !dirty { commit } else { format!("{commit}-dirty") };
     println!("cargo:rustc-env=WGAIL_GIT_COMMIT={value}");
-    if let (Some(git_dir), Some(root)) = (git(&["rev-parse", "--absolute-git-dir"]), git(&["rev-parse", "--show-toplevel"])) {
+    if let (Some(git_dir), Some(root)) =
+        (git(&["rev-parse", "--absolute-git-dir"]), git(&["rev-parse", "--show-toplevel"]))
+    {
         for path in ["HEAD", "index"] {
             println!("cargo:rerun-if-changed={git_dir}/{path}");
         }

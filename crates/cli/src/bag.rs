@@ -97,7 +97,12 @@ pub fn run(command: Command) -> Result<()> {
             for warning in &summary.warnings {
                 println!("warning: {warning}");
             }
-            println!("recovered {} messages from {} file(s) into {}", summary.messages, summary.files_read, output.display());
+            println!(
+                "recovered {} messages from {} file(s) into {}",
+                summary.messages,
+                summary.files_read,
+                output.display()
+            );
         }
     }
     Ok(())

@@ -72,7 +72,8 @@ fn check_dds(domain: u16) -> Result<String> {
         let (publishing, subscribing) = (config.context()?, config.context()?);
         let pid = std::process::id();
         let mut publishing_node = wgail_ros::spinning_node(&publishing, "/wgail", &format!("doctor_publisher_{pid}"))?;
-        let mut subscribing_node = wgail_ros::spinning_node(&subscribing, "/wgail", &format!("doctor_subscriber_{pid}"))?;
+        let mut subscribing_node =
+            wgail_ros::spinning_node(&subscribing, "/wgail", &format!("doctor_subscriber_{pid}"))?;
         let publisher =
             wgail_ros::publisher::<DemoWeights>(&mut publishing_node, topics::DEMO_WEIGHTS, &qos::demo_weights())?;
         let subscription =
@@ -82,7 +83,11 @@ fn check_dds(domain: u16) -> Result<String> {
             iteration: 1,
             env_steps: 2,
             beta: 1.0,
-            demos: vec![DemoWeight { demo_id: "doctor-00000000".into(), operator_name: "doctor".into(), ..Default::default() }],
+            demos: vec![DemoWeight {
+                demo_id: "doctor-00000000".into(),
+                operator_name: "doctor".into(),
+                ..Default::default()
+            }],
         };
         let started = Instant::now();
         publisher.async_publish(sent.clone()).await.map_err(|e| anyhow::anyhow!("publish failed: {e:?}"))?;
@@ -99,4 +104,3 @@ fn check_dds(domain: u16) -> Result<String> {
         ))
     })
 }
-

@@ -39,10 +39,18 @@ pub fn run(args: Args) -> Result<ExitCode> {
     };
     let description = Description::load(&args.file, &run_dir, &args.params)?;
     std::fs::create_dir_all(&run_dir).with_context(|| format!("creating the run directory {}", run_dir.display()))?;
-    anyhow::ensure!(args.grace.is_finite() && args.grace > 0.0, "--grace {} must be a positive number of seconds", args.grace);
+    anyhow::ensure!(
+        args.grace.is_finite() && args.grace > 0.0,
+        "--grace {} must be a positive number of seconds",
+        args.grace
+    );
     // Node executables are looked up beside this binary first (target/release/ in the tree).
     let own_dir = std::env::current_exe()?.parent().map(PathBuf::from);
-    let options = Options { log_dir: Some(run_dir.join("logs")), grace: Duration::from_secs_f64(args.grace), search_dirs: own_dir.into_iter().collect() };
+    let options = Options {
+        log_dir: Some(run_dir.join("logs")),
+        grace: Duration::from_secs_f64(args.grace),
+        search_dirs: own_dir.into_iter().collect(),
+    };
 
     let interrupts = Arc::new(AtomicUsize::new(0));
     count_signals(interrupts.clone())?;
@@ -62,7 +70,11 @@ fn count_signals(interrupts: Arc<AtomicUsize>) -> Result<()> {
     use tokio::signal::unix::{signal, SignalKind};
     let runtime = tokio::runtime::Builder::new_current_thread().enable_all().build()?;
     let (mut interrupt, mut terminate, mut hangup) = runtime.block_on(async {
-        Ok::<_, std::io::Error>((signal(SignalKind::interrupt())?, signal(SignalKind::terminate())?, signal(SignalKind::hangup())?))
+        Ok::<_, std::io::Error>((
+            signal(SignalKind::interrupt())?,
+            signal(SignalKind::terminate())?,
+            signal(SignalKind::hangup())?,
+        ))
     })?;
     std::thread::spawn(move || {
         runtime.block_on(async move {

@@ -9,8 +9,8 @@ use indicatif::{ProgressBar, ProgressStyle};
 use wgail_envs::{Env, Task};
 use wgail_experiment::provenance::provenance;
 use wgail_rl::checkpoint::{self, Provenance};
-use wgail_rl::eval::{evaluate, final_figures, FINAL_EVALUATIONS};
 use wgail_rl::config::PpoConfig;
+use wgail_rl::eval::{evaluate, final_figures, FINAL_EVALUATIONS};
 use wgail_rl::learner::OnPolicyLearner;
 use wgail_rl::reward::EnvReward;
 use wgail_rl::train::{self, TrainOptions};
@@ -160,7 +160,8 @@ fn train_new(args: TrainArgs) -> Result<()> {
     }
     std::fs::create_dir_all(&args.out).with_context(|| format!("creating {}", args.out.display()))?;
     let config_path = args.out.join("config.yaml");
-    std::fs::write(&config_path, serde_saphyr::to_string(&config)?).with_context(|| format!("writing {}", config_path.display()))?;
+    std::fs::write(&config_path, serde_saphyr::to_string(&config)?)
+        .with_context(|| format!("writing {}", config_path.display()))?;
     tch::set_num_threads(args.common.torch_threads);
     let ppo = OnPolicyLearner::new(config, wgail_rl::training_device())?;
     drive(ppo, &args.out, &provenance(None), &args.common)
@@ -180,9 +181,9 @@ fn drive(mut ppo: OnPolicyLearner, run: &Path, provenance: &Provenance, common: 
     let stop = options.stop.clone();
     stop_on_signal(stop)?;
     let bar = if common.quiet { ProgressBar::hidden() } else { ProgressBar::new(ppo.config.total_steps) };
-    bar.set_style(
-        ProgressStyle::with_template("{spinner} [{elapsed_precise}] {wide_bar} {human_pos}/{human_len} steps, {per_sec}, eta {eta} | {msg}")?,
-    );
+    bar.set_style(ProgressStyle::with_template(
+        "{spinner} [{elapsed_precise}] {wide_bar} {human_pos}/{human_len} steps, {per_sec}, eta {eta} | {msg}",
+    )?);
     bar.set_position(ppo.counters.env_steps);
     let task = ppo.config.task;
     bar.println(format!("training PPO on {task} into {}", run.display()));
@@ -198,7 +199,11 @@ fn drive(mut ppo: OnPolicyLearner, run: &Path, provenance: &Provenance, common: 
     })?;
     bar.finish_and_clear();
     if options.stop.load(Ordering::SeqCst) && !ppo.is_done() {
-        println!("stopped at {} env steps; checkpoint written, resume with `wgail ppo resume {}`", ppo.counters.env_steps, run.display());
+        println!(
+            "stopped at {} env steps; checkpoint written, resume with `wgail ppo resume {}`",
+            ppo.counters.env_steps,
+            run.display()
+        );
     }
     plot_learning_curve(run)?;
     if let Some((ret, x)) = final_figures(&ppo.evaluations) {
@@ -287,7 +292,12 @@ fn pick_experts(args: PickArgs) -> Result<()> {
     }
     let (mean_return, mean_x) = picks.seed_means();
     let written = args.out.join(wgail_experiment::experts::EXPERTS_FILE);
-    println!("{}: {}-seed mean final return {mean_return:.1}, final x {mean_x:.2}; wrote {}", picks.task, picks.runs.len(), written.display());
+    println!(
+        "{}: {}-seed mean final return {mean_return:.1}, final x {mean_x:.2}; wrote {}",
+        picks.task,
+        picks.runs.len(),
+        written.display()
+    );
     Ok(())
 }
 
@@ -318,11 +328,18 @@ mod tests {
         for name in ["trpo.yaml", "trpo-value-fit.yaml"] {
             let config = config(name);
             assert_eq!(config.algorithm, wgail_rl::config::Algorithm::Trpo, "{name}");
-            assert_eq!(config.trpo, wgail_rl::config::TrpoConfig::default(), "{name}: the file and the defaults should agree");
+            assert_eq!(
+                config.trpo,
+                wgail_rl::config::TrpoConfig::default(),
+                "{name}: the file and the defaults should agree"
+            );
             assert_eq!((config.rollout_len(), config.gamma, config.gae_lambda), (5000, 0.995, 0.97), "{name}");
         }
         // The reference fits the value net by 30 Adam steps at 3e-4 on raw rewards.
         let reference = config("trpo.yaml");
-        assert_eq!((reference.epochs, reference.minibatch_size, reference.learning_rate, reference.normalize_rewards), (1, 167, 3e-4, false));
+        assert_eq!(
+            (reference.epochs, reference.minibatch_size, reference.learning_rate, reference.normalize_rewards),
+            (1, 167, 3e-4, false)
+        );
     }
 }

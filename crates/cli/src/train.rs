@@ -23,14 +23,15 @@ pub fn train(args: TrainerArgs) -> Result<()> {
     )?);
     let progress_bar = bar.clone();
     let runtime = tokio::runtime::Builder::new_multi_thread().enable_all().build()?;
-    let (summary, run) = runtime.block_on(wgail_trainer_node::node::run(args, wgail_ros::shutdown_signal(), move |p| {
-        progress_bar.set_length(p.total_steps);
-        progress_bar.set_position(p.env_steps);
-        progress_bar.set_message(format!(
-            "D acc agent {:.2} demo {:.2}, estimations {}, eval return {:.0}, {:.0} steps/s",
-            p.disc_agent_accuracy, p.disc_demo_accuracy, p.weight_estimations, p.eval_return, p.steps_per_second
-        ));
-    }))?;
+    let (summary, run) =
+        runtime.block_on(wgail_trainer_node::node::run(args, wgail_ros::shutdown_signal(), move |p| {
+            progress_bar.set_length(p.total_steps);
+            progress_bar.set_position(p.env_steps);
+            progress_bar.set_message(format!(
+                "D acc agent {:.2} demo {:.2}, estimations {}, eval return {:.0}, {:.0} steps/s",
+                p.disc_agent_accuracy, p.disc_demo_accuracy, p.weight_estimations, p.eval_return, p.steps_per_second
+            ));
+        }))?;
     bar.finish_and_clear();
     print_summary(&summary, &run);
     Ok(())
@@ -65,7 +66,10 @@ fn print_summary(summary: &Summary, run: &Path) {
         Err(_) => println!("checkpoints: none in {}", run.display()),
     }
     println!("report:      {}", run.join(REPORT_DIR).display());
-    println!("run:         {}  (summary.json, weights.jsonl, metrics.jsonl, config.yaml, provenance.json)", run.display());
+    println!(
+        "run:         {}  (summary.json, weights.jsonl, metrics.jsonl, config.yaml, provenance.json)",
+        run.display()
+    );
 }
 
 /// The bags a run was trained on, from its provenance.
@@ -124,7 +128,8 @@ pub fn watch(args: WeightsArgs) -> Result<()> {
     runtime.block_on(async {
         let context = args.dds.config()?.context()?;
         let mut node = wgail_ros::spinning_node(&context, "/wgail", "weights_watch")?;
-        let subscription = wgail_ros::subscription::<DemoWeights>(&mut node, topics::DEMO_WEIGHTS, &qos::demo_weights())?;
+        let subscription =
+            wgail_ros::subscription::<DemoWeights>(&mut node, topics::DEMO_WEIGHTS, &qos::demo_weights())?;
         let stream = subscription.async_stream();
         futures::pin_mut!(stream);
         let shutdown = wgail_ros::shutdown_signal();
@@ -136,7 +141,11 @@ pub fn watch(args: WeightsArgs) -> Result<()> {
                 next = tokio::time::timeout(Duration::from_secs_f64(args.timeout), stream.next()) => next,
             };
             match next {
-                Err(_) => anyhow::bail!("no {} message within {} s (is a trainer running on this domain?)", topics::DEMO_WEIGHTS, args.timeout),
+                Err(_) => anyhow::bail!(
+                    "no {} message within {} s (is a trainer running on this domain?)",
+                    topics::DEMO_WEIGHTS,
+                    args.timeout
+                ),
                 Ok(None) => return Ok(()),
                 Ok(Some(Err(e))) => tracing::warn!("{}: a sample could not be read: {e:?}", topics::DEMO_WEIGHTS),
                 Ok(Some(Ok((message, _)))) => {
@@ -160,7 +169,8 @@ pub fn report(run: PathBuf) -> Result<()> {
     wgail_experiment::report::write(&run).with_context(|| format!("drawing the report of {}", run.display()))?;
     let path = run.join(SUMMARY_FILE);
     let text = std::fs::read_to_string(&path).with_context(|| format!("reading {}", path.display()))?;
-    let summary: Summary = serde_json::from_str(&text).with_context(|| format!("{}: not a trainer summary", path.display()))?;
+    let summary: Summary =
+        serde_json::from_str(&text).with_context(|| format!("{}: not a trainer summary", path.display()))?;
     print_summary(&summary, &run);
     Ok(())
 }

@@ -71,14 +71,31 @@ fn bag_info_shows_topics_and_demonstrations_per_operator() {
     let events = bag.add_topic::<EpisodeEvent>("/sim0/episode_events", &qos).unwrap();
     let records = bag.add_topic::<StepRecord>("/sim0/step_record", &qos).unwrap();
     let mut t = 0u64;
-    for (demo, operator, kind) in [("good-00000001", "good", EpisodeEvent::END), ("poor-00000002", "poor", EpisodeEvent::ABORT)] {
-        let mut event = EpisodeEvent { kind: EpisodeEvent::START, demo_id: demo.into(), operator_name: operator.into(), ..Default::default() };
+    for (demo, operator, kind) in
+        [("good-00000001", "good", EpisodeEvent::END), ("poor-00000002", "poor", EpisodeEvent::ABORT)]
+    {
+        let mut event = EpisodeEvent {
+            kind: EpisodeEvent::START,
+            demo_id: demo.into(),
+            operator_name: operator.into(),
+            ..Default::default()
+        };
         t += 1;
         bag.write(events, Stamps { log_time: t * 1_000_000, publish_time: 0 }, &event).unwrap();
         for step in 0..4 {
             t += 1;
-            let header = wgail_msgs::std_msgs::Header { stamp: wgail_msgs::builtin_interfaces::Time::from_nanos(step * 50_000_000), frame_id: String::new() };
-            let record = StepRecord { header, demo_id: demo.into(), step, observation: vec![0.0; 2], action_applied: vec![0.0], ..Default::default() };
+            let header = wgail_msgs::std_msgs::Header {
+                stamp: wgail_msgs::builtin_interfaces::Time::from_nanos(step * 50_000_000),
+                frame_id: String::new(),
+            };
+            let record = StepRecord {
+                header,
+                demo_id: demo.into(),
+                step,
+                observation: vec![0.0; 2],
+                action_applied: vec![0.0],
+                ..Default::default()
+            };
             bag.write(records, Stamps { log_time: t * 1_000_000, publish_time: 0 }, &record).unwrap();
         }
         event.kind = kind;
@@ -92,11 +109,30 @@ fn bag_info_shows_topics_and_demonstrations_per_operator() {
     assert!(output.status.success(), "{text}{}", String::from_utf8_lossy(&output.stderr));
     assert!(text.contains("messages:  12"), "{text}");
     assert!(text.contains("duration:  0.011 s"), "{text}");
-    assert!(text.lines().any(|l| l.starts_with("/sim0/step_record") && l.contains("wgail_msgs/msg/StepRecord") && l.ends_with(" 8")), "{text}");
-    assert!(text.lines().any(|l| l.starts_with("good") && l.split_whitespace().collect::<Vec<_>>() == ["good", "1", "0", "4", "0.15"]), "{text}");
-    assert!(text.lines().any(|l| l.starts_with("poor") && l.split_whitespace().collect::<Vec<_>>() == ["poor", "1", "1", "4", "0.15"]), "{text}");
+    assert!(
+        text.lines().any(|l| l.starts_with("/sim0/step_record")
+            && l.contains("wgail_msgs/msg/StepRecord")
+            && l.ends_with(" 8")),
+        "{text}"
+    );
+    assert!(
+        text.lines()
+            .any(|l| l.starts_with("good")
+                && l.split_whitespace().collect::<Vec<_>>() == ["good", "1", "0", "4", "0.15"]),
+        "{text}"
+    );
+    assert!(
+        text.lines()
+            .any(|l| l.starts_with("poor")
+                && l.split_whitespace().collect::<Vec<_>>() == ["poor", "1", "1", "4", "0.15"]),
+        "{text}"
+    );
 
     let output = wgail(&["bag", "info", dir.path().join("nope").to_str().unwrap()]);
     assert!(!output.status.success());
-    assert!(String::from_utf8_lossy(&output.stderr).contains("nope: no such bag"), "{}", String::from_utf8_lossy(&output.stderr));
+    assert!(
+        String::from_utf8_lossy(&output.stderr).contains("nope: no such bag"),
+        "{}",
+        String::from_utf8_lossy(&output.stderr)
+    );
 }

@@ -12,7 +12,9 @@ use wgail_rl::config::PpoConfig;
 use wgail_rl::learner::OnPolicyLearner;
 
 fn checkpoint(task: Task, seed: u64, dir: &Path) -> PathBuf {
-    let ppo = OnPolicyLearner::new(PpoConfig { task, seed, num_envs: 1, ..PpoConfig::default() }, wgail_rl::Device::Cpu).unwrap();
+    let ppo =
+        OnPolicyLearner::new(PpoConfig { task, seed, num_envs: 1, ..PpoConfig::default() }, wgail_rl::Device::Cpu)
+            .unwrap();
     let path = dir.join(format!("{}-{seed}", task.id()));
     checkpoint::save(&ppo, &path, &Provenance::default(), false).unwrap();
     path
@@ -50,7 +52,20 @@ fn collect_records_each_checkpoint_once_and_cuts_the_three_stages_from_them() {
     let dir = tempfile::tempdir().unwrap();
     let checkpoints: Vec<PathBuf> = (1..=3).map(|seed| checkpoint(Task::HalfCheetah, seed, dir.path())).collect();
     let out = dir.path().join("collection");
-    let args = ["--pairs-per-stage", "200", "--steps-per-demo", "50", "--confidences", "0.2,0.5,1", "--real-time-factor", "5", "--domain", "103", "--loopback", "--quiet"];
+    let args = [
+        "--pairs-per-stage",
+        "200",
+        "--steps-per-demo",
+        "50",
+        "--confidences",
+        "0.2,0.5,1",
+        "--real-time-factor",
+        "5",
+        "--domain",
+        "103",
+        "--loopback",
+        "--quiet",
+    ];
     let output = collect(&checkpoints, &out, &args);
     let printed = text(&output);
     assert!(output.status.success(), "{printed}");
@@ -58,7 +73,12 @@ fn collect_records_each_checkpoint_once_and_cuts_the_three_stages_from_them() {
 
     // The summary table: per stage, demonstrations per operator and pairs.
     let rows: Vec<Vec<String>> = printed.lines().map(|l| l.split_whitespace().map(str::to_owned).collect()).collect();
-    let row = |name: &str| rows.iter().find(|r| r.first().map(String::as_str) == Some(name)).unwrap_or_else(|| panic!("no {name} row:\n{printed}")).clone();
+    let row = |name: &str| {
+        rows.iter()
+            .find(|r| r.first().map(String::as_str) == Some(name))
+            .unwrap_or_else(|| panic!("no {name} row:\n{printed}"))
+            .clone()
+    };
     assert_eq!(row("stage1")[1..6], ["2", "2", "0", "4", "200"]);
     assert_eq!(row("stage2")[1..6], ["2", "0", "2", "4", "200"]);
     assert_eq!(row("stage3")[1..6], ["2", "1", "1", "4", "200"]);
@@ -76,7 +96,8 @@ fn collect_records_each_checkpoint_once_and_cuts_the_three_stages_from_them() {
     }
 
     // The stages, read back: the planned demonstrations per operator, each as recorded.
-    let collection: serde_json::Value = serde_json::from_slice(&std::fs::read(out.join("collection.json")).unwrap()).unwrap();
+    let collection: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("collection.json")).unwrap()).unwrap();
     let first_recorded = |name: &str| -> String {
         let checkpoint = collection["checkpoints"].as_array().unwrap().iter().find(|c| c["name"] == name).unwrap();
         checkpoint["demonstrations"][0]["demo_id"].as_str().unwrap().to_owned()
@@ -90,17 +111,34 @@ fn collect_records_each_checkpoint_once_and_cuts_the_three_stages_from_them() {
         assert_eq!(per_operator(&dataset), expected, "{stage}");
         assert_eq!(dataset.pairs(), 200, "{stage}");
         for demo in &dataset.demonstrations {
-            let source = recorded[demo.operator_name.as_str()].demonstrations.iter().find(|d| d.demo_id == demo.demo_id).unwrap();
-            assert_eq!((&demo.observations, &demo.actions), (&source.observations, &source.actions), "{stage}: {}", demo.demo_id);
+            let source = recorded[demo.operator_name.as_str()]
+                .demonstrations
+                .iter()
+                .find(|d| d.demo_id == demo.demo_id)
+                .unwrap();
+            assert_eq!(
+                (&demo.observations, &demo.actions),
+                (&source.observations, &source.actions),
+                "{stage}: {}",
+                demo.demo_id
+            );
         }
         if stage == "stage3" {
             for name in ["ckpt2", "ckpt3"] {
-                let kept: Vec<&str> = dataset.demonstrations.iter().filter(|d| d.operator_name == name).map(|d| d.demo_id.as_str()).collect();
+                let kept: Vec<&str> = dataset
+                    .demonstrations
+                    .iter()
+                    .filter(|d| d.operator_name == name)
+                    .map(|d| d.demo_id.as_str())
+                    .collect();
                 assert_eq!(kept, [first_recorded(name)], "Stage 3 takes the first recorded of {name}");
             }
         }
     }
-    assert!(!std::fs::read_dir(&out).unwrap().any(|e| e.unwrap().file_name().to_string_lossy().starts_with('.')), "scratch bags were left behind");
+    assert!(
+        !std::fs::read_dir(&out).unwrap().any(|e| e.unwrap().file_name().to_string_lossy().starts_with('.')),
+        "scratch bags were left behind"
+    );
 
     // A second collection into the same directory is refused before anything is recorded.
     let again = collect(&checkpoints, &out, &args);
@@ -115,7 +153,11 @@ fn collect_refuses_mixed_tasks_and_bad_settings_before_recording() {
     let pendulum = checkpoint(Task::InvertedPendulum, 1, dir.path());
     let out = dir.path().join("out");
 
-    let mixed = collect(&[cheetahs[0].clone(), pendulum.clone(), cheetahs[2].clone()], &out, &["--domain", "105", "--loopback"]);
+    let mixed = collect(
+        &[cheetahs[0].clone(), pendulum.clone(), cheetahs[2].clone()],
+        &out,
+        &["--domain", "105", "--loopback"],
+    );
     assert!(!mixed.status.success());
     assert!(text(&mixed).contains("the checkpoints are for different tasks"), "{}", text(&mixed));
     assert!(text(&mixed).contains("InvertedPendulum-v5"), "{}", text(&mixed));
@@ -146,10 +188,18 @@ fn collect_sizes_the_stages_by_pairs_where_episodes_end_early() {
         assert!(dataset.demonstrations.len() >= 2, "{name}: the episodes end early, so it takes several");
         longest = longest.max(dataset.demonstrations.iter().map(|d| d.len()).max().unwrap());
     }
-    for (stage, members) in [("stage1", &["ckpt1", "ckpt2"][..]), ("stage2", &["ckpt1", "ckpt3"]), ("stage3", &["ckpt1", "ckpt2", "ckpt3"])] {
+    for (stage, members) in
+        [("stage1", &["ckpt1", "ckpt2"][..]), ("stage2", &["ckpt1", "ckpt3"]), ("stage3", &["ckpt1", "ckpt2", "ckpt3"])]
+    {
         let dataset = Dataset::read(&[out.join(stage)], ReadMode::Strict).unwrap();
-        assert!((300..300 + longest).contains(&dataset.pairs()), "{stage} holds its 300 pairs, at most one demonstration over: {}", dataset.pairs());
-        let pairs_of = |name: &str| dataset.demonstrations.iter().filter(|d| d.operator_name == name).map(|d| d.len()).sum::<usize>();
+        assert!(
+            (300..300 + longest).contains(&dataset.pairs()),
+            "{stage} holds its 300 pairs, at most one demonstration over: {}",
+            dataset.pairs()
+        );
+        let pairs_of = |name: &str| {
+            dataset.demonstrations.iter().filter(|d| d.operator_name == name).map(|d| d.len()).sum::<usize>()
+        };
         let shares: Vec<usize> = members.iter().map(|m| pairs_of(m)).collect();
         assert!(shares.iter().all(|&p| p > 0), "{stage}: every checkpoint gives pairs: {shares:?}");
         let (low, high) = (shares.iter().min().unwrap(), shares.iter().max().unwrap());

@@ -39,7 +39,8 @@ fn gather_weights(domain: u16) -> Arc<Mutex<Vec<DemoWeights>>> {
         runtime.block_on(async move {
             let context = DdsConfig::loopback(domain).context().unwrap();
             let mut node = wgail_ros::spinning_node(&context, "/demo_test", "weights_listener").unwrap();
-            let subscription = wgail_ros::subscription::<DemoWeights>(&mut node, topics::DEMO_WEIGHTS, &qos::demo_weights()).unwrap();
+            let subscription =
+                wgail_ros::subscription::<DemoWeights>(&mut node, topics::DEMO_WEIGHTS, &qos::demo_weights()).unwrap();
             let mut stream = Box::pin(subscription.async_stream());
             // Bounded: the launch below is over well within this.
             while let Ok(Some(sample)) = tokio::time::timeout(Duration::from_secs(300), stream.next()).await {
@@ -110,14 +111,20 @@ fn the_demo_records_trains_publishes_weights_and_evaluates_through_the_real_node
     assert!(last.demos.iter().any(|d| d.mean_weight != 1.0), "the weights were re-estimated: {last:?}");
 
     // The evaluation by the policy node, over ROS, of the trainer's latest checkpoint.
-    let evaluation: Evaluation = serde_json::from_str(&std::fs::read_to_string(run_dir.join("train/evaluation.json")).unwrap()).unwrap();
+    let evaluation: Evaluation =
+        serde_json::from_str(&std::fs::read_to_string(run_dir.join("train/evaluation.json")).unwrap()).unwrap();
     assert_eq!(evaluation.episodes.len(), 1);
     assert_eq!(evaluation.episodes[0].end, EpisodeEnd::Truncated);
     assert!(evaluation.checkpoint.ends_with("checkpoints/step-000008192"), "{}", evaluation.checkpoint.display());
 
     // What the user reads: every node's ending, and the summary with its table and paths.
-    for node in ["sim", "recorder", "good_operator", "poor_operator", "train_sim", "trainer", "weights", "policy", "summary"] {
-        assert!(stdout.lines().any(|l| l.starts_with(node) && (l.contains("finished") || l.contains("stopped"))), "{node} did not end cleanly:\n{stdout}");
+    for node in
+        ["sim", "recorder", "good_operator", "poor_operator", "train_sim", "trainer", "weights", "policy", "summary"]
+    {
+        assert!(
+            stdout.lines().any(|l| l.starts_with(node) && (l.contains("finished") || l.contains("stopped"))),
+            "{node} did not end cleanly:\n{stdout}"
+        );
     }
     assert!(stdout.contains("[summary] good "), "{stdout}");
     assert!(stdout.contains("[summary] policy node: "), "{stdout}");
@@ -149,14 +156,24 @@ fn sigint_brings_the_stack_down_with_the_bag_finished_and_a_checkpoint_written()
     assert_eq!(output.status.code(), Some(130), "an interrupted launch exits 130:\n{}", output.stdout);
 
     for node in ["sim", "train_sim", "trainer", "weights"] {
-        assert!(output.stdout.lines().any(|l| l.starts_with(node) && l.contains("stopped")), "{node} was not stopped:\n{}", output.stdout);
+        assert!(
+            output.stdout.lines().any(|l| l.starts_with(node) && l.contains("stopped")),
+            "{node} was not stopped:\n{}",
+            output.stdout
+        );
     }
     assert!(output.stdout.lines().any(|l| l.starts_with("policy") && l.contains("not started")), "{}", output.stdout);
     Dataset::read(&[run_dir.join("bag")], ReadMode::Strict).expect("the bag was finished");
-    let summary: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(run_dir.join("train/summary.json")).unwrap()).unwrap();
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(run_dir.join("train/summary.json")).unwrap()).unwrap();
     assert_eq!(summary["stopped_early"], true);
-    let latest = wgail_rl::train::resolve_checkpoint(&run_dir.join("train")).expect("a checkpoint was written at the SIGINT");
-    assert!(latest.ends_with(format!("checkpoints/step-{:09}", summary["env_steps"].as_u64().unwrap())), "{}", latest.display());
+    let latest =
+        wgail_rl::train::resolve_checkpoint(&run_dir.join("train")).expect("a checkpoint was written at the SIGINT");
+    assert!(
+        latest.ends_with(format!("checkpoints/step-{:09}", summary["env_steps"].as_u64().unwrap())),
+        "{}",
+        latest.display()
+    );
 }
 
 #[test]
@@ -171,8 +188,17 @@ fn a_node_that_dies_is_reported_and_the_rest_stop_cleanly() {
     assert_eq!(output.status.code(), Some(1), "{stdout}");
     assert!(stdout.contains("[launch] good_operator died: exit status 1"), "{stdout}");
     assert!(stdout.contains("/nonexistent/ckpt/state.json"), "the operator's own error is shown:\n{stdout}");
-    for (node, state) in [("sim", "stopped"), ("recorder", "stopped"), ("train_sim", "stopped"), ("poor_operator", "not started"), ("trainer", "not started")] {
-        assert!(stdout.lines().any(|l| l.starts_with(node) && l.contains(state)), "{node} should be {state}:\n{stdout}");
+    for (node, state) in [
+        ("sim", "stopped"),
+        ("recorder", "stopped"),
+        ("train_sim", "stopped"),
+        ("poor_operator", "not started"),
+        ("trainer", "not started"),
+    ] {
+        assert!(
+            stdout.lines().any(|l| l.starts_with(node) && l.contains(state)),
+            "{node} should be {state}:\n{stdout}"
+        );
     }
 }
 

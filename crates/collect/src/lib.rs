@@ -183,7 +183,11 @@ fn validate(args: &CollectArgs) -> Result<()> {
         ensure!(factor.is_finite() && factor > 0.0, "--real-time-factor {factor} must be a positive number");
     }
     if let Some(given) = &args.confidences {
-        ensure!(given.len() == 3, "--confidences takes three values, one per checkpoint, e.g. 0.2,0.5,1; got {}", given.len());
+        ensure!(
+            given.len() == 3,
+            "--confidences takes three values, one per checkpoint, e.g. 0.2,0.5,1; got {}",
+            given.len()
+        );
         if let Some(c) = given.iter().find(|c| !(0.0..=1.0).contains(*c)) {
             bail!("--confidences: {c} is not within [0, 1]");
         }
@@ -231,7 +235,13 @@ fn prepare(args: &CollectArgs, on_event: &mut (dyn FnMut(Event<'_>) + Send)) -> 
         .into_iter()
         .zip(CHECKPOINT_NAMES)
         .zip(returns.into_iter().zip(confidences))
-        .map(|((skill, name), (evaluation_return, confidence))| Operator { name, skill, evaluation_return, confidence, bag: args.out.join(name) })
+        .map(|((skill, name), (evaluation_return, confidence))| Operator {
+            name,
+            skill,
+            evaluation_return,
+            confidence,
+            bag: args.out.join(name),
+        })
         .collect())
 }
 
@@ -261,9 +271,14 @@ async fn record_all(
         if *interrupted.borrow() {
             bail!("interrupted; {} holds what was recorded of {}", operator.bag.display(), operator.name);
         }
-        let (summary, recording) = result.with_context(|| format!("recording {} into {}", operator.name, operator.bag.display()))?;
+        let (summary, recording) =
+            result.with_context(|| format!("recording {} into {}", operator.name, operator.bag.display()))?;
         let dataset = check_recording(args, operator, &summary)?;
-        on_event(Event::Note(format!("{} recorded in {:.1} s: {summary}", operator.name, started.elapsed().as_secs_f64())));
+        on_event(Event::Note(format!(
+            "{} recorded in {:.1} s: {summary}",
+            operator.name,
+            started.elapsed().as_secs_f64()
+        )));
         let late_share = summary.late_steps() as f64 / summary.steps().max(1) as f64;
         if late_share > 0.01 {
             on_event(Event::Note(format!(
@@ -380,10 +395,15 @@ fn check_recording(args: &CollectArgs, operator: &Operator, summary: &OperatorSu
             args.steps_per_demo
         );
     }
-    let dataset = Dataset::read(std::slice::from_ref(bag), ReadMode::Strict).with_context(|| format!("reading back {}", bag.display()))?;
+    let dataset = Dataset::read(std::slice::from_ref(bag), ReadMode::Strict)
+        .with_context(|| format!("reading back {}", bag.display()))?;
     let recorded: BTreeSet<&str> = dataset.demonstrations.iter().map(|d| d.demo_id.as_str()).collect();
     let given: BTreeSet<&str> = summary.demos.iter().map(|d| d.demo_id.as_str()).collect();
-    ensure!(recorded == given, "{}: the bag holds demonstrations {recorded:?}, the operator gave {given:?}", bag.display());
+    ensure!(
+        recorded == given,
+        "{}: the bag holds demonstrations {recorded:?}, the operator gave {given:?}",
+        bag.display()
+    );
     ensure!(
         dataset.pairs() as u64 >= args.pairs_per_checkpoint() && summary.demos.len() >= args.demos_per_checkpoint,
         "{}: {} demonstrations of {} pairs in all; --pairs-per-stage {} needs {} pairs from each checkpoint (and --demos-per-checkpoint {} demonstrations)",
@@ -435,15 +455,22 @@ fn in_recorded_order(recorded: &Recorded) -> Vec<&Demonstration> {
         .summary
         .demos
         .iter()
-        .map(|given| recorded.dataset.demonstrations.iter().find(|d| d.demo_id == given.demo_id).expect("checked on recording"))
+        .map(|given| {
+            recorded.dataset.demonstrations.iter().find(|d| d.demo_id == given.demo_id).expect("checked on recording")
+        })
         .collect()
 }
 
 fn build_stages(args: &CollectArgs, operators: &[Operator], recorded: &[Recorded]) -> Result<Vec<Stage>> {
     let mut stages = Vec::new();
     for (name, members) in STAGES {
-        let of = |&m: &usize| StageMember { name: operators[m].name, bag: &operators[m].bag, demonstrations: in_recorded_order(&recorded[m]) };
-        let bag = compose_stage(&members.iter().map(of).collect::<Vec<_>>(), args.pairs_per_stage, &args.out.join(name))?;
+        let of = |&m: &usize| StageMember {
+            name: operators[m].name,
+            bag: &operators[m].bag,
+            demonstrations: in_recorded_order(&recorded[m]),
+        };
+        let bag =
+            compose_stage(&members.iter().map(of).collect::<Vec<_>>(), args.pairs_per_stage, &args.out.join(name))?;
         let mut counts = [0; 3];
         for (&member, &taken) in members.iter().zip(&bag.taken) {
             counts[member] = taken;
@@ -493,7 +520,8 @@ fn write_collection_json(args: &CollectArgs, collection: &Collection) -> Result<
         "checkpoints": checkpoints, "stages": stages,
     });
     let path = args.out.join("collection.json");
-    std::fs::write(&path, serde_json::to_vec_pretty(&summary)?).with_context(|| format!("writing {}", path.display()))?;
+    std::fs::write(&path, serde_json::to_vec_pretty(&summary)?)
+        .with_context(|| format!("writing {}", path.display()))?;
     Ok(())
 }
 

@@ -50,7 +50,9 @@ pub enum EnvError {
     ObservationDim { task: Task, expected: usize, got: usize },
     #[error("{task}: snapshot is of {snapshot_task} with {got} physics values; this env needs {expected}")]
     SnapshotMismatch { task: Task, snapshot_task: Task, expected: usize, got: usize },
-    #[error("{task}: snapshot holds {got} env copies (or a mismatched observation block); this vector env has {expected}")]
+    #[error(
+        "{task}: snapshot holds {got} env copies (or a mismatched observation block); this vector env has {expected}"
+    )]
     SnapshotCopies { task: Task, expected: usize, got: usize },
 }
 

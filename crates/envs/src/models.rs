@@ -22,9 +22,7 @@ pub fn models_dir() -> Result<PathBuf, ModelError> {
     if let Some(dir) = std::env::var_os("WGAIL_MODELS_DIR") {
         return Ok(PathBuf::from(dir));
     }
-    option_env!("WGAIL_DEPS_DIR")
-        .map(|deps| Path::new(deps).join("models"))
-        .ok_or(ModelError::NoModelsDir)
+    option_env!("WGAIL_DEPS_DIR").map(|deps| Path::new(deps).join("models")).ok_or(ModelError::NoModelsDir)
 }
 
 /// The path of a task's model XML, checked to exist.

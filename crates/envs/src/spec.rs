@@ -3,8 +3,8 @@
 use mujoco_rs::wrappers::mj_model::MjtObjBase;
 use mujoco_rs::wrappers::MjModel;
 
-use crate::tasks::Task;
 use crate::tasks;
+use crate::tasks::Task;
 
 /// Gymnasium's `TimeLimit` for every task here.
 pub const MAX_EPISODE_STEPS: u32 = 1000;
@@ -46,7 +46,10 @@ impl EnvSpec {
     pub(crate) fn from_model(task: Task, model: &MjModel) -> Self {
         let raw = model.ffi();
         let name = |kind: MjtObjBase, id: usize, fallback: &str| -> String {
-            model.id_to_name(kind, id).filter(|n| !n.is_empty()).map_or_else(|| format!("{fallback}{id}"), str::to_owned)
+            model
+                .id_to_name(kind, id)
+                .filter(|n| !n.is_empty())
+                .map_or_else(|| format!("{fallback}{id}"), str::to_owned)
         };
         let (mut qpos_names, mut qvel_names, mut joints) = (Vec::new(), Vec::new(), Vec::new());
         for joint in 0..raw.njnt as usize {

@@ -17,8 +17,7 @@ pub enum Task {
 }
 
 impl Task {
-    pub const ALL: [Task; 5] =
-        [Task::HalfCheetah, Task::Hopper, Task::Walker2d, Task::Ant, Task::InvertedPendulum];
+    pub const ALL: [Task; 5] = [Task::HalfCheetah, Task::Hopper, Task::Walker2d, Task::Ant, Task::InvertedPendulum];
 
     /// The Gymnasium environment id.
     pub fn id(self) -> &'static str {
@@ -67,10 +66,7 @@ impl std::str::FromStr for Task {
     type Err = UnknownTask;
 
     fn from_str(id: &str) -> Result<Self, Self::Err> {
-        Task::ALL
-            .into_iter()
-            .find(|task| task.id() == id)
-            .ok_or_else(|| UnknownTask(id.to_owned()))
+        Task::ALL.into_iter().find(|task| task.id() == id).ok_or_else(|| UnknownTask(id.to_owned()))
     }
 }
 

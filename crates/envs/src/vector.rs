@@ -13,8 +13,8 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use crate::env::{Env, EnvError, EnvSnapshot, StepInfo};
-use crate::tasks::Task;
 use crate::spec::EnvSpec;
+use crate::tasks::Task;
 
 /// The result of one vector step, one row per copy.
 #[derive(Debug, Clone)]
@@ -52,7 +52,8 @@ impl VecEnv {
                 .expect("building the env thread pool")
         });
         let obs_dim = envs[0].spec().observation_dim();
-        let empty_info = StepInfo { reward: 0.0, reward_terms: [0.0; 4], x_position: 0.0, terminated: false, truncated: false };
+        let empty_info =
+            StepInfo { reward: 0.0, reward_terms: [0.0; 4], x_position: 0.0, terminated: false, truncated: false };
         let last = VecStep {
             observations: vec![0.0; num_envs * obs_dim],
             final_observations: vec![0.0; num_envs * obs_dim],
@@ -115,7 +116,11 @@ impl VecEnv {
     pub fn step(&mut self, actions: &[f64]) -> Result<&VecStep, EnvError> {
         let (obs_dim, act_dim) = (self.spec().observation_dim(), self.spec().action_dim());
         if actions.len() != self.envs.len() * act_dim {
-            return Err(EnvError::ActionDim { task: self.spec().task, expected: self.envs.len() * act_dim, got: actions.len() });
+            return Err(EnvError::ActionDim {
+                task: self.spec().task,
+                expected: self.envs.len() * act_dim,
+                got: actions.len(),
+            });
         }
         let VecStep { observations, final_observations, infos } = &mut self.last;
         type Row<'a> = (((&'a mut Env, &'a [f64]), &'a mut [f64]), (&'a mut [f64], &'a mut StepInfo));

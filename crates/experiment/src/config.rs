@@ -2,8 +2,8 @@
 
 use serde::{Deserialize, Serialize};
 use wgail_rl::bc::BcConfig;
-use wgail_rl::gail::{DiscriminatorConfig, WeightSchedule, Weighting};
 use wgail_rl::config::PpoConfig;
+use wgail_rl::gail::{DiscriminatorConfig, WeightSchedule, Weighting};
 
 /// The imitation method; all but `bc` train PPO on the discriminator's reward.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]

@@ -31,10 +31,14 @@ pub fn task_for_bags(configured: Task, named: bool, recorded: &BTreeSet<String>)
         return Ok((configured, None));
     }
     if named {
-        return Ok((configured, Some(format!("the bags were recorded on {}; training on {configured}, as asked", listed()))));
+        return Ok((
+            configured,
+            Some(format!("the bags were recorded on {}; training on {configured}, as asked", listed())),
+        ));
     }
     let (Some(id), 1) = (recorded.first(), recorded.len()) else {
-        let several = format!("the bags were recorded on several tasks ({}); name the one to train on with --task", listed());
+        let several =
+            format!("the bags were recorded on several tasks ({}); name the one to train on with --task", listed());
         return Err(ExperimentError::Refused(several));
     };
     Ok(match id.parse::<Task>() {
@@ -62,11 +66,19 @@ pub fn load(bags: &[PathBuf]) -> Result<BagDemonstrations> {
     let mut origin = vec![];
     for demo in &dataset.demonstrations {
         if demo.aborted {
-            warnings.push(format!("{}: demonstration {} was aborted; left out", demo.source_bag.display(), demo.demo_id));
+            warnings.push(format!(
+                "{}: demonstration {} was aborted; left out",
+                demo.source_bag.display(),
+                demo.demo_id
+            ));
             continue;
         }
         let index = demos.demos.len() as u32;
-        demos.demos.push(DemoInfo { demo_id: demo.demo_id.clone(), operator_name: demo.operator_name.clone(), confidence: demo.confidence });
+        demos.demos.push(DemoInfo {
+            demo_id: demo.demo_id.clone(),
+            operator_name: demo.operator_name.clone(),
+            confidence: demo.confidence,
+        });
         demos.observations.extend(demo.observations.iter().map(|&x| x as f32));
         demos.actions.extend(demo.actions.iter().map(|&a| a as f32));
         demos.demo_of_pair.extend(std::iter::repeat_n(index, demo.len()));
@@ -97,9 +109,16 @@ mod tests {
         let hopper = tasks(&["Hopper-v5"]);
         assert_eq!(task_for_bags(Task::HalfCheetah, false, &hopper).unwrap().0, Task::Hopper);
         let (task, note) = task_for_bags(Task::HalfCheetah, true, &hopper).unwrap();
-        assert_eq!((task, note.unwrap()), (Task::HalfCheetah, "the bags were recorded on Hopper-v5; training on HalfCheetah-v5, as asked".into()));
+        assert_eq!(
+            (task, note.unwrap()),
+            (Task::HalfCheetah, "the bags were recorded on Hopper-v5; training on HalfCheetah-v5, as asked".into())
+        );
         assert_eq!(task_for_bags(Task::Hopper, false, &hopper).unwrap(), (Task::Hopper, None));
-        assert_eq!(task_for_bags(Task::Walker2d, false, &tasks(&[])).unwrap(), (Task::Walker2d, None), "bags without an env spec");
+        assert_eq!(
+            task_for_bags(Task::Walker2d, false, &tasks(&[])).unwrap(),
+            (Task::Walker2d, None),
+            "bags without an env spec"
+        );
     }
 
     #[test]
@@ -107,8 +126,12 @@ mod tests {
         let (task, note) = task_for_bags(Task::HalfCheetah, false, &tasks(&["cheetah-bridge"])).unwrap();
         assert_eq!(task, Task::HalfCheetah);
         assert!(note.unwrap().contains("'cheetah-bridge', which is not a task here"));
-        let err = task_for_bags(Task::HalfCheetah, false, &tasks(&["Hopper-v5", "Walker2d-v5"])).unwrap_err().to_string();
-        assert_eq!(err, "the bags were recorded on several tasks (Hopper-v5, Walker2d-v5); name the one to train on with --task");
+        let err =
+            task_for_bags(Task::HalfCheetah, false, &tasks(&["Hopper-v5", "Walker2d-v5"])).unwrap_err().to_string();
+        assert_eq!(
+            err,
+            "the bags were recorded on several tasks (Hopper-v5, Walker2d-v5); name the one to train on with --task"
+        );
         assert_eq!(task_for_bags(Task::Hopper, true, &tasks(&["Hopper-v5", "Walker2d-v5"])).unwrap().0, Task::Hopper);
     }
 }

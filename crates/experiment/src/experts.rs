@@ -48,15 +48,20 @@ impl Picks {
     /// The mean over the runs of their final return and final x.
     pub fn seed_means(&self) -> (f64, f64) {
         let n = self.runs.len() as f64;
-        (self.runs.iter().map(|r| r.final_return).sum::<f64>() / n, self.runs.iter().map(|r| r.final_x).sum::<f64>() / n)
+        (
+            self.runs.iter().map(|r| r.final_return).sum::<f64>() / n,
+            self.runs.iter().map(|r| r.final_x).sum::<f64>() / n,
+        )
     }
 }
 
 fn run_final(run: &Path) -> Result<RunFinal> {
-    let last = checkpoints(run)?.pop().ok_or_else(|| ExperimentError::Refused(format!("{}: no checkpoints", run.display())))?;
+    let last = checkpoints(run)?
+        .pop()
+        .ok_or_else(|| ExperimentError::Refused(format!("{}: no checkpoints", run.display())))?;
     let policy = checkpoint::load_policy(&last)?;
-    let (final_return, final_x) =
-        final_figures(&policy.evaluations).ok_or_else(|| ExperimentError::Refused(format!("{}: no evaluations", last.display())))?;
+    let (final_return, final_x) = final_figures(&policy.evaluations)
+        .ok_or_else(|| ExperimentError::Refused(format!("{}: no evaluations", last.display())))?;
     Ok(RunFinal { run: run.to_owned(), last_checkpoint: last, policy, final_return, final_x })
 }
 
@@ -78,7 +83,8 @@ pub fn pick_experts(runs: &[PathBuf], episodes: usize, out: &Path) -> Result<Pic
         let evaluation = evaluate(&loaded.policy, &mut env, episodes, loaded.counters.env_steps)?;
         scored.push((checkpoint, evaluation));
     }
-    let (_, best_eval) = scored.iter().find(|(c, _)| *c == best.last_checkpoint).expect("the last checkpoint was scored");
+    let (_, best_eval) =
+        scored.iter().find(|(c, _)| *c == best.last_checkpoint).expect("the last checkpoint was scored");
     let best_return = best_eval.mean_return();
     let pick = |name, source: &Path, evaluation: &Evaluation| Pick {
         name,
@@ -94,7 +100,9 @@ pub fn pick_experts(runs: &[PathBuf], episodes: usize, out: &Path) -> Result<Pic
             .iter()
             .filter(|(c, _)| *c != best.last_checkpoint)
             .min_by(|a, b| distance(&a.1).total_cmp(&distance(&b.1)))
-            .ok_or_else(|| ExperimentError::Refused(format!("{}: the best run has only its final checkpoint", best.run.display())))?;
+            .ok_or_else(|| {
+                ExperimentError::Refused(format!("{}: the best run has only its final checkpoint", best.run.display()))
+            })?;
         skills.push(pick(name, checkpoint, evaluation));
     }
     skills.push(pick("ckpt3", &best.last_checkpoint, best_eval));

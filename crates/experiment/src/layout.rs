@@ -48,13 +48,16 @@ pub fn read_history(run: &Path) -> Result<Vec<WeightsUpdate>> {
     text.lines()
         .enumerate()
         .filter(|(_, line)| !line.trim().is_empty())
-        .map(|(i, line)| serde_json::from_str(line).map_err(|e| ExperimentError::unreadable(&path, format!("line {}: {e}", i + 1))))
+        .map(|(i, line)| {
+            serde_json::from_str(line).map_err(|e| ExperimentError::unreadable(&path, format!("line {}: {e}", i + 1)))
+        })
         .collect()
 }
 
 /// Appends one JSON line to `path`.
 pub(crate) fn append_json_line(path: &Path, value: &impl Serialize) -> Result<()> {
-    let mut file = std::fs::OpenOptions::new().create(true).append(true).open(path).map_err(ExperimentError::io(path))?;
+    let mut file =
+        std::fs::OpenOptions::new().create(true).append(true).open(path).map_err(ExperimentError::io(path))?;
     let line = serde_json::to_string(value).map_err(|e| ExperimentError::unreadable(path, e))?;
     writeln!(file, "{line}").map_err(ExperimentError::io(path))
 }
@@ -67,9 +70,9 @@ pub(crate) fn write_json(path: &Path, value: &impl Serialize) -> Result<()> {
 
 /// The run directory a checkpoint belongs to.
 pub fn run_dir_of(checkpoint: &Path) -> Result<PathBuf> {
-    wgail_rl::train::run_of_checkpoint(checkpoint)
-        .map(Path::to_owned)
-        .ok_or_else(|| ExperimentError::Refused(format!("{}: a checkpoint sits in <run>/checkpoints/", checkpoint.display())))
+    wgail_rl::train::run_of_checkpoint(checkpoint).map(Path::to_owned).ok_or_else(|| {
+        ExperimentError::Refused(format!("{}: a checkpoint sits in <run>/checkpoints/", checkpoint.display()))
+    })
 }
 
 /// The trainer config of the run a checkpoint belongs to.

@@ -15,14 +15,21 @@ use crate::layout::{read_history, REPORT_DIR};
 pub fn learning_curve(run: &Path, out_dir: &Path, title: &str) -> Result<()> {
     let rows = read_metrics(&run.join(METRICS_FILE))?;
     let series = [
-        Series { label: "train episode return".into(), points: rows.iter().filter_map(|r| Some((r.env_steps as f64, r.episode_return?))).collect() },
-        Series { label: "eval return (mean action)".into(), points: rows.iter().filter_map(|r| Some((r.env_steps as f64, r.eval_return?))).collect() },
+        Series {
+            label: "train episode return".into(),
+            points: rows.iter().filter_map(|r| Some((r.env_steps as f64, r.episode_return?))).collect(),
+        },
+        Series {
+            label: "eval return (mean action)".into(),
+            points: rows.iter().filter_map(|r| Some((r.env_steps as f64, r.eval_return?))).collect(),
+        },
     ];
     if series.iter().all(|s| s.points.iter().all(|(_, y)| !y.is_finite())) {
         log::info!("no learning curve yet: {} has no finished episode or evaluation", run.join(METRICS_FILE).display());
         return Ok(());
     }
-    let plot = LinePlot { title, x_label: "env steps", y_label: "episode return (env reward)", series: &series, bands: &[] };
+    let plot =
+        LinePlot { title, x_label: "env steps", y_label: "episode return (env reward)", series: &series, bands: &[] };
     write_line_plot(&out_dir.join("learning_curve.png"), &plot)?;
     Ok(())
 }
@@ -40,11 +47,20 @@ pub fn write(run: &Path) -> Result<()> {
     let mut per_demo: BTreeMap<(String, String), Vec<(f64, f64)>> = BTreeMap::new();
     for update in &history {
         for row in &update.demos {
-            per_demo.entry((row.operator_name.clone(), row.demo_id.clone())).or_default().push((update.env_steps as f64, row.mean_weight));
+            per_demo
+                .entry((row.operator_name.clone(), row.demo_id.clone()))
+                .or_default()
+                .push((update.env_steps as f64, row.mean_weight));
         }
     }
     let series: Vec<Series> = per_demo.into_iter().map(|((_, id), points)| Series { label: id, points }).collect();
-    let plot = LinePlot { title: "mean weight of each demonstration", x_label: "env steps", y_label: "mean weight", series: &series, bands: &[] };
+    let plot = LinePlot {
+        title: "mean weight of each demonstration",
+        x_label: "env steps",
+        y_label: "mean weight",
+        series: &series,
+        bands: &[],
+    };
     write_line_plot(&out.join("weights_by_demo.png"), &plot)?;
 
     // One line per operator (the mean of its demonstrations), with their spread as a band.
@@ -56,14 +72,29 @@ pub fn write(run: &Path) -> Result<()> {
         }
         for (operator, weights) in groups {
             let mean = weights.iter().sum::<f64>() / weights.len() as f64;
-            let (lo, hi) = weights.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &w| (lo.min(w), hi.max(w)));
+            let (lo, hi) =
+                weights.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &w| (lo.min(w), hi.max(w)));
             per_operator.entry(operator.to_owned()).or_default().push((update.env_steps as f64, mean, lo, hi));
         }
     }
-    let series: Vec<Series> = per_operator.iter().map(|(op, p)| Series { label: op.clone(), points: p.iter().map(|&(x, m, _, _)| (x, m)).collect() }).collect();
-    let bands: Vec<Band> =
-        per_operator.iter().map(|(op, p)| Band { label: format!("{op}: demonstrations' range"), points: p.iter().map(|&(x, _, lo, hi)| (x, lo, hi)).collect() }).collect();
-    let plot = LinePlot { title: "mean weight per operator", x_label: "env steps", y_label: "mean weight", series: &series, bands: &bands };
+    let series: Vec<Series> = per_operator
+        .iter()
+        .map(|(op, p)| Series { label: op.clone(), points: p.iter().map(|&(x, m, _, _)| (x, m)).collect() })
+        .collect();
+    let bands: Vec<Band> = per_operator
+        .iter()
+        .map(|(op, p)| Band {
+            label: format!("{op}: demonstrations' range"),
+            points: p.iter().map(|&(x, _, lo, hi)| (x, lo, hi)).collect(),
+        })
+        .collect();
+    let plot = LinePlot {
+        title: "mean weight per operator",
+        x_label: "env steps",
+        y_label: "mean weight",
+        series: &series,
+        bands: &bands,
+    };
     write_line_plot(&out.join("weights_by_operator.png"), &plot)?;
 
     let mut final_by_operator: BTreeMap<&str, (f64, f64)> = BTreeMap::new();
@@ -72,8 +103,14 @@ pub fn write(run: &Path) -> Result<()> {
         entry.0 += row.mean_weight * row.steps as f64;
         entry.1 += row.steps as f64;
     }
-    let bars: Vec<(String, f64)> = final_by_operator.into_iter().map(|(op, (sum, n))| (op.to_owned(), sum / n.max(1.0))).collect();
-    write_bar_plot(&out.join("final_weights.png"), &format!("mean weight per operator at {} env steps", last.env_steps), "mean weight", &bars)?;
+    let bars: Vec<(String, f64)> =
+        final_by_operator.into_iter().map(|(op, (sum, n))| (op.to_owned(), sum / n.max(1.0))).collect();
+    write_bar_plot(
+        &out.join("final_weights.png"),
+        &format!("mean weight per operator at {} env steps", last.env_steps),
+        "mean weight",
+        &bars,
+    )?;
     Ok(())
 }
 

@@ -38,7 +38,13 @@ pub struct Trainer {
     provenance: Provenance,
 }
 
-fn weights_update(demos: &Demonstrations, gail: Option<&WeightedGail>, iteration: u64, env_steps: u64, beta: f64) -> WeightsUpdate {
+fn weights_update(
+    demos: &Demonstrations,
+    gail: Option<&WeightedGail>,
+    iteration: u64,
+    env_steps: u64,
+    beta: f64,
+) -> WeightsUpdate {
     let (weights, estimation) = match gail {
         Some(gail) => (gail.weights.clone(), gail.estimations),
         None => (vec![1.0; demos.len()], 0),
@@ -66,7 +72,15 @@ fn weights_update(demos: &Demonstrations, gail: Option<&WeightedGail>, iteration
 fn new_gail(config: &TrainerConfig, demos: &Demonstrations, device: wgail_rl::Device) -> Option<WeightedGail> {
     config.method.weighting(config.beta).map(|weighting| {
         let discriminator = config.discriminator.clone();
-        WeightedGail::new(demos.clone(), weighting, config.schedule, config.normalize_weights, discriminator, config.ppo.seed, device)
+        WeightedGail::new(
+            demos.clone(),
+            weighting,
+            config.schedule,
+            config.normalize_weights,
+            discriminator,
+            config.ppo.seed,
+            device,
+        )
     })
 }
 
@@ -77,14 +91,27 @@ fn hashes(bags: &[BagRef]) -> Vec<&str> {
 impl Trainer {
     /// A fresh run on `env` (the in-process env when `None`). Refuses a run directory that
     /// already holds a run.
-    pub fn new(config: TrainerConfig, bags: &[PathBuf], run_dir: &Path, env: Option<Box<dyn VectorEnv>>) -> Result<Trainer> {
+    pub fn new(
+        config: TrainerConfig,
+        bags: &[PathBuf],
+        run_dir: &Path,
+        env: Option<Box<dyn VectorEnv>>,
+    ) -> Result<Trainer> {
         Trainer::on_demonstrations(config, demos::load(bags)?, run_dir, env)
     }
 
     /// A fresh run on demonstrations already read from their bags.
-    pub fn on_demonstrations(config: TrainerConfig, data: BagDemonstrations, run_dir: &Path, env: Option<Box<dyn VectorEnv>>) -> Result<Trainer> {
+    pub fn on_demonstrations(
+        config: TrainerConfig,
+        data: BagDemonstrations,
+        run_dir: &Path,
+        env: Option<Box<dyn VectorEnv>>,
+    ) -> Result<Trainer> {
         if run_dir.join(train::METRICS_FILE).exists() || run_dir.join(layout::SUMMARY_FILE).exists() {
-            return Err(ExperimentError::Refused(format!("{} already holds a run; resume it or choose another --out", run_dir.display())));
+            return Err(ExperimentError::Refused(format!(
+                "{} already holds a run; resume it or choose another --out",
+                run_dir.display()
+            )));
         }
         let device = wgail_rl::training_device();
         let learner = match env {
@@ -105,7 +132,8 @@ impl Trainer {
         std::fs::create_dir_all(run_dir).map_err(ExperimentError::io(run_dir))?;
         let gail = new_gail(&config, &data.demos, device);
         let dataset = DatasetRef { bags: data.bags.clone(), run: run_dir.display().to_string() };
-        let provenance = crate::provenance::provenance(Some(serde_json::to_value(dataset).expect("a dataset reference is JSON")));
+        let provenance =
+            crate::provenance::provenance(Some(serde_json::to_value(dataset).expect("a dataset reference is JSON")));
         let config_path = run_dir.join(layout::CONFIG_FILE);
         let config_text = serde_saphyr::to_string(&config).map_err(|e| ExperimentError::unreadable(&config_path, e))?;
         std::fs::write(&config_path, config_text).map_err(ExperimentError::io(&config_path))?;
@@ -122,16 +150,24 @@ impl Trainer {
 
     /// Continues a run from one of its checkpoints, on the same bags (and on `env`, the
     /// in-process env when `None`); `total_steps` may raise its budget.
-    pub fn resume(checkpoint_dir: &Path, bags: &[PathBuf], total_steps: Option<u64>, env: Option<Box<dyn VectorEnv>>) -> Result<Trainer> {
+    pub fn resume(
+        checkpoint_dir: &Path,
+        bags: &[PathBuf],
+        total_steps: Option<u64>,
+        env: Option<Box<dyn VectorEnv>>,
+    ) -> Result<Trainer> {
         let run_dir = layout::run_dir_of(checkpoint_dir)?;
         let mut config = layout::saved_config(checkpoint_dir)?;
         let data = demos::load(bags)?;
-        let (learner, provenance) = checkpoint::resume_on(checkpoint_dir, wgail_rl::training_device(), total_steps, env)?;
+        let (learner, provenance) =
+            checkpoint::resume_on(checkpoint_dir, wgail_rl::training_device(), total_steps, env)?;
         config.ppo.total_steps = learner.config.total_steps;
         let saved_bags: Option<DatasetRef> = provenance.dataset.clone().and_then(|d| serde_json::from_value(d).ok());
         if saved_bags.is_some_and(|saved| hashes(&saved.bags) != hashes(&data.bags)) {
             let path = checkpoint_dir.display();
-            return Err(ExperimentError::Refused(format!("{path} was trained on other bags (their hashes differ); resume with the same bags")));
+            return Err(ExperimentError::Refused(format!(
+                "{path} was trained on other bags (their hashes differ); resume with the same bags"
+            )));
         }
         let mut gail = new_gail(&config, &data.demos, learner.device);
         if let Some(gail) = &mut gail {
@@ -165,7 +201,13 @@ impl Trainer {
     fn run_bc(&mut self) -> Result<()> {
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(self.config.ppo.seed);
         let learner = &mut self.learner;
-        wgail_rl::bc::behavior_cloning(&mut learner.net, &mut learner.observation_normalizer, &self.data.demos, &self.config.bc, &mut rng);
+        wgail_rl::bc::behavior_cloning(
+            &mut learner.net,
+            &mut learner.observation_normalizer,
+            &self.data.demos,
+            &self.config.bc,
+            &mut rng,
+        );
         learner.refresh_policy();
         learner.evaluate()?;
         checkpoint::save(learner, &train::checkpoint_dir(&self.run_dir, 0), &self.provenance, false)?;
@@ -175,7 +217,8 @@ impl Trainer {
     fn run_gail(&mut self, stop: Arc<AtomicBool>, on_event: &mut impl FnMut(Event)) -> Result<()> {
         let options = TrainOptions { checkpoint_interval_steps: self.config.checkpoint_interval_steps, stop };
         let gail = self.gail.as_mut().expect("GAIL methods have a discriminator");
-        let (demos, beta, history) = (&self.data.demos, self.config.beta, self.run_dir.join(layout::WEIGHTS_HISTORY_FILE));
+        let (demos, beta, history) =
+            (&self.data.demos, self.config.beta, self.run_dir.join(layout::WEIGHTS_HISTORY_FILE));
         let mut status = TrainerStatus {
             run: self.run_dir.display().to_string(),
             method: self.config.method.name().to_owned(),
@@ -202,7 +245,8 @@ impl Trainer {
             on_event(Event::Progress(&status));
             if gail.estimations > estimations {
                 estimations = gail.estimations;
-                let update = weights_update(demos, Some(gail), report.counters.updates, report.counters.env_steps, beta);
+                let update =
+                    weights_update(demos, Some(gail), report.counters.updates, report.counters.env_steps, beta);
                 if let Err(err) = append_json_line(&history, &update) {
                     failure.get_or_insert(err);
                 }
@@ -228,10 +272,19 @@ impl Trainer {
             .zip(&weights)
             .map(|(((bag, step), &demo), &weight)| {
                 let info = &demos.demos[demo as usize];
-                PairWeight { demo_id: info.demo_id.clone(), operator_name: info.operator_name.clone(), bag: bag.clone(), step: *step, weight }
+                PairWeight {
+                    demo_id: info.demo_id.clone(),
+                    operator_name: info.operator_name.clone(),
+                    bag: bag.clone(),
+                    step: *step,
+                    weight,
+                }
             })
             .collect();
-        let file = WeightsFile { dataset: DatasetRef { bags: self.data.bags.clone(), run: self.run_dir.display().to_string() }, pairs };
+        let file = WeightsFile {
+            dataset: DatasetRef { bags: self.data.bags.clone(), run: self.run_dir.display().to_string() },
+            pairs,
+        };
         file.write(&self.run_dir.join(layout::WEIGHTS_FILE))?;
 
         let figures = final_figures(&self.learner.evaluations);

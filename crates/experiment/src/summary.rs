@@ -39,7 +39,12 @@ pub fn operator_weights(demos: &Demonstrations, update: &WeightsUpdate) -> BTree
     let mut operators: BTreeMap<String, OperatorWeight> = BTreeMap::new();
     for row in &update.demos {
         let confidence = demos.demos.iter().find(|d| d.demo_id == row.demo_id).and_then(|d| d.confidence);
-        let entry = operators.entry(row.operator_name.clone()).or_insert(OperatorWeight { demos: 0, pairs: 0, mean_weight: 0.0, confidence });
+        let entry = operators.entry(row.operator_name.clone()).or_insert(OperatorWeight {
+            demos: 0,
+            pairs: 0,
+            mean_weight: 0.0,
+            confidence,
+        });
         entry.demos += 1;
         entry.pairs += row.steps as usize;
         entry.mean_weight += row.mean_weight * row.steps as f64;
@@ -78,7 +83,8 @@ pub fn roc_auc(scores: &[f64], positive: &[bool]) -> Option<f64> {
 /// [`roc_auc`] of the per-pair weights for the pairs of the most confident operator.
 pub fn best_operator_auc(demos: &Demonstrations, weights: &[f64]) -> Option<f64> {
     let best = demos.demos.iter().filter_map(|d| d.confidence).fold(f64::NEG_INFINITY, f64::max);
-    let positive: Vec<bool> = demos.demo_of_pair.iter().map(|&d| demos.demos[d as usize].confidence == Some(best)).collect();
+    let positive: Vec<bool> =
+        demos.demo_of_pair.iter().map(|&d| demos.demos[d as usize].confidence == Some(best)).collect();
     roc_auc(weights, &positive)
 }
 

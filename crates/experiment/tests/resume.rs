@@ -7,18 +7,29 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 
 use wgail_envs::Task;
-use wgail_rl::gail::{DiscriminatorConfig, WeightSchedule};
-use wgail_rl::config::PpoConfig;
-use wgail_rl::train::{checkpoint_dir, resolve_checkpoint};
 use wgail_experiment::config::{Method, TrainerConfig};
 use wgail_experiment::layout::WEIGHTS_HISTORY_FILE;
 use wgail_experiment::run::{Event, Trainer};
+use wgail_rl::config::PpoConfig;
+use wgail_rl::gail::{DiscriminatorConfig, WeightSchedule};
+use wgail_rl::train::{checkpoint_dir, resolve_checkpoint};
 
 fn config() -> TrainerConfig {
     TrainerConfig {
         method: Method::Wgail,
         schedule: WeightSchedule { warmup_steps: 256, interval_steps: 256, stop_steps: 1024 },
-        ppo: PpoConfig { task: Task::Hopper, seed: 4, total_steps: 1024, num_envs: 2, steps_per_env: 64, minibatch_size: 64, epochs: 2, eval_interval_steps: 512, eval_episodes: 1, ..PpoConfig::default() },
+        ppo: PpoConfig {
+            task: Task::Hopper,
+            seed: 4,
+            total_steps: 1024,
+            num_envs: 2,
+            steps_per_env: 64,
+            minibatch_size: 64,
+            epochs: 2,
+            eval_interval_steps: 512,
+            eval_episodes: 1,
+            ..PpoConfig::default()
+        },
         discriminator: DiscriminatorConfig { batch_size: 64, ..Default::default() },
         checkpoint_interval_steps: 256,
         ..TrainerConfig::default()
@@ -29,8 +40,20 @@ fn config() -> TrainerConfig {
 fn a_stopped_and_resumed_run_equals_an_uninterrupted_one() {
     let dir = tempfile::tempdir().unwrap();
     let operators = [
-        support::Operator { name: "steady", confidence: 0.9, demos: 2, steps: 80, act: Box::new(|_| vec![0.2, -0.1, 0.3]) },
-        support::Operator { name: "wobbly", confidence: 0.2, demos: 2, steps: 80, act: Box::new(|o: &[f64]| o[..3].iter().map(|x| (x * 9.0).sin()).collect()) },
+        support::Operator {
+            name: "steady",
+            confidence: 0.9,
+            demos: 2,
+            steps: 80,
+            act: Box::new(|_| vec![0.2, -0.1, 0.3]),
+        },
+        support::Operator {
+            name: "wobbly",
+            confidence: 0.2,
+            demos: 2,
+            steps: 80,
+            act: Box::new(|o: &[f64]| o[..3].iter().map(|x| (x * 9.0).sin()).collect()),
+        },
     ];
     let bags = vec![support::write_bag(&dir.path().join("bag"), Task::Hopper, &operators, 7)];
 
@@ -83,7 +106,13 @@ fn a_stopped_and_resumed_run_equals_an_uninterrupted_one() {
 #[test]
 fn bags_of_another_task_are_refused_with_a_hint_and_no_run_is_started() {
     let dir = tempfile::tempdir().unwrap();
-    let operators = [support::Operator { name: "steady", confidence: 0.9, demos: 1, steps: 20, act: Box::new(|_| vec![0.2, -0.1, 0.3]) }];
+    let operators = [support::Operator {
+        name: "steady",
+        confidence: 0.9,
+        demos: 1,
+        steps: 20,
+        act: Box::new(|_| vec![0.2, -0.1, 0.3]),
+    }];
     let bags = vec![support::write_bag(&dir.path().join("bag"), Task::Hopper, &operators, 7)];
     let mut cheetah = config();
     cheetah.ppo.task = Task::HalfCheetah;

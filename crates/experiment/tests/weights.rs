@@ -10,15 +10,15 @@ use std::cell::RefCell;
 use std::sync::atomic::AtomicBool;
 use std::sync::Arc;
 
-use wgail_envs::Task;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
-use wgail_rl::checkpoint::load_policy;
-use wgail_rl::policy::PolicySnapshot;
-use wgail_rl::gail::WeightSchedule;
-use wgail_rl::config::PpoConfig;
+use wgail_envs::Task;
 use wgail_experiment::config::{Method, TrainerConfig};
 use wgail_experiment::run::Trainer;
+use wgail_rl::checkpoint::load_policy;
+use wgail_rl::config::PpoConfig;
+use wgail_rl::gail::WeightSchedule;
+use wgail_rl::policy::PolicySnapshot;
 
 #[test]
 fn wgail_weighs_the_good_operators_demonstrations_above_the_poor_ones() {
@@ -33,15 +33,37 @@ fn wgail_weighs_the_good_operators_demonstrations_above_the_poor_ones() {
         policy.clip(action.iter().map(|&a| a as f64))
     };
     let operators = [
-        support::Operator { name: "ckpt3", confidence: 1.0, demos: 4, steps: 500, act: Box::new(|obs: &[f64]| sample(&good, obs)) },
-        support::Operator { name: "ckpt1", confidence: 0.2, demos: 4, steps: 500, act: Box::new(|obs: &[f64]| sample(&poor, obs)) },
+        support::Operator {
+            name: "ckpt3",
+            confidence: 1.0,
+            demos: 4,
+            steps: 500,
+            act: Box::new(|obs: &[f64]| sample(&good, obs)),
+        },
+        support::Operator {
+            name: "ckpt1",
+            confidence: 0.2,
+            demos: 4,
+            steps: 500,
+            act: Box::new(|obs: &[f64]| sample(&poor, obs)),
+        },
     ];
     let bag = support::write_bag(&dir.path().join("bag"), Task::HalfCheetah, &operators, 100);
 
     let config = TrainerConfig {
         method: Method::Wgail,
         schedule: WeightSchedule { warmup_steps: 16_384, interval_steps: 16_384, stop_steps: 65_536 },
-        ppo: PpoConfig { task: Task::HalfCheetah, seed: 1, total_steps: 65_536, num_envs: 8, steps_per_env: 256, env_threads: 2, eval_interval_steps: 32_768, eval_episodes: 1, ..PpoConfig::default() },
+        ppo: PpoConfig {
+            task: Task::HalfCheetah,
+            seed: 1,
+            total_steps: 65_536,
+            num_envs: 8,
+            steps_per_env: 256,
+            env_threads: 2,
+            eval_interval_steps: 32_768,
+            eval_episodes: 1,
+            ..PpoConfig::default()
+        },
         checkpoint_interval_steps: 1 << 40,
         ..TrainerConfig::default()
     };
@@ -52,7 +74,10 @@ fn wgail_weighs_the_good_operators_demonstrations_above_the_poor_ones() {
     println!("mean weight: ckpt3 {good:.3}, ckpt1 {poor:.3}");
     assert_eq!(trainer.gail.as_ref().unwrap().estimations, 4);
     // Measured: 1.90 against 0.10 (seed 1).
-    assert!(good > 1.5 * poor && good - poor > 0.3, "the good operator's mean weight {good:.3} is not clearly above the poor one's {poor:.3}");
+    assert!(
+        good > 1.5 * poor && good - poor > 0.3,
+        "the good operator's mean weight {good:.3} is not clearly above the poor one's {poor:.3}"
+    );
     // The run's outputs exist: the per-pair weights file and the report.
     let weights = wgail_bag::weights::WeightsFile::read(&dir.path().join("run/weights.jsonl")).unwrap();
     assert_eq!(weights.pairs.len(), 4000);

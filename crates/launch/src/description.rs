@@ -63,30 +63,16 @@ pub enum Problem {
     #[error("node {node}: the required key executable is missing")]
     MissingExecutable { node: String },
     #[error("node {node}: {key} must be {expected}")]
-    WrongType {
-        node: String,
-        key: String,
-        expected: &'static str,
-    },
+    WrongType { node: String, key: String, expected: &'static str },
     #[error("node {node}: {key} names unknown node {name:?}")]
-    UnknownNode {
-        node: String,
-        key: String,
-        name: String,
-    },
+    UnknownNode { node: String, key: String, name: String },
     #[error("node {node}: {key} names the node itself")]
     SelfReference { node: String, key: String },
     #[error("start_after forms a cycle: {}", .0.join(" -> "))]
     Cycle(Vec<String>),
     #[error("node {node}: parameter {key} holds {what}, which has no command-line form")]
-    Untranslatable {
-        node: String,
-        key: String,
-        what: &'static str,
-    },
-    #[error(
-        "node {node}: unknown substitution ${{{name}}} (known: ${{run_dir}}, ${{config_dir}})"
-    )]
+    Untranslatable { node: String, key: String, what: &'static str },
+    #[error("node {node}: unknown substitution ${{{name}}} (known: ${{run_dir}}, ${{config_dir}})")]
     UnknownSubstitution { node: String, name: String },
     #[error("node {node}: unclosed substitution in {text:?}")]
     UnclosedSubstitution { node: String, text: String },
@@ -119,34 +105,21 @@ struct Substitutions {
 
 impl Description {
     /// Reads and parses a launch file; see [`Description::parse`].
-    pub fn load(
-        file: &Path,
-        run_dir: &Path,
-        overrides: &[String],
-    ) -> Result<Self, DescriptionError> {
-        let text = std::fs::read_to_string(file).map_err(|error| DescriptionError {
-            file: file.to_owned(),
-            problem: Problem::Unreadable(error),
-        })?;
+    pub fn load(file: &Path, run_dir: &Path, overrides: &[String]) -> Result<Self, DescriptionError> {
+        let text = std::fs::read_to_string(file)
+            .map_err(|error| DescriptionError { file: file.to_owned(), problem: Problem::Unreadable(error) })?;
         Self::parse(&text, file, run_dir, overrides)
     }
 
     /// Parses launch-file text; `file` names it in errors and gives `${config_dir}` (its
     /// directory, made absolute); `overrides` are `NODE.KEY=VALUE` strings.
-    pub fn parse(
-        text: &str,
-        file: &Path,
-        run_dir: &Path,
-        overrides: &[String],
-    ) -> Result<Self, DescriptionError> {
+    pub fn parse(text: &str, file: &Path, run_dir: &Path, overrides: &[String]) -> Result<Self, DescriptionError> {
         let substitutions = Substitutions {
             run_dir: run_dir.to_string_lossy().into_owned(),
             config_dir: config_dir(file).to_string_lossy().into_owned(),
         };
-        parse_text(text, &substitutions, overrides).map_err(|problem| DescriptionError {
-            file: file.to_owned(),
-            problem,
-        })
+        parse_text(text, &substitutions, overrides)
+            .map_err(|problem| DescriptionError { file: file.to_owned(), problem })
     }
 }
 
@@ -159,11 +132,7 @@ fn config_dir(file: &Path) -> PathBuf {
     std::path::absolute(parent).unwrap_or_else(|_| parent.to_owned())
 }
 
-fn parse_text(
-    text: &str,
-    substitutions: &Substitutions,
-    override_texts: &[String],
-) -> Result<Description, Problem> {
+fn parse_text(text: &str, substitutions: &Substitutions, override_texts: &[String]) -> Result<Description, Problem> {
     let entries = match yaml::parse(text).map_err(Problem::InvalidYaml)? {
         Yaml::Mapping(entries) => entries,
         Yaml::Null => return Err(Problem::NoNodes),
@@ -185,10 +154,7 @@ fn parse_text(
     if let Some(cycle) = start_cycle(&nodes) {
         return Err(Problem::Cycle(cycle));
     }
-    let overrides = override_texts
-        .iter()
-        .map(|text| overrides::parse(text))
-        .collect::<Result<Vec<_>, _>>()?;
+    let overrides = override_texts.iter().map(|text| overrides::parse(text)).collect::<Result<Vec<_>, _>>()?;
     check_override_nodes(&overrides, &nodes)?;
     for item in overrides.iter().filter(|item| item.node == GLOBAL_NODE) {
         item.apply(&mut global)?;
@@ -196,7 +162,8 @@ fn parse_text(
     let nodes = nodes
         .into_iter()
         .map(|node| {
-            let mut parameters = if node.ros_node { merged(&global, node.parameters.clone()) } else { node.parameters.clone() };
+            let mut parameters =
+                if node.ros_node { merged(&global, node.parameters.clone()) } else { node.parameters.clone() };
             for item in overrides.iter().filter(|item| item.node == node.name) {
                 item.apply(&mut parameters)?;
             }
@@ -251,26 +218,15 @@ fn written_node(name: String, value: Yaml) -> Result<WrittenNode, Problem> {
                 Yaml::Bool(ros_node) => node.ros_node = ros_node,
                 _ => return Err(wrong_type(&node.name, &key, "true or false")),
             },
-            _ => {
-                return Err(Problem::UnknownKey {
-                    node: node.name,
-                    key,
-                })
-            }
+            _ => return Err(Problem::UnknownKey { node: node.name, key }),
         }
     }
-    node.executable = executable.ok_or_else(|| Problem::MissingExecutable {
-        node: node.name.clone(),
-    })?;
+    node.executable = executable.ok_or_else(|| Problem::MissingExecutable { node: node.name.clone() })?;
     Ok(node)
 }
 
 fn wrong_type(node: &str, key: &str, expected: &'static str) -> Problem {
-    Problem::WrongType {
-        node: node.into(),
-        key: key.into(),
-        expected,
-    }
+    Problem::WrongType { node: node.into(), key: key.into(), expected }
 }
 
 fn string_value(node: &str, key: &str, value: Yaml) -> Result<String, Problem> {
@@ -325,23 +281,13 @@ fn parameter_map(node: &str, value: Yaml) -> Result<Parameters, Problem> {
 /// start_after/stop_after may only name other declared nodes.
 fn check_references(nodes: &[WrittenNode]) -> Result<(), Problem> {
     for node in nodes {
-        for (key, names) in [
-            ("start_after", &node.start_after),
-            ("stop_after", &node.stop_after),
-        ] {
+        for (key, names) in [("start_after", &node.start_after), ("stop_after", &node.stop_after)] {
             for name in names {
                 if *name == node.name {
-                    return Err(Problem::SelfReference {
-                        node: node.name.clone(),
-                        key: key.into(),
-                    });
+                    return Err(Problem::SelfReference { node: node.name.clone(), key: key.into() });
                 }
                 if !nodes.iter().any(|other| other.name == *name) {
-                    return Err(Problem::UnknownNode {
-                        node: node.name.clone(),
-                        key: key.into(),
-                        name: name.clone(),
-                    });
+                    return Err(Problem::UnknownNode { node: node.name.clone(), key: key.into(), name: name.clone() });
                 }
             }
         }
@@ -357,12 +303,7 @@ fn start_cycle(nodes: &[WrittenNode]) -> Option<Vec<String>> {
         OnPath,
         Done,
     }
-    fn visit(
-        index: usize,
-        nodes: &[WrittenNode],
-        marks: &mut [Mark],
-        path: &mut Vec<usize>,
-    ) -> Option<Vec<String>> {
+    fn visit(index: usize, nodes: &[WrittenNode], marks: &mut [Mark], path: &mut Vec<usize>) -> Option<Vec<String>> {
         marks[index] = Mark::OnPath;
         path.push(index);
         for name in &nodes[index].start_after {
@@ -370,10 +311,7 @@ fn start_cycle(nodes: &[WrittenNode]) -> Option<Vec<String>> {
             match marks[next] {
                 Mark::OnPath => {
                     let start = path.iter().position(|&on_path| on_path == next)?;
-                    let mut cycle: Vec<String> = path[start..]
-                        .iter()
-                        .map(|&i| nodes[i].name.clone())
-                        .collect();
+                    let mut cycle: Vec<String> = path[start..].iter().map(|&i| nodes[i].name.clone()).collect();
                     cycle.push(nodes[next].name.clone());
                     return Some(cycle);
                 }
@@ -391,19 +329,14 @@ fn start_cycle(nodes: &[WrittenNode]) -> Option<Vec<String>> {
     }
     let mut marks = vec![Mark::Unvisited; nodes.len()];
     (0..nodes.len()).find_map(|index| {
-        (marks[index] == Mark::Unvisited)
-            .then(|| visit(index, nodes, &mut marks, &mut Vec::new()))
-            .flatten()
+        (marks[index] == Mark::Unvisited).then(|| visit(index, nodes, &mut marks, &mut Vec::new())).flatten()
     })
 }
 
 fn check_override_nodes(overrides: &[Override], nodes: &[WrittenNode]) -> Result<(), Problem> {
     for item in overrides {
         if item.node != GLOBAL_NODE && !nodes.iter().any(|node| node.name == item.node) {
-            return Err(Problem::OverrideUnknownNode {
-                text: item.text.clone(),
-                node: item.node.clone(),
-            });
+            return Err(Problem::OverrideUnknownNode { text: item.text.clone(), node: item.node.clone() });
         }
     }
     Ok(())
@@ -411,46 +344,25 @@ fn check_override_nodes(overrides: &[Override], nodes: &[WrittenNode]) -> Result
 
 /// Global parameters the node does not set itself, in their order, then the node's own.
 fn merged(global: &Parameters, own: Parameters) -> Parameters {
-    let mut parameters: Parameters = global
-        .iter()
-        .filter(|(key, _)| !own.iter().any(|(own_key, _)| own_key == key))
-        .cloned()
-        .collect();
+    let mut parameters: Parameters =
+        global.iter().filter(|(key, _)| !own.iter().any(|(own_key, _)| own_key == key)).cloned().collect();
     parameters.extend(own);
     parameters
 }
 
-fn translate(
-    node: WrittenNode,
-    parameters: &Parameters,
-    substitutions: &Substitutions,
-) -> Result<Node, Problem> {
+fn translate(node: WrittenNode, parameters: &Parameters, substitutions: &Substitutions) -> Result<Node, Problem> {
     let name = node.name;
     let executable = substitutions.apply(&name, &node.executable)?;
-    let mut arguments = node
-        .arguments
-        .iter()
-        .map(|argument| substitutions.apply(&name, argument))
-        .collect::<Result<Vec<_>, _>>()?;
+    let mut arguments =
+        node.arguments.iter().map(|argument| substitutions.apply(&name, argument)).collect::<Result<Vec<_>, _>>()?;
     for (key, value) in parameters {
         arguments.extend(options(&name, key, value, substitutions)?);
     }
-    Ok(Node {
-        name,
-        executable,
-        arguments,
-        start_after: node.start_after,
-        stop_after: node.stop_after,
-    })
+    Ok(Node { name, executable, arguments, start_after: node.start_after, stop_after: node.stop_after })
 }
 
 /// One parameter as command-line options: `real_time_factor: 20.0` → `--real-time-factor 20.0`.
-fn options(
-    node: &str,
-    key: &str,
-    value: &Yaml,
-    substitutions: &Substitutions,
-) -> Result<Vec<String>, Problem> {
+fn options(node: &str, key: &str, value: &Yaml, substitutions: &Substitutions) -> Result<Vec<String>, Problem> {
     let flag = format!("--{}", key.replace('_', "-"));
     let scalar = |value: &Yaml| scalar_text(node, key, value, substitutions);
     Ok(match value {
@@ -475,17 +387,8 @@ fn options(
 }
 
 /// A value inside an option: nested lists and maps have no flat form, null has no form at all.
-fn scalar_text(
-    node: &str,
-    key: &str,
-    value: &Yaml,
-    substitutions: &Substitutions,
-) -> Result<String, Problem> {
-    let untranslatable = |what| Problem::Untranslatable {
-        node: node.into(),
-        key: key.into(),
-        what,
-    };
+fn scalar_text(node: &str, key: &str, value: &Yaml, substitutions: &Substitutions) -> Result<String, Problem> {
+    let untranslatable = |what| Problem::Untranslatable { node: node.into(), key: key.into(), what };
     match value {
         Yaml::String(text) => substitutions.apply(node, text),
         Yaml::Number(text) => Ok(text.clone()),
@@ -506,19 +409,11 @@ impl Substitutions {
             let after = &rest[start + 2..];
             let end = after
                 .find('}')
-                .ok_or_else(|| Problem::UnclosedSubstitution {
-                    node: node.into(),
-                    text: text.into(),
-                })?;
+                .ok_or_else(|| Problem::UnclosedSubstitution { node: node.into(), text: text.into() })?;
             result.push_str(match &after[..end] {
                 "run_dir" => &self.run_dir,
                 "config_dir" => &self.config_dir,
-                name => {
-                    return Err(Problem::UnknownSubstitution {
-                        node: node.into(),
-                        name: name.into(),
-                    })
-                }
+                name => return Err(Problem::UnknownSubstitution { node: node.into(), name: name.into() }),
             });
             rest = &after[end + 1..];
         }

@@ -38,8 +38,7 @@ impl LineSplitter {
 
     /// The unterminated rest at end of file, if any.
     fn take(&mut self) -> Option<String> {
-        let line =
-            (!self.partial.is_empty()).then(|| String::from_utf8_lossy(&self.partial).into_owned());
+        let line = (!self.partial.is_empty()).then(|| String::from_utf8_lossy(&self.partial).into_owned());
         self.partial.clear();
         line
     }

@@ -61,10 +61,7 @@ impl Outcome {
 
     /// The state of the named node, for callers and tests.
     pub fn state(&self, node: &str) -> Option<NodeState> {
-        self.nodes
-            .iter()
-            .find(|outcome| outcome.name == node)
-            .map(|outcome| outcome.state)
+        self.nodes.iter().find(|outcome| outcome.name == node).map(|outcome| outcome.state)
     }
 }
 
@@ -136,9 +133,7 @@ fn exit_column(state: NodeState) -> String {
     };
     match exit {
         Exit::Code(code) => code.to_string(),
-        Exit::Signal(signal) => {
-            signal_name(signal).map_or_else(|| format!("signal {signal}"), str::to_owned)
-        }
+        Exit::Signal(signal) => signal_name(signal).map_or_else(|| format!("signal {signal}"), str::to_owned),
         Exit::Unknown => "?".into(),
     }
 }
@@ -146,22 +141,11 @@ fn exit_column(state: NodeState) -> String {
 impl fmt::Display for Outcome {
     /// A short table: node, state, exit status.
     fn fmt(&self, formatter: &mut fmt::Formatter) -> fmt::Result {
-        let name_width = self
-            .nodes
-            .iter()
-            .map(|node| node.name.len())
-            .chain([4])
-            .max()
-            .unwrap_or(4);
+        let name_width = self.nodes.iter().map(|node| node.name.len()).chain([4]).max().unwrap_or(4);
         writeln!(formatter, "{:name_width$}  {:11}  exit", "node", "state")?;
         for node in &self.nodes {
             let state = node.state.to_string();
-            writeln!(
-                formatter,
-                "{:name_width$}  {state:11}  {}",
-                node.name,
-                exit_column(node.state)
-            )?;
+            writeln!(formatter, "{:name_width$}  {state:11}  {}", node.name, exit_column(node.state))?;
         }
         Ok(())
     }
@@ -172,11 +156,7 @@ mod tests {
     use super::*;
 
     fn node(name: &str, state: NodeState) -> NodeOutcome {
-        NodeOutcome {
-            name: name.into(),
-            command: vec!["sh".into()],
-            state,
-        }
+        NodeOutcome { name: name.into(), command: vec!["sh".into()], state }
     }
 
     #[test]
@@ -213,11 +193,7 @@ x         killed       SIGKILL
 
     #[test]
     fn exit_code_prefers_failure_then_interrupt() {
-        let mut outcome = Outcome {
-            nodes: Vec::new(),
-            interrupted: false,
-            failed: None,
-        };
+        let mut outcome = Outcome { nodes: Vec::new(), interrupted: false, failed: None };
         assert_eq!(outcome.exit_code(), 0);
         outcome.interrupted = true;
         assert_eq!(outcome.exit_code(), 130);

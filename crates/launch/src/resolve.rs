@@ -20,27 +20,13 @@ pub(crate) fn program(
 ) -> Result<PathBuf, NotFound> {
     if executable.contains('/') {
         let path = PathBuf::from(executable);
-        return if is_executable_file(&path) {
-            Ok(path)
-        } else {
-            Err(NotFound {
-                searched: vec![path],
-            })
-        };
+        return if is_executable_file(&path) { Ok(path) } else { Err(NotFound { searched: vec![path] }) };
     }
-    let path_dirs = path_variable
-        .map(|paths| std::env::split_paths(paths).collect::<Vec<_>>())
-        .unwrap_or_default();
+    let path_dirs = path_variable.map(|paths| std::env::split_paths(paths).collect::<Vec<_>>()).unwrap_or_default();
     let dirs: Vec<PathBuf> = search_dirs
         .iter()
         .cloned()
-        .chain(path_dirs.into_iter().map(|dir| {
-            if dir.as_os_str().is_empty() {
-                PathBuf::from(".")
-            } else {
-                dir
-            }
-        }))
+        .chain(path_dirs.into_iter().map(|dir| if dir.as_os_str().is_empty() { PathBuf::from(".") } else { dir }))
         .collect();
     dirs.iter()
         .map(|dir| dir.join(executable))
@@ -49,8 +35,7 @@ pub(crate) fn program(
 }
 
 fn is_executable_file(path: &Path) -> bool {
-    path.metadata()
-        .is_ok_and(|metadata| metadata.is_file() && metadata.permissions().mode() & 0o111 != 0)
+    path.metadata().is_ok_and(|metadata| metadata.is_file() && metadata.permissions().mode() & 0o111 != 0)
 }
 
 #[cfg(test)]
@@ -63,27 +48,14 @@ mod tests {
         let program_path = first.path().join("sh");
         std::fs::write(&program_path, "#!/bin/sh\n").unwrap();
         std::fs::set_permissions(&program_path, std::fs::Permissions::from_mode(0o755)).unwrap();
-        let found = program(
-            "sh",
-            &[first.path().to_owned()],
-            Some(OsStr::new("/bin:/usr/bin")),
-        )
-        .unwrap();
+        let found = program("sh", &[first.path().to_owned()], Some(OsStr::new("/bin:/usr/bin"))).unwrap();
         assert_eq!(found, program_path);
     }
 
     #[test]
     fn not_found_lists_every_place_looked() {
-        let error = program(
-            "no-such-program",
-            &[PathBuf::from("/nowhere")],
-            Some(OsStr::new("/a::/b")),
-        )
-        .unwrap_err();
-        let expected: Vec<PathBuf> = ["/nowhere", "/a", ".", "/b"]
-            .iter()
-            .map(PathBuf::from)
-            .collect();
+        let error = program("no-such-program", &[PathBuf::from("/nowhere")], Some(OsStr::new("/a::/b"))).unwrap_err();
+        let expected: Vec<PathBuf> = ["/nowhere", "/a", ".", "/b"].iter().map(PathBuf::from).collect();
         assert_eq!(error.searched, expected);
     }
 

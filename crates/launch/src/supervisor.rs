@@ -34,40 +34,18 @@ pub struct Options {
 /// Why a launch could not begin; nothing has been started when one of these is returned.
 #[derive(Debug, Error)]
 pub enum LaunchError {
-    #[error(
-        "node {node}: executable {executable:?} not found (looked in {})",
-        path_list(searched)
-    )]
-    ExecutableNotFound {
-        node: String,
-        executable: String,
-        searched: Vec<PathBuf>,
-    },
+    #[error("node {node}: executable {executable:?} not found (looked in {})", path_list(searched))]
+    ExecutableNotFound { node: String, executable: String, searched: Vec<PathBuf> },
     #[error("node {node}: {key} names unknown node {name:?}")]
-    UnknownNode {
-        node: String,
-        key: &'static str,
-        name: String,
-    },
+    UnknownNode { node: String, key: &'static str, name: String },
     #[error("cannot create log directory {}: {source}", path.display())]
-    LogDir {
-        path: PathBuf,
-        source: std::io::Error,
-    },
+    LogDir { path: PathBuf, source: std::io::Error },
     #[error("node {node}: cannot open log file {}: {source}", path.display())]
-    LogFile {
-        node: String,
-        path: PathBuf,
-        source: std::io::Error,
-    },
+    LogFile { node: String, path: PathBuf, source: std::io::Error },
 }
 
 fn path_list(paths: &[PathBuf]) -> String {
-    paths
-        .iter()
-        .map(|path| path.display().to_string())
-        .collect::<Vec<_>>()
-        .join(", ")
+    paths.iter().map(|path| path.display().to_string()).collect::<Vec<_>>().join(", ")
 }
 
 /// Runs every node of `description` until none runs and none can start any more.
@@ -130,32 +108,23 @@ struct Running {
 }
 
 /// Everything that can fail before a launch: programs, dependency names, log files.
-fn prepare<'a>(
-    description: &'a Description,
-    options: &Options,
-) -> Result<Vec<Slot<'a>>, LaunchError> {
+fn prepare<'a>(description: &'a Description, options: &Options) -> Result<Vec<Slot<'a>>, LaunchError> {
     let path_variable = std::env::var_os("PATH");
     let programs = description
         .nodes
         .iter()
         .map(|node| {
-            resolve::program(
-                &node.executable,
-                &options.search_dirs,
-                path_variable.as_deref(),
-            )
-            .map_err(|not_found| LaunchError::ExecutableNotFound {
-                node: node.name.clone(),
-                executable: node.executable.clone(),
-                searched: not_found.searched,
+            resolve::program(&node.executable, &options.search_dirs, path_variable.as_deref()).map_err(|not_found| {
+                LaunchError::ExecutableNotFound {
+                    node: node.name.clone(),
+                    executable: node.executable.clone(),
+                    searched: not_found.searched,
+                }
             })
         })
         .collect::<Result<Vec<_>, _>>()?;
     if let Some(dir) = &options.log_dir {
-        std::fs::create_dir_all(dir).map_err(|source| LaunchError::LogDir {
-            path: dir.clone(),
-            source,
-        })?;
+        std::fs::create_dir_all(dir).map_err(|source| LaunchError::LogDir { path: dir.clone(), source })?;
     }
     description
         .nodes
@@ -167,11 +136,7 @@ fn prepare<'a>(
                 program,
                 start_after: indices(description, node, "start_after", &node.start_after)?,
                 stop_after: indices(description, node, "stop_after", &node.stop_after)?,
-                log: options
-                    .log_dir
-                    .as_deref()
-                    .map(|dir| open_log(dir, node))
-                    .transpose()?,
+                log: options.log_dir.as_deref().map(|dir| open_log(dir, node)).transpose()?,
                 phase: Phase::Pending,
             })
         })
@@ -187,15 +152,11 @@ fn indices(
     names
         .iter()
         .map(|name| {
-            description
-                .nodes
-                .iter()
-                .position(|other| other.name == *name)
-                .ok_or_else(|| LaunchError::UnknownNode {
-                    node: node.name.clone(),
-                    key,
-                    name: name.clone(),
-                })
+            description.nodes.iter().position(|other| other.name == *name).ok_or_else(|| LaunchError::UnknownNode {
+                node: node.name.clone(),
+                key,
+                name: name.clone(),
+            })
         })
         .collect()
 }
@@ -203,15 +164,11 @@ fn indices(
 /// Appends, so a relaunch into the same run directory keeps the earlier lines.
 fn open_log(dir: &Path, node: &Node) -> Result<Log, LaunchError> {
     let path = dir.join(format!("{}.log", node.name));
-    let file = File::options()
-        .create(true)
-        .append(true)
-        .open(&path)
-        .map_err(|source| LaunchError::LogFile {
-            node: node.name.clone(),
-            path: path.clone(),
-            source,
-        })?;
+    let file = File::options().create(true).append(true).open(&path).map_err(|source| LaunchError::LogFile {
+        node: node.name.clone(),
+        path: path.clone(),
+        source,
+    })?;
     Ok(Log { path, file })
 }
 
@@ -250,10 +207,7 @@ fn classify(exit: Exit, running: &Running) -> NodeState {
 
 /// A start_after dependency counts as met only on exit status 0.
 fn exited_zero(state: NodeState) -> bool {
-    matches!(
-        state,
-        NodeState::Finished | NodeState::Stopped(Exit::Code(0))
-    )
+    matches!(state, NodeState::Finished | NodeState::Stopped(Exit::Code(0)))
 }
 
 enum Readiness {
@@ -280,11 +234,7 @@ struct Supervisor<'a, 'o> {
 impl Supervisor<'_, '_> {
     fn run(mut self) -> Outcome {
         self.start_ready();
-        while self
-            .slots
-            .iter()
-            .any(|slot| !matches!(slot.phase, Phase::Done(_)))
-        {
+        while self.slots.iter().any(|slot| !matches!(slot.phase, Phase::Done(_))) {
             self.pump_events();
             self.watch_interrupts();
             self.reap();
@@ -309,11 +259,7 @@ impl Supervisor<'_, '_> {
     }
 
     fn names(&self, indices: &[usize]) -> String {
-        indices
-            .iter()
-            .map(|&index| self.name(index))
-            .collect::<Vec<_>>()
-            .join(", ")
+        indices.iter().map(|&index| self.name(index)).collect::<Vec<_>>().join(", ")
     }
 
     /// Waits up to one poll period for output, then handles what came, bounded in time so a
@@ -353,11 +299,7 @@ impl Supervisor<'_, '_> {
         let Err(error) = writeln!(log.file, "{text}") else {
             return;
         };
-        let message = format!(
-            "cannot write {}: {error}; no more log lines for {}",
-            log.path.display(),
-            slot.node.name
-        );
+        let message = format!("cannot write {}: {error}; no more log lines for {}", log.path.display(), slot.node.name);
         slot.log = None;
         self.report(&message);
     }
@@ -459,9 +401,7 @@ impl Supervisor<'_, '_> {
             let Phase::Running(running) = &mut slot.phase else {
                 continue;
             };
-            let overdue = running
-                .interrupted_at
-                .is_some_and(|at| at.elapsed() >= self.grace);
+            let overdue = running.interrupted_at.is_some_and(|at| at.elapsed() >= self.grace);
             if overdue && !running.killed && running.exited.is_none() {
                 signal(&running.child, libc::SIGKILL);
                 running.killed = true;
@@ -469,11 +409,7 @@ impl Supervisor<'_, '_> {
             }
         }
         for index in killed {
-            let message = format!(
-                "{} did not stop within {}: killed",
-                self.name(index),
-                duration_text(self.grace)
-            );
+            let message = format!("{} did not stop within {}: killed", self.name(index), duration_text(self.grace));
             self.report(&message);
         }
     }
@@ -481,12 +417,7 @@ impl Supervisor<'_, '_> {
     /// Shutdown goes in reverse file order, one node at a time: consumers are declared after
     /// the sims they talk to, and stop first.
     fn stop_last_running(&mut self) {
-        let Some(slot) = self
-            .slots
-            .iter_mut()
-            .rev()
-            .find(|slot| matches!(slot.phase, Phase::Running(_)))
-        else {
+        let Some(slot) = self.slots.iter_mut().rev().find(|slot| matches!(slot.phase, Phase::Running(_))) else {
             return;
         };
         let Phase::Running(running) = &mut slot.phase else {
@@ -504,23 +435,13 @@ impl Supervisor<'_, '_> {
             let Phase::Running(running) = &slot.phase else {
                 continue;
             };
-            let all_ended = slot
-                .stop_after
-                .iter()
-                .all(|&other| matches!(self.slots[other].phase, Phase::Done(_)));
-            if slot.stop_after.is_empty()
-                || !all_ended
-                || running.interrupted_at.is_some()
-                || running.exited.is_some()
+            let all_ended = slot.stop_after.iter().all(|&other| matches!(self.slots[other].phase, Phase::Done(_)));
+            if slot.stop_after.is_empty() || !all_ended || running.interrupted_at.is_some() || running.exited.is_some()
             {
                 continue;
             }
             signal(&running.child, libc::SIGINT);
-            let message = format!(
-                "stopping {} (after {})",
-                self.name(index),
-                self.names(&slot.stop_after)
-            );
+            let message = format!("stopping {} (after {})", self.name(index), self.names(&slot.stop_after));
             if let Phase::Running(running) = &mut self.slots[index].phase {
                 running.interrupted_at = Some(Instant::now());
             }
@@ -554,10 +475,7 @@ impl Supervisor<'_, '_> {
                 Readiness::Blocked(dependency) => {
                     let name = self.name(index).to_owned();
                     self.slots[index].phase = Phase::Done(NodeState::NotStarted);
-                    self.report(&format!(
-                        "{name} not started: {} did not exit with status 0",
-                        self.name(dependency)
-                    ));
+                    self.report(&format!("{name} not started: {} did not exit with status 0", self.name(dependency)));
                     self.fail(&name);
                     self.begin_shutdown(&format!("{name} cannot start"));
                 }
@@ -568,7 +486,12 @@ impl Supervisor<'_, '_> {
     fn start(&mut self, index: usize) {
         let slot = &mut self.slots[index];
         let mut command = Command::new(&slot.program);
-        command.args(&slot.node.arguments).stdin(Stdio::null()).stdout(Stdio::piped()).stderr(Stdio::piped()).process_group(0);
+        command
+            .args(&slot.node.arguments)
+            .stdin(Stdio::null())
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .process_group(0);
         // SAFETY: prctl and signal are async-signal-safe; between fork and exec they only set
         // the child's death signal and dispositions.
         // A node whose launcher dies without stopping it (SIGKILL, a panic) gets SIGINT then,
@@ -596,25 +519,13 @@ impl Supervisor<'_, '_> {
                     lines::forward(index, stderr, self.sender.clone());
                     open_pipes += 1;
                 }
-                let message = format!(
-                    "{name} started (pid {}): {}",
-                    child.id(),
-                    command_line(slot).join(" ")
-                );
-                slot.phase = Phase::Running(Running {
-                    child,
-                    interrupted_at: None,
-                    killed: false,
-                    open_pipes,
-                    exited: None,
-                });
+                let message = format!("{name} started (pid {}): {}", child.id(), command_line(slot).join(" "));
+                slot.phase =
+                    Phase::Running(Running { child, interrupted_at: None, killed: false, open_pipes, exited: None });
                 self.report(&message);
             }
             Err(error) => {
-                let message = format!(
-                    "{name} could not start: {}: {error}",
-                    slot.program.display()
-                );
+                let message = format!("{name} could not start: {}: {error}", slot.program.display());
                 slot.phase = Phase::Done(NodeState::NotStarted);
                 self.report(&message);
                 self.fail(&name);
@@ -626,20 +537,14 @@ impl Supervisor<'_, '_> {
     /// With nothing running, pending nodes can only wait on each other (a start_after cycle
     /// in a hand-built description): give up on them rather than wait forever.
     fn give_up_on_unreachable(&mut self) {
-        if self
-            .slots
-            .iter()
-            .any(|slot| matches!(slot.phase, Phase::Running(_)))
-        {
+        if self.slots.iter().any(|slot| matches!(slot.phase, Phase::Running(_))) {
             return;
         }
         for index in 0..self.slots.len() {
             if matches!(self.slots[index].phase, Phase::Pending) {
                 let name = self.name(index).to_owned();
                 self.slots[index].phase = Phase::Done(NodeState::NotStarted);
-                self.report(&format!(
-                    "{name} not started: its start_after nodes can never all finish"
-                ));
+                self.report(&format!("{name} not started: its start_after nodes can never all finish"));
                 self.fail(&name);
             }
         }
@@ -658,18 +563,12 @@ impl Supervisor<'_, '_> {
                 },
             })
             .collect();
-        Outcome {
-            nodes,
-            interrupted: self.interrupted,
-            failed: self.failed,
-        }
+        Outcome { nodes, interrupted: self.interrupted, failed: self.failed }
     }
 }
 
 fn command_line(slot: &Slot) -> Vec<String> {
-    std::iter::once(slot.program.display().to_string())
-        .chain(slot.node.arguments.iter().cloned())
-        .collect()
+    std::iter::once(slot.program.display().to_string()).chain(slot.node.arguments.iter().cloned()).collect()
 }
 
 #[cfg(test)]

@@ -133,16 +133,10 @@ mod tests {
             ("a".into(), Yaml::Number("20".into())),
             (
                 "m".into(),
-                Yaml::Mapping(vec![
-                    ("b".into(), Yaml::Number("0.25".into())),
-                    ("a".into(), Yaml::Bool(true)),
-                ]),
+                Yaml::Mapping(vec![("b".into(), Yaml::Number("0.25".into())), ("a".into(), Yaml::Bool(true))]),
             ),
             ("n".into(), Yaml::Null),
-            (
-                "l".into(),
-                Yaml::Sequence(vec![Yaml::String("x".into()), Yaml::String("y".into())]),
-            ),
+            ("l".into(), Yaml::Sequence(vec![Yaml::String("x".into()), Yaml::String("y".into())])),
         ]);
         assert_eq!(value, expected);
     }
@@ -150,10 +144,7 @@ mod tests {
     #[test]
     fn yaml_1_1_booleans_stay_strings() {
         let strings = ["n", "yes", "on", "Off"].map(|text| Yaml::String(text.into()));
-        assert_eq!(
-            parse("[n, yes, on, Off]").unwrap(),
-            Yaml::Sequence(strings.to_vec())
-        );
+        assert_eq!(parse("[n, yes, on, Off]").unwrap(), Yaml::Sequence(strings.to_vec()));
         assert_eq!(parse("True").unwrap(), Yaml::Bool(true));
     }
 

@@ -34,12 +34,7 @@ struct FontSizes {
     legend: u32,
 }
 
-const FONT_SIZES: FontSizes = FontSizes {
-    title: 26,
-    axis_labels: 18,
-    ticks: 14,
-    legend: 16,
-};
+const FONT_SIZES: FontSizes = FontSizes { title: 26, axis_labels: 18, ticks: 14, legend: 16 };
 
 /// Tableau 10 (matplotlib's default cycle): ten colors that stay distinct, cycled past the tenth.
 const PALETTE: [RGBColor; 10] = [
@@ -63,12 +58,8 @@ fn palette_color(index: usize) -> RGBColor {
 /// Creates the output's parent directory, so callers can name a file in a run folder not made yet.
 fn create_parent_dir(path: &Path) -> Result<(), PlotError> {
     match path.parent() {
-        Some(parent) if !parent.as_os_str().is_empty() => {
-            std::fs::create_dir_all(parent).map_err(|source| PlotError::CreateDir {
-                path: path.to_path_buf(),
-                source: source.into(),
-            })
-        }
+        Some(parent) if !parent.as_os_str().is_empty() => std::fs::create_dir_all(parent)
+            .map_err(|source| PlotError::CreateDir { path: path.to_path_buf(), source: source.into() }),
         _ => Ok(()),
     }
 }
@@ -92,8 +83,5 @@ fn start_chart<'a, DB: DrawingBackend>(
 fn drawing_failed<E: std::error::Error + Send + Sync + 'static>(
     path: &Path,
 ) -> impl FnOnce(DrawingAreaErrorKind<E>) -> PlotError + '_ {
-    move |source| PlotError::Draw {
-        path: path.to_path_buf(),
-        source: std::sync::Arc::new(source),
-    }
+    move |source| PlotError::Draw { path: path.to_path_buf(), source: std::sync::Arc::new(source) }
 }

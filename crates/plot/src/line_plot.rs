@@ -2,9 +2,7 @@
 
 use crate::axis::padded_range;
 use crate::font::ensure_font_registered;
-use crate::{
-    create_parent_dir, drawing_failed, palette_color, start_chart, PlotError, FONT_SIZES, PLOT_SIZE,
-};
+use crate::{create_parent_dir, drawing_failed, palette_color, start_chart, PlotError, FONT_SIZES, PLOT_SIZE};
 use plotters::prelude::*;
 use std::path::Path;
 
@@ -46,14 +44,7 @@ pub fn write_line_plot(path: &Path, plot: &LinePlot) -> Result<(), PlotError> {
     let series: Vec<Vec<(f64, f64)>> = plot
         .series
         .iter()
-        .map(|series| {
-            series
-                .points
-                .iter()
-                .copied()
-                .filter(|&(x, y)| x.is_finite() && y.is_finite())
-                .collect()
-        })
+        .map(|series| series.points.iter().copied().filter(|&(x, y)| x.is_finite() && y.is_finite()).collect())
         .collect();
     let bands: Vec<Vec<(f64, f64, f64)>> = plot
         .bands
@@ -66,17 +57,9 @@ pub fn write_line_plot(path: &Path, plot: &LinePlot) -> Result<(), PlotError> {
                 .collect()
         })
         .collect();
-    let xs = series
-        .iter()
-        .flatten()
-        .map(|&(x, _)| x)
-        .chain(bands.iter().flatten().map(|&(x, _, _)| x));
-    let ys = series.iter().flatten().map(|&(_, y)| y).chain(
-        bands
-            .iter()
-            .flatten()
-            .flat_map(|&(_, low, high)| [low, high]),
-    );
+    let xs = series.iter().flatten().map(|&(x, _)| x).chain(bands.iter().flatten().map(|&(x, _, _)| x));
+    let ys =
+        series.iter().flatten().map(|&(_, y)| y).chain(bands.iter().flatten().flat_map(|&(_, low, high)| [low, high]));
     let (Some(x_range), Some(y_range)) = (padded_range(xs), padded_range(ys)) else {
         return Err(PlotError::NoData(path.to_path_buf()));
     };
@@ -98,10 +81,7 @@ pub fn write_line_plot(path: &Path, plot: &LinePlot) -> Result<(), PlotError> {
             let upper = points.iter().map(|&(x, _, high)| (x, high));
             let lower = points.iter().rev().map(|&(x, low, _)| (x, low));
             chart
-                .draw_series(std::iter::once(Polygon::new(
-                    upper.chain(lower).collect::<Vec<_>>(),
-                    fill,
-                )))?
+                .draw_series(std::iter::once(Polygon::new(upper.chain(lower).collect::<Vec<_>>(), fill)))?
                 .label(band.label.as_str())
                 .legend(move |(x, y)| Rectangle::new([(x, y - 6), (x + 20, y + 6)], fill));
         }
@@ -109,11 +89,9 @@ pub fn write_line_plot(path: &Path, plot: &LinePlot) -> Result<(), PlotError> {
             let color = palette_color(index);
             let stroke = color.stroke_width(LINE_WIDTH);
             let drawn = match points.as_slice() {
-                [single] => chart.draw_series(std::iter::once(Circle::new(
-                    *single,
-                    SINGLE_POINT_RADIUS,
-                    color.filled(),
-                )))?,
+                [single] => {
+                    chart.draw_series(std::iter::once(Circle::new(*single, SINGLE_POINT_RADIUS, color.filled())))?
+                }
                 _ => chart.draw_series(LineSeries::new(points.iter().copied(), stroke))?,
             };
             drawn

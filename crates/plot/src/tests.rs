@@ -2,9 +2,7 @@
 
 use crate::axis::padded_range;
 use crate::font::find_font;
-use crate::{
-    palette_color, write_bar_plot, write_line_plot, Band, LinePlot, PlotError, Series, PLOT_SIZE,
-};
+use crate::{palette_color, write_bar_plot, write_line_plot, Band, LinePlot, PlotError, Series, PLOT_SIZE};
 use std::ffi::OsStr;
 use std::path::{Path, PathBuf};
 
@@ -25,21 +23,10 @@ impl Image {
         let mut reader = png::Decoder::new(bytes.as_slice()).read_info().unwrap();
         let mut buffer = vec![0; reader.output_buffer_size()];
         let frame = reader.next_frame(&mut buffer).unwrap();
-        assert_eq!(
-            frame.color_type,
-            png::ColorType::Rgb,
-            "plotters writes 8-bit RGB"
-        );
+        assert_eq!(frame.color_type, png::ColorType::Rgb, "plotters writes 8-bit RGB");
         assert_eq!(frame.bit_depth, png::BitDepth::Eight);
-        let pixels = buffer[..frame.buffer_size()]
-            .chunks_exact(3)
-            .map(|rgb| [rgb[0], rgb[1], rgb[2]])
-            .collect();
-        Image {
-            width: frame.width,
-            height: frame.height,
-            pixels,
-        }
+        let pixels = buffer[..frame.buffer_size()].chunks_exact(3).map(|rgb| [rgb[0], rgb[1], rgb[2]]).collect();
+        Image { width: frame.width, height: frame.height, pixels }
     }
 
     fn count(&self, color: [u8; 3]) -> usize {
@@ -57,33 +44,17 @@ fn palette_rgb(index: usize) -> [u8; 3] {
 }
 
 fn series(label: &str, points: &[(f64, f64)]) -> Series {
-    Series {
-        label: label.to_string(),
-        points: points.to_vec(),
-    }
+    Series { label: label.to_string(), points: points.to_vec() }
 }
 
 fn learning_curve() -> Vec<Series> {
-    let train: Vec<(f64, f64)> = (0..50)
-        .map(|step| (step as f64 * 2048.0, -500.0 + 10.0 * step as f64))
-        .collect();
-    let eval: Vec<(f64, f64)> = (0..10)
-        .map(|step| (step as f64 * 10240.0, -450.0 + 40.0 * step as f64))
-        .collect();
-    vec![
-        series("train return", &train),
-        series("eval return (deterministic)", &eval),
-    ]
+    let train: Vec<(f64, f64)> = (0..50).map(|step| (step as f64 * 2048.0, -500.0 + 10.0 * step as f64)).collect();
+    let eval: Vec<(f64, f64)> = (0..10).map(|step| (step as f64 * 10240.0, -450.0 + 40.0 * step as f64)).collect();
+    vec![series("train return", &train), series("eval return (deterministic)", &eval)]
 }
 
 fn line_plot<'a>(series: &'a [Series], bands: &'a [Band]) -> LinePlot<'a> {
-    LinePlot {
-        title: "PPO on Pendulum",
-        x_label: "env steps",
-        y_label: "episode return",
-        series,
-        bands,
-    }
+    LinePlot { title: "PPO on Pendulum", x_label: "env steps", y_label: "episode return", series, bands }
 }
 
 fn expect_no_data(result: Result<(), PlotError>, path: &Path) {
@@ -102,19 +73,11 @@ fn line_plot_is_a_png_of_the_plot_size_with_each_series_in_its_color() {
     let image = Image::read(&path);
     assert_eq!((image.width, image.height), PLOT_SIZE);
     assert_eq!(PLOT_SIZE, (1000, 600));
-    assert!(
-        image.non_white() > 1000,
-        "only {} pixels drawn",
-        image.non_white()
-    );
+    assert!(image.non_white() > 1000, "only {} pixels drawn", image.non_white());
     // Thresholds above what a 20-pixel legend swatch covers, so the lines themselves must be there.
     assert!(image.count(palette_rgb(0)) > 200, "train line missing");
     assert!(image.count(palette_rgb(1)) > 200, "eval line missing");
-    assert_eq!(
-        image.count(palette_rgb(2)),
-        0,
-        "a third color with only two series"
-    );
+    assert_eq!(image.count(palette_rgb(2)), 0, "a third color with only two series");
 }
 
 #[test]
@@ -128,23 +91,11 @@ fn nothing_to_plot_is_no_data() {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("empty.png");
     expect_no_data(write_line_plot(&path, &line_plot(&[], &[])), &path);
-    expect_no_data(
-        write_line_plot(&path, &line_plot(&[series("no points", &[])], &[])),
-        &path,
-    );
-    let not_finite = [series(
-        "not finite",
-        &[
-            (f64::NAN, 1.0),
-            (2.0, f64::INFINITY),
-            (f64::NEG_INFINITY, 0.0),
-        ],
-    )];
+    expect_no_data(write_line_plot(&path, &line_plot(&[series("no points", &[])], &[])), &path);
+    let not_finite = [series("not finite", &[(f64::NAN, 1.0), (2.0, f64::INFINITY), (f64::NEG_INFINITY, 0.0)])];
     expect_no_data(write_line_plot(&path, &line_plot(&not_finite, &[])), &path);
     assert!(!path.exists(), "no file for a failed plot");
-    let message = write_line_plot(&path, &line_plot(&[], &[]))
-        .unwrap_err()
-        .to_string();
+    let message = write_line_plot(&path, &line_plot(&[], &[])).unwrap_err().to_string();
     assert!(message.contains(&path.display().to_string()), "{message}");
 }
 
@@ -154,19 +105,9 @@ fn non_finite_points_are_skipped() {
     let path = dir.path().join("gaps.png");
     let gappy = [series(
         "with gaps",
-        &[
-            (0.0, 1.0),
-            (1.0, f64::NAN),
-            (f64::INFINITY, 2.0),
-            (3.0, 4.0),
-            (4.0, f64::NEG_INFINITY),
-            (5.0, 2.0),
-        ],
+        &[(0.0, 1.0), (1.0, f64::NAN), (f64::INFINITY, 2.0), (3.0, 4.0), (4.0, f64::NEG_INFINITY), (5.0, 2.0)],
     )];
-    let band = [Band {
-        label: "range".into(),
-        points: vec![(0.0, 0.0, 2.0), (1.0, f64::NAN, 3.0), (5.0, 1.0, 3.0)],
-    }];
+    let band = [Band { label: "range".into(), points: vec![(0.0, 0.0, 2.0), (1.0, f64::NAN, 3.0), (5.0, 1.0, 3.0)] }];
     write_line_plot(&path, &line_plot(&gappy, &band)).unwrap();
     let image = Image::read(&path);
     assert!(image.count(palette_rgb(0)) > 200);
@@ -176,42 +117,19 @@ fn non_finite_points_are_skipped() {
 fn all_equal_y_and_a_single_point_are_drawn() {
     let dir = tempfile::tempdir().unwrap();
     let flat = dir.path().join("flat.png");
-    write_line_plot(
-        &flat,
-        &line_plot(
-            &[series("flat", &[(0.0, 3.0), (10.0, 3.0), (20.0, 3.0)])],
-            &[],
-        ),
-    )
-    .unwrap();
-    assert!(
-        Image::read(&flat).count(palette_rgb(0)) > 200,
-        "flat line missing"
-    );
+    write_line_plot(&flat, &line_plot(&[series("flat", &[(0.0, 3.0), (10.0, 3.0), (20.0, 3.0)])], &[])).unwrap();
+    assert!(Image::read(&flat).count(palette_rgb(0)) > 200, "flat line missing");
 
     let single = dir.path().join("single.png");
     write_line_plot(&single, &line_plot(&[series("one", &[(5.0, 0.0)])], &[])).unwrap();
-    assert!(
-        Image::read(&single).count(palette_rgb(0)) > 20,
-        "single point's dot missing"
-    );
+    assert!(Image::read(&single).count(palette_rgb(0)) > 20, "single point's dot missing");
 }
 
 #[test]
 fn huge_values_neither_panic_nor_hang() {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("huge.png");
-    write_line_plot(
-        &path,
-        &line_plot(
-            &[series(
-                "huge",
-                &[(f64::MIN, f64::MAX), (f64::MAX, f64::MIN)],
-            )],
-            &[],
-        ),
-    )
-    .unwrap();
+    write_line_plot(&path, &line_plot(&[series("huge", &[(f64::MIN, f64::MAX), (f64::MAX, f64::MIN)])], &[])).unwrap();
     Image::read(&path);
 }
 
@@ -219,10 +137,7 @@ fn huge_values_neither_panic_nor_hang() {
 fn bands_are_shaded_in_their_series_color() {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("weights.png");
-    let mean = [series(
-        "operator A",
-        &[(0.0, 1.0), (100.0, 1.2), (200.0, 0.9)],
-    )];
+    let mean = [series("operator A", &[(0.0, 1.0), (100.0, 1.2), (200.0, 0.9)])];
     let band = [Band {
         label: "operator A min..max".into(),
         points: vec![(0.0, 0.5, 1.5), (100.0, 0.8, 1.8), (200.0, 0.2, 1.4)],
@@ -261,43 +176,26 @@ fn unwritable_path_is_an_error_naming_it() {
     let under_file = file.join("curve.png");
     let error = write_line_plot(&under_file, &line_plot(&learning_curve(), &[])).unwrap_err();
     assert!(matches!(error, PlotError::CreateDir { .. }), "{error:?}");
-    assert!(
-        error
-            .to_string()
-            .contains(&under_file.display().to_string()),
-        "{error}"
-    );
+    assert!(error.to_string().contains(&under_file.display().to_string()), "{error}");
 
     let a_directory = dir.path().to_path_buf();
     let error = write_bar_plot(&a_directory, "t", "y", &[("a".into(), 1.0)]).unwrap_err();
     assert!(matches!(error, PlotError::Draw { .. }), "{error:?}");
-    assert!(
-        error
-            .to_string()
-            .contains(&a_directory.display().to_string()),
-        "{error}"
-    );
+    assert!(error.to_string().contains(&a_directory.display().to_string()), "{error}");
 }
 
 #[test]
 fn bar_plot_draws_one_colored_bar_per_finite_value() {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("bars.png");
-    let bars = [
-        ("operator A".to_string(), 0.8),
-        ("operator B".to_string(), f64::NAN),
-        ("operator C".to_string(), 1.4),
-    ];
+    let bars = [("operator A".to_string(), 0.8), ("operator B".to_string(), f64::NAN), ("operator C".to_string(), 1.4)];
     write_bar_plot(&path, "mean weight per operator", "weight", &bars).unwrap();
 
     let image = Image::read(&path);
     assert_eq!((image.width, image.height), PLOT_SIZE);
     assert!(image.count(palette_rgb(0)) > 5_000, "bar A missing");
     assert_eq!(image.count(palette_rgb(1)), 0, "NaN bar B drawn");
-    assert!(
-        image.count(palette_rgb(2)) > image.count(palette_rgb(0)),
-        "bar C should be taller than bar A"
-    );
+    assert!(image.count(palette_rgb(2)) > image.count(palette_rgb(0)), "bar C should be taller than bar A");
 }
 
 #[test]
@@ -306,10 +204,7 @@ fn a_single_bar_fills_its_category() {
     let path = dir.path().join("one-bar.png");
     write_bar_plot(&path, "one operator", "weight", &[("only".into(), 0.3)]).unwrap();
     // A bar spanning the whole plot width and height covers far more than a thin sliver would.
-    assert!(
-        Image::read(&path).count(palette_rgb(0)) > 200_000,
-        "single bar not spread over its category"
-    );
+    assert!(Image::read(&path).count(palette_rgb(0)) > 200_000, "single bar not spread over its category");
 }
 
 #[test]
@@ -317,10 +212,7 @@ fn bar_plot_without_finite_values_is_no_data() {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("bars.png");
     expect_no_data(write_bar_plot(&path, "t", "y", &[]), &path);
-    expect_no_data(
-        write_bar_plot(&path, "t", "y", &[("a".into(), f64::NAN)]),
-        &path,
-    );
+    expect_no_data(write_bar_plot(&path, "t", "y", &[("a".into(), f64::NAN)]), &path);
 }
 
 #[test]
@@ -329,17 +221,8 @@ fn bar_plot_of_zeros_and_negatives_works() {
     let zeros = dir.path().join("zeros.png");
     write_bar_plot(&zeros, "t", "y", &[("a".into(), 0.0), ("b".into(), 0.0)]).unwrap();
     let negative = dir.path().join("negative.png");
-    write_bar_plot(
-        &negative,
-        "t",
-        "y",
-        &[("a".into(), -2.0), ("b".into(), 1.0)],
-    )
-    .unwrap();
-    assert!(
-        Image::read(&negative).count(palette_rgb(0)) > 5_000,
-        "negative bar missing"
-    );
+    write_bar_plot(&negative, "t", "y", &[("a".into(), -2.0), ("b".into(), 1.0)]).unwrap();
+    assert!(Image::read(&negative).count(palette_rgb(0)) > 5_000, "negative bar missing");
 }
 
 #[test]
@@ -349,10 +232,7 @@ fn padded_range_gives_equal_values_a_span_and_ignores_non_finite() {
     let equal = padded_range([3.0, 3.0, f64::NAN]).unwrap();
     assert!(equal.start < 3.0 && 3.0 < equal.end, "{equal:?}");
     let spread = padded_range([0.0, 10.0]).unwrap();
-    assert!(
-        spread.start < 0.0 && spread.end > 10.0 && spread.end < 11.0,
-        "{spread:?}"
-    );
+    assert!(spread.start < 0.0 && spread.end > 10.0 && spread.end < 11.0, "{spread:?}");
 }
 
 mod font {
@@ -379,10 +259,7 @@ mod font {
         let message = error.to_string();
         assert!(message.contains(NONEXISTENT), "{message}");
         assert!(message.contains("WGAIL_PLOT_FONT"), "{message}");
-        assert!(
-            message.contains("apt-get install fonts-dejavu-core"),
-            "{message}"
-        );
+        assert!(message.contains("apt-get install fonts-dejavu-core"), "{message}");
     }
 
     #[test]
@@ -390,10 +267,7 @@ mod font {
         let dir = tempfile::tempdir().unwrap();
         let system = existing_file(dir.path(), "DejaVuSans.ttf");
         let chosen = existing_file(dir.path(), "Other.ttf");
-        assert_eq!(
-            find_font(Some(chosen.as_os_str()), &[&system]).unwrap(),
-            chosen
-        );
+        assert_eq!(find_font(Some(chosen.as_os_str()), &[&system]).unwrap(), chosen);
     }
 
     #[test]
@@ -402,10 +276,7 @@ mod font {
         let missing = dir.path().join("missing.ttf");
         let present = existing_file(dir.path(), "present.ttf");
         assert_eq!(find_font(None, &[&missing, &present]).unwrap(), present);
-        assert_eq!(
-            find_font(Some(OsStr::new("")), &[&missing, &present]).unwrap(),
-            present
-        );
+        assert_eq!(find_font(Some(OsStr::new("")), &[&missing, &present]).unwrap(), present);
     }
 
     #[test]
@@ -413,22 +284,13 @@ mod font {
         let first = Path::new("/nonexistent/a.ttf");
         let second = Path::new("/nonexistent/b.ttf");
         let message = find_font(None, &[first, second]).unwrap_err().to_string();
-        assert!(
-            message.contains("/nonexistent/a.ttf, /nonexistent/b.ttf"),
-            "{message}"
-        );
-        assert!(
-            message.contains("apt-get install fonts-dejavu-core"),
-            "{message}"
-        );
+        assert!(message.contains("/nonexistent/a.ttf, /nonexistent/b.ttf"), "{message}");
+        assert!(message.contains("apt-get install fonts-dejavu-core"), "{message}");
     }
 
     #[test]
     fn a_directory_is_not_a_font_file() {
         let dir = tempfile::tempdir().unwrap();
-        assert!(matches!(
-            find_font(Some(dir.path().as_os_str()), &[]),
-            Err(PlotError::FontNotFound { .. })
-        ));
+        assert!(matches!(find_font(Some(dir.path().as_os_str()), &[]), Err(PlotError::FontNotFound { .. })));
     }
 }

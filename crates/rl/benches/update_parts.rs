@@ -7,9 +7,9 @@ use std::time::Instant;
 use tch::nn::{Module, OptimizerConfig};
 use tch::{nn, Device, Kind, Tensor};
 use wgail_rl::adam::{clip_grad_norm, Adam};
+use wgail_rl::config::PpoConfig;
 use wgail_rl::fused::{FusedPpo, MinibatchRows, OptimizerState, StepSettings};
 use wgail_rl::nets::{gaussian_log_prob, ActorCritic, Architecture};
-use wgail_rl::config::PpoConfig;
 use wgail_rl::ppo_loss::{loss_and_gradient, Minibatch};
 
 fn time(label: &str, iterations: u32, mut f: impl FnMut()) -> f64 {
@@ -52,7 +52,11 @@ fn main() {
     let coefficients = PpoConfig::default().loss_coefficients();
     let iterations = 3000;
 
-    let mut net = ActorCritic::new(Architecture { observation_dim: obs_dim as usize, action_dim: act_dim as usize, hidden: vec![64, 64] }, Device::Cpu, &mut rand::SeedableRng::seed_from_u64(0));
+    let mut net = ActorCritic::new(
+        Architecture { observation_dim: obs_dim as usize, action_dim: act_dim as usize, hidden: vec![64, 64] },
+        Device::Cpu,
+        &mut rand::SeedableRng::seed_from_u64(0),
+    );
     let mut adam = Adam::new(&net.params, 1e-5);
     let ours = time("hand gradient: loss + backward + clip + Adam", iterations, || {
         loss_and_gradient(&mut net, &batch, &coefficients);
@@ -77,13 +81,15 @@ fn main() {
     let log_std = vs.root().zeros("log_std", &[act_dim]);
     let mut optimizer = nn::Adam::default().eps(1e-5).build(&vs, 1e-4).unwrap();
     let autograd = time("autograd: same loss + backward + clip + libtorch Adam", iterations, || {
-        let log_ratio = gaussian_log_prob(&policy.forward(&batch.observations), &log_std, &batch.actions) - &batch.old_log_probs;
+        let log_ratio =
+            gaussian_log_prob(&policy.forward(&batch.observations), &log_std, &batch.actions) - &batch.old_log_probs;
         let ratio = log_ratio.exp();
         let adv = (&batch.advantages - batch.advantages.mean(Kind::Float)) / (batch.advantages.std(true) + 1e-8);
         let pg = (-&adv * &ratio).maximum(&(-&adv * ratio.clamp(0.8, 1.2))).mean(Kind::Float);
         let v = value.forward(&batch.observations).squeeze_dim(-1);
         let v_clipped = &batch.old_values + (&v - &batch.old_values).clamp(-0.2, 0.2);
-        let v_loss = (&v - &batch.returns).square().maximum(&(v_clipped - &batch.returns).square()).mean(Kind::Float) * 0.5;
+        let v_loss =
+            (&v - &batch.returns).square().maximum(&(v_clipped - &batch.returns).square()).mean(Kind::Float) * 0.5;
         let loss = pg + v_loss * 0.5;
         optimizer.zero_grad();
         loss.backward();
@@ -93,15 +99,34 @@ fn main() {
     println!("hand gradient speed-up: {:.2}x", autograd / ours);
 
     // The same step on host buffers, without libtorch.
-    let host = [&batch.observations, &batch.actions, &batch.old_log_probs, &batch.advantages, &batch.returns, &batch.old_values]
-        .map(wgail_rl::inference::to_vec_f32);
-    let rows_of = MinibatchRows { observations: &host[0], actions: &host[1], old_log_probs: &host[2], advantages: &host[3], returns: &host[4], old_values: &host[5] };
+    let host = [
+        &batch.observations,
+        &batch.actions,
+        &batch.old_log_probs,
+        &batch.advantages,
+        &batch.returns,
+        &batch.old_values,
+    ]
+    .map(wgail_rl::inference::to_vec_f32);
+    let rows_of = MinibatchRows {
+        observations: &host[0],
+        actions: &host[1],
+        old_log_probs: &host[2],
+        advantages: &host[3],
+        returns: &host[4],
+        old_values: &host[5],
+    };
     let mut fused = FusedPpo::new(net.layout.clone(), obs_dim as usize, act_dim as usize);
     let (mut params, mut first_moment, mut second_moment, mut steps) =
         (net.params_to_vec(), vec![0.0; net.layout.len as usize], vec![0.0; net.layout.len as usize], 0);
     let settings = StepSettings { learning_rate: 1e-4, max_grad_norm: 0.5, beta1: 0.9, beta2: 0.999, epsilon: 1e-5 };
     let fused_step = time("fused (no libtorch): loss + backward + clip + Adam", iterations, || {
-        let mut state = OptimizerState { params: &mut params, first_moment: &mut first_moment, second_moment: &mut second_moment, steps: &mut steps };
+        let mut state = OptimizerState {
+            params: &mut params,
+            first_moment: &mut first_moment,
+            second_moment: &mut second_moment,
+            steps: &mut steps,
+        };
         fused.step(&mut state, &rows_of, &coefficients, &settings);
     });
     time("  of which: loss and gradient", iterations, || {

@@ -13,8 +13,8 @@ use anyhow::{bail, Context as _, Result};
 use rand_chacha::rand_core::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use wgail_envs::Env;
-use wgail_rl::skill::Skill;
 use wgail_rl::eval::EVAL_SEED_BASE;
+use wgail_rl::skill::Skill;
 
 fn main() -> Result<()> {
     let args: Vec<String> = std::env::args().skip(1).collect();
@@ -25,8 +25,10 @@ fn main() -> Result<()> {
     let [checkpoint, episodes, steps, zeros, every] = args else {
         bail!("usage: late_commands CHECKPOINT EPISODES STEPS ZEROS EVERY [sampled]");
     };
-    let number = |name: &str, text: &str| text.parse::<u64>().with_context(|| format!("{name} {text:?} is not a whole number"));
-    let (episodes, steps, zeros, every) = (number("EPISODES", episodes)?, number("STEPS", steps)?, number("ZEROS", zeros)?, number("EVERY", every)?);
+    let number =
+        |name: &str, text: &str| text.parse::<u64>().with_context(|| format!("{name} {text:?} is not a whole number"));
+    let (episodes, steps, zeros, every) =
+        (number("EPISODES", episodes)?, number("STEPS", steps)?, number("ZEROS", zeros)?, number("EVERY", every)?);
     if episodes == 0 || steps == 0 {
         bail!("EPISODES and STEPS must be at least 1");
     }

@@ -60,7 +60,8 @@ mod tests {
     fn matches_libtorchs_adam_step_for_step() {
         let start = Tensor::from_slice(&[0.5f32, -1.5, 2.0, 0.0]);
         let target = Tensor::from_slice(&[1.0f32, 1.0, -1.0, 3.0]);
-        let loss_of = |p: &Tensor| (p - &target).square().sum(Kind::Float) + p.pow_tensor_scalar(4).sum(Kind::Float) * 0.1;
+        let loss_of =
+            |p: &Tensor| (p - &target).square().sum(Kind::Float) + p.pow_tensor_scalar(4).sum(Kind::Float) * 0.1;
 
         let mut ours = start.copy().set_requires_grad(true);
         let mut adam = Adam::new(&ours, 1e-5);

@@ -39,7 +39,8 @@ pub fn behavior_cloning(
     normalizer.stats = crate::normalize::RunningMeanStd::new(demos.observation_dim);
     normalizer.stats.update(&raw);
     let device = net.params.device();
-    let observations = Tensor::from_slice(&normalizer.normalize(&raw)).view([-1, demos.observation_dim as i64]).to_device(device);
+    let observations =
+        Tensor::from_slice(&normalizer.normalize(&raw)).view([-1, demos.observation_dim as i64]).to_device(device);
     let actions = demos.action_tensor(device);
     let mut adam = Adam::new(&net.params, 1e-8);
     let mut order: Vec<i64> = (0..demos.len() as i64).collect();
@@ -97,9 +98,19 @@ mod tests {
             demo_of_pair: vec![0; 2000],
             demos: vec![DemoInfo { demo_id: "a".into(), operator_name: "expert".into(), confidence: None }],
         };
-        let mut net = ActorCritic::new(Architecture { observation_dim: 3, action_dim: 2, hidden: vec![32, 32] }, tch::Device::Cpu, &mut rng);
+        let mut net = ActorCritic::new(
+            Architecture { observation_dim: 3, action_dim: 2, hidden: vec![32, 32] },
+            tch::Device::Cpu,
+            &mut rng,
+        );
         let mut normalizer = ObservationNormalizer::new(3);
-        let losses = behavior_cloning(&mut net, &mut normalizer, &demos, &BcConfig { epochs: 30, ..BcConfig::default() }, &mut rng);
+        let losses = behavior_cloning(
+            &mut net,
+            &mut normalizer,
+            &demos,
+            &BcConfig { epochs: 30, ..BcConfig::default() },
+            &mut rng,
+        );
         assert!(losses.last().unwrap() < &(losses[0] - 1.0), "NLL did not fall: {losses:?}");
         let raw: Vec<f64> = demos.observations.iter().map(|&x| x as f64).collect();
         let obs = Tensor::from_slice(&normalizer.normalize(&raw)).view([-1, 3]);

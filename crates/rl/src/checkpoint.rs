@@ -130,7 +130,12 @@ fn reached(_stage: SaveStage) {
 }
 
 /// Writes `learner` to `dir` (replacing it); see [`save_with`].
-pub fn save(learner: &OnPolicyLearner, dir: &Path, provenance: &Provenance, resumable: bool) -> Result<(), CheckpointError> {
+pub fn save(
+    learner: &OnPolicyLearner,
+    dir: &Path,
+    provenance: &Provenance,
+    resumable: bool,
+) -> Result<(), CheckpointError> {
     save_with(learner, dir, provenance, resumable, |_| Ok(()))
 }
 
@@ -168,7 +173,8 @@ pub fn save_with(
     }
     std::fs::create_dir_all(&staging).map_err(io(&staging))?;
     let state_path = staging.join(STATE_FILE);
-    let json = serde_json::to_vec_pretty(&state).map_err(|source| CheckpointError::State { path: state_path.clone(), source })?;
+    let json = serde_json::to_vec_pretty(&state)
+        .map_err(|source| CheckpointError::State { path: state_path.clone(), source })?;
     std::fs::write(&state_path, json).map_err(io(&state_path))?;
 
     let cpu = |t: &Tensor| t.detach().to_device(Device::Cpu).to_kind(Kind::Float);
@@ -216,7 +222,8 @@ fn read_state(dir: &Path) -> Result<State, CheckpointError> {
     if format.format != FORMAT {
         return Err(CheckpointError::Format { path, found: format.format });
     }
-    let state: State = serde_json::from_slice(&bytes).map_err(|source| CheckpointError::State { path: path.clone(), source })?;
+    let state: State =
+        serde_json::from_slice(&bytes).map_err(|source| CheckpointError::State { path: path.clone(), source })?;
     if state.architecture.observation_dim != state.observation_normalizer.stats.dim()
         || state.architecture.action_dim != state.action_low.len()
         || state.action_low.len() != state.action_high.len()
@@ -234,7 +241,8 @@ fn read_tensors(dir: &Path, expected_len: i64) -> Result<Vec<(&'static str, Tens
     if !path.exists() {
         return Err(io(&path)(std::io::Error::from(std::io::ErrorKind::NotFound)));
     }
-    let tensors = Tensor::read_safetensors(&path).map_err(|e| CheckpointError::Tensors { path: path.clone(), message: e.to_string() })?;
+    let tensors = Tensor::read_safetensors(&path)
+        .map_err(|e| CheckpointError::Tensors { path: path.clone(), message: e.to_string() })?;
     let mut found = vec![];
     for name in [PARAMS, FIRST_MOMENT, SECOND_MOMENT] {
         if let Some((_, tensor)) = tensors.iter().find(|(n, _)| n == name) {
@@ -251,7 +259,11 @@ fn read_tensors(dir: &Path, expected_len: i64) -> Result<Vec<(&'static str, Tens
     Ok(found)
 }
 
-fn tensor<'a>(tensors: &'a [(&'static str, Tensor)], name: &'static str, dir: &Path) -> Result<&'a Tensor, CheckpointError> {
+fn tensor<'a>(
+    tensors: &'a [(&'static str, Tensor)],
+    name: &'static str,
+    dir: &Path,
+) -> Result<&'a Tensor, CheckpointError> {
     tensors
         .iter()
         .find(|(n, _)| *n == name)
@@ -264,7 +276,11 @@ pub fn load_policy(dir: &Path) -> Result<LoadedPolicy, CheckpointError> {
     let state = read_state(dir)?;
     let layout = Layout::of(&state.architecture);
     let tensors = read_tensors(dir, layout.len)?;
-    let mut net = crate::nets::ActorCritic::new(state.architecture.clone(), Device::Cpu, &mut rand::SeedableRng::seed_from_u64(0));
+    let mut net = crate::nets::ActorCritic::new(
+        state.architecture.clone(),
+        Device::Cpu,
+        &mut rand::SeedableRng::seed_from_u64(0),
+    );
     let params = tensor(&tensors, PARAMS, dir)?.view([-1]);
     tch::no_grad(|| net.params.copy_(&params));
     Ok(LoadedPolicy {
@@ -279,7 +295,11 @@ pub fn load_policy(dir: &Path) -> Result<LoadedPolicy, CheckpointError> {
 
 /// Rebuilds a run from a resumable checkpoint, so it continues exactly where it was saved.
 /// `total_steps` may be raised to train longer. Returns the run and its provenance.
-pub fn resume(dir: &Path, device: Device, total_steps: Option<u64>) -> Result<(OnPolicyLearner, Provenance), CheckpointError> {
+pub fn resume(
+    dir: &Path,
+    device: Device,
+    total_steps: Option<u64>,
+) -> Result<(OnPolicyLearner, Provenance), CheckpointError> {
     resume_on(dir, device, total_steps, None)
 }
 

@@ -38,7 +38,12 @@ impl Evaluation {
     }
 }
 
-pub fn evaluate(policy: &PolicySnapshot, env: &mut Env, episodes: usize, env_steps: u64) -> Result<Evaluation, EnvError> {
+pub fn evaluate(
+    policy: &PolicySnapshot,
+    env: &mut Env,
+    episodes: usize,
+    env_steps: u64,
+) -> Result<Evaluation, EnvError> {
     let mut evaluation = Evaluation { env_steps, returns: vec![], final_x: vec![], lengths: vec![] };
     let mut observation = vec![0.0; env.spec().observation_dim()];
     for k in 0..episodes {

@@ -88,7 +88,13 @@ impl FusedPpo {
     }
 
     /// Loss and gradient of `batch`, then gradient clipping and one Adam step on `state`.
-    pub fn step(&mut self, state: &mut OptimizerState<'_>, batch: &MinibatchRows<'_>, c: &LossCoefficients, s: &StepSettings) -> StepFigures {
+    pub fn step(
+        &mut self,
+        state: &mut OptimizerState<'_>,
+        batch: &MinibatchRows<'_>,
+        c: &LossCoefficients,
+        s: &StepSettings,
+    ) -> StepFigures {
         let mut figures = self.loss_and_gradient(state.params, batch, c);
         let norm = self.grad.iter().map(|&g| f64::from(g) * f64::from(g)).sum::<f64>().sqrt();
         figures.grad_norm = norm;
@@ -98,7 +104,13 @@ impl FusedPpo {
         let bias_correction2_sqrt = (1.0 - s.beta2.powi(*state.steps as i32)).sqrt();
         let (b1, b2, eps) = ((1.0 - s.beta1) as f32, (1.0 - s.beta2) as f32, s.epsilon as f32);
         let (step_size, bc2) = ((s.learning_rate / bias_correction1) as f32, bias_correction2_sqrt as f32);
-        for (((p, g), m), v) in state.params.iter_mut().zip(&self.grad).zip(state.first_moment.iter_mut()).zip(state.second_moment.iter_mut()) {
+        for (((p, g), m), v) in state
+            .params
+            .iter_mut()
+            .zip(&self.grad)
+            .zip(state.first_moment.iter_mut())
+            .zip(state.second_moment.iter_mut())
+        {
             let g = g * scale;
             *m += b1 * (g - *m);
             *v += b2 * (g * g - *v);
@@ -108,7 +120,12 @@ impl FusedPpo {
     }
 
     /// The loss of `batch` at `params`, leaving `∂L/∂params` in the gradient buffer.
-    pub fn loss_and_gradient(&mut self, params: &[f32], batch: &MinibatchRows<'_>, c: &LossCoefficients) -> StepFigures {
+    pub fn loss_and_gradient(
+        &mut self,
+        params: &[f32],
+        batch: &MinibatchRows<'_>,
+        c: &LossCoefficients,
+    ) -> StepFigures {
         let (od, ad) = (self.observation_dim, self.action_dim);
         let rows = batch.observations.len() / od;
         assert_eq!(batch.observations.len(), rows * od, "observations are not whole rows");
@@ -163,7 +180,8 @@ impl FusedPpo {
             let error = v[r] - batch.returns[r];
             if c.clip_value_loss {
                 let change = v[r] - batch.old_values[r];
-                let clipped_error = batch.old_values[r] + change.clamp(-c.clip_coef as f32, c.clip_coef as f32) - batch.returns[r];
+                let clipped_error =
+                    batch.old_values[r] + change.clamp(-c.clip_coef as f32, c.clip_coef as f32) - batch.returns[r];
                 let (plain, capped) = (error * error, clipped_error * clipped_error);
                 value_loss += 0.5 * f64::from(plain.max(capped));
                 let inside = if change.abs() < c.clip_coef as f32 { 1.0 } else { 0.0 };
@@ -179,7 +197,8 @@ impl FusedPpo {
         self.grad[self.layout.log_std_offset as usize..][..ad].copy_from_slice(&d_log_std);
 
         let entropy: f64 = log_std.iter().map(|&l| f64::from(l) + 0.5 * (1.0 + LOG_2PI)).sum();
-        let approx_kl = ratio.iter().zip(&log_ratio).map(|(&q, &l)| f64::from((q - 1.0) - l)).sum::<f64>() / rows as f64;
+        let approx_kl =
+            ratio.iter().zip(&log_ratio).map(|(&q, &l)| f64::from((q - 1.0) - l)).sum::<f64>() / rows as f64;
         let clipped = ratio.iter().filter(|&&q| (q - 1.0).abs() > c.clip_coef as f32).count();
         StepFigures {
             policy_loss: policy_loss / rows as f64,
@@ -239,7 +258,15 @@ fn mlp_forward<'a>(slots: &[LayerSlot], params: &[f32], input: &'a [f32], rows: 
         // y = b + x·Wᵀ, with W [out, in] row-major, so Wᵀ has strides (1, in).
         let mut y: Vec<f32> = bias(slot, params).repeat(rows);
         let x = trace.input_of(i);
-        gemm(rows, inputs, outputs, Strided(x, inputs, 1), Strided(weight(slot, params), 1, inputs), (&mut y, outputs), 1.0);
+        gemm(
+            rows,
+            inputs,
+            outputs,
+            Strided(x, inputs, 1),
+            Strided(weight(slot, params), 1, inputs),
+            (&mut y, outputs),
+            1.0,
+        );
         if i + 1 < slots.len() {
             y.iter_mut().for_each(|v| *v = tanh(*v));
         }
@@ -266,7 +293,15 @@ fn mlp_backward(slots: &[LayerSlot], params: &[f32], grad: &mut [f32], trace: &M
         }
         if i > 0 {
             let mut below_d = vec![0.0f32; rows * inputs];
-            gemm(rows, outputs, inputs, Strided(&d, outputs, 1), Strided(weight(slot, params), inputs, 1), (&mut below_d, inputs), 0.0);
+            gemm(
+                rows,
+                outputs,
+                inputs,
+                Strided(&d, outputs, 1),
+                Strided(weight(slot, params), inputs, 1),
+                (&mut below_d, inputs),
+                0.0,
+            );
             below_d.iter_mut().zip(below).for_each(|(g, &h)| *g *= 1.0 - h * h);
             d = below_d;
         }
@@ -287,11 +322,20 @@ fn gemm(m: usize, k: usize, n: usize, a: Strided<'_>, b: Strided<'_>, c: (&mut [
     // `c` is borrowed mutably, so it aliases neither factor.
     unsafe {
         matrixmultiply::sgemm(
-            m, k, n, 1.0,
-            a.0.as_ptr(), a.1 as isize, a.2 as isize,
-            b.0.as_ptr(), b.1 as isize, b.2 as isize,
+            m,
+            k,
+            n,
+            1.0,
+            a.0.as_ptr(),
+            a.1 as isize,
+            a.2 as isize,
+            b.0.as_ptr(),
+            b.1 as isize,
+            b.2 as isize,
             beta,
-            c.0.as_mut_ptr(), c.1 as isize, 1,
+            c.0.as_mut_ptr(),
+            c.1 as isize,
+            1,
         );
     }
 }
@@ -303,8 +347,11 @@ fn tanh(x: f32) -> f32 {
     const CLAMP: f32 = 7.905_311;
     let x = x.clamp(-CLAMP, CLAMP);
     let x2 = x * x;
-    let p = x2 * (x2 * (x2 * (x2 * (x2 * (x2 * -2.760_768_5e-16 + 2.000_187_9e-13) + -8.604_672e-11) + 5.122_297e-8) + 1.485_722_4e-5)
-        + 6.372_619_3e-4)
+    let p = x2
+        * (x2
+            * (x2 * (x2 * (x2 * (x2 * -2.760_768_5e-16 + 2.000_187_9e-13) + -8.604_672e-11) + 5.122_297e-8)
+                + 1.485_722_4e-5)
+            + 6.372_619_3e-4)
         + 4.893_524_6e-3;
     let q = x2 * (x2 * (x2 * 1.198_258_4e-6 + 1.185_347_1e-4) + 2.268_434_6e-3) + 4.893_525e-3;
     x * p / q
@@ -342,7 +389,14 @@ impl MinibatchSteps for HostSteps<'_> {
 
 /// [`crate::ppo::update`] on host buffers: the same minibatches in the same order, and the
 /// parameters and Adam's moments copied back at the end.
-pub fn update(net: &mut ActorCritic, adam: &mut Adam, rng: &mut ChaCha8Rng, all: &Minibatch, config: &PpoConfig, learning_rate: f64) -> UpdateStats {
+pub fn update(
+    net: &mut ActorCritic,
+    adam: &mut Adam,
+    rng: &mut ChaCha8Rng,
+    all: &Minibatch,
+    config: &PpoConfig,
+    learning_rate: f64,
+) -> UpdateStats {
     let Minibatch { observations, actions, old_log_probs, advantages, returns, old_values } = all;
     let (od, ad) = (net.arch.observation_dim, net.arch.action_dim);
     let host = [observations, actions, old_log_probs, advantages, returns, old_values].map(to_vec_f32);
@@ -358,7 +412,12 @@ pub fn update(net: &mut ActorCritic, adam: &mut Adam, rng: &mut ChaCha8Rng, all:
         (to_vec_f32(&net.params), to_vec_f32(&adam.first_moment), to_vec_f32(&adam.second_moment));
     let mut steps = HostSteps {
         fused: FusedPpo::new(net.layout.clone(), od, ad),
-        state: OptimizerState { params: &mut params, first_moment: &mut first_moment, second_moment: &mut second_moment, steps: &mut adam.steps },
+        state: OptimizerState {
+            params: &mut params,
+            first_moment: &mut first_moment,
+            second_moment: &mut second_moment,
+            steps: &mut adam.steps,
+        },
         coefficients: config.loss_coefficients(),
         settings,
         host,
@@ -397,11 +456,26 @@ mod tests {
     use crate::ppo_loss::{clipping_case as case, loss_and_gradient, Minibatch};
 
     fn host(batch: &Minibatch) -> [Vec<f32>; 6] {
-        [&batch.observations, &batch.actions, &batch.old_log_probs, &batch.advantages, &batch.returns, &batch.old_values].map(to_vec_f32)
+        [
+            &batch.observations,
+            &batch.actions,
+            &batch.old_log_probs,
+            &batch.advantages,
+            &batch.returns,
+            &batch.old_values,
+        ]
+        .map(to_vec_f32)
     }
 
     fn rows(h: &[Vec<f32>; 6]) -> MinibatchRows<'_> {
-        MinibatchRows { observations: &h[0], actions: &h[1], old_log_probs: &h[2], advantages: &h[3], returns: &h[4], old_values: &h[5] }
+        MinibatchRows {
+            observations: &h[0],
+            actions: &h[1],
+            old_log_probs: &h[2],
+            advantages: &h[3],
+            returns: &h[4],
+            old_values: &h[5],
+        }
     }
 
     fn coefficients(clip_value_loss: bool, normalize_advantages: bool) -> LossCoefficients {
@@ -421,7 +495,10 @@ mod tests {
 
             let scale = expected.iter().fold(0.0f32, |m, g| m.max(g.abs()));
             let difference = expected.iter().zip(fused.gradient()).fold(0.0f32, |m, (e, g)| m.max((e - g).abs()));
-            assert!(difference < 1e-5 * scale.max(1.0), "seed {seed}: the gradient differs by {difference} (max {scale})");
+            assert!(
+                difference < 1e-5 * scale.max(1.0),
+                "seed {seed}: the gradient differs by {difference} (max {scale})"
+            );
             for (name, ours, theirs) in [
                 ("policy loss", figures.policy_loss, terms.policy_loss.double_value(&[])),
                 ("value loss", figures.value_loss, terms.value_loss.double_value(&[])),
@@ -443,15 +520,22 @@ mod tests {
         let mut adam = Adam::new(&net.params, 1e-5);
         let data = host(&batch);
         let mut fused = FusedPpo::new(net.layout.clone(), 6, 3);
-        let (mut params, mut m, mut v, mut steps) = (net.params_to_vec(), vec![0.0; net.layout.len as usize], vec![0.0; net.layout.len as usize], 0);
-        let settings = StepSettings { learning_rate, max_grad_norm, beta1: adam.beta1, beta2: adam.beta2, epsilon: adam.epsilon };
+        let (mut params, mut m, mut v, mut steps) =
+            (net.params_to_vec(), vec![0.0; net.layout.len as usize], vec![0.0; net.layout.len as usize], 0);
+        let settings =
+            StepSettings { learning_rate, max_grad_norm, beta1: adam.beta1, beta2: adam.beta2, epsilon: adam.epsilon };
         for _ in 0..3 {
             let _ = loss_and_gradient(&mut net, &batch, &c);
             let norm = clip_grad_norm(&mut net.grad, max_grad_norm).double_value(&[]);
             adam.step(&mut net.params, &net.grad, learning_rate);
-            let mut state = OptimizerState { params: &mut params, first_moment: &mut m, second_moment: &mut v, steps: &mut steps };
+            let mut state =
+                OptimizerState { params: &mut params, first_moment: &mut m, second_moment: &mut v, steps: &mut steps };
             let figures = fused.step(&mut state, &rows(&data), &c, &settings);
-            assert!(norm > max_grad_norm && (figures.grad_norm - norm).abs() < 1e-5 * norm, "norm {} vs {norm}", figures.grad_norm);
+            assert!(
+                norm > max_grad_norm && (figures.grad_norm - norm).abs() < 1e-5 * norm,
+                "norm {} vs {norm}",
+                figures.grad_norm
+            );
         }
         assert_eq!((steps, adam.steps), (3, 3));
         let expected = net.params_to_vec();

@@ -14,7 +14,14 @@ pub enum Next {
 }
 
 /// Returns `(advantages, returns)`, where `returns = advantages + values` is the value target.
-pub fn advantages(rewards: &[f32], values: &[f32], next: &[Next], envs: usize, gamma: f32, lambda: f32) -> (Vec<f32>, Vec<f32>) {
+pub fn advantages(
+    rewards: &[f32],
+    values: &[f32],
+    next: &[Next],
+    envs: usize,
+    gamma: f32,
+    lambda: f32,
+) -> (Vec<f32>, Vec<f32>) {
     let len = rewards.len();
     assert!(values.len() == len && next.len() == len && len % envs == 0, "rollout arrays disagree in length");
     let mut advantages = vec![0.0f32; len];
@@ -46,9 +53,12 @@ mod tests {
         let rewards = [1.0, 2.0, /* t1 */ 3.0, 4.0, /* t2 */ 5.0, 6.0];
         let values = [0.5, 1.0, /* t1 */ 1.5, 2.0, /* t2 */ 2.5, 3.0];
         let next = [
-            Next::Continues, Next::Bootstrap(10.0),
-            Next::Terminated, Next::Continues,
-            Next::Bootstrap(4.0), Next::Bootstrap(0.0),
+            Next::Continues,
+            Next::Bootstrap(10.0),
+            Next::Terminated,
+            Next::Continues,
+            Next::Bootstrap(4.0),
+            Next::Bootstrap(0.0),
         ];
         let (adv, ret) = advantages(&rewards, &values, &next, 2, 0.5, 0.5);
         // Copy 0, backwards: δ2 = 5 + 0.5·4 − 2.5 = 4.5, A2 = 4.5.

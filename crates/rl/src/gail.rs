@@ -62,7 +62,8 @@ pub struct WeightSchedule {
 
 impl WeightSchedule {
     /// The reference code's schedule: every 50 epochs of 5,000 steps until epoch 400.
-    pub const REFERENCE: WeightSchedule = WeightSchedule { warmup_steps: 250_000, interval_steps: 250_000, stop_steps: 2_000_000 };
+    pub const REFERENCE: WeightSchedule =
+        WeightSchedule { warmup_steps: 250_000, interval_steps: 250_000, stop_steps: 2_000_000 };
 
     /// Whether a re-estimation falls in the env-step span `(before, after]`.
     pub fn due(&self, before: u64, after: u64) -> bool {
@@ -71,7 +72,8 @@ impl WeightSchedule {
         }
         let every = self.interval_steps.max(1);
         // Re-estimations happen at warmup, warmup + every, … ≤ stop.
-        let index = |steps: u64| (steps.min(self.stop_steps) as i128 - self.warmup_steps as i128).div_euclid(every as i128);
+        let index =
+            |steps: u64| (steps.min(self.stop_steps) as i128 - self.warmup_steps as i128).div_euclid(every as i128);
         index(after) > index(before)
     }
 }
@@ -136,7 +138,13 @@ impl Default for DiscriminatorConfig {
     /// The reference code's 2×100 tanh MLP and Adam at 1e-3; the imitation library's 4 steps
     /// of 1,024-pair batches per round; DAC's gradient penalty of λ = 10.
     fn default() -> Self {
-        DiscriminatorConfig { hidden: vec![100, 100], learning_rate: 1e-3, updates_per_round: 4, batch_size: 1024, gradient_penalty: 10.0 }
+        DiscriminatorConfig {
+            hidden: vec![100, 100],
+            learning_rate: 1e-3,
+            updates_per_round: 4,
+            batch_size: 1024,
+            gradient_penalty: 10.0,
+        }
     }
 }
 
@@ -202,7 +210,12 @@ pub struct DiscriminatorStats {
 }
 
 impl Discriminator {
-    pub fn new(demos: &Demonstrations, config: DiscriminatorConfig, device: Device, rng: &mut ChaCha8Rng) -> Discriminator {
+    pub fn new(
+        demos: &Demonstrations,
+        config: DiscriminatorConfig,
+        device: Device,
+        rng: &mut ChaCha8Rng,
+    ) -> Discriminator {
         let inputs = demos.observation_dim + demos.action_dim;
         let mut offset = 0;
         let slots = mlp_slots(inputs, &config.hidden, 1, &mut offset);
@@ -247,7 +260,13 @@ impl Discriminator {
 
     /// One Adam step on Eq. 3 for the given pairs, plus the gradient penalty when `mix` (one
     /// mixing fraction in [0, 1] per row of the smaller batch) is given and λ > 0.
-    pub fn step(&mut self, agent: (&Tensor, &Tensor), demo: (&Tensor, &Tensor), demo_weights: &Tensor, mix: Option<&Tensor>) -> StepFigures {
+    pub fn step(
+        &mut self,
+        agent: (&Tensor, &Tensor),
+        demo: (&Tensor, &Tensor),
+        demo_weights: &Tensor,
+        mix: Option<&Tensor>,
+    ) -> StepFigures {
         let (agent_input, demo_input) = (self.scaled(agent.0, agent.1), self.scaled(demo.0, demo.1));
         let agent_logits = self.logits_of_scaled(&agent_input);
         let demo_logits = self.logits_of_scaled(&demo_input);
@@ -294,7 +313,9 @@ pub fn per_demo_summary(demos: &Demonstrations, weights: &[f64]) -> Vec<(f64, f6
         entry.2 = entry.2.max(w);
         entry.3 += 1;
     }
-    sums.into_iter().map(|(sum, min, max, n)| if n == 0 { (f64::NAN, f64::NAN, f64::NAN) } else { (sum / n as f64, min, max) }).collect()
+    sums.into_iter()
+        .map(|(sum, min, max, n)| if n == 0 { (f64::NAN, f64::NAN, f64::NAN) } else { (sum / n as f64, min, max) })
+        .collect()
 }
 
 /// GAIL as a PPO reward source: each rollout first trains D (Eq. 3 with the current weights),
@@ -364,8 +385,11 @@ impl WeightedGail {
             Weighting::Unit | Weighting::Confidence => return None,
             Weighting::InverseDiscriminator => (-&logits).softplus(),
             Weighting::Wgail { beta } => {
-                let normalized = normalizer.normalize(&self.demos.observations.iter().map(|&x| x as f64).collect::<Vec<_>>());
-                let obs = Tensor::from_slice(&normalized).view([-1, self.demos.observation_dim as i64]).to_device(self.device);
+                let normalized =
+                    normalizer.normalize(&self.demos.observations.iter().map(|&x| x as f64).collect::<Vec<_>>());
+                let obs = Tensor::from_slice(&normalized)
+                    .view([-1, self.demos.observation_dim as i64])
+                    .to_device(self.device);
                 let log_pi = policy.log_prob(&obs, &self.demo_actions);
                 wgail_log_weights(&log_pi, &logits, beta)
             }
@@ -388,10 +412,13 @@ impl WeightedGail {
 
 impl RewardSource for WeightedGail {
     fn rewards(&mut self, rollout: &Rollout) -> Vec<f64> {
-        let f = |values: &[f32], columns: usize| Tensor::from_slice(values).view([-1, columns as i64]).to_device(self.device);
+        let f = |values: &[f32], columns: usize| {
+            Tensor::from_slice(values).view([-1, columns as i64]).to_device(self.device)
+        };
         let agent_obs = f(&rollout.raw_observations, rollout.observation_dim);
         let agent_actions = f(&rollout.applied_actions, rollout.action_dim);
-        let weights = Tensor::from_slice(&self.weights.iter().map(|&w| w as f32).collect::<Vec<_>>()).to_device(self.device);
+        let weights =
+            Tensor::from_slice(&self.weights.iter().map(|&w| w as f32).collect::<Vec<_>>()).to_device(self.device);
         let batch = self.discriminator.config.batch_size;
         let (mut loss, mut penalty, mut agent_acc, mut demo_acc) = (0.0, 0.0, 0.0, 0.0);
         let rounds = self.discriminator.config.updates_per_round;
@@ -404,8 +431,14 @@ impl RewardSource for WeightedGail {
                 Tensor::from_slice(&fractions).view([-1, 1]).to_device(self.device)
             });
             let agent = (agent_obs.index_select(0, &agent_index), agent_actions.index_select(0, &agent_index));
-            let demo = (self.demo_observations.index_select(0, &demo_index), self.demo_actions.index_select(0, &demo_index));
-            let step = self.discriminator.step((&agent.0, &agent.1), (&demo.0, &demo.1), &weights.index_select(0, &demo_index), mix.as_ref());
+            let demo =
+                (self.demo_observations.index_select(0, &demo_index), self.demo_actions.index_select(0, &demo_index));
+            let step = self.discriminator.step(
+                (&agent.0, &agent.1),
+                (&demo.0, &demo.1),
+                &weights.index_select(0, &demo_index),
+                mix.as_ref(),
+            );
             loss += step.loss.double_value(&[]);
             penalty += step.gradient_penalty.double_value(&[]);
             agent_acc += step.agent_accuracy.double_value(&[]);
@@ -463,8 +496,22 @@ mod tests {
         let w = log_w.exp().double_value(&[0]);
         assert!((w - 2f64.sqrt()).abs() < 1e-6, "{w}");
         // β = 0: w = (1/D − 1)·π = 2; β = 3: w = 2^(1/4).
-        assert!((wgail_log_weights(&scalar_tensor(&[0.5f32.ln()]), &scalar_tensor(&[0.25f32.ln()]), 0.0).exp().double_value(&[0]) - 2.0).abs() < 1e-6);
-        assert!((wgail_log_weights(&scalar_tensor(&[0.5f32.ln()]), &scalar_tensor(&[0.25f32.ln()]), 3.0).exp().double_value(&[0]) - 2f64.powf(0.25)).abs() < 1e-6);
+        assert!(
+            (wgail_log_weights(&scalar_tensor(&[0.5f32.ln()]), &scalar_tensor(&[0.25f32.ln()]), 0.0)
+                .exp()
+                .double_value(&[0])
+                - 2.0)
+                .abs()
+                < 1e-6
+        );
+        assert!(
+            (wgail_log_weights(&scalar_tensor(&[0.5f32.ln()]), &scalar_tensor(&[0.25f32.ln()]), 3.0)
+                .exp()
+                .double_value(&[0])
+                - 2f64.powf(0.25))
+            .abs()
+                < 1e-6
+        );
     }
 
     #[test]
@@ -473,7 +520,10 @@ mod tests {
         assert!(weights.iter().all(|w| w.is_finite()), "{weights:?}");
         assert!((weights.iter().sum::<f64>() / 4.0 - 1.0).abs() < 1e-12, "mean 1: {weights:?}");
         assert!((weights[1] / weights[0] - 2.0).abs() < 1e-12, "ratios kept below the limit");
-        assert!((weights[2] / weights[0] - LOG_WEIGHT_LIMIT.exp()).abs() / LOG_WEIGHT_LIMIT.exp() < 1e-12, "clamped at e^60");
+        assert!(
+            (weights[2] / weights[0] - LOG_WEIGHT_LIMIT.exp()).abs() / LOG_WEIGHT_LIMIT.exp() < 1e-12,
+            "clamped at e^60"
+        );
         let raw = weights_from_logs(&[0.0, 1.0, -100.0], false);
         assert_eq!(raw, vec![1.0, 1f64.exp(), (-LOG_WEIGHT_LIMIT).exp()]);
         assert_eq!(weights_from_logs(&[3.0; 5], true), vec![1.0; 5]);
@@ -507,7 +557,10 @@ mod tests {
         }
         let reward = gail_reward(&logits);
         assert!(bool::try_from(reward.isfinite().all()).unwrap());
-        assert!(reward.double_value(&[4]) < 1e-6 && (reward.double_value(&[0]) - 1e4).abs() < 1.0, "−log D = softplus(−logit)");
+        assert!(
+            reward.double_value(&[4]) < 1e-6 && (reward.double_value(&[0]) - 1e4).abs() < 1.0,
+            "−log D = softplus(−logit)"
+        );
         let loss = weighted_discriminator_loss(&logits, &logits, &Tensor::ones([5], (Kind::Float, Device::Cpu)));
         assert!(loss.double_value(&[]).is_finite());
     }
@@ -548,7 +601,10 @@ mod tests {
         let demo = Tensor::from_slice(&[1.0f32, 1.0, 1.0, -3.0, 2.0, 0.5]).view([2, 3]);
         let mix = Tensor::from_slice(&[0.25f32, 0.9]).view([2, 1]);
         let penalty = d.gradient_penalty(&agent, &demo, &mix);
-        assert!((penalty.double_value(&[]) - 10.0 * (norm - 1.0).powi(2)).abs() < 1e-4, "{penalty:?} against ‖w‖ = {norm}");
+        assert!(
+            (penalty.double_value(&[]) - 10.0 * (norm - 1.0).powi(2)).abs() < 1e-4,
+            "{penalty:?} against ‖w‖ = {norm}"
+        );
 
         // And it is a loss in D's parameters: its gradient is λ·2(‖w‖ − 1)·w/‖w‖ on w.
         penalty.backward();
@@ -561,7 +617,10 @@ mod tests {
 
     #[test]
     fn a_config_from_before_the_penalty_gets_none() {
-        let old: DiscriminatorConfig = serde_json::from_str(r#"{"hidden":[100,100],"learning_rate":0.001,"updates_per_round":4,"batch_size":1024}"#).unwrap();
+        let old: DiscriminatorConfig = serde_json::from_str(
+            r#"{"hidden":[100,100],"learning_rate":0.001,"updates_per_round":4,"batch_size":1024}"#,
+        )
+        .unwrap();
         assert_eq!(old.gradient_penalty, 0.0);
         assert_eq!(DiscriminatorConfig::default().gradient_penalty, 10.0);
     }
@@ -586,6 +645,9 @@ mod tests {
         assert_eq!(a.gradient_penalty.double_value(&[]), 0.0, "λ = 0 adds nothing");
         assert_eq!(a.loss.double_value(&[]), b.loss.double_value(&[]), "the same D before its step");
         assert!(b.gradient_penalty.double_value(&[]) > 0.0);
-        assert!(!plain.params.detach().allclose(&penalized.params.detach(), 1e-7, 1e-9, false), "the penalty moves D differently");
+        assert!(
+            !plain.params.detach().allclose(&penalized.params.detach(), 1e-7, 1e-9, false),
+            "the penalty moves D differently"
+        );
     }
 }

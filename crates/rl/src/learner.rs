@@ -60,7 +60,11 @@ impl OnPolicyLearner {
     }
 
     /// A fresh run on `env`, which must be `config.num_envs` copies of `config.task`.
-    pub fn with_env(config: PpoConfig, mut env: Box<dyn VectorEnv>, device: Device) -> Result<OnPolicyLearner, StepError> {
+    pub fn with_env(
+        config: PpoConfig,
+        mut env: Box<dyn VectorEnv>,
+        device: Device,
+    ) -> Result<OnPolicyLearner, StepError> {
         if env.spec().task != config.task || env.num_envs() != config.num_envs {
             return Err(StepError::Remote(format!(
                 "the env runs {} copies of {}, the config asks for {} of {}",
@@ -213,7 +217,8 @@ impl OnPolicyLearner {
 
     /// Evaluates the current policy with the project's protocol and records the result.
     pub fn evaluate(&mut self) -> Result<&Evaluation, EnvError> {
-        let evaluation = evaluate(&self.policy, &mut self.eval_env, self.config.eval_episodes, self.counters.env_steps)?;
+        let evaluation =
+            evaluate(&self.policy, &mut self.eval_env, self.config.eval_episodes, self.counters.env_steps)?;
         self.evaluations.push(evaluation);
         Ok(self.evaluations.last().expect("just pushed"))
     }

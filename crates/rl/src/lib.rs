@@ -13,8 +13,8 @@ pub mod checkpoint;
 pub mod config;
 pub mod eval;
 pub mod fused;
-pub mod gail;
 pub mod gae;
+pub mod gail;
 pub mod inference;
 pub mod learner;
 pub mod nets;
@@ -44,10 +44,7 @@ pub fn training_device() -> Device {
 /// A one-line description of the libtorch this process runs on.
 pub fn torch_summary() -> String {
     let device = training_device();
-    format!(
-        "libtorch via tch, CUDA available: {}, training device: {device:?}",
-        tch::Cuda::is_available()
-    )
+    format!("libtorch via tch, CUDA available: {}, training device: {device:?}", tch::Cuda::is_available())
 }
 
 #[cfg(test)]

@@ -4,10 +4,10 @@
 //! per layer (the update step is the cost to beat against SB3), and makes its moments ours to
 //! save: tch cannot save an optimizer's state (tch-rs#360).
 
-use serde::{Deserialize, Serialize};
 use rand::RngExt;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::StandardNormal;
+use serde::{Deserialize, Serialize};
 use tch::{Device, Kind, Tensor};
 
 use crate::inference::MlpSnapshot;
@@ -393,7 +393,9 @@ mod tests {
         // A loss touching every output: Σ c·mean + Σ log_std² + Σ value³.
         let c = Tensor::randn([16, 2], (Kind::Float, Device::Cpu));
         let (mean, value, log_std, leaf) = net.autograd_copy(&obs);
-        let loss = (&mean * &c).sum(Kind::Float) + log_std.square().sum(Kind::Float) + value.pow_tensor_scalar(3).sum(Kind::Float);
+        let loss = (&mean * &c).sum(Kind::Float)
+            + log_std.square().sum(Kind::Float)
+            + value.pow_tensor_scalar(3).sum(Kind::Float);
         loss.backward();
         let expected = leaf.grad();
 
@@ -413,10 +415,21 @@ mod tests {
         net.load_params(&moved);
         let obs = Tensor::randn([32, 5], (Kind::Float, Device::Cpu));
         let forward = tch::no_grad(|| net.forward(&obs));
-        let (u, v) = (Tensor::randn([32, 2], (Kind::Float, Device::Cpu)), Tensor::randn([net.layout.len], (Kind::Float, Device::Cpu)));
+        let (u, v) = (
+            Tensor::randn([32, 2], (Kind::Float, Device::Cpu)),
+            Tensor::randn([net.layout.len], (Kind::Float, Device::Cpu)),
+        );
         let jv = tch::no_grad(|| net.mean_jvp(&forward, &v));
-        tch::no_grad(|| net.backward(&forward, u.shallow_clone(), &Tensor::zeros([2], (Kind::Float, Device::Cpu)), Tensor::zeros([32], (Kind::Float, Device::Cpu))));
-        let (left, right) = ((&u * &jv).sum(Kind::Double).double_value(&[]), (&net.grad * &v).sum(Kind::Double).double_value(&[]));
+        tch::no_grad(|| {
+            net.backward(
+                &forward,
+                u.shallow_clone(),
+                &Tensor::zeros([2], (Kind::Float, Device::Cpu)),
+                Tensor::zeros([32], (Kind::Float, Device::Cpu)),
+            )
+        });
+        let (left, right) =
+            ((&u * &jv).sum(Kind::Double).double_value(&[]), (&net.grad * &v).sum(Kind::Double).double_value(&[]));
         assert!((left - right).abs() < 1e-4 * left.abs().max(1.0), "⟨u, Jv⟩ = {left}, ⟨Jᵀu, v⟩ = {right}");
         // And against a finite difference of the mean itself.
         let step = 1e-3;
@@ -426,6 +439,9 @@ mod tests {
             shifted.mean(&obs)
         });
         let difference = ((ahead - &forward.mean) / step - &jv).abs().max().double_value(&[]);
-        assert!(difference < 2e-2 * jv.abs().max().double_value(&[]), "the JVP is {difference} from a finite difference");
+        assert!(
+            difference < 2e-2 * jv.abs().max().double_value(&[]),
+            "the JVP is {difference} from a finite difference"
+        );
     }
 }

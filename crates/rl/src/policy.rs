@@ -64,9 +64,6 @@ impl PolicySnapshot {
     }
 
     pub fn clip(&self, action: impl Iterator<Item = f64>) -> Vec<f64> {
-        action
-            .zip(self.action_low.iter().zip(&self.action_high))
-            .map(|(a, (lo, hi))| a.clamp(*lo, *hi))
-            .collect()
+        action.zip(self.action_low.iter().zip(&self.action_high)).map(|(a, (lo, hi))| a.clamp(*lo, *hi)).collect()
     }
 }

@@ -31,7 +31,8 @@ impl MinibatchSteps for ClippedSurrogate<'_> {
     fn shuffled(&mut self, order: &[usize]) {
         let Minibatch { observations, actions, old_log_probs, advantages, returns, old_values } = self.all;
         let index = index_tensor(order, observations.device());
-        self.shuffled = [observations, actions, old_log_probs, advantages, returns, old_values].map(|t| t.index_select(0, &index));
+        self.shuffled =
+            [observations, actions, old_log_probs, advantages, returns, old_values].map(|t| t.index_select(0, &index));
     }
 
     fn step(&mut self, rows: Range<usize>) {
@@ -41,7 +42,8 @@ impl MinibatchSteps for ClippedSurrogate<'_> {
         let terms = loss_and_gradient(self.net, &batch, &self.coefficients);
         let grad_norm = clip_grad_norm(&mut self.net.grad, self.max_grad_norm);
         self.adam.step(&mut self.net.params, &self.net.grad, self.learning_rate);
-        let figures = [terms.policy_loss, terms.value_loss, terms.entropy, terms.approx_kl, terms.clip_fraction, grad_norm];
+        let figures =
+            [terms.policy_loss, terms.value_loss, terms.entropy, terms.approx_kl, terms.clip_fraction, grad_norm];
         for (sum, figure) in self.sums.iter_mut().zip(figures) {
             *sum += figure;
         }
@@ -49,7 +51,14 @@ impl MinibatchSteps for ClippedSurrogate<'_> {
 }
 
 /// One PPO update of `net` on the whole rollout `all`.
-pub fn update(net: &mut ActorCritic, adam: &mut Adam, rng: &mut ChaCha8Rng, all: &Minibatch, config: &PpoConfig, learning_rate: f64) -> UpdateStats {
+pub fn update(
+    net: &mut ActorCritic,
+    adam: &mut Adam,
+    rng: &mut ChaCha8Rng,
+    all: &Minibatch,
+    config: &PpoConfig,
+    learning_rate: f64,
+) -> UpdateStats {
     let device = all.observations.device();
     let batch = all.observations.size()[0] as usize;
     let mut surrogate = ClippedSurrogate {

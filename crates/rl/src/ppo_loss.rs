@@ -134,7 +134,8 @@ mod tests {
         let log_ratio = gaussian_log_prob(mean, log_std, &b.actions) - &b.old_log_probs;
         let ratio = log_ratio.exp();
         let adv = (&b.advantages - b.advantages.mean(Kind::Float)) / (b.advantages.std(true) + 1e-8);
-        let pg = (-&adv * &ratio).maximum(&(-&adv * ratio.clamp(1.0 - c.clip_coef, 1.0 + c.clip_coef))).mean(Kind::Float);
+        let pg =
+            (-&adv * &ratio).maximum(&(-&adv * ratio.clamp(1.0 - c.clip_coef, 1.0 + c.clip_coef))).mean(Kind::Float);
         let v_clipped = &b.old_values + (value - &b.old_values).clamp(-c.clip_coef, c.clip_coef);
         let v_loss = (value - &b.returns).square().maximum(&(v_clipped - &b.returns).square()).mean(Kind::Float) * 0.5;
         let entropy = (log_std + 0.5 * (1.0 + LOG_2PI)).sum(Kind::Float);
@@ -144,14 +145,21 @@ mod tests {
     #[test]
     fn the_hand_gradient_matches_autograd_with_clipping_active() {
         let (mut net, batch) = clipping_case(11);
-        let c = LossCoefficients { clip_coef: 0.2, clip_value_loss: true, entropy_coef: 0.01, value_coef: 0.5, normalize_advantages: true };
+        let c = LossCoefficients {
+            clip_coef: 0.2,
+            clip_value_loss: true,
+            entropy_coef: 0.01,
+            value_coef: 0.5,
+            normalize_advantages: true,
+        };
 
         let terms = loss_and_gradient(&mut net, &batch, &c);
         let (mean, value, log_std, leaf) = net.autograd_copy(&batch.observations);
         let loss = reference_loss(&mean, &log_std, &value, &batch, &c);
         loss.backward();
         let expected_loss = loss.double_value(&[]);
-        let ours = terms.policy_loss.double_value(&[]) - 0.01 * terms.entropy.double_value(&[]) + 0.5 * terms.value_loss.double_value(&[]);
+        let ours = terms.policy_loss.double_value(&[]) - 0.01 * terms.entropy.double_value(&[])
+            + 0.5 * terms.value_loss.double_value(&[]);
         assert!((ours - expected_loss).abs() < 1e-5, "loss {ours} vs {expected_loss}");
         let clip_fraction = terms.clip_fraction.double_value(&[]);
         assert!(clip_fraction > 0.2, "the test should exercise the clipped branch ({clip_fraction})");

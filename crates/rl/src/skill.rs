@@ -4,12 +4,12 @@
 
 use std::path::{Path, PathBuf};
 
-use wgail_envs::{Env, EnvError, Task};
-use wgail_msgs::EnvSpec;
 use crate::checkpoint::{self, CheckpointError};
 use crate::eval::{evaluate, final_figures, DEFAULT_EVAL_EPISODES};
 use crate::policy::PolicySnapshot;
 use crate::train::{resolve_checkpoint, TrainError};
+use wgail_envs::{Env, EnvError, Task};
+use wgail_msgs::EnvSpec;
 
 #[derive(Debug, thiserror::Error)]
 pub enum SkillError {
@@ -121,7 +121,8 @@ mod tests {
     use tch::Device;
 
     fn saved_skill(task: Task, dir: &Path) -> Skill {
-        let learner = OnPolicyLearner::new(PpoConfig { task, num_envs: 1, ..PpoConfig::default() }, Device::Cpu).unwrap();
+        let learner =
+            OnPolicyLearner::new(PpoConfig { task, num_envs: 1, ..PpoConfig::default() }, Device::Cpu).unwrap();
         checkpoint::save(&learner, dir, &Provenance::default(), false).unwrap();
         Skill::load(dir).unwrap()
     }
@@ -149,7 +150,11 @@ mod tests {
         skill.check_against(&spec_of(Task::InvertedPendulum), "/sim0").unwrap();
 
         let err = skill.check_against(&spec_of(Task::HalfCheetah), "/sim0").unwrap_err();
-        assert!(err.to_string().ends_with("holds a policy for InvertedPendulum-v5, but the sim on /sim0 serves HalfCheetah-v5"), "{err}");
+        assert!(
+            err.to_string()
+                .ends_with("holds a policy for InvertedPendulum-v5, but the sim on /sim0 serves HalfCheetah-v5"),
+            "{err}"
+        );
 
         let mut lockstep = spec_of(Task::InvertedPendulum);
         lockstep.mode = "lockstep".into();
@@ -159,7 +164,10 @@ mod tests {
         let mut wider = spec_of(Task::InvertedPendulum);
         wider.observation_names.push("extra".into());
         let err = skill.check_against(&wider, "/sim0").unwrap_err();
-        assert!(err.to_string().ends_with("the policy takes an observation of 4 values, the sim on /sim0 has 5"), "{err}");
+        assert!(
+            err.to_string().ends_with("the policy takes an observation of 4 values, the sim on /sim0 has 5"),
+            "{err}"
+        );
 
         let mut two_actions = spec_of(Task::InvertedPendulum);
         two_actions.action_names.push("extra".into());
@@ -169,7 +177,11 @@ mod tests {
         let mut other_bounds = spec_of(Task::InvertedPendulum);
         other_bounds.action_high = vec![1.0];
         let err = skill.check_against(&other_bounds, "/sim0").unwrap_err();
-        assert!(err.to_string().ends_with("the policy's action bounds ([-3.0], [3.0]) differ from the sim's ([-3.0], [1.0]) on /sim0"), "{err}");
+        assert!(
+            err.to_string()
+                .ends_with("the policy's action bounds ([-3.0], [3.0]) differ from the sim's ([-3.0], [1.0]) on /sim0"),
+            "{err}"
+        );
     }
 
     #[test]

@@ -183,7 +183,10 @@ pub fn train<R: RewardSource>(
         reward.after_update(learner, before);
         let update_s = started.elapsed().as_secs_f64() - rollout_s;
         let steps = learner.counters.env_steps;
-        let evaluation = (steps / interval > before / interval || learner.is_done()).then(|| learner.evaluate()).transpose()?.cloned();
+        let evaluation = (steps / interval > before / interval || learner.is_done())
+            .then(|| learner.evaluate())
+            .transpose()?
+            .cloned();
         let episodes = &rollout.finished_episodes;
         let row = MetricsRow {
             env_steps: steps,
@@ -231,9 +234,8 @@ pub fn read_metrics(path: &Path) -> Result<Vec<MetricsRow>, TrainError> {
         .enumerate()
         .filter(|(_, line)| !line.trim().is_empty())
         .map(|(i, line)| {
-            serde_json::from_str(line).map_err(|e| {
-                io(std::io::Error::new(std::io::ErrorKind::InvalidData, format!("line {}: {e}", i + 1)))
-            })
+            serde_json::from_str(line)
+                .map_err(|e| io(std::io::Error::new(std::io::ErrorKind::InvalidData, format!("line {}: {e}", i + 1))))
         })
         .collect()
 }

@@ -75,7 +75,13 @@ pub fn gaussian_kl(mean0: &Tensor, log_std0: &Tensor, mean1: &Tensor, log_std1: 
 /// The Fisher-vector product at the parameters `forward` was taken with: `F·v + damping·v`.
 /// `v` is shaped like the parameters and zero on the value net; so is the result, as long as
 /// the value net's part of `net.grad` is zero.
-fn fisher_vector_product(net: &mut ActorCritic, forward: &crate::nets::Forward, inverse_variance: &Tensor, v: &Tensor, damping: f64) -> Tensor {
+fn fisher_vector_product(
+    net: &mut ActorCritic,
+    forward: &crate::nets::Forward,
+    inverse_variance: &Tensor,
+    v: &Tensor,
+    damping: f64,
+) -> Tensor {
     let rows = forward.mean.size()[0] as f64;
     let d_mean = net.mean_jvp(forward, v) * inverse_variance / rows;
     let d_log_std = net.log_std_part(v) * 2.0;
@@ -85,7 +91,12 @@ fn fisher_vector_product(net: &mut ActorCritic, forward: &crate::nets::Forward, 
 
 /// One TRPO step of the policy on the whole rollout `batch` (its returns and old values are not
 /// used). The value net's parameters are left as they are.
-pub fn policy_step(net: &mut ActorCritic, batch: &Minibatch, normalize_advantages: bool, config: &TrpoConfig) -> PolicyStep {
+pub fn policy_step(
+    net: &mut ActorCritic,
+    batch: &Minibatch,
+    normalize_advantages: bool,
+    config: &TrpoConfig,
+) -> PolicyStep {
     tch::no_grad(|| {
         let rows = batch.observations.size()[0] as f64;
         let advantages = if normalize_advantages {
@@ -116,8 +127,13 @@ pub fn policy_step(net: &mut ActorCritic, batch: &Minibatch, normalize_advantage
             return PolicyStep { surrogate_gain: 0.0, kl: 0.0, step_fraction: 0.0, grad_norm };
         }
 
-        let direction = conjugate_gradient(|v| fisher_vector_product(net, &forward, &inverse_variance, v, config.damping), &gradient, config.cg_iterations);
-        let curvature = dot(&direction, &fisher_vector_product(net, &forward, &inverse_variance, &direction, config.damping));
+        let direction = conjugate_gradient(
+            |v| fisher_vector_product(net, &forward, &inverse_variance, v, config.damping),
+            &gradient,
+            config.cg_iterations,
+        );
+        let curvature =
+            dot(&direction, &fisher_vector_product(net, &forward, &inverse_variance, &direction, config.damping));
         let full_step = direction * (2.0 * config.max_kl / curvature).sqrt();
         let predicted_gain = dot(&gradient, &full_step);
 
@@ -174,7 +190,14 @@ impl MinibatchSteps for ValueFit<'_> {
 }
 
 /// TRPO's update: the policy step on the whole rollout `all`, then the value fit.
-pub fn update(net: &mut ActorCritic, adam: &mut Adam, rng: &mut ChaCha8Rng, all: &Minibatch, config: &PpoConfig, learning_rate: f64) -> UpdateStats {
+pub fn update(
+    net: &mut ActorCritic,
+    adam: &mut Adam,
+    rng: &mut ChaCha8Rng,
+    all: &Minibatch,
+    config: &PpoConfig,
+    learning_rate: f64,
+) -> UpdateStats {
     let step = policy_step(net, all, config.normalize_advantages, &config.trpo);
     let batch = all.observations.size()[0] as usize;
     let _ = net.grad.zero_();
@@ -224,7 +247,9 @@ mod tests {
     fn fisher_by_double_backward(net: &ActorCritic, observations: &Tensor, v: &Tensor, damping: f64) -> Tensor {
         let (mean, _, log_std, leaf) = net.autograd_copy(observations);
         let (mean0, log_std0) = (mean.detach(), log_std.detach());
-        let kl = (&log_std - &log_std0 + ((&log_std0 * 2.0).exp() + (&mean0 - &mean).square()) / ((&log_std * 2.0).exp() * 2.0) - 0.5)
+        let kl = (&log_std - &log_std0
+            + ((&log_std0 * 2.0).exp() + (&mean0 - &mean).square()) / ((&log_std * 2.0).exp() * 2.0)
+            - 0.5)
             .sum_dim_intlist(-1, false, Kind::Float)
             .mean(Kind::Float);
         let gradient = Tensor::run_backward(&[kl], &[&leaf], true, true).remove(0);
@@ -271,7 +296,12 @@ mod tests {
         let config = TrpoConfig::default();
         let step = policy_step(&mut net, &batch, true, &config);
         assert!(step.step_fraction > 0.0 && step.surrogate_gain > 0.0, "{step:?}");
-        assert!(step.kl > 0.0 && step.kl < 1.5 * config.max_kl, "the step's KL {} is far past δ = {}", step.kl, config.max_kl);
+        assert!(
+            step.kl > 0.0 && step.kl < 1.5 * config.max_kl,
+            "the step's KL {} is far past δ = {}",
+            step.kl,
+            config.max_kl
+        );
         assert!(net.params.narrow(0, net.layout.value[0].offset, 10).equal(&value_before), "the value net moved");
     }
 }

@@ -6,8 +6,8 @@ use std::sync::atomic::Ordering;
 
 use wgail_envs::{Env, Task};
 use wgail_rl::checkpoint::{self, Provenance};
-use wgail_rl::gail::{DemoInfo, Demonstrations, DiscriminatorConfig, WeightSchedule, Weighting, WeightedGail};
 use wgail_rl::config::PpoConfig;
+use wgail_rl::gail::{DemoInfo, Demonstrations, DiscriminatorConfig, WeightSchedule, WeightedGail, Weighting};
 use wgail_rl::learner::OnPolicyLearner;
 use wgail_rl::train::{self, TrainOptions};
 use wgail_rl::Device;
@@ -16,10 +16,21 @@ use wgail_rl::Device;
 fn demonstrations() -> Demonstrations {
     let mut env = Env::new(Task::Hopper).unwrap();
     let (od, ad) = (env.spec().observation_dim(), env.spec().action_dim());
-    let mut demos = Demonstrations { observation_dim: od, action_dim: ad, observations: vec![], actions: vec![], demo_of_pair: vec![], demos: vec![] };
+    let mut demos = Demonstrations {
+        observation_dim: od,
+        action_dim: ad,
+        observations: vec![],
+        actions: vec![],
+        demo_of_pair: vec![],
+        demos: vec![],
+    };
     let mut obs = vec![0.0; od];
     for (k, operator) in ["steady", "steady", "wobbly", "wobbly"].iter().enumerate() {
-        demos.demos.push(DemoInfo { demo_id: format!("{operator}-{k}"), operator_name: operator.to_string(), confidence: Some(if k < 2 { 0.9 } else { 0.2 }) });
+        demos.demos.push(DemoInfo {
+            demo_id: format!("{operator}-{k}"),
+            operator_name: operator.to_string(),
+            confidence: Some(if k < 2 { 0.9 } else { 0.2 }),
+        });
         env.reset(Some(k as u64));
         env.observe(&mut obs).unwrap();
         for t in 0..60 {
@@ -36,7 +47,18 @@ fn demonstrations() -> Demonstrations {
 }
 
 fn config() -> PpoConfig {
-    PpoConfig { task: Task::Hopper, seed: 3, total_steps: 1024, num_envs: 2, steps_per_env: 64, minibatch_size: 32, epochs: 2, eval_interval_steps: 512, eval_episodes: 1, ..PpoConfig::default() }
+    PpoConfig {
+        task: Task::Hopper,
+        seed: 3,
+        total_steps: 1024,
+        num_envs: 2,
+        steps_per_env: 64,
+        minibatch_size: 32,
+        epochs: 2,
+        eval_interval_steps: 512,
+        eval_episodes: 1,
+        ..PpoConfig::default()
+    }
 }
 
 fn gail() -> WeightedGail {
@@ -65,7 +87,10 @@ fn weights_are_re_estimated_on_schedule_and_a_resumed_run_continues_exactly() {
     assert!(straight.weights.iter().all(|w| w.is_finite() && *w > 0.0));
     assert!(straight.weights.iter().any(|w| (w - 1.0).abs() > 1e-6), "the weights never moved from 1");
     let rows = train::read_metrics(&straight_dir.path().join(train::METRICS_FILE)).unwrap();
-    assert!(rows.iter().all(|r| r.reward.contains_key("disc_agent_accuracy")), "the discriminator's figures are in the metrics");
+    assert!(
+        rows.iter().all(|r| r.reward.contains_key("disc_agent_accuracy")),
+        "the discriminator's figures are in the metrics"
+    );
 
     let cut_dir = tempfile::tempdir().unwrap();
     let (mut first, mut first_gail) = (OnPolicyLearner::new(config(), Device::Cpu).unwrap(), gail());
@@ -87,12 +112,21 @@ fn weights_are_re_estimated_on_schedule_and_a_resumed_run_continues_exactly() {
 #[test]
 fn gail_state_of_other_demonstrations_is_refused() {
     let dir = tempfile::tempdir().unwrap();
-    let (mut ppo, mut g) = (OnPolicyLearner::new(PpoConfig { total_steps: 128, ..config() }, Device::Cpu).unwrap(), gail());
+    let (mut ppo, mut g) =
+        (OnPolicyLearner::new(PpoConfig { total_steps: 128, ..config() }, Device::Cpu).unwrap(), gail());
     run(&mut ppo, &mut g, dir.path(), &TrainOptions::new(128), None);
     let mut other_demos = demonstrations();
     other_demos.demos[0].demo_id = "someone-else".into();
     let schedule = WeightSchedule { warmup_steps: 256, interval_steps: 256, stop_steps: 768 };
-    let mut other = WeightedGail::new(other_demos, Weighting::Unit, schedule, false, DiscriminatorConfig::default(), 3, Device::Cpu);
+    let mut other = WeightedGail::new(
+        other_demos,
+        Weighting::Unit,
+        schedule,
+        false,
+        DiscriminatorConfig::default(),
+        3,
+        Device::Cpu,
+    );
     let err = other.load_state(&train::checkpoint_dir(dir.path(), 128)).unwrap_err();
     assert!(err.to_string().contains("gail.json") && err.to_string().contains("demonstrations"), "{err}");
 }

@@ -31,7 +31,9 @@ fn run(ppo: &mut OnPolicyLearner, dir: &Path) {
 
 /// The first differing index, without printing thousands of values.
 fn first_difference(a: &[f32], b: &[f32]) -> Option<usize> {
-    (a.len() != b.len()).then_some(a.len().min(b.len())).or_else(|| a.iter().zip(b).position(|(x, y)| x.to_bits() != y.to_bits()))
+    (a.len() != b.len())
+        .then_some(a.len().min(b.len()))
+        .or_else(|| a.iter().zip(b).position(|(x, y)| x.to_bits() != y.to_bits()))
 }
 
 fn resume_error(dir: &Path) -> CheckpointError {
@@ -49,7 +51,10 @@ fn params(ppo: &OnPolicyLearner) -> Vec<f32> {
 fn a_seed_fixes_the_run_and_another_seed_changes_it() {
     tch::set_num_threads(1);
     let dirs = [tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap()];
-    let mut runs: Vec<OnPolicyLearner> = [1, 1, 2].iter().map(|&seed| OnPolicyLearner::new(small(Task::Hopper, seed, 512), Device::Cpu).unwrap()).collect();
+    let mut runs: Vec<OnPolicyLearner> = [1, 1, 2]
+        .iter()
+        .map(|&seed| OnPolicyLearner::new(small(Task::Hopper, seed, 512), Device::Cpu).unwrap())
+        .collect();
     for (ppo, dir) in runs.iter_mut().zip(&dirs) {
         run(ppo, dir.path());
     }
@@ -57,7 +62,10 @@ fn a_seed_fixes_the_run_and_another_seed_changes_it() {
     assert!(first_difference(&params(&runs[0]), &params(&runs[2])).is_some());
     let metrics = |d: &tempfile::TempDir| std::fs::read_to_string(d.path().join(train::METRICS_FILE)).unwrap();
     let strip_timing = |text: String| -> Vec<(u64, Option<f64>, f64)> {
-        read_metrics_text(&text).into_iter().map(|r| (r.env_steps, r.episode_return, r.update_stats.policy_loss)).collect()
+        read_metrics_text(&text)
+            .into_iter()
+            .map(|r| (r.env_steps, r.episode_return, r.update_stats.policy_loss))
+            .collect()
     };
     assert_eq!(strip_timing(metrics(&dirs[0])), strip_timing(metrics(&dirs[1])));
 }
@@ -96,7 +104,11 @@ fn a_resumed_run_ends_exactly_where_an_uninterrupted_one_does() {
     assert_eq!(resumed.env.snapshot(), straight.env.snapshot());
     assert_eq!(resumed.evaluations, straight.evaluations);
     let rows = |d: &Path| -> Vec<(u64, Option<f64>, f64)> {
-        read_metrics(&d.join(train::METRICS_FILE)).unwrap().into_iter().map(|r| (r.env_steps, r.episode_return, r.update_stats.value_loss)).collect()
+        read_metrics(&d.join(train::METRICS_FILE))
+            .unwrap()
+            .into_iter()
+            .map(|r| (r.env_steps, r.episode_return, r.update_stats.value_loss))
+            .collect()
     };
     assert_eq!(rows(cut_dir.path()), rows(straight_dir.path()), "the metrics of the resumed run differ");
 }
@@ -107,7 +119,8 @@ fn a_policy_export_acts_like_the_trained_policy_but_cannot_resume() {
     let mut ppo = OnPolicyLearner::new(small(Task::HalfCheetah, 3, 256), Device::Cpu).unwrap();
     run(&mut ppo, dir.path());
     let export = dir.path().join("policy");
-    checkpoint::save(&ppo, &export, &Provenance { git_commit: Some("abc".into()), ..Default::default() }, false).unwrap();
+    checkpoint::save(&ppo, &export, &Provenance { git_commit: Some("abc".into()), ..Default::default() }, false)
+        .unwrap();
     let loaded = checkpoint::load_policy(&export).unwrap();
     assert_eq!(&loaded.policy, ppo.policy());
     assert_eq!(loaded.task, Task::HalfCheetah);
@@ -146,7 +159,10 @@ fn corrupt_or_mismatched_checkpoints_get_errors_that_name_the_file() {
     let bytes = std::fs::read(truncated.join("tensors.safetensors")).unwrap();
     std::fs::write(truncated.join("tensors.safetensors"), &bytes[..bytes.len() / 2]).unwrap();
     let err = resume_error(&truncated);
-    assert!(matches!(err, CheckpointError::Tensors { .. }) && err.to_string().contains("truncated/tensors.safetensors"), "{err}");
+    assert!(
+        matches!(err, CheckpointError::Tensors { .. }) && err.to_string().contains("truncated/tensors.safetensors"),
+        "{err}"
+    );
 
     let resized = copy("resized");
     let state = std::fs::read_to_string(resized.join("state.json")).unwrap();
@@ -181,7 +197,14 @@ fn ppo_with_the_fused_update_learns_to_balance_the_inverted_pendulum() {
 #[test]
 fn trpo_learns_to_balance_the_inverted_pendulum() {
     // The WGAIL reference code's TRPO settings: γ 0.995, λ 0.97, δ 0.01, damping 0.1.
-    let trpo = PpoConfig { algorithm: Algorithm::Trpo, gamma: 0.995, gae_lambda: 0.97, normalize_rewards: false, anneal_learning_rate: false, ..PpoConfig::default() };
+    let trpo = PpoConfig {
+        algorithm: Algorithm::Trpo,
+        gamma: 0.995,
+        gae_lambda: 0.97,
+        normalize_rewards: false,
+        anneal_learning_rate: false,
+        ..PpoConfig::default()
+    };
     learns_to_balance_the_inverted_pendulum(trpo);
 }
 
@@ -191,7 +214,8 @@ fn trpo_learns_to_balance_the_inverted_pendulum() {
 fn the_fused_update_tracks_the_libtorch_one_and_is_deterministic() {
     tch::set_num_threads(1);
     let one_update = |fused_cpu_update| {
-        let mut ppo = OnPolicyLearner::new(PpoConfig { fused_cpu_update, ..small(Task::Hopper, 4, 128) }, Device::Cpu).unwrap();
+        let mut ppo =
+            OnPolicyLearner::new(PpoConfig { fused_cpu_update, ..small(Task::Hopper, 4, 128) }, Device::Cpu).unwrap();
         let start = params(&ppo);
         let rollout = ppo.collect_rollout().unwrap();
         let stats = ppo.update(&rollout, rollout.env_rewards.clone());
@@ -247,10 +271,15 @@ fn every_shipped_expert_scores_the_evaluation_it_was_picked_by() {
             let loaded = checkpoint::load_policy(&dir).unwrap_or_else(|e| panic!("{}: {e}", dir.display()));
             let [picked] = &loaded.evaluations[..] else { panic!("{}: one evaluation expected", dir.display()) };
             let mut env = wgail_envs::Env::new(loaded.task).unwrap();
-            let again = wgail_rl::eval::evaluate(&loaded.policy, &mut env, picked.returns.len(), picked.env_steps).unwrap();
+            let again =
+                wgail_rl::eval::evaluate(&loaded.policy, &mut env, picked.returns.len(), picked.env_steps).unwrap();
             // The protocol is deterministic (mean action, fixed seeds): the same episodes again.
             for (k, (was, is)) in picked.returns.iter().zip(&again.returns).enumerate() {
-                assert!((was - is).abs() <= 1e-6 * was.abs().max(1.0), "{} episode {k}: return {is}, picked at {was}", dir.display());
+                assert!(
+                    (was - is).abs() <= 1e-6 * was.abs().max(1.0),
+                    "{} episode {k}: return {is}, picked at {was}",
+                    dir.display()
+                );
             }
             checked.push(format!("{}/{skill}", loaded.task));
         }

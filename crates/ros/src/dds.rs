@@ -63,11 +63,9 @@ impl DdsConfig {
     pub fn from_vars(var: impl Fn(&str) -> Option<String>) -> Result<Self, DdsError> {
         let domain_id = match var("ROS_DOMAIN_ID").map(|v| v.trim().to_owned()).filter(|v| !v.is_empty()) {
             None => 0,
-            Some(text) => text
-                .parse::<u16>()
-                .ok()
-                .filter(|id| *id <= Self::MAX_DOMAIN_ID)
-                .ok_or(DdsError::BadDomainId(text))?,
+            Some(text) => {
+                text.parse::<u16>().ok().filter(|id| *id <= Self::MAX_DOMAIN_ID).ok_or(DdsError::BadDomainId(text))?
+            }
         };
         let localhost_only = var("ROS_LOCALHOST_ONLY").as_deref() == Some("1")
             || var("ROS_AUTOMATIC_DISCOVERY_RANGE").is_some_and(|v| v.eq_ignore_ascii_case("LOCALHOST"));
@@ -76,7 +74,9 @@ impl DdsConfig {
         } else if let Some(list) = var("WGAIL_DDS_INTERFACES").filter(|v| !v.trim().is_empty()) {
             let addrs = list
                 .split(',')
-                .map(|entry| entry.trim().parse::<IpAddr>().map_err(|_| DdsError::BadInterface(entry.trim().to_owned())))
+                .map(|entry| {
+                    entry.trim().parse::<IpAddr>().map_err(|_| DdsError::BadInterface(entry.trim().to_owned()))
+                })
                 .collect::<Result<Vec<_>, _>>()?;
             Network::Only(addrs)
         } else {
@@ -99,8 +99,7 @@ impl DdsConfig {
         let participant = builder
             .build()
             .map_err(|e| DdsError::create(format!("DDS participant in domain {}", self.domain_id), e))?;
-        Context::from_domain_participant(participant)
-            .map_err(|e| DdsError::create("ROS 2 context".to_owned(), e))
+        Context::from_domain_participant(participant).map_err(|e| DdsError::create("ROS 2 context".to_owned(), e))
     }
 }
 

@@ -32,7 +32,9 @@ pub const DEFAULT_LOG_FILTER: &str = "info,rustdds=off,ros2_client=error,mujoco=
 pub fn init_logging() {
     use std::io::IsTerminal as _;
     tracing_subscriber::fmt()
-        .with_env_filter(tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| DEFAULT_LOG_FILTER.into()))
+        .with_env_filter(
+            tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| DEFAULT_LOG_FILTER.into()),
+        )
         .with_ansi(std::io::stderr().is_terminal())
         .with_writer(std::io::stderr)
         .init();
@@ -81,7 +83,10 @@ const MATCH_RECHECK: Duration = Duration::from_millis(250);
 /// burst (many nodes starting at once), and could then wait forever on a match already made.
 /// Each new wait first reads the match table, which is always current, so re-arming one every
 /// quarter second finds such a match.
-pub async fn matched_within<Wait: std::future::Future<Output = ()>>(within: Duration, mut wait: impl FnMut() -> Wait) -> bool {
+pub async fn matched_within<Wait: std::future::Future<Output = ()>>(
+    within: Duration,
+    mut wait: impl FnMut() -> Wait,
+) -> bool {
     let deadline = tokio::time::Instant::now() + within;
     loop {
         let left = deadline.saturating_duration_since(tokio::time::Instant::now());
@@ -108,16 +113,11 @@ pub fn topic<T: RosMessage>(node: &Node, name: &str, qos: &QosProfile) -> Result
 /// Creates a publisher of `T` on `name` with the given QoS.
 pub fn publisher<T: RosMessage>(node: &mut Node, name: &str, qos: &QosProfile) -> Result<Publisher<T>, DdsError> {
     let topic = topic::<T>(node, name, qos)?;
-    node.create_publisher(&topic, Some(qos.clone()))
-        .map_err(|e| DdsError::create(format!("publisher on {name}"), e))
+    node.create_publisher(&topic, Some(qos.clone())).map_err(|e| DdsError::create(format!("publisher on {name}"), e))
 }
 
 /// Creates a subscription to `T` on `name` with the given QoS.
-pub fn subscription<T: RosMessage>(
-    node: &mut Node,
-    name: &str,
-    qos: &QosProfile,
-) -> Result<Subscription<T>, DdsError> {
+pub fn subscription<T: RosMessage>(node: &mut Node, name: &str, qos: &QosProfile) -> Result<Subscription<T>, DdsError> {
     let topic = topic::<T>(node, name, qos)?;
     node.create_subscription(&topic, Some(qos.clone()))
         .map_err(|e| DdsError::create(format!("subscription to {name}"), e))

@@ -78,12 +78,12 @@ pub fn offered_qos(context: &Context, topic: &str) -> Option<(bool, bool)> {
     if writers.is_empty() {
         return None;
     }
-    let reliable = writers.iter().all(|w| {
-        matches!(w.publication_topic_data.reliability, Some(rustdds::policy::Reliability::Reliable { .. }))
-    });
-    let transient_local = writers.iter().all(|w| {
-        matches!(w.publication_topic_data.durability, Some(rustdds::policy::Durability::TransientLocal))
-    });
+    let reliable = writers
+        .iter()
+        .all(|w| matches!(w.publication_topic_data.reliability, Some(rustdds::policy::Reliability::Reliable { .. })));
+    let transient_local = writers
+        .iter()
+        .all(|w| matches!(w.publication_topic_data.durability, Some(rustdds::policy::Durability::TransientLocal)));
     Some((reliable, transient_local))
 }
 
@@ -99,9 +99,8 @@ pub fn raw_reader(
     let dds_topic = participant
         .create_topic(format!("rt{topic}"), dds_type_name(type_name)?, &policies, TopicKind::NoKey)
         .map_err(|e| DdsError::create(format!("topic {topic}"), e))?;
-    let subscriber = participant
-        .create_subscriber(&policies)
-        .map_err(|e| DdsError::create(format!("subscriber for {topic}"), e))?;
+    let subscriber =
+        participant.create_subscriber(&policies).map_err(|e| DdsError::create(format!("subscriber for {topic}"), e))?;
     subscriber
         .create_simple_datareader_no_key::<RawCdr, RawCdrAdapter>(&dds_topic, Some(policies))
         .map_err(|e| DdsError::create(format!("raw reader of {topic}"), e))

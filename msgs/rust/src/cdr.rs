@@ -84,7 +84,10 @@ mod tests {
 
     #[test]
     fn bad_payloads_say_what_is_wrong() {
-        assert_eq!(decode::<Header>(&[0, 1]).unwrap_err().to_string(), "CDR payload of 2 bytes is shorter than its 4-byte encapsulation header");
+        assert_eq!(
+            decode::<Header>(&[0, 1]).unwrap_err().to_string(),
+            "CDR payload of 2 bytes is shorter than its 4-byte encapsulation header"
+        );
         let err = decode::<Header>(&[0, 7, 0, 0, 1]).unwrap_err();
         assert!(matches!(err, CdrError::UnsupportedEncapsulation { kind: [0, 7] }), "{err}");
         let err = decode::<Header>(&[0, 1, 0, 0, 1, 0]).unwrap_err();

@@ -37,11 +37,18 @@ pub struct FieldType {
 pub enum BaseType {
     Primitive(Primitive),
     /// `string` or `string<=N`.
-    String { bound: Option<usize> },
+    String {
+        bound: Option<usize>,
+    },
     /// `wstring` or `wstring<=N`.
-    WString { bound: Option<usize> },
+    WString {
+        bound: Option<usize>,
+    },
     /// A message type, with its package resolved.
-    Message { package: String, name: String },
+    Message {
+        package: String,
+        name: String,
+    },
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -195,9 +202,8 @@ fn parse_lines<'a>(
         if line.is_empty() || line.starts_with('#') {
             continue;
         }
-        let (type_token, rest) = line
-            .split_once(char::is_whitespace)
-            .ok_or_else(|| error("expected `<type> <name>`".into()))?;
+        let (type_token, rest) =
+            line.split_once(char::is_whitespace).ok_or_else(|| error("expected `<type> <name>`".into()))?;
         let ty = parse_type(package, type_token).map_err(error)?;
         let is_string = matches!(ty.base, BaseType::String { .. } | BaseType::WString { .. });
         let rest = rest.trim();
@@ -230,9 +236,8 @@ fn parse_type(package: &str, token: &str) -> Result<FieldType, String> {
     let (base, array) = match token.find('[') {
         None => (token, ArraySize::Single),
         Some(open) => {
-            let inner = token[open + 1..]
-                .strip_suffix(']')
-                .ok_or_else(|| format!("unclosed array bracket in `{token}`"))?;
+            let inner =
+                token[open + 1..].strip_suffix(']').ok_or_else(|| format!("unclosed array bracket in `{token}`"))?;
             let size = |digits: &str| digits.parse::<usize>().map_err(|_| format!("bad array size in `{token}`"));
             let array = if inner.is_empty() {
                 ArraySize::Unbounded
@@ -274,8 +279,8 @@ fn resolve_message_type(package: &str, name: &str) -> Result<BaseType, String> {
         [package, name] | [package, "msg", name] => (package, name),
         _ => return Err(format!("`{name}` is not a type name")),
     };
-    let valid = name.chars().next().is_some_and(|c| c.is_ascii_uppercase())
-        && name.chars().all(|c| c.is_ascii_alphanumeric());
+    let valid =
+        name.chars().next().is_some_and(|c| c.is_ascii_uppercase()) && name.chars().all(|c| c.is_ascii_alphanumeric());
     if !valid {
         return Err(format!("unknown type `{name}` (not a builtin, and not a CamelCase message name)"));
     }
@@ -284,15 +289,88 @@ fn resolve_message_type(package: &str, name: &str) -> Result<BaseType, String> {
 
 /// Words the generated C and C++ code cannot use as member names (rosidl copies names verbatim).
 const C_AND_CPP_KEYWORDS: &[&str] = &[
-    "alignas", "alignof", "and", "and_eq", "asm", "auto", "bitand", "bitor", "bool", "break", "case",
-    "catch", "char", "class", "compl", "const", "constexpr", "const_cast", "continue", "decltype",
-    "default", "delete", "do", "double", "dynamic_cast", "else", "enum", "explicit", "export",
-    "extern", "false", "float", "for", "friend", "goto", "if", "inline", "int", "long", "mutable",
-    "namespace", "new", "noexcept", "not", "not_eq", "nullptr", "operator", "or", "or_eq",
-    "private", "protected", "public", "register", "reinterpret_cast", "restrict", "return",
-    "short", "signed", "sizeof", "static", "static_assert", "static_cast", "struct", "switch",
-    "template", "this", "thread_local", "throw", "true", "try", "typedef", "typeid", "typename",
-    "union", "unsigned", "using", "virtual", "void", "volatile", "wchar_t", "while", "xor",
+    "alignas",
+    "alignof",
+    "and",
+    "and_eq",
+    "asm",
+    "auto",
+    "bitand",
+    "bitor",
+    "bool",
+    "break",
+    "case",
+    "catch",
+    "char",
+    "class",
+    "compl",
+    "const",
+    "constexpr",
+    "const_cast",
+    "continue",
+    "decltype",
+    "default",
+    "delete",
+    "do",
+    "double",
+    "dynamic_cast",
+    "else",
+    "enum",
+    "explicit",
+    "export",
+    "extern",
+    "false",
+    "float",
+    "for",
+    "friend",
+    "goto",
+    "if",
+    "inline",
+    "int",
+    "long",
+    "mutable",
+    "namespace",
+    "new",
+    "noexcept",
+    "not",
+    "not_eq",
+    "nullptr",
+    "operator",
+    "or",
+    "or_eq",
+    "private",
+    "protected",
+    "public",
+    "register",
+    "reinterpret_cast",
+    "restrict",
+    "return",
+    "short",
+    "signed",
+    "sizeof",
+    "static",
+    "static_assert",
+    "static_cast",
+    "struct",
+    "switch",
+    "template",
+    "this",
+    "thread_local",
+    "throw",
+    "true",
+    "try",
+    "typedef",
+    "typeid",
+    "typename",
+    "union",
+    "unsigned",
+    "using",
+    "virtual",
+    "void",
+    "volatile",
+    "wchar_t",
+    "while",
+    "xor",
     "xor_eq",
 ];
 

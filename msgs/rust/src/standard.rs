@@ -23,9 +23,7 @@ pub mod builtin_interfaces {
 
         /// The wall-clock time now.
         pub fn now() -> Self {
-            let since_epoch = std::time::SystemTime::now()
-                .duration_since(std::time::UNIX_EPOCH)
-                .unwrap_or_default();
+            let since_epoch = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).unwrap_or_default();
             Time::from_nanos(since_epoch.as_nanos() as u64)
         }
     }

@@ -185,11 +185,8 @@ fn the_ros_package_the_crate_and_the_files_agree() {
             on_disk.insert(format!("{sub}/{name}"));
         }
     }
-    let compiled_in: BTreeSet<String> = INTERFACE_FILES
-        .iter()
-        .filter(|f| f.package == "wgail_msgs")
-        .map(|f| f.path.to_owned())
-        .collect();
+    let compiled_in: BTreeSet<String> =
+        INTERFACE_FILES.iter().filter(|f| f.package == "wgail_msgs").map(|f| f.path.to_owned()).collect();
     assert_eq!(on_disk, compiled_in, "msgs/rust/src/definitions.rs must list every file in msgs/msg and msgs/srv");
 
     let cmake = std::fs::read_to_string(msgs_dir.join("CMakeLists.txt")).unwrap();

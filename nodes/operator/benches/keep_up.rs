@@ -32,7 +32,11 @@ fn stopper() -> (oneshot::Sender<()>, impl std::future::Future<Output = ()>) {
 async fn status_where(status: &ros2_client::Subscription<SimStatus>, until: impl Fn(&SimStatus) -> bool) -> SimStatus {
     let mut stream = Box::pin(status.async_stream());
     loop {
-        let (s, _) = tokio::time::timeout(Duration::from_secs(60), stream.next()).await.expect("no sim status").unwrap().unwrap();
+        let (s, _) = tokio::time::timeout(Duration::from_secs(60), stream.next())
+            .await
+            .expect("no sim status")
+            .unwrap()
+            .unwrap();
         if until(&s) {
             return s;
         }
@@ -70,7 +74,12 @@ async fn one_factor(checkpoint: &Path, bags: &Path, real_time_factor: f64, demos
     let recorder_task = tokio::spawn(wgail_recorder_node::run(recorder, recorder_stopped));
     let context = DdsConfig::loopback(DOMAIN).context().unwrap();
     let mut node = wgail_ros::spinning_node(&context, "/keep_up_bench", "watch").unwrap();
-    let status = wgail_ros::subscription::<SimStatus>(&mut node, &topics::under(&namespace, leaf::STATUS), &qos::reliable_stream(10)).unwrap();
+    let status = wgail_ros::subscription::<SimStatus>(
+        &mut node,
+        &topics::under(&namespace, leaf::STATUS),
+        &qos::reliable_stream(10),
+    )
+    .unwrap();
     // The sim's first, unnamed episode: 1000 steps of the zero action, all timeouts.
     let idle = status_where(&status, |s| s.steps >= 1000).await;
 
@@ -129,7 +138,11 @@ fn main() {
         factors = vec![10.0, 20.0, 40.0, 80.0];
     }
     let dir = tempfile::tempdir().unwrap();
-    let ppo = OnPolicyLearner::new(PpoConfig { task: Task::HalfCheetah, num_envs: 1, ..PpoConfig::default() }, wgail_rl::Device::Cpu).unwrap();
+    let ppo = OnPolicyLearner::new(
+        PpoConfig { task: Task::HalfCheetah, num_envs: 1, ..PpoConfig::default() },
+        wgail_rl::Device::Cpu,
+    )
+    .unwrap();
     let checkpoint = dir.path().join("ckpt");
     checkpoint::save(&ppo, &checkpoint, &Provenance::default(), false).unwrap();
     let runtime = tokio::runtime::Builder::new_multi_thread().enable_all().build().unwrap();

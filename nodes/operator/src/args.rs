@@ -86,7 +86,10 @@ impl OperatorArgs {
         if self.operator_name.is_empty()
             || !self.operator_name.chars().all(|c| c.is_ascii_alphanumeric() || matches!(c, '_' | '-' | '.'))
         {
-            return Err(format!("--operator-name '{}' must be letters, digits, '_', '-' or '.' (it starts every demo id)", self.operator_name));
+            return Err(format!(
+                "--operator-name '{}' must be letters, digits, '_', '-' or '.' (it starts every demo id)",
+                self.operator_name
+            ));
         }
         if let Some(c) = self.confidence.filter(|c| !(0.0..=1.0).contains(c)) {
             return Err(format!("--confidence {c} must be within [0, 1]"));
@@ -94,7 +97,9 @@ impl OperatorArgs {
         if self.max_steps == Some(0) {
             return Err("--max-steps must be at least 1".into());
         }
-        for (flag, seconds) in [("--stale-timeout", self.stale_timeout), ("--discovery-timeout", self.discovery_timeout)] {
+        for (flag, seconds) in
+            [("--stale-timeout", self.stale_timeout), ("--discovery-timeout", self.discovery_timeout)]
+        {
             if !(seconds.is_finite() && seconds > 0.0) {
                 return Err(format!("{flag} {seconds} must be a positive number of seconds"));
             }
@@ -124,7 +129,10 @@ mod tests {
     #[test]
     fn defaults_are_a_perfect_operator_on_sim0() {
         let args = parse(&[]);
-        assert_eq!((args.namespace.as_str(), args.demos, args.min_pairs, args.max_steps, args.confidence), ("/sim0", 1, None, None, None));
+        assert_eq!(
+            (args.namespace.as_str(), args.demos, args.min_pairs, args.max_steps, args.confidence),
+            ("/sim0", 1, None, None, None)
+        );
         assert_eq!(args.imperfection(), Imperfection { mistake_steps: 10, ..Imperfection::NONE });
         args.validate().unwrap();
     }

@@ -268,7 +268,8 @@ mod tests {
         let mut b = DemoLog::new("op-b".into(), 1, 10);
         b.recorded(0, &[0.0]);
         b.finish(DemoOutcome::Truncated);
-        let summary = OperatorSummary { operator_name: "op".into(), demos: vec![a.summary, b.summary], bad_observations: 2 };
+        let summary =
+            OperatorSummary { operator_name: "op".into(), demos: vec![a.summary, b.summary], bad_observations: 2 };
         assert_eq!((summary.steps(), summary.late_steps(), summary.aborted()), (2, 1, 1));
         assert_eq!(summary.demos[0].mistake_steps, 1);
         assert_eq!(

@@ -31,7 +31,8 @@ pub struct Imperfection {
 
 impl Imperfection {
     /// A perfect operator: it sends the intended action, clipped to the bounds.
-    pub const NONE: Imperfection = Imperfection { noise_std: 0.0, mistake_prob: 0.0, mistake_steps: 1, mistake_kind: MistakeKind::Random };
+    pub const NONE: Imperfection =
+        Imperfection { noise_std: 0.0, mistake_prob: 0.0, mistake_steps: 1, mistake_kind: MistakeKind::Random };
 
     pub fn validate(&self) -> Result<(), ImperfectionError> {
         if !(self.noise_std.is_finite() && self.noise_std >= 0.0) {
@@ -175,7 +176,9 @@ impl ImperfectOperator {
             kind => kind,
         };
         let action = match kind {
-            MistakeKind::Random => (0..self.low.len()).map(|i| self.rng.random_range(self.low[i]..=self.high[i])).collect(),
+            MistakeKind::Random => {
+                (0..self.low.len()).map(|i| self.rng.random_range(self.low[i]..=self.high[i])).collect()
+            }
             _ => match &self.last_action {
                 Some(last) => last.clone(),
                 None => self.low.iter().zip(&self.high).map(|(lo, hi)| 0f64.clamp(*lo, *hi)).collect(),
@@ -224,7 +227,11 @@ mod tests {
         let (low, high) = ([-100.0; 2], [100.0; 2]);
         let mut op = ImperfectOperator::new(noisy(0.3), &low, &high, 7).unwrap();
         let n = 20_000;
-        let deviations: Vec<f64> = (0..n).flat_map(|_| op.act(&[0.5, -0.25]).values.into_iter().zip([0.5, -0.25]).map(|(a, b)| a - b).collect::<Vec<_>>()).collect();
+        let deviations: Vec<f64> = (0..n)
+            .flat_map(|_| {
+                op.act(&[0.5, -0.25]).values.into_iter().zip([0.5, -0.25]).map(|(a, b)| a - b).collect::<Vec<_>>()
+            })
+            .collect();
         let mean = deviations.iter().sum::<f64>() / deviations.len() as f64;
         let std = (deviations.iter().map(|d| (d - mean).powi(2)).sum::<f64>() / deviations.len() as f64).sqrt();
         // The standard error of the std estimate over 40,000 draws is 0.3/sqrt(80,000) ≈ 0.001.
@@ -249,10 +256,16 @@ mod tests {
         // About 3,700 starts: the rate's standard error is about p/sqrt(3700) = 0.0003.
         assert!((rate - p).abs() < 0.0015, "mistakes start at {rate} per eligible step, configured {p}");
         // Every mistake lasts k steps (the last may be cut off by the end of the run).
-        assert!((starts * k - (k - 1)..=starts * k).contains(&in_mistake), "{starts} mistakes took {in_mistake} steps, not {k} each");
+        assert!(
+            (starts * k - (k - 1)..=starts * k).contains(&in_mistake),
+            "{starts} mistakes took {in_mistake} steps, not {k} each"
+        );
         let expected_fraction = p * k as f64 / (1.0 - p + p * k as f64);
         let fraction = in_mistake as f64 / n as f64;
-        assert!((fraction - expected_fraction).abs() < 0.006, "{fraction} of steps in mistakes, expected {expected_fraction}");
+        assert!(
+            (fraction - expected_fraction).abs() < 0.006,
+            "{fraction} of steps in mistakes, expected {expected_fraction}"
+        );
     }
 
     #[test]
@@ -264,18 +277,24 @@ mod tests {
             assert_eq!(op.act(&intended(step)).values, first.values, "a random mistake keeps its action");
         }
         // Uniform within the bounds: over many mistakes, each dimension's mean is the midpoint.
-        let values: Vec<Vec<f64>> = (0..40_000).step_by(4).map(|_| {
-            let a = op.act(&[0.0; 3]).values;
-            for _ in 0..3 {
-                op.act(&[0.0; 3]);
-            }
-            a
-        }).collect();
+        let values: Vec<Vec<f64>> = (0..40_000)
+            .step_by(4)
+            .map(|_| {
+                let a = op.act(&[0.0; 3]).values;
+                for _ in 0..3 {
+                    op.act(&[0.0; 3]);
+                }
+                a
+            })
+            .collect();
         for (i, (lo, hi)) in LOW.iter().zip(&HIGH).enumerate() {
             let mean = values.iter().map(|v| v[i]).sum::<f64>() / values.len() as f64;
             let var = values.iter().map(|v| (v[i] - mean).powi(2)).sum::<f64>() / values.len() as f64;
             assert!((mean - (lo + hi) / 2.0).abs() < 0.03 * (hi - lo), "dimension {i}: mean {mean}");
-            assert!((var - (hi - lo).powi(2) / 12.0).abs() < 0.05 * (hi - lo).powi(2) / 12.0, "dimension {i}: variance {var}");
+            assert!(
+                (var - (hi - lo).powi(2) / 12.0).abs() < 0.05 * (hi - lo).powi(2) / 12.0,
+                "dimension {i}: variance {var}"
+            );
         }
 
         let mut op = operator(mistaken(0.0, 3, MistakeKind::Hold), 5);
@@ -299,7 +318,8 @@ mod tests {
 
     #[test]
     fn the_same_seed_gives_the_same_actions_and_a_saved_state_continues_them() {
-        let model = Imperfection { noise_std: 0.2, mistake_prob: 0.05, mistake_steps: 3, mistake_kind: MistakeKind::Either };
+        let model =
+            Imperfection { noise_std: 0.2, mistake_prob: 0.05, mistake_steps: 3, mistake_kind: MistakeKind::Either };
         let run = |seed: u64| -> Vec<Vec<f64>> {
             let mut op = operator(model, seed);
             (0..500).map(|s| op.act(&intended(s)).values).collect()
@@ -320,13 +340,15 @@ mod tests {
         let (low, high) = ([-100.0], [100.0]);
         let mut op = ImperfectOperator::new(noisy(1.0), &low, &high, 5).unwrap();
         let mut reset_noise = ChaCha8Rng::seed_from_u64(5);
-        let same = (0..100).filter(|_| op.act(&[0.0]).values[0] == reset_noise.sample::<f64, _>(StandardNormal)).count();
+        let same =
+            (0..100).filter(|_| op.act(&[0.0]).values[0] == reset_noise.sample::<f64, _>(StandardNormal)).count();
         assert_eq!(same, 0, "the action noise repeats the reset noise");
     }
 
     #[test]
     fn actions_always_stay_within_the_bounds() {
-        let model = Imperfection { noise_std: 5.0, mistake_prob: 0.1, mistake_steps: 4, mistake_kind: MistakeKind::Either };
+        let model =
+            Imperfection { noise_std: 5.0, mistake_prob: 0.1, mistake_steps: 4, mistake_kind: MistakeKind::Either };
         let mut op = operator(model, 9);
         for step in 0..20_000 {
             let wild: Vec<f64> = intended(step).iter().map(|a| a * 40.0).collect();
@@ -343,7 +365,10 @@ mod tests {
         assert!(noisy(f64::NAN).validate().is_err());
         assert_eq!(mistaken(1.5, 3, MistakeKind::Random).validate(), Err(ImperfectionError::MistakeProb(1.5)));
         assert_eq!(mistaken(0.1, 0, MistakeKind::Random).validate(), Err(ImperfectionError::MistakeSteps));
-        assert!(mistaken(0.0, 0, MistakeKind::Random).validate().is_ok(), "no mistakes, so their length does not matter");
+        assert!(
+            mistaken(0.0, 0, MistakeKind::Random).validate().is_ok(),
+            "no mistakes, so their length does not matter"
+        );
         let err = ImperfectOperator::new(Imperfection::NONE, &[1.0], &[-1.0], 0).unwrap_err();
         assert_eq!(err.to_string(), "action bounds: dimension 0 has [1, -1]");
     }
@@ -359,7 +384,10 @@ mod tests {
             let values: Vec<f64> = sent.iter().map(|a| a[d]).collect();
             let mean = values.iter().sum::<f64>() / values.len() as f64;
             let spread = (values.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / values.len() as f64).sqrt();
-            assert!((mean - center).abs() < 0.02 && (spread - s).abs() < 0.02 * s.max(0.1), "dim {d}: mean {mean}, std {spread}");
+            assert!(
+                (mean - center).abs() < 0.02 && (spread - s).abs() < 0.02 * s.max(0.1),
+                "dim {d}: mean {mean}, std {spread}"
+            );
         }
         let mut again = ImperfectOperator::new(Imperfection::NONE, &low, &high, 3).unwrap().sampling_skill(&std);
         assert_eq!(again.act(&[1.0, -2.0]).values, sent[0]);

@@ -3,7 +3,11 @@
 use clap::Parser;
 
 #[derive(Parser)]
-#[command(name = "wgail-operator", version, about = "Drive a streaming sim like an imperfect teleoperator, with a PPO checkpoint's skill.")]
+#[command(
+    name = "wgail-operator",
+    version,
+    about = "Drive a streaming sim like an imperfect teleoperator, with a PPO checkpoint's skill."
+)]
 struct Cli {
     #[command(flatten)]
     operator: wgail_operator_node::OperatorArgs,

@@ -53,7 +53,9 @@ impl Graph {
     async fn find_recorder(&self, wait: Duration) -> Result<()> {
         let started = Instant::now();
         let (events, records) = (self.name(leaf::EPISODE_EVENTS), self.name(leaf::STEP_RECORD));
-        let missing = || anyhow!("no recorder: nothing subscribed to {events} and {records} within {wait:?} (start `wgail record`, or leave out --wait-for-recorder)");
+        let missing = || {
+            anyhow!("no recorder: nothing subscribed to {events} and {records} within {wait:?} (start `wgail record`, or leave out --wait-for-recorder)")
+        };
         if !wgail_ros::matched_within(wait, || self.events.wait_for_subscription(&self.sim.node)).await {
             return Err(missing());
         }
@@ -356,7 +358,10 @@ impl OperatorState<'_> {
 
     /// Counts a step record against the demonstration it names; returns it with its index
     /// when it is one of ours.
-    fn attribute<E: std::fmt::Debug>(&mut self, sample: Result<(StepRecord, MessageInfo), E>) -> Option<(usize, StepRecord)> {
+    fn attribute<E: std::fmt::Debug>(
+        &mut self,
+        sample: Result<(StepRecord, MessageInfo), E>,
+    ) -> Option<(usize, StepRecord)> {
         match sample {
             Ok((record, _)) => {
                 let index = *self.index_of.get(&record.demo_id)?;

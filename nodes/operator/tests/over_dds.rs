@@ -10,13 +10,15 @@ use tokio::sync::oneshot;
 use wgail_bag::{Bag, Dataset, ReadMode};
 use wgail_envs::{Env, Task};
 use wgail_msgs::{cdr, EpisodeEvent, Observation, RosMessage, SimStatus, StepRecord};
-use wgail_operator_node::{DemoOutcome, DemoSummary, ImperfectOperator, Imperfection, MistakeKind, OperatorArgs, OperatorSummary, Progress};
-use wgail_rl::skill::Skill;
+use wgail_operator_node::{
+    DemoOutcome, DemoSummary, ImperfectOperator, Imperfection, MistakeKind, OperatorArgs, OperatorSummary, Progress,
+};
 use wgail_recorder_node::RecorderArgs;
 use wgail_rl::checkpoint::{self, Provenance};
-use wgail_rl::nets::Layout;
 use wgail_rl::config::PpoConfig;
 use wgail_rl::learner::OnPolicyLearner;
+use wgail_rl::nets::Layout;
+use wgail_rl::skill::Skill;
 use wgail_ros::topics::{self, sim as leaf};
 use wgail_ros::{qos, DdsArgs, DdsConfig};
 use wgail_sim_node::{Mode, SimArgs};
@@ -34,7 +36,9 @@ fn stopper() -> (oneshot::Sender<()>, impl std::future::Future<Output = ()>) {
 /// mean actions barely change from one observation to the next, so an answer to the wrong
 /// observation would not show.
 fn untrained_checkpoint(task: Task, seed: u64, dir: &Path) -> PathBuf {
-    let ppo = OnPolicyLearner::new(PpoConfig { task, seed, num_envs: 1, ..PpoConfig::default() }, wgail_rl::Device::Cpu).unwrap();
+    let ppo =
+        OnPolicyLearner::new(PpoConfig { task, seed, num_envs: 1, ..PpoConfig::default() }, wgail_rl::Device::Cpu)
+            .unwrap();
     let output_layer = *Layout::of(&ppo.net.arch).policy.last().unwrap();
     tch::no_grad(|| {
         let _ = output_layer.weight(&ppo.net.params).g_mul_scalar_(10.0);
@@ -109,17 +113,27 @@ fn operator_args(checkpoint: &Path, namespace: &str, domain: u16, name: &str) ->
 
 fn step_records(bag: &Path) -> Vec<StepRecord> {
     let messages = Bag::open(bag).unwrap().read_messages(ReadMode::Strict, &mut Vec::new()).unwrap();
-    messages.iter().filter(|m| m.type_name == StepRecord::type_name()).map(|m| cdr::decode::<StepRecord>(&m.data).unwrap()).collect()
+    messages
+        .iter()
+        .filter(|m| m.type_name == StepRecord::type_name())
+        .map(|m| cdr::decode::<StepRecord>(&m.data).unwrap())
+        .collect()
 }
 
 fn events(bag: &Path) -> Vec<EpisodeEvent> {
     let messages = Bag::open(bag).unwrap().read_messages(ReadMode::Strict, &mut Vec::new()).unwrap();
-    messages.iter().filter(|m| m.type_name == EpisodeEvent::type_name()).map(|m| cdr::decode::<EpisodeEvent>(&m.data).unwrap()).collect()
+    messages
+        .iter()
+        .filter(|m| m.type_name == EpisodeEvent::type_name())
+        .map(|m| cdr::decode::<EpisodeEvent>(&m.data).unwrap())
+        .collect()
 }
 
 /// The latest status for which `until` holds.
 /// Takes every sample of `subscription` as it comes, in a task of its own, and hands it on.
-fn read_all_along<T: RosMessage + Sync>(subscription: ros2_client::Subscription<T>) -> futures::channel::mpsc::UnboundedReceiver<T> {
+fn read_all_along<T: RosMessage + Sync>(
+    subscription: ros2_client::Subscription<T>,
+) -> futures::channel::mpsc::UnboundedReceiver<T> {
     let (sender, receiver) = futures::channel::mpsc::unbounded();
     tokio::spawn(async move {
         while let Ok((sample, _)) = subscription.async_take().await {
@@ -179,8 +193,15 @@ async fn recorded_demonstrations_follow_the_skill_and_the_imperfection_model() {
 
     let context = DdsConfig::loopback(domain).context().unwrap();
     let mut node = wgail_ros::spinning_node(&context, "/op_test_client", "client").unwrap();
-    let status = wgail_ros::subscription::<SimStatus>(&mut node, &topics::under(ns, leaf::STATUS), &qos::reliable_stream(10)).unwrap();
-    let bad_observations = wgail_ros::publisher::<Observation>(&mut node, &topics::under(ns, leaf::OBSERVATION), &qos::reliable_stream(10)).unwrap();
+    let status =
+        wgail_ros::subscription::<SimStatus>(&mut node, &topics::under(ns, leaf::STATUS), &qos::reliable_stream(10))
+            .unwrap();
+    let bad_observations = wgail_ros::publisher::<Observation>(
+        &mut node,
+        &topics::under(ns, leaf::OBSERVATION),
+        &qos::reliable_stream(10),
+    )
+    .unwrap();
 
     // The sim's first, unnamed episode runs 1000 steps of the zero action, then waits: every
     // one of them is a timeout, and after it the counts show only what the operator caused.
@@ -203,12 +224,20 @@ async fn recorded_demonstrations_follow_the_skill_and_the_imperfection_model() {
     assert_eq!(exact.demos.len(), 2);
     for demo in &exact.demos {
         assert_eq!((demo.outcome.clone(), demo.steps), (Some(DemoOutcome::Truncated), 1000), "{demo:?}");
-        assert_eq!(demo.commands + demo.superseded_observations, 1000, "every step is answered or superseded: {demo:?}");
+        assert_eq!(
+            demo.commands + demo.superseded_observations,
+            1000,
+            "every step is answered or superseded: {demo:?}"
+        );
         assert_eq!((demo.overrun_steps, demo.mistake_steps), (0, 0), "{demo:?}");
         assert!(kept_up(demo), "the operator fell behind: {demo:?}");
     }
     assert_eq!(exact.demos.iter().map(|d| d.seed).collect::<Vec<_>>(), [7, 8]);
-    assert!(exact.bad_observations > 0 && exact.bad_observations <= sent_bad, "{} of {sent_bad} bad observations counted", exact.bad_observations);
+    assert!(
+        exact.bad_observations > 0 && exact.bad_observations <= sent_bad,
+        "{} of {sent_bad} bad observations counted",
+        exact.bad_observations
+    );
 
     // The sim's counters over the operator's 2,000 steps: nothing rejected, nothing clipped; its
     // timeouts are checked against the bag below.
@@ -218,10 +247,12 @@ async fn recorded_demonstrations_follow_the_skill_and_the_imperfection_model() {
     assert_eq!((after.commands_rejected, after.commands_clipped, after.requests_rejected), (0, 0, 0), "{after:?}");
 
     // An imperfect operator, cut at 150 steps: the sim must stop there (it is reset at once).
-    let model = Imperfection { noise_std: 0.1, mistake_prob: 0.05, mistake_steps: 5, mistake_kind: MistakeKind::Either };
+    let model =
+        Imperfection { noise_std: 0.1, mistake_prob: 0.05, mistake_steps: 5, mistake_kind: MistakeKind::Either };
     let mut shaky = operator_args(&checkpoint, ns, domain, "shaky");
     (shaky.seed, shaky.confidence, shaky.max_steps) = (11, Some(0.3), Some(150));
-    (shaky.noise_std, shaky.mistake_prob, shaky.mistake_steps, shaky.mistake_kind) = (model.noise_std, model.mistake_prob, model.mistake_steps, model.mistake_kind);
+    (shaky.noise_std, shaky.mistake_prob, shaky.mistake_steps, shaky.mistake_kind) =
+        (model.noise_std, model.mistake_prob, model.mistake_steps, model.mistake_kind);
     let shaky = wgail_operator_node::run(shaky, std::future::pending()).await.unwrap();
     println!("{shaky}");
     let cut = &shaky.demos[0];
@@ -241,16 +272,30 @@ async fn recorded_demonstrations_follow_the_skill_and_the_imperfection_model() {
     let summaries = exact.demos.iter().map(|d| ("exact", Some(0.8), d)).chain([("shaky", Some(0.3), cut)]);
     let mut expected_ids = Vec::new();
     for (operator, confidence, summary) in summaries {
-        let demo = dataset.demonstrations.iter().find(|d| d.demo_id == summary.demo_id).expect("a demonstration is missing");
+        let demo =
+            dataset.demonstrations.iter().find(|d| d.demo_id == summary.demo_id).expect("a demonstration is missing");
         assert_eq!((demo.operator_name.as_str(), demo.confidence, demo.aborted), (operator, confidence, false));
-        assert_eq!(demo.steps, (0..summary.steps).collect::<Vec<_>>(), "{} lacks steps or has extra ones", demo.demo_id);
-        assert!(demo.demo_id.starts_with(&format!("{operator}-")) && demo.demo_id.len() == operator.len() + 9, "{}", demo.demo_id);
+        assert_eq!(
+            demo.steps,
+            (0..summary.steps).collect::<Vec<_>>(),
+            "{} lacks steps or has extra ones",
+            demo.demo_id
+        );
+        assert!(
+            demo.demo_id.starts_with(&format!("{operator}-")) && demo.demo_id.len() == operator.len() + 9,
+            "{}",
+            demo.demo_id
+        );
         expected_ids.push(demo.demo_id.clone());
     }
     assert_eq!(dataset.demonstrations.len(), 3);
-    let starts: Vec<(String, String)> = events(&bag).into_iter().filter(|e| e.kind == EpisodeEvent::START).map(|e| (e.demo_id, e.note)).collect();
+    let starts: Vec<(String, String)> =
+        events(&bag).into_iter().filter(|e| e.kind == EpisodeEvent::START).map(|e| (e.demo_id, e.note)).collect();
     let seeds = [7, 8, 11];
-    assert_eq!(starts, expected_ids.iter().zip(seeds).map(|(id, seed)| (id.clone(), format!("seed {seed}"))).collect::<Vec<_>>());
+    assert_eq!(
+        starts,
+        expected_ids.iter().zip(seeds).map(|(id, seed)| (id.clone(), format!("seed {seed}"))).collect::<Vec<_>>()
+    );
 
     // The perfect operator commanded the skill's mean action for each recorded observation
     // (exactly, as the f64 values cross DDS bit for bit), and the episodes start from their seeds.
@@ -265,7 +310,11 @@ async fn recorded_demonstrations_follow_the_skill_and_the_imperfection_model() {
         assert_eq!(mine[0].action_commanded, [0.0; 6], "the sim steps the reset tick with the zero action");
         let answers: Vec<Vec<f64>> = mine.iter().map(|r| skill.intended_action(&r.observation)).collect();
         let late = late_steps(&mine, &answers);
-        assert_eq!(late.len() as u64, summary.late_steps, "{id}: the bag's late steps {late:?}, the operator's summary {summary:?}");
+        assert_eq!(
+            late.len() as u64,
+            summary.late_steps,
+            "{id}: the bag's late steps {late:?}, the operator's summary {summary:?}"
+        );
         assert!(mine.iter().all(|r| r.action_applied == r.action_commanded), "in bounds, so applied unclipped");
         let moves = answers.windows(2).filter(|w| w[0] != w[1]).count();
         assert!(moves > 990, "the skill's answers should change with the observation: {moves} of 999 did");
@@ -273,8 +322,14 @@ async fn recorded_demonstrations_follow_the_skill_and_the_imperfection_model() {
     // A timeout is a step the sim took with its zero action, holding no fresh command: each
     // episode's first, taken in the tick that served the reset, and any before the first answer
     // came or after a stall longer than the command timeout. The skill never answers exactly zero.
-    let zero_steps = records.iter().filter(|r| expected_ids[..2].contains(&r.demo_id) && r.action_commanded.iter().all(|&a| a == 0.0)).count();
-    assert_eq!(timeouts, zero_steps as u64, "the sim's timeouts while the operator drove, against the bag's zero-action steps");
+    let zero_steps = records
+        .iter()
+        .filter(|r| expected_ids[..2].contains(&r.demo_id) && r.action_commanded.iter().all(|&a| a == 0.0))
+        .count();
+    assert_eq!(
+        timeouts, zero_steps as u64,
+        "the sim's timeouts while the operator drove, against the bag's zero-action steps"
+    );
     // The imperfect one is the model replayed from its seed over the recorded observations.
     let spec = Env::new(task).unwrap().spec().clone();
     let mut hand = ImperfectOperator::new(model, &spec.action_low, &spec.action_high, 11).unwrap();
@@ -296,11 +351,18 @@ async fn a_checkpoint_for_another_task_is_refused_before_anything_is_sent() {
     let sim_task = tokio::spawn(wgail_sim_node::run(sim_args(Task::InvertedPendulum, ns, domain, 20.0), sim_stopped));
     let context = DdsConfig::loopback(domain).context().unwrap();
     let mut node = wgail_ros::spinning_node(&context, "/op_wrong_client", "client").unwrap();
-    let status = wgail_ros::subscription::<SimStatus>(&mut node, &topics::under(ns, leaf::STATUS), &qos::reliable_stream(10)).unwrap();
+    let status =
+        wgail_ros::subscription::<SimStatus>(&mut node, &topics::under(ns, leaf::STATUS), &qos::reliable_stream(10))
+            .unwrap();
 
-    let err = wgail_operator_node::run(operator_args(&cheetah, ns, domain, "wrong"), std::future::pending()).await.unwrap_err();
+    let err = wgail_operator_node::run(operator_args(&cheetah, ns, domain, "wrong"), std::future::pending())
+        .await
+        .unwrap_err();
     let message = format!("{err:#}");
-    assert!(message.ends_with("holds a policy for HalfCheetah-v5, but the sim on /op_wrong serves InvertedPendulum-v5"), "{message}");
+    assert!(
+        message.ends_with("holds a policy for HalfCheetah-v5, but the sim on /op_wrong serves InvertedPendulum-v5"),
+        "{message}"
+    );
     let later = status_where(&status, |s| s.steps > 0).await;
     assert_eq!((later.commands_received, later.requests_rejected, later.episodes), (0, 0, 1), "{later:?}");
     drop(stop_sim);
@@ -319,12 +381,22 @@ async fn a_shutdown_or_a_silent_sim_aborts_the_demonstration_with_a_note() {
     let sim_task = tokio::spawn(wgail_sim_node::run(sim_args(Task::HalfCheetah, ns, domain, 20.0), sim_stopped));
     let context = DdsConfig::loopback(domain).context().unwrap();
     let mut node = wgail_ros::spinning_node(&context, "/op_abort_client", "client").unwrap();
-    let events = wgail_ros::subscription::<EpisodeEvent>(&mut node, &topics::under(ns, leaf::EPISODE_EVENTS), &qos::reliable_stream(100)).unwrap();
+    let events = wgail_ros::subscription::<EpisodeEvent>(
+        &mut node,
+        &topics::under(ns, leaf::EPISODE_EVENTS),
+        &qos::reliable_stream(100),
+    )
+    .unwrap();
     // Read on all along, as a recorder does: RustDDS 0.15.1 drops the samples a reader has not
     // taken yet when their writer leaves, and the first operator leaves before the test reads.
     let mut events = read_all_along(events);
     // With these two subscriptions the test stands in for a recorder, which the operators wait for.
-    let _records = wgail_ros::subscription::<StepRecord>(&mut node, &topics::under(ns, leaf::STEP_RECORD), &qos::reliable_stream(1000)).unwrap();
+    let _records = wgail_ros::subscription::<StepRecord>(
+        &mut node,
+        &topics::under(ns, leaf::STEP_RECORD),
+        &qos::reliable_stream(1000),
+    )
+    .unwrap();
 
     // Shut down after 50 steps, through the shutdown future.
     let (stop_operator, operator_stopped) = stopper();
@@ -359,7 +431,14 @@ async fn a_shutdown_or_a_silent_sim_aborts_the_demonstration_with_a_note() {
             break tokio::time::timeout(LIMIT, events.next()).await.expect("no abort").unwrap();
         }
     };
-    assert_eq!(kinds, [("quitter".to_owned(), EpisodeEvent::START), ("quitter".to_owned(), EpisodeEvent::ABORT), ("stranded".to_owned(), EpisodeEvent::START)]);
+    assert_eq!(
+        kinds,
+        [
+            ("quitter".to_owned(), EpisodeEvent::START),
+            ("quitter".to_owned(), EpisodeEvent::ABORT),
+            ("stranded".to_owned(), EpisodeEvent::START)
+        ]
+    );
     assert_eq!((stranded_abort.kind, stranded_abort.note.as_str()), (EpisodeEvent::ABORT, "no observation for 1 s"));
     let stranded = operator.await.unwrap().unwrap();
     assert_eq!(stranded.demos[0].outcome, Some(DemoOutcome::Aborted("no observation for 1 s".into())));

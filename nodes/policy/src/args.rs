@@ -43,14 +43,18 @@ pub struct PolicyArgs {
 impl PolicyArgs {
     /// Checks the combination of options, naming the one that is wrong.
     pub fn validate(&self) -> Result<(), String> {
-        for (flag, seconds) in [("--stale-timeout", self.stale_timeout), ("--discovery-timeout", self.discovery_timeout)] {
+        for (flag, seconds) in
+            [("--stale-timeout", self.stale_timeout), ("--discovery-timeout", self.discovery_timeout)]
+        {
             if !(seconds.is_finite() && seconds > 0.0) {
                 return Err(format!("{flag} {seconds} must be a positive number of seconds"));
             }
         }
         match self.max_steps {
             Some(0) => return Err("--max-steps must be at least 1".into()),
-            Some(_) if self.episodes == 0 => return Err("--max-steps cuts the node's own episodes: give --episodes too".into()),
+            Some(_) if self.episodes == 0 => {
+                return Err("--max-steps cuts the node's own episodes: give --episodes too".into())
+            }
             _ => {}
         }
         if !self.namespace.starts_with('/') {

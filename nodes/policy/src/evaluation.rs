@@ -48,7 +48,15 @@ pub struct EpisodeTally {
 
 impl EpisodeTally {
     pub fn new(demo_id: String, seed: Option<u64>) -> EpisodeTally {
-        let result = EpisodeResult { demo_id, seed, steps: 0, episode_return: 0.0, final_x: 0.0, end: EpisodeEnd::Shutdown, late_steps: 0 };
+        let result = EpisodeResult {
+            demo_id,
+            seed,
+            steps: 0,
+            episode_return: 0.0,
+            final_x: 0.0,
+            end: EpisodeEnd::Shutdown,
+            late_steps: 0,
+        };
         EpisodeTally { result, late: LateSteps::default() }
     }
 
@@ -143,7 +151,14 @@ impl Evaluation {
 impl std::fmt::Display for Evaluation {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         let complete = self.complete().count();
-        write!(f, "{} on {} ({}): {complete} complete episode(s) of {}", self.checkpoint.display(), self.namespace, self.task, self.episodes.len())?;
+        write!(
+            f,
+            "{} on {} ({}): {complete} complete episode(s) of {}",
+            self.checkpoint.display(),
+            self.namespace,
+            self.task,
+            self.episodes.len()
+        )?;
         if let (Some((r, r_std)), Some((x, x_std))) = (self.return_mean_std(), self.final_x_mean_std()) {
             write!(f, ", return {r:.1} ± {r_std:.1}, final x {x:.2} ± {x_std:.2}")?;
         }
@@ -194,7 +209,11 @@ mod tests {
             checkpoint: "ckpt".into(),
             task: "Hopper-v5".into(),
             namespace: "/sim0".into(),
-            episodes: vec![episode(10.0, EpisodeEnd::Truncated), episode(30.0, EpisodeEnd::Terminated), episode(1000.0, EpisodeEnd::Stale)],
+            episodes: vec![
+                episode(10.0, EpisodeEnd::Truncated),
+                episode(30.0, EpisodeEnd::Terminated),
+                episode(1000.0, EpisodeEnd::Stale),
+            ],
             commands: 20,
             clipped_commands: 2,
             bad_observations: 1,

@@ -30,12 +30,21 @@ impl CommandGuard {
     /// A guard for the bounds `low..=high`; staleness counts from the first observation.
     pub fn new(low: &[f64], high: &[f64], stale_after: Duration) -> CommandGuard {
         assert_eq!(low.len(), high.len(), "the bounds' lengths differ");
-        CommandGuard { low: low.to_vec(), high: high.to_vec(), stale_after, last_observation: None, stale: false, clipped: 0, stale_periods: 0 }
+        CommandGuard {
+            low: low.to_vec(),
+            high: high.to_vec(),
+            stale_after,
+            last_observation: None,
+            stale: false,
+            clipped: 0,
+            stale_periods: 0,
+        }
     }
 
     /// The command for an action: each value clamped into its bounds.
     pub fn command(&mut self, action: &[f64]) -> Vec<f64> {
-        let command: Vec<f64> = action.iter().zip(self.low.iter().zip(&self.high)).map(|(a, (lo, hi))| a.clamp(*lo, *hi)).collect();
+        let command: Vec<f64> =
+            action.iter().zip(self.low.iter().zip(&self.high)).map(|(a, (lo, hi))| a.clamp(*lo, *hi)).collect();
         if command != action {
             self.clipped += 1;
         }
@@ -114,7 +123,11 @@ mod tests {
         assert_eq!(guard.observed(back), Some(Freshness::Resumed { after: Duration::from_secs(2) }));
         assert!(guard.may_command());
         assert_eq!(guard.observed(back + Duration::from_millis(50)), None);
-        assert_eq!(guard.check(back + Duration::from_millis(400)), None, "the clock restarts at the newest observation");
+        assert_eq!(
+            guard.check(back + Duration::from_millis(400)),
+            None,
+            "the clock restarts at the newest observation"
+        );
         assert_eq!(guard.stale_periods, 1);
     }
 }

@@ -3,7 +3,11 @@
 use clap::Parser;
 
 #[derive(Parser)]
-#[command(name = "wgail-policy", version, about = "Drive a streaming sim or a robot bridge with a trained policy, and evaluate it.")]
+#[command(
+    name = "wgail-policy",
+    version,
+    about = "Drive a streaming sim or a robot bridge with a trained policy, and evaluate it."
+)]
 struct Cli {
     #[command(flatten)]
     policy: wgail_policy_node::PolicyArgs,

@@ -202,7 +202,10 @@ impl<'a> Driver<'a> {
         true
     }
 
-    fn screen<E: std::fmt::Debug>(&mut self, sample: Result<(Observation, ros2_client::MessageInfo), E>) -> Option<Observation> {
+    fn screen<E: std::fmt::Debug>(
+        &mut self,
+        sample: Result<(Observation, ros2_client::MessageInfo), E>,
+    ) -> Option<Observation> {
         let topic = self.client.name(leaf::OBSERVATION);
         match screen_sample(sample, self.skill.policy.observation_dim(), &topic) {
             Ok(observation) => Some(observation),
@@ -224,7 +227,8 @@ impl<'a> Driver<'a> {
         if self.resetting() {
             return current.is_some() && observation.step >= self.next_step;
         }
-        let final_of_ended = self.ended.as_ref().is_some_and(|(id, step)| *id == observation.demo_id && observation.step >= *step);
+        let final_of_ended =
+            self.ended.as_ref().is_some_and(|(id, step)| *id == observation.demo_id && observation.step >= *step);
         current.map_or(!final_of_ended, |_| observation.step >= self.next_step || observation.step == 0)
     }
 
@@ -241,8 +245,10 @@ impl<'a> Driver<'a> {
     /// [`Driver::follow`] for a step record, which may come before its episode's first answer:
     /// a step below the ones recorded is a new episode's; the ended episode's records are not.
     fn follow_record(&mut self, record: &StepRecord) {
-        let same = self.current.as_ref().is_some_and(|t| t.demo_id() == record.demo_id && record.step >= t.recorded_steps());
-        let of_ended = self.current.is_none() && self.ended.as_ref().is_some_and(|(id, _)| *id == record.demo_id && record.step > 0);
+        let same =
+            self.current.as_ref().is_some_and(|t| t.demo_id() == record.demo_id && record.step >= t.recorded_steps());
+        let of_ended = self.current.is_none()
+            && self.ended.as_ref().is_some_and(|(id, _)| *id == record.demo_id && record.step > 0);
         if !self.resetting() && !same && !of_ended {
             self.start_following(&record.demo_id);
         }
@@ -257,7 +263,11 @@ impl<'a> Driver<'a> {
     async fn act(&mut self, observation: Observation) -> Result<()> {
         self.follow(&observation.demo_id, observation.step);
         if let Some(Freshness::Resumed { after }) = self.guard.observed(Instant::now()) {
-            tracing::info!("observations on {} resumed after {:.1} s: commanding again", self.client.name(leaf::OBSERVATION), after.as_secs_f64());
+            tracing::info!(
+                "observations on {} resumed after {:.1} s: commanding again",
+                self.client.name(leaf::OBSERVATION),
+                after.as_secs_f64()
+            );
         }
         if self.step_limit.is_some_and(|limit| observation.step >= limit) {
             self.cutting = true; // the record of the step before ends it

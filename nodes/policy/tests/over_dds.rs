@@ -71,8 +71,16 @@ async fn evaluates_an_expert_on_a_streaming_sim_node() {
     let sim = tokio::spawn(wgail_sim_node::run(sim_args, sim_stopped));
 
     let out = dir.path().join("evaluation.json");
-    let args = PolicyArgs { episodes: 2, max_steps: Some(200), out: Some(out.clone()), ..policy_args(expert("Hopper-v5", "ckpt3"), ns, domain) };
-    let evaluation = tokio::time::timeout(LIMIT, wgail_policy_node::run(args, std::future::pending())).await.expect("the evaluation stalled").unwrap();
+    let args = PolicyArgs {
+        episodes: 2,
+        max_steps: Some(200),
+        out: Some(out.clone()),
+        ..policy_args(expert("Hopper-v5", "ckpt3"), ns, domain)
+    };
+    let evaluation = tokio::time::timeout(LIMIT, wgail_policy_node::run(args, std::future::pending()))
+        .await
+        .expect("the evaluation stalled")
+        .unwrap();
     let _ = stop_sim.send(());
     sim.await.unwrap().unwrap();
 
@@ -86,8 +94,14 @@ async fn evaluates_an_expert_on_a_streaming_sim_node() {
         // Timing is the machine's; that its commands are mostly what the sim applies is not.
         assert!(episode.late_steps < 100, "{episode:?}");
     }
-    assert!(evaluation.commands >= 390 && evaluation.bad_observations == 0 && evaluation.stale_periods == 0, "{evaluation}");
-    assert!(evaluation.episodes.iter().all(|e| e.steps == 200), "each cut after the record of its step 199: {evaluation:?}");
+    assert!(
+        evaluation.commands >= 390 && evaluation.bad_observations == 0 && evaluation.stale_periods == 0,
+        "{evaluation}"
+    );
+    assert!(
+        evaluation.episodes.iter().all(|e| e.steps == 200),
+        "each cut after the record of its step 199: {evaluation:?}"
+    );
     let written: Evaluation = serde_json::from_str(&std::fs::read_to_string(&out).unwrap()).unwrap();
     assert_eq!(written, evaluation);
 }
@@ -98,10 +112,14 @@ async fn refuses_a_checkpoint_of_another_task() {
     let (stop_sim, sim_stopped) = stopper();
     let sim = tokio::spawn(wgail_sim_node::run(streaming_sim(Task::HalfCheetah, ns, domain), sim_stopped));
     let args = policy_args(expert("Hopper-v5", "ckpt3"), ns, domain);
-    let err = tokio::time::timeout(LIMIT, wgail_policy_node::run(args, std::future::pending())).await.unwrap().unwrap_err();
+    let err =
+        tokio::time::timeout(LIMIT, wgail_policy_node::run(args, std::future::pending())).await.unwrap().unwrap_err();
     let _ = stop_sim.send(());
     sim.await.unwrap().unwrap();
-    assert!(err.to_string().contains("holds a policy for Hopper-v5, but the sim on /policy_refuse serves HalfCheetah-v5"), "{err:#}");
+    assert!(
+        err.to_string().contains("holds a policy for Hopper-v5, but the sim on /policy_refuse serves HalfCheetah-v5"),
+        "{err:#}"
+    );
 }
 
 /// Commands that reached the scripted sim so far.
@@ -122,8 +140,11 @@ async fn stops_commanding_on_stale_observations_and_skips_bad_ones() {
     let mut node = wgail_ros::spinning_node(&context, ns, "scripted_sim").unwrap();
     let name = |l: &str| topics::under(ns, l);
     let spec_publisher = wgail_ros::publisher::<EnvSpec>(&mut node, &name(leaf::ENV_SPEC), &qos::latched()).unwrap();
-    let observations = wgail_ros::publisher::<Observation>(&mut node, &name(leaf::OBSERVATION), &qos::reliable_stream(10)).unwrap();
-    let commands = wgail_ros::subscription::<Float64MultiArray>(&mut node, &name(leaf::COMMAND), &qos::reliable_stream(100)).unwrap();
+    let observations =
+        wgail_ros::publisher::<Observation>(&mut node, &name(leaf::OBSERVATION), &qos::reliable_stream(10)).unwrap();
+    let commands =
+        wgail_ros::subscription::<Float64MultiArray>(&mut node, &name(leaf::COMMAND), &qos::reliable_stream(100))
+            .unwrap();
     let resets = wgail_ros::server::<Reset>(&mut node, &name(leaf::RESET)).unwrap();
     let reset_server = tokio::spawn(async move {
         let mut requests = Box::pin(resets.receive_request_stream());
@@ -131,10 +152,7 @@ async fn stops_commanding_on_stale_observations_and_skips_bad_ones() {
             let _ = resets.async_send_response(id, ResetResponse { success: true, ..Default::default() }).await;
         }
     });
-    spec_publisher
-        .async_publish(wgail_sim_node::env_spec_message(spec, Mode::Streaming, 1))
-        .await
-        .unwrap();
+    spec_publisher.async_publish(wgail_sim_node::env_spec_message(spec, Mode::Streaming, 1)).await.unwrap();
 
     let (stop_policy, policy_stopped) = stopper();
     let args = PolicyArgs { stale_timeout: 0.3, ..policy_args(expert("HalfCheetah-v5", "ckpt3"), ns, domain) };
@@ -142,7 +160,8 @@ async fn stops_commanding_on_stale_observations_and_skips_bad_ones() {
     let started = Instant::now();
     tokio::time::timeout(LIMIT, commands.wait_for_publisher(&node)).await.expect("the policy node never came up");
 
-    let observation = |step: u64, values: Vec<f64>| Observation { demo_id: "teleop".into(), step, values, ..Default::default() };
+    let observation =
+        |step: u64, values: Vec<f64>| Observation { demo_id: "teleop".into(), step, values, ..Default::default() };
     let publish_steps = |from: u64, to: u64| {
         let observations = &observations;
         async move {
@@ -197,7 +216,11 @@ async fn without_resets_of_its_own_it_follows_the_episodes_the_sim_runs() {
     // An untrained InvertedPendulum policy drops the pole within a few dozen steps, so the
     // sim (auto-resetting, its episodes unnamed) runs many short episodes.
     let checkpoint = dir.path().join("ckpt");
-    let ppo = wgail_rl::learner::OnPolicyLearner::new(wgail_rl::config::PpoConfig { task: Task::InvertedPendulum, num_envs: 1, ..Default::default() }, wgail_rl::Device::Cpu).unwrap();
+    let ppo = wgail_rl::learner::OnPolicyLearner::new(
+        wgail_rl::config::PpoConfig { task: Task::InvertedPendulum, num_envs: 1, ..Default::default() },
+        wgail_rl::Device::Cpu,
+    )
+    .unwrap();
     wgail_rl::checkpoint::save(&ppo, &checkpoint, &wgail_rl::checkpoint::Provenance::default(), false).unwrap();
     let (stop_sim, sim_stopped) = stopper();
     let sim_args = SimArgs { auto_reset: true, ..streaming_sim(Task::InvertedPendulum, ns, domain) };

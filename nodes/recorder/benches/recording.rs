@@ -50,7 +50,11 @@ fn offline(count: u64) {
         .unwrap();
     let python: serde_json::Value = serde_json::from_slice(&output.stdout).expect("python benchmark output");
     let rust_rate = count as f64 / rust_s;
-    println!("| offline, {} B JointState | wgail-bag (Rust) | {rust_rate:.0} msg/s | {:.1} MB/s |", payload.len(), rust_rate * payload.len() as f64 / 1e6);
+    println!(
+        "| offline, {} B JointState | wgail-bag (Rust) | {rust_rate:.0} msg/s | {:.1} MB/s |",
+        payload.len(),
+        rust_rate * payload.len() as f64 / 1e6
+    );
     println!(
         "| offline, {} B JointState | Python mcap 1.6.0 | {:.0} msg/s | {:.1} MB/s |",
         payload.len(),
@@ -73,11 +77,22 @@ async fn live(seconds: f64) {
     let bag_dir = dir.path().join("live");
     let context = DdsConfig::loopback(domain).context().unwrap();
     let mut node = wgail_ros::spinning_node(&context, "/bench", "load").unwrap();
-    let joints = wgail_ros::publisher::<JointState>(&mut node, "/bench/joint_states", &qos::reliable_stream(100)).unwrap();
-    let observations = wgail_ros::publisher::<Observation>(&mut node, "/bench/observation", &qos::reliable_stream(100)).unwrap();
-    let commands = wgail_ros::publisher::<Float64MultiArray>(&mut node, "/bench/command", &qos::reliable_stream(100)).unwrap();
+    let joints =
+        wgail_ros::publisher::<JointState>(&mut node, "/bench/joint_states", &qos::reliable_stream(100)).unwrap();
+    let observations =
+        wgail_ros::publisher::<Observation>(&mut node, "/bench/observation", &qos::reliable_stream(100)).unwrap();
+    let commands =
+        wgail_ros::publisher::<Float64MultiArray>(&mut node, "/bench/command", &qos::reliable_stream(100)).unwrap();
     let recorder = Command::new(env!("CARGO_BIN_EXE_wgail-recorder"))
-        .args(["--output", bag_dir.to_str().unwrap(), "--namespace", "/bench", "--domain", &domain.to_string(), "--loopback"])
+        .args([
+            "--output",
+            bag_dir.to_str().unwrap(),
+            "--namespace",
+            "/bench",
+            "--domain",
+            &domain.to_string(),
+            "--loopback",
+        ])
         .args(["--discovery-timeout", "3"])
         .stdout(Stdio::piped())
         .stderr(Stdio::null())

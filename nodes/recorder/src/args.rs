@@ -51,7 +51,8 @@ impl RecorderArgs {
             (ns(sim::JOINT_STATES), "sensor_msgs/msg/JointState".to_owned()),
         ];
         for spec in &self.topics {
-            let (topic, type_name) = spec.split_once('=').ok_or_else(|| format!("--topic '{spec}': expected TOPIC=TYPE"))?;
+            let (topic, type_name) =
+                spec.split_once('=').ok_or_else(|| format!("--topic '{spec}': expected TOPIC=TYPE"))?;
             wgail_msgs::definitions::message_file(type_name).map_err(|e| format!("--topic '{spec}': {e}"))?;
             topics.push((topic.to_owned(), type_name.to_owned()));
         }

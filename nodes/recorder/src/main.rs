@@ -3,7 +3,11 @@
 use clap::Parser;
 
 #[derive(Parser)]
-#[command(name = "wgail-recorder", version, about = "Record demonstrations from the ROS 2 graph into a rosbag2 MCAP bag.")]
+#[command(
+    name = "wgail-recorder",
+    version,
+    about = "Record demonstrations from the ROS 2 graph into a rosbag2 MCAP bag."
+)]
 struct Cli {
     #[command(flatten)]
     recorder: wgail_recorder_node::RecorderArgs,

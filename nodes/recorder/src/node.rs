@@ -34,10 +34,21 @@ async fn matched_qos(context: &Context, topic: &str, timeout: Duration) -> (bool
     }
 }
 
-async fn record_topic(context: Context, index: usize, topic: String, type_name: String, timeout: Duration, recorder: Recorder) {
+async fn record_topic(
+    context: Context,
+    index: usize,
+    topic: String,
+    type_name: String,
+    timeout: Duration,
+    recorder: Recorder,
+) {
     let (reliable, transient_local) = matched_qos(&context, &topic, timeout).await;
     let qos = QosProfile::subscription_default()
-        .reliability(if reliable { Reliability::Reliable { when_full: WhenFull::DEFAULT } } else { Reliability::BestEffort })
+        .reliability(if reliable {
+            Reliability::Reliable { when_full: WhenFull::DEFAULT }
+        } else {
+            Reliability::BestEffort
+        })
         .durability(if transient_local { Durability::TransientLocal } else { Durability::Volatile })
         .history(History::KeepLast { depth: 10_000 });
     let reader = match raw::raw_reader(&context, &topic, &type_name, &qos) {
@@ -79,7 +90,11 @@ async fn publish_status(context: &Context, recorder: Recorder, bag: String, topi
             return std::future::pending().await;
         }
     };
-    let publisher = match wgail_ros::publisher::<RecorderStatus>(&mut node, wgail_ros::topics::RECORDER_STATUS, &wgail_ros::qos::reliable_stream(10)) {
+    let publisher = match wgail_ros::publisher::<RecorderStatus>(
+        &mut node,
+        wgail_ros::topics::RECORDER_STATUS,
+        &wgail_ros::qos::reliable_stream(10),
+    ) {
         Ok(publisher) => publisher,
         Err(e) => {
             tracing::warn!("no status topic: {e}");
@@ -116,7 +131,9 @@ pub async fn run(args: RecorderArgs, shutdown: impl Future<Output = ()>) -> Resu
     let tasks: Vec<_> = topics
         .into_iter()
         .enumerate()
-        .map(|(index, (topic, type_name))| tokio::spawn(record_topic(context.clone(), index, topic, type_name, timeout, writer.recorder())))
+        .map(|(index, (topic, type_name))| {
+            tokio::spawn(record_topic(context.clone(), index, topic, type_name, timeout, writer.recorder()))
+        })
         .collect();
     tracing::info!("recording into {}", args.output.display());
     let status = publish_status(&context, writer.recorder(), args.output.display().to_string(), tasks.len() as u32);

@@ -8,9 +8,9 @@ use std::sync::Arc;
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
-use wgail_bag::{BagError, BagWriter, QosProfile, Stamps, TopicId};
 #[cfg(test)]
 use wgail_bag::SplitPolicy;
+use wgail_bag::{BagError, BagWriter, QosProfile, Stamps, TopicId};
 use wgail_msgs::{cdr, EnvSpec, EpisodeEvent, RosMessage};
 
 /// What the writer thread is told.
@@ -104,7 +104,12 @@ impl WriterThread {
     }
 }
 
-fn write_loop(mut bag: BagWriter, events: Receiver<Event>, flush_interval: Duration, counts: &Counts) -> Result<usize, BagError> {
+fn write_loop(
+    mut bag: BagWriter,
+    events: Receiver<Event>,
+    flush_interval: Duration,
+    counts: &Counts,
+) -> Result<usize, BagError> {
     let mut topics: Vec<Option<(TopicId, String)>> = Vec::new();
     let mut last_flush = Instant::now();
     loop {
@@ -175,7 +180,8 @@ mod tests {
         recorder.add_topic(2, "/sim0/step_record", "wgail_msgs/msg/StepRecord", qos);
         let stamps = |t: u64| Stamps { log_time: t, publish_time: t };
         recorder.offer(0, stamps(1), cdr::encode(&EnvSpec { task: "Hopper-v5".into(), ..Default::default() }).unwrap());
-        let start_event = EpisodeEvent { kind: EpisodeEvent::START, demo_id: "op-00000001".into(), ..Default::default() };
+        let start_event =
+            EpisodeEvent { kind: EpisodeEvent::START, demo_id: "op-00000001".into(), ..Default::default() };
         recorder.offer(1, stamps(2), cdr::encode(&start_event).unwrap());
         for step in 0..3000u64 {
             let observation = (0..11).map(|k| ((step * 13 + k) % 997) as f64 / 3.0).collect();

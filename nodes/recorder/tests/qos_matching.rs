@@ -41,7 +41,10 @@ async fn best_effort_and_transient_local_publishers_are_matched_and_recorded() {
     }));
     tokio::time::sleep(Duration::from_secs(4)).await;
     for i in 0..100 {
-        joints.async_publish(JointState { name: vec!["hip".into()], position: vec![i as f64], ..Default::default() }).await.unwrap();
+        joints
+            .async_publish(JointState { name: vec!["hip".into()], position: vec![i as f64], ..Default::default() })
+            .await
+            .unwrap();
         tokio::time::sleep(Duration::from_millis(5)).await;
     }
     tokio::time::sleep(Duration::from_millis(300)).await;
@@ -49,7 +52,12 @@ async fn best_effort_and_transient_local_publishers_are_matched_and_recorded() {
     recorder.await.unwrap().unwrap();
 
     let info = Bag::open(&bag_dir).unwrap().info.unwrap();
-    let topic = |name: &str| info.topics_with_message_count.iter().find(|t| t.topic_metadata.name == name).unwrap_or_else(|| panic!("{name} not in the bag"));
+    let topic = |name: &str| {
+        info.topics_with_message_count
+            .iter()
+            .find(|t| t.topic_metadata.name == name)
+            .unwrap_or_else(|| panic!("{name} not in the bag"))
+    };
     let joints = topic("/qos/joint_states");
     assert!(joints.message_count >= 90, "best effort on loopback lost too much: {}", joints.message_count);
     assert_eq!(joints.topic_metadata.offered_qos_profiles[0].reliability, Reliability::BestEffort);

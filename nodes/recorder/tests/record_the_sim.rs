@@ -47,10 +47,22 @@ async fn a_recorded_demonstration_reads_back_and_rosbags_reads_the_bag() {
 
     let context = DdsConfig::loopback(DOMAIN).context().unwrap();
     let mut node = wgail_ros::spinning_node(&context, "/rec_test", "operator").unwrap();
-    let events = wgail_ros::publisher::<EpisodeEvent>(&mut node, &topics::under(NS, leaf::EPISODE_EVENTS), &qos::reliable_stream(100)).unwrap();
-    let commands = wgail_ros::publisher::<Float64MultiArray>(&mut node, &topics::under(NS, leaf::COMMAND), &qos::reliable_stream(10)).unwrap();
+    let events = wgail_ros::publisher::<EpisodeEvent>(
+        &mut node,
+        &topics::under(NS, leaf::EPISODE_EVENTS),
+        &qos::reliable_stream(100),
+    )
+    .unwrap();
+    let commands = wgail_ros::publisher::<Float64MultiArray>(
+        &mut node,
+        &topics::under(NS, leaf::COMMAND),
+        &qos::reliable_stream(10),
+    )
+    .unwrap();
     let reset = wgail_ros::client::<Reset>(&mut node, &topics::under(NS, leaf::RESET)).unwrap();
-    let status = wgail_ros::subscription::<RecorderStatus>(&mut node, topics::RECORDER_STATUS, &qos::reliable_stream(10)).unwrap();
+    let status =
+        wgail_ros::subscription::<RecorderStatus>(&mut node, topics::RECORDER_STATUS, &qos::reliable_stream(10))
+            .unwrap();
 
     let recorder = RecorderArgs {
         output: bag_dir.clone(),
@@ -68,11 +80,24 @@ async fn a_recorded_demonstration_reads_back_and_rosbags_reads_the_bag() {
     // Let the recorder discover the publishers and match their QoS.
     tokio::time::sleep(Duration::from_secs(4)).await;
 
-    assert!(wgail_ros::matched_within(LIMIT, || reset.wait_for_service(&node)).await, "the sim's reset service never appeared");
+    assert!(
+        wgail_ros::matched_within(LIMIT, || reset.wait_for_service(&node)).await,
+        "the sim's reset service never appeared"
+    );
     let demo_id = "steady-0000abcd";
-    let start = EpisodeEvent { kind: EpisodeEvent::START, demo_id: demo_id.into(), operator_name: "steady".into(), has_confidence: true, confidence: 0.9, ..Default::default() };
+    let start = EpisodeEvent {
+        kind: EpisodeEvent::START,
+        demo_id: demo_id.into(),
+        operator_name: "steady".into(),
+        has_confidence: true,
+        confidence: 0.9,
+        ..Default::default()
+    };
     events.async_publish(start.clone()).await.unwrap();
-    let reply = reset.async_call_service(ResetRequest { seeds: vec![1], demo_ids: vec![demo_id.into()], ..Default::default() }).await.unwrap();
+    let reply = reset
+        .async_call_service(ResetRequest { seeds: vec![1], demo_ids: vec![demo_id.into()], ..Default::default() })
+        .await
+        .unwrap();
     assert!(reply.success);
     for _ in 0..50 {
         commands.async_publish(Float64MultiArray::from_vec(vec![0.0])).await.unwrap();
@@ -98,7 +123,8 @@ async fn a_recorded_demonstration_reads_back_and_rosbags_reads_the_bag() {
     assert!(summary.written > 50, "{summary:?}");
 
     let dataset = Dataset::read(&[bag_dir.clone()], ReadMode::Strict).unwrap();
-    let demo = dataset.demonstrations.iter().find(|d| d.demo_id == demo_id).expect("the demonstration was not recorded");
+    let demo =
+        dataset.demonstrations.iter().find(|d| d.demo_id == demo_id).expect("the demonstration was not recorded");
     assert_eq!((demo.operator_name.as_str(), demo.confidence, demo.aborted), ("steady", Some(0.9), false));
     assert!(demo.len() > 10, "only {} pairs", demo.len());
     assert_eq!(demo.steps, (0..demo.len() as u64).collect::<Vec<_>>(), "pairs are missing or out of order");
@@ -108,7 +134,9 @@ async fn a_recorded_demonstration_reads_back_and_rosbags_reads_the_bag() {
     assert!(output.status.success(), "rosbags failed:\n{}", String::from_utf8_lossy(&output.stderr));
     let rows: Vec<Value> = serde_json::from_slice(&output.stdout).unwrap();
     assert_eq!(rows.len() as u64, summary.written, "rosbags read a different number of messages");
-    assert!(rows.iter().any(|r| r["topic"] == format!("{NS}/env_spec") && r["message"]["task"] == "InvertedPendulum-v5"));
+    assert!(rows
+        .iter()
+        .any(|r| r["topic"] == format!("{NS}/env_spec") && r["message"]["task"] == "InvertedPendulum-v5"));
 
     // mcap-ros2-support (on Python mcap) decodes every message of every file, with the values
     // the dataset read: the demonstration's step records, in order.
@@ -124,5 +152,9 @@ async fn a_recorded_demonstration_reads_back_and_rosbags_reads_the_bag() {
         .filter(|r| r["topic"] == format!("{NS}/step_record") && r["message"]["demo_id"] == demo_id)
         .map(|r| r["message"]["observation"].as_array().unwrap().iter().map(|v| v.as_f64().unwrap()).collect())
         .collect();
-    assert_eq!(observations.concat(), demo.observations, "mcap-ros2-support decoded other values than the dataset holds");
+    assert_eq!(
+        observations.concat(),
+        demo.observations,
+        "mcap-ros2-support decoded other values than the dataset holds"
+    );
 }

@@ -14,7 +14,15 @@ use wgail_tests::python_peer;
 
 fn spawn_recorder(output: &Path, domain: u16, namespace: &str) -> Child {
     Command::new(env!("CARGO_BIN_EXE_wgail-recorder"))
-        .args(["--output", output.to_str().unwrap(), "--namespace", namespace, "--domain", &domain.to_string(), "--loopback"])
+        .args([
+            "--output",
+            output.to_str().unwrap(),
+            "--namespace",
+            namespace,
+            "--domain",
+            &domain.to_string(),
+            "--loopback",
+        ])
         .args(["--flush-interval", "0.2", "--discovery-timeout", "3"])
         .stdout(Stdio::piped())
         .stderr(Stdio::null())
@@ -27,7 +35,13 @@ async fn publish_records(publisher: &Publisher<StepRecord>, seconds: f64) -> u64
     let started = Instant::now();
     let mut step = 0;
     while started.elapsed().as_secs_f64() < seconds && step < 2000 {
-        let record = StepRecord { demo_id: "op-00000001".into(), step, observation: vec![step as f64; 4], action_applied: vec![0.5], ..Default::default() };
+        let record = StepRecord {
+            demo_id: "op-00000001".into(),
+            step,
+            observation: vec![step as f64; 4],
+            action_applied: vec![0.5],
+            ..Default::default()
+        };
         publisher.async_publish(record).await.unwrap();
         step += 1;
         tokio::time::sleep(Duration::from_millis(2)).await;
@@ -56,9 +70,14 @@ async fn sigterm_finishes_the_bag_and_exits_zero() {
     let bag_dir = dir.path().join("bag");
     let context = DdsConfig::loopback(domain).context().unwrap();
     let mut node = wgail_ros::spinning_node(&context, "/sigterm_test", "publisher").unwrap();
-    let publisher = wgail_ros::publisher::<StepRecord>(&mut node, &format!("{ns}/step_record"), &qos::reliable_stream(1000)).unwrap();
+    let publisher =
+        wgail_ros::publisher::<StepRecord>(&mut node, &format!("{ns}/step_record"), &qos::reliable_stream(1000))
+            .unwrap();
     let mut recorder = spawn_recorder(&bag_dir, domain, ns);
-    assert!(wgail_ros::matched_within(Duration::from_secs(30), || publisher.wait_for_subscription(&node)).await, "the recorder never subscribed");
+    assert!(
+        wgail_ros::matched_within(Duration::from_secs(30), || publisher.wait_for_subscription(&node)).await,
+        "the recorder never subscribed"
+    );
     let sent = publish_records(&publisher, 1.0).await;
     tokio::time::sleep(Duration::from_millis(500)).await;
 
@@ -85,9 +104,14 @@ async fn after_sigkill_mid_recording_every_flushed_message_is_recovered() {
     let crashed = dir.path().join("crashed");
     let context = DdsConfig::loopback(domain).context().unwrap();
     let mut node = wgail_ros::spinning_node(&context, "/sigkill_test", "publisher").unwrap();
-    let publisher = wgail_ros::publisher::<StepRecord>(&mut node, &format!("{ns}/step_record"), &qos::reliable_stream(1000)).unwrap();
+    let publisher =
+        wgail_ros::publisher::<StepRecord>(&mut node, &format!("{ns}/step_record"), &qos::reliable_stream(1000))
+            .unwrap();
     let mut recorder = spawn_recorder(&crashed, domain, ns);
-    assert!(wgail_ros::matched_within(Duration::from_secs(30), || publisher.wait_for_subscription(&node)).await, "the recorder never subscribed");
+    assert!(
+        wgail_ros::matched_within(Duration::from_secs(30), || publisher.wait_for_subscription(&node)).await,
+        "the recorder never subscribed"
+    );
 
     // Publish for 1.5 s, and kill the recorder at 1.0 s, in the middle of the stream.
     let publishing = tokio::spawn(async move {
@@ -95,7 +119,13 @@ async fn after_sigkill_mid_recording_every_flushed_message_is_recovered() {
         let mut sent_at = Vec::new();
         let mut step = 0u64;
         while started.elapsed().as_secs_f64() < 1.5 && step < 2000 {
-            let record = StepRecord { demo_id: "op-00000001".into(), step, observation: vec![step as f64; 4], action_applied: vec![0.5], ..Default::default() };
+            let record = StepRecord {
+                demo_id: "op-00000001".into(),
+                step,
+                observation: vec![step as f64; 4],
+                action_applied: vec![0.5],
+                ..Default::default()
+            };
             let _ = publisher.async_publish(record).await;
             sent_at.push(started.elapsed());
             step += 1;

@@ -79,6 +79,9 @@ async fn main() {
     println!("| in-process VecEnv, 8 copies, 1 thread | {:.0} | - |", in_process(task, 8, seconds));
     for copies in [1, 8, 32] {
         let (steps_per_s, round_trip_us) = over_ros(task, copies, seconds).await;
-        println!("| lockstep over ROS 2, {copies} {} per request | {steps_per_s:.0} | {round_trip_us:.0} |", if copies == 1 { "copy" } else { "copies" });
+        println!(
+            "| lockstep over ROS 2, {copies} {} per request | {steps_per_s:.0} | {round_trip_us:.0} |",
+            if copies == 1 { "copy" } else { "copies" }
+        );
     }
 }

@@ -63,7 +63,10 @@ impl SimArgs {
             return Err("--num-envs must be at least 1".into());
         }
         if self.mode == Mode::Streaming && self.num_envs != 1 {
-            return Err(format!("--num-envs {}: streaming mode serves one copy (use one namespace per operator)", self.num_envs));
+            return Err(format!(
+                "--num-envs {}: streaming mode serves one copy (use one namespace per operator)",
+                self.num_envs
+            ));
         }
         if !self.namespace.starts_with('/') {
             return Err(format!("--namespace '{}' must be absolute, e.g. /sim0", self.namespace));

@@ -148,7 +148,13 @@ mod tests {
         assert_eq!(hold.action_at(0.3, &mut status).1, [0.0, 0.0], "cleared at reset");
         assert_eq!(
             status,
-            SimStatus { commands_received: 3, commands_rejected: 1, commands_clipped: 1, command_timeouts: 3, ..Default::default() }
+            SimStatus {
+                commands_received: 3,
+                commands_rejected: 1,
+                commands_clipped: 1,
+                command_timeouts: 3,
+                ..Default::default()
+            }
         );
     }
 }

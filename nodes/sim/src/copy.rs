@@ -25,7 +25,8 @@ impl EnvCopy {
     pub fn new(task: Task, index: u32, seed: u64) -> Result<Self, EnvError> {
         let env = Env::new(task)?;
         let observation = vec![0.0; env.spec().observation_dim()];
-        let mut copy = EnvCopy { index, env, demo_id: String::new(), step: 0, sim_time_s: 0.0, observation, episode_over: false };
+        let mut copy =
+            EnvCopy { index, env, demo_id: String::new(), step: 0, sim_time_s: 0.0, observation, episode_over: false };
         copy.reset(Some(seed), String::new());
         Ok(copy)
     }

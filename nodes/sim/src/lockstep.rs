@@ -24,10 +24,15 @@ pub struct LockstepSim {
 impl LockstepSim {
     /// `num_envs` copies; copy `i` starts from seed `seed + i`.
     pub fn new(task: Task, num_envs: u32, seed: u64) -> Result<Self, EnvError> {
-        let copies = (0..num_envs).map(|i| EnvCopy::new(task, i, seed + u64::from(i))).collect::<Result<Vec<_>, _>>()?;
+        let copies =
+            (0..num_envs).map(|i| EnvCopy::new(task, i, seed + u64::from(i))).collect::<Result<Vec<_>, _>>()?;
         let spec = copies[0].env().spec();
         let bounds = ActionBounds { low: spec.action_low.clone(), high: spec.action_high.clone() };
-        let status = SimStatus { mode: Mode::Lockstep.as_str().to_owned(), episodes: u64::from(num_envs), ..SimStatus::default() };
+        let status = SimStatus {
+            mode: Mode::Lockstep.as_str().to_owned(),
+            episodes: u64::from(num_envs),
+            ..SimStatus::default()
+        };
         Ok(LockstepSim { copies, bounds, status })
     }
 
@@ -113,11 +118,17 @@ impl LockstepSim {
                 return Err(format!("env index {index}: its episode is over; reset it before stepping"));
             }
             let mut clipped_row = Vec::with_capacity(act_dim);
-            let clipped = self.bounds.admit(row, &mut clipped_row).map_err(|r| format!("env index {index}: action has {r}"))?;
+            let clipped =
+                self.bounds.admit(row, &mut clipped_row).map_err(|r| format!("env index {index}: action has {r}"))?;
             applied.push((clipped_row, clipped));
         }
-        let mut response = StepResponse { success: true, observation_dim: self.copies[0].observation().len() as u32, ..Default::default() };
-        for ((&index, row), (applied_row, clipped)) in indices.iter().zip(request.actions.chunks(act_dim)).zip(applied) {
+        let mut response = StepResponse {
+            success: true,
+            observation_dim: self.copies[0].observation().len() as u32,
+            ..Default::default()
+        };
+        for ((&index, row), (applied_row, clipped)) in indices.iter().zip(request.actions.chunks(act_dim)).zip(applied)
+        {
             self.status.commands_clipped += u64::from(clipped);
             let copy = &mut self.copies[index];
             let (record, info) = copy.step(row, &applied_row).map_err(|e| e.to_string())?;
@@ -170,7 +181,10 @@ mod tests {
             (StepRequest { env_indices: vec![5], actions: vec![0.0] }, "env index 5 is unknown"),
             (StepRequest { env_indices: vec![0, 0], actions: vec![0.0, 0.0] }, "listed twice"),
             (StepRequest { env_indices: vec![], actions: vec![0.0] }, "1 action values for 2 copies"),
-            (StepRequest { env_indices: vec![0, 1], actions: vec![0.0, f64::NAN] }, "env index 1: action has value [0] is NaN"),
+            (
+                StepRequest { env_indices: vec![0, 1], actions: vec![0.0, f64::NAN] },
+                "env index 1: action has value [0] is NaN",
+            ),
         ];
         for (request, expected) in cases {
             let response = sim.step(&request, &mut records);

@@ -80,7 +80,8 @@ pub async fn run(args: SimArgs, shutdown: impl Future<Output = ()>) -> Result<()
         }
         Mode::Lockstep => {
             let sim = LockstepSim::new(args.task, args.num_envs, args.seed)?;
-            let _ = env_spec.async_publish(env_spec_message(sim.copies()[0].env().spec(), args.mode, args.num_envs)).await;
+            let _ =
+                env_spec.async_publish(env_spec_message(sim.copies()[0].env().spec(), args.mode, args.num_envs)).await;
             tracing::info!("{} in lockstep on {} with {} copies", args.task, args.namespace, args.num_envs);
             run_lockstep(sim, &args, &mut node, outputs, shutdown).await
         }

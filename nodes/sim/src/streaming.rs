@@ -44,7 +44,10 @@ impl StreamingSim {
             ResetResponse { success: false, message, ..Default::default() }
         };
         if !(request.env_indices.is_empty() || request.env_indices == [0]) {
-            return rejected(&mut self.status, format!("env_indices {:?}: a streaming sim has one copy, index 0", request.env_indices));
+            return rejected(
+                &mut self.status,
+                format!("env_indices {:?}: a streaming sim has one copy, index 0", request.env_indices),
+            );
         }
         if request.seeds.len() > 1 || request.demo_ids.len() > 1 {
             return rejected(&mut self.status, "one copy takes at most one seed and one demo id".into());
@@ -53,7 +56,12 @@ impl StreamingSim {
         self.hold.clear();
         self.status.episodes += 1;
         let observations = self.copy.observation().to_vec();
-        ResetResponse { success: true, message: String::new(), observation_dim: observations.len() as u32, observations }
+        ResetResponse {
+            success: true,
+            message: String::new(),
+            observation_dim: observations.len() as u32,
+            observations,
+        }
     }
 
     /// One control step, or `None` while the ended episode waits for a reset.
@@ -69,7 +77,8 @@ impl StreamingSim {
         let now = self.copy.sim_time_s();
         let (commanded, applied) = self.hold.action_at(now, &mut self.status);
         let (commanded, applied) = (commanded.to_vec(), applied.to_vec());
-        let (record, _) = self.copy.step(&commanded, &applied).expect("admitted actions have the right length and are finite");
+        let (record, _) =
+            self.copy.step(&commanded, &applied).expect("admitted actions have the right length and are finite");
         self.status.steps += 1;
         Some(record)
     }
@@ -92,7 +101,8 @@ mod tests {
             assert!(steps < 1000);
         }
         assert!(sim.tick().is_none(), "still waiting for a reset");
-        let response = sim.reset(&ResetRequest { seeds: vec![3], demo_ids: vec!["op-00000001".into()], ..Default::default() });
+        let response =
+            sim.reset(&ResetRequest { seeds: vec![3], demo_ids: vec!["op-00000001".into()], ..Default::default() });
         assert!(response.success);
         let record = sim.tick().unwrap();
         assert_eq!((record.demo_id.as_str(), record.step), ("op-00000001", 0));

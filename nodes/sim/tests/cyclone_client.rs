@@ -32,9 +32,11 @@ async fn drive(mode: Mode, domain: u16) -> Value {
     }));
     let mut client = cyclone_peer("cyclone_sim_client.py");
     client.args([mode_name(mode), "--domain", &domain.to_string(), "--namespace", "/cyclone_sim", "--timeout", "30"]);
-    let finished = tokio::task::spawn_blocking(move || BoundedChild::spawn(client, "Cyclone sim client").wait(Duration::from_secs(45)))
-        .await
-        .unwrap();
+    let finished = tokio::task::spawn_blocking(move || {
+        BoundedChild::spawn(client, "Cyclone sim client").wait(Duration::from_secs(45))
+    })
+    .await
+    .unwrap();
     let _ = stop.send(());
     node.await.unwrap().unwrap();
     assert!(finished.success, "Cyclone client failed:\n{}", finished.stderr);

@@ -54,18 +54,23 @@ async fn lockstep_over_ros_is_the_in_process_env_and_survives_bad_requests() {
     let (_context, mut node) = client_node(domain);
     let reset = wgail_ros::client::<Reset>(&mut node, &name(leaf::RESET)).unwrap();
     let step = wgail_ros::client::<Step>(&mut node, &name(leaf::STEP)).unwrap();
-    let records = wgail_ros::subscription::<StepRecord>(&mut node, &name(leaf::STEP_RECORD), &qos::reliable_stream(1000)).unwrap();
+    let records =
+        wgail_ros::subscription::<StepRecord>(&mut node, &name(leaf::STEP_RECORD), &qos::reliable_stream(1000))
+            .unwrap();
     assert!(wgail_ros::matched_within(LIMIT, || reset.wait_for_service(&node)).await, "reset service never appeared");
     assert!(wgail_ros::matched_within(LIMIT, || step.wait_for_service(&node)).await, "step service never appeared");
 
     let seeds = vec![5, 6, 7];
     let response = reset.async_call_service(ResetRequest { seeds: seeds.clone(), ..Default::default() }).await.unwrap();
     assert!(response.success, "{}", response.message);
-    let mut lone: Vec<Env> = seeds.iter().map(|&s| {
-        let mut env = Env::new(Task::HalfCheetah).unwrap();
-        env.reset(Some(s));
-        env
-    }).collect();
+    let mut lone: Vec<Env> = seeds
+        .iter()
+        .map(|&s| {
+            let mut env = Env::new(Task::HalfCheetah).unwrap();
+            env.reset(Some(s));
+            env
+        })
+        .collect();
     let mut obs = vec![0.0; 17];
     for (i, env) in lone.iter().enumerate() {
         env.observe(&mut obs).unwrap();
@@ -75,7 +80,8 @@ async fn lockstep_over_ros_is_the_in_process_env_and_survives_bad_requests() {
     let steps = 40;
     for t in 0..steps {
         let actions: Vec<f64> = (0..18).map(|k| (((t * 31 + k * 17) % 21) as f64 / 10.0) - 1.0).collect();
-        let response = step.async_call_service(StepRequest { env_indices: vec![], actions: actions.clone() }).await.unwrap();
+        let response =
+            step.async_call_service(StepRequest { env_indices: vec![], actions: actions.clone() }).await.unwrap();
         assert!(response.success, "{}", response.message);
         for (i, env) in lone.iter_mut().enumerate() {
             let info = env.step(&actions[i * 6..(i + 1) * 6], &mut obs).unwrap();
@@ -96,7 +102,8 @@ async fn lockstep_over_ros_is_the_in_process_env_and_survives_bad_requests() {
     let mut received = Vec::new();
     let mut stream = Box::pin(records.async_stream());
     while received.len() < 3 * steps + 1 {
-        let (record, _) = tokio::time::timeout(LIMIT, stream.next()).await.expect("step records stopped").unwrap().unwrap();
+        let (record, _) =
+            tokio::time::timeout(LIMIT, stream.next()).await.expect("step records stopped").unwrap().unwrap();
         received.push(record);
     }
     for copy in 0..3u32 {
@@ -114,9 +121,13 @@ async fn streaming_steps_at_its_rate_takes_commands_and_counts_bad_ones() {
     let (stop, node_task) = start_node(sim_args(Mode::Streaming, Task::HalfCheetah, domain, 1));
     let (_context, mut node) = client_node(domain);
     let spec = wgail_ros::subscription::<EnvSpec>(&mut node, &name(leaf::ENV_SPEC), &qos::latched()).unwrap();
-    let records = wgail_ros::subscription::<StepRecord>(&mut node, &name(leaf::STEP_RECORD), &qos::reliable_stream(1000)).unwrap();
-    let status = wgail_ros::subscription::<SimStatus>(&mut node, &name(leaf::STATUS), &qos::reliable_stream(10)).unwrap();
-    let commands = wgail_ros::publisher::<Float64MultiArray>(&mut node, &name(leaf::COMMAND), &qos::reliable_stream(10)).unwrap();
+    let records =
+        wgail_ros::subscription::<StepRecord>(&mut node, &name(leaf::STEP_RECORD), &qos::reliable_stream(1000))
+            .unwrap();
+    let status =
+        wgail_ros::subscription::<SimStatus>(&mut node, &name(leaf::STATUS), &qos::reliable_stream(10)).unwrap();
+    let commands =
+        wgail_ros::publisher::<Float64MultiArray>(&mut node, &name(leaf::COMMAND), &qos::reliable_stream(10)).unwrap();
     let reset = wgail_ros::client::<Reset>(&mut node, &name(leaf::RESET)).unwrap();
 
     let (spec, _) = tokio::time::timeout(LIMIT, spec.async_take()).await.expect("no env spec").unwrap();
@@ -126,13 +137,20 @@ async fn streaming_steps_at_its_rate_takes_commands_and_counts_bad_ones() {
 
     assert!(wgail_ros::matched_within(LIMIT, || reset.wait_for_service(&node)).await, "reset service never appeared");
     let response = reset
-        .async_call_service(ResetRequest { seeds: vec![1], demo_ids: vec!["tester-0000beef".into()], ..Default::default() })
+        .async_call_service(ResetRequest {
+            seeds: vec![1],
+            demo_ids: vec!["tester-0000beef".into()],
+            ..Default::default()
+        })
         .await
         .unwrap();
     assert!(response.success);
 
     // A valid command, two bad ones, then one out of bounds, which must show up clipped.
-    assert!(wgail_ros::matched_within(LIMIT, || commands.wait_for_subscription(&node)).await, "the sim never subscribed");
+    assert!(
+        wgail_ros::matched_within(LIMIT, || commands.wait_for_subscription(&node)).await,
+        "the sim never subscribed"
+    );
     let out_of_bounds = vec![2.0, -3.0, 0.5, 0.0, 0.0, 0.0];
     for data in [vec![0.1; 6], vec![0.0; 4], vec![f64::NAN; 6], out_of_bounds.clone()] {
         commands.async_publish(Float64MultiArray::from_vec(data)).await.unwrap();
@@ -140,7 +158,8 @@ async fn streaming_steps_at_its_rate_takes_commands_and_counts_bad_ones() {
     }
     let mut stream = Box::pin(records.async_stream());
     let clipped = loop {
-        let (record, _) = tokio::time::timeout(LIMIT, stream.next()).await.expect("step records stopped").unwrap().unwrap();
+        let (record, _) =
+            tokio::time::timeout(LIMIT, stream.next()).await.expect("step records stopped").unwrap().unwrap();
         if record.demo_id == "tester-0000beef" && record.action_commanded == out_of_bounds {
             break record;
         }
@@ -173,9 +192,14 @@ async fn a_flood_of_bad_commands_does_not_stall_the_sim() {
     args.auto_reset = true;
     let (stop, node_task) = start_node(args);
     let (_context, mut node) = client_node(domain);
-    let status = wgail_ros::subscription::<SimStatus>(&mut node, &name(leaf::STATUS), &qos::reliable_stream(10)).unwrap();
-    let commands = wgail_ros::publisher::<Float64MultiArray>(&mut node, &name(leaf::COMMAND), &qos::reliable_stream(10)).unwrap();
-    assert!(wgail_ros::matched_within(LIMIT, || commands.wait_for_subscription(&node)).await, "the sim never subscribed");
+    let status =
+        wgail_ros::subscription::<SimStatus>(&mut node, &name(leaf::STATUS), &qos::reliable_stream(10)).unwrap();
+    let commands =
+        wgail_ros::publisher::<Float64MultiArray>(&mut node, &name(leaf::COMMAND), &qos::reliable_stream(10)).unwrap();
+    assert!(
+        wgail_ros::matched_within(LIMIT, || commands.wait_for_subscription(&node)).await,
+        "the sim never subscribed"
+    );
 
     let flood_started = std::time::Instant::now();
     for _ in 0..2000 {
@@ -194,7 +218,11 @@ async fn a_flood_of_bad_commands_does_not_stall_the_sim() {
     let during = &reports[1];
     println!("after the flood: {during:?}");
     assert!(during.commands_rejected > 0 && during.commands_rejected == during.commands_received);
-    assert!(during.real_time_factor > 7.0, "the sim slowed to {}x under the flood (asked 10x)", during.real_time_factor);
+    assert!(
+        during.real_time_factor > 7.0,
+        "the sim slowed to {}x under the flood (asked 10x)",
+        during.real_time_factor
+    );
     drop(stop);
     node_task.await.unwrap().unwrap();
 }

@@ -14,12 +14,12 @@ use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 use wgail_envs::Task;
-use wgail_ros::{DdsArgs, DdsConfig};
-use wgail_rl::vector_env::VectorEnv;
-use wgail_sim_node::{Mode, SimArgs};
 use wgail_experiment::config::TrainerConfig;
-use wgail_trainer_node::lockstep::LockstepEnv;
 use wgail_experiment::run::Trainer;
+use wgail_rl::vector_env::VectorEnv;
+use wgail_ros::{DdsArgs, DdsConfig};
+use wgail_sim_node::{Mode, SimArgs};
+use wgail_trainer_node::lockstep::LockstepEnv;
 
 const DOMAIN: u16 = 126;
 
@@ -89,21 +89,43 @@ async fn measure(label: &str, bag: PathBuf, steps: u64, config: TrainerConfig, e
 async fn main() {
     let args: Vec<String> = std::env::args().collect();
     let steps = args.iter().position(|a| a == "--steps").map_or(40_960, |i| args[i + 1].parse().unwrap());
-    let bag = PathBuf::from(args.iter().rev().find(|a| !a.starts_with('-') && !a.ends_with("throughput") && a.parse::<u64>().is_err()).expect("a demonstration bag"));
+    let bag = PathBuf::from(
+        args.iter()
+            .rev()
+            .find(|a| !a.starts_with('-') && !a.ends_with("throughput") && a.parse::<u64>().is_err())
+            .expect("a demonstration bag"),
+    );
     measure("in process, 8 copies, 1 env thread", bag.clone(), steps, config(steps, 1), None).await;
     measure("in process, 8 copies, 2 env threads", bag.clone(), steps, config(steps, 2), None).await;
-    measure("in process, 8 copies, 1 env thread, plain D (no gradient penalty)", bag.clone(), steps, plain_d(config(steps, 1)), None).await;
-    measure("in process, 8 copies, 1 env thread, fused PPO update", bag.clone(), steps, fused(config(steps, 1)), None).await;
-    measure("in process, 8 copies, 2 env threads, fused PPO update", bag.clone(), steps, fused(config(steps, 2)), None).await;
+    measure(
+        "in process, 8 copies, 1 env thread, plain D (no gradient penalty)",
+        bag.clone(),
+        steps,
+        plain_d(config(steps, 1)),
+        None,
+    )
+    .await;
+    measure("in process, 8 copies, 1 env thread, fused PPO update", bag.clone(), steps, fused(config(steps, 1)), None)
+        .await;
+    measure("in process, 8 copies, 2 env threads, fused PPO update", bag.clone(), steps, fused(config(steps, 2)), None)
+        .await;
     if args.iter().any(|a| a == "--in-process-only") {
         return;
     }
     let context = DdsConfig::loopback(DOMAIN).context().unwrap();
     let mut stops = vec![sim("/bench_a", 8)];
-    let env = LockstepEnv::connect(&context, &["/bench_a".into()], Task::HalfCheetah, Duration::from_secs(30)).await.unwrap();
+    let env =
+        LockstepEnv::connect(&context, &["/bench_a".into()], Task::HalfCheetah, Duration::from_secs(30)).await.unwrap();
     measure("over ROS 2, one sim node with 8 copies", bag.clone(), steps, config(steps, 1), Some(env)).await;
     stops.extend([sim("/bench_b", 4), sim("/bench_c", 4)]);
-    let env = LockstepEnv::connect(&context, &["/bench_b".into(), "/bench_c".into()], Task::HalfCheetah, Duration::from_secs(30)).await.unwrap();
+    let env = LockstepEnv::connect(
+        &context,
+        &["/bench_b".into(), "/bench_c".into()],
+        Task::HalfCheetah,
+        Duration::from_secs(30),
+    )
+    .await
+    .unwrap();
     measure("over ROS 2, two sim nodes with 4 copies each", bag, steps, config(steps, 1), Some(env)).await;
     for stop in stops {
         let _ = stop.send(());

@@ -70,7 +70,8 @@ impl TrainerArgs {
         let mut config = match &self.config {
             Some(path) => {
                 let text = std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
-                serde_saphyr::from_str(&text).with_context(|| format!("{}: not a valid trainer config", path.display()))?
+                serde_saphyr::from_str(&text)
+                    .with_context(|| format!("{}: not a valid trainer config", path.display()))?
             }
             None => TrainerConfig::default(),
         };
@@ -102,12 +103,15 @@ impl TrainerArgs {
     /// config file. Otherwise the bags' own task is used.
     pub fn names_task(&self) -> anyhow::Result<bool> {
         use anyhow::Context as _;
-        if self.task.is_some() || self.overrides.iter().any(|a| a.split_once('=').is_some_and(|(path, _)| path == "ppo.task")) {
+        if self.task.is_some()
+            || self.overrides.iter().any(|a| a.split_once('=').is_some_and(|(path, _)| path == "ppo.task"))
+        {
             return Ok(true);
         }
         let Some(path) = &self.config else { return Ok(false) };
         let text = std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
-        let tree: serde_json::Value = serde_saphyr::from_str(&text).with_context(|| format!("{}: not a valid trainer config", path.display()))?;
+        let tree: serde_json::Value =
+            serde_saphyr::from_str(&text).with_context(|| format!("{}: not a valid trainer config", path.display()))?;
         Ok(tree.pointer("/ppo/task").is_some())
     }
 }
@@ -116,15 +120,20 @@ impl TrainerArgs {
 /// an error that lists the fields there are.
 fn with_field_set(config: &TrainerConfig, assignment: &str) -> anyhow::Result<TrainerConfig> {
     use anyhow::{anyhow, Context as _};
-    let (path, value) = assignment.split_once('=').ok_or_else(|| anyhow!("--set {assignment}: expected FIELD=VALUE"))?;
+    let (path, value) =
+        assignment.split_once('=').ok_or_else(|| anyhow!("--set {assignment}: expected FIELD=VALUE"))?;
     let value: serde_json::Value =
         serde_saphyr::from_str(value).with_context(|| format!("--set {assignment}: the value is not YAML"))?;
     let mut tree = serde_json::to_value(config)?;
     let mut slot = &mut tree;
     for field in path.split('.') {
-        let fields = slot.as_object_mut().ok_or_else(|| anyhow!("--set {assignment}: {path} goes below a value that has no fields"))?;
+        let fields = slot
+            .as_object_mut()
+            .ok_or_else(|| anyhow!("--set {assignment}: {path} goes below a value that has no fields"))?;
         let known = fields.keys().cloned().collect::<Vec<_>>().join(", ");
-        slot = fields.get_mut(field).ok_or_else(|| anyhow!("--set {assignment}: no field '{field}' (there are: {known})"))?;
+        slot = fields
+            .get_mut(field)
+            .ok_or_else(|| anyhow!("--set {assignment}: no field '{field}' (there are: {known})"))?;
     }
     *slot = value;
     serde_json::from_value(tree).with_context(|| format!("--set {assignment}: not a valid value for {path}"))
@@ -147,7 +156,13 @@ mod tests {
 
     #[test]
     fn the_task_counts_as_named_by_flag_by_set_or_by_the_config_file() {
-        let names = |args: &[&str]| Cli::try_parse_from([&["wgail-trainer", "--bag", "b"], args].concat()).unwrap().trainer.names_task().unwrap();
+        let names = |args: &[&str]| {
+            Cli::try_parse_from([&["wgail-trainer", "--bag", "b"], args].concat())
+                .unwrap()
+                .trainer
+                .names_task()
+                .unwrap()
+        };
         assert!(!names(&[]));
         assert!(!names(&["--set", "ppo.seed=3"]));
         assert!(names(&["--task", "Hopper-v5"]));
@@ -163,8 +178,17 @@ mod tests {
 
     #[test]
     fn a_resumed_run_keeps_its_settings_so_flags_that_would_change_them_are_refused() {
-        let parse = |args: &[&str]| Cli::try_parse_from([&["wgail-trainer", "--bag", "b", "--resume", "run"], args].concat());
-        for flags in [&["--task", "Hopper-v5"][..], &["--method", "gail"], &["--beta", "2"], &["--seed", "3"], &["--set", "beta=2"], &["--publish-period", "1"], &["--out", "o"]] {
+        let parse =
+            |args: &[&str]| Cli::try_parse_from([&["wgail-trainer", "--bag", "b", "--resume", "run"], args].concat());
+        for flags in [
+            &["--task", "Hopper-v5"][..],
+            &["--method", "gail"],
+            &["--beta", "2"],
+            &["--seed", "3"],
+            &["--set", "beta=2"],
+            &["--publish-period", "1"],
+            &["--out", "o"],
+        ] {
             let err = parse(flags).err().unwrap_or_else(|| panic!("--resume took {flags:?}")).to_string();
             assert!(err.contains("cannot be used with") && err.contains(flags[0]), "{err}");
         }
@@ -174,14 +198,28 @@ mod tests {
 
     #[test]
     fn set_changes_one_field_by_its_path_and_flags_win() {
-        let c = config(&["--set", "schedule.warmup_steps=40960", "--set", "ppo.hidden=[32, 32]", "--set", "method=gail", "--method", "bc"]).unwrap();
+        let c = config(&[
+            "--set",
+            "schedule.warmup_steps=40960",
+            "--set",
+            "ppo.hidden=[32, 32]",
+            "--set",
+            "method=gail",
+            "--method",
+            "bc",
+        ])
+        .unwrap();
         assert_eq!((c.schedule.warmup_steps, c.ppo.hidden.as_slice(), c.method), (40960, &[32, 32][..], Method::Bc));
     }
 
     #[test]
     fn set_names_what_is_wrong() {
         let err = |args: &[&str]| format!("{:#}", config(args).unwrap_err());
-        assert!(err(&["--set", "schedule.warmup=1"]).contains("no field 'warmup' (there are: "), "{}", err(&["--set", "schedule.warmup=1"]));
+        assert!(
+            err(&["--set", "schedule.warmup=1"]).contains("no field 'warmup' (there are: "),
+            "{}",
+            err(&["--set", "schedule.warmup=1"])
+        );
         assert!(err(&["--set", "beta"]).contains("expected FIELD=VALUE"));
         assert!(err(&["--set", "beta.x=1"]).contains("goes below a value that has no fields"));
         assert!(err(&["--set", "ppo.num_envs=-3"]).contains("not a valid value for ppo.num_envs"));

@@ -14,8 +14,8 @@ use futures::StreamExt;
 use ros2_client::{Client, Context, Node};
 use wgail_envs::{Env, EnvSpec, StepInfo, Task, VecEnvSnapshot, VecStep, MAX_REWARD_TERMS};
 use wgail_msgs::{EnvSpec as EnvSpecMessage, Reset, ResetRequest, ResetResponse, Step, StepRequest, StepResponse};
-use wgail_ros::{qos, topics};
 use wgail_rl::vector_env::{StepError, VectorEnv};
+use wgail_ros::{qos, topics};
 
 /// How long a sim may take to answer one request before the step fails.
 const REPLY_TIMEOUT: Duration = Duration::from_secs(20);
@@ -65,25 +65,48 @@ pub(crate) fn check_action_count(actions: &[f64], copies: usize, spec: &EnvSpec)
 impl LockstepEnv {
     /// Finds each namespace's sim by its latched `<ns>/env_spec` (waiting up to `discovery`),
     /// checks they all run `task` in lockstep mode, and connects to their services.
-    pub async fn connect(context: &Context, namespaces: &[String], task: Task, discovery: Duration) -> anyhow::Result<LockstepEnv> {
+    pub async fn connect(
+        context: &Context,
+        namespaces: &[String],
+        task: Task,
+        discovery: Duration,
+    ) -> anyhow::Result<LockstepEnv> {
         use anyhow::bail;
         let mut node = wgail_ros::spinning_node(context, "/wgail", "trainer_rollouts")?;
         let local = Env::new(task)?.spec().clone();
         let mut sims = Vec::new();
         for namespace in namespaces {
-            let specs = wgail_ros::subscription::<EnvSpecMessage>(&mut node, &topics::under(namespace, topics::sim::ENV_SPEC), &qos::latched())?;
+            let specs = wgail_ros::subscription::<EnvSpecMessage>(
+                &mut node,
+                &topics::under(namespace, topics::sim::ENV_SPEC),
+                &qos::latched(),
+            )?;
             let stream = specs.async_stream();
             futures::pin_mut!(stream);
             let spec = match tokio::time::timeout(discovery, stream.next()).await {
                 Ok(Some(Ok((spec, _)))) => spec,
                 Ok(Some(Err(e))) => bail!("sim {namespace}: its env spec could not be read: {e:?}"),
-                _ => bail!("sim {namespace}: no env spec within {} s (is a sim node running there, on this domain?)", discovery.as_secs()),
+                _ => bail!(
+                    "sim {namespace}: no env spec within {} s (is a sim node running there, on this domain?)",
+                    discovery.as_secs()
+                ),
             };
             if spec.task != task.id() || spec.mode != "lockstep" {
-                bail!("sim {namespace} runs {} in {} mode; the trainer needs {task} in lockstep mode", spec.task, spec.mode);
+                bail!(
+                    "sim {namespace} runs {} in {} mode; the trainer needs {task} in lockstep mode",
+                    spec.task,
+                    spec.mode
+                );
             }
-            if spec.observation_names.len() != local.observation_dim() || spec.action_names.len() != local.action_dim() {
-                bail!("sim {namespace}: {}-dim observations and {}-dim actions, {task} has {} and {}", spec.observation_names.len(), spec.action_names.len(), local.observation_dim(), local.action_dim());
+            if spec.observation_names.len() != local.observation_dim() || spec.action_names.len() != local.action_dim()
+            {
+                bail!(
+                    "sim {namespace}: {}-dim observations and {}-dim actions, {task} has {} and {}",
+                    spec.observation_names.len(),
+                    spec.action_names.len(),
+                    local.observation_dim(),
+                    local.action_dim()
+                );
             }
             let reset = wgail_ros::client::<Reset>(&mut node, &topics::under(namespace, topics::sim::RESET))?;
             let step = wgail_ros::client::<Step>(&mut node, &topics::under(namespace, topics::sim::STEP))?;
@@ -97,41 +120,57 @@ impl LockstepEnv {
             sims.push(Sim { namespace: namespace.clone(), copies: spec.num_envs as usize, reset, step });
         }
         let copies: usize = sims.iter().map(|s| s.copies).sum();
-        let empty = StepInfo { reward: 0.0, reward_terms: [0.0; MAX_REWARD_TERMS], x_position: 0.0, terminated: false, truncated: false };
+        let empty = StepInfo {
+            reward: 0.0,
+            reward_terms: [0.0; MAX_REWARD_TERMS],
+            x_position: 0.0,
+            terminated: false,
+            truncated: false,
+        };
         let od = local.observation_dim();
         Ok(LockstepEnv {
             sims,
             spec: local,
             runtime: tokio::runtime::Handle::current(),
-            last: VecStep { observations: vec![0.0; copies * od], final_observations: vec![0.0; copies * od], infos: vec![empty; copies] },
+            last: VecStep {
+                observations: vec![0.0; copies * od],
+                final_observations: vec![0.0; copies * od],
+                infos: vec![empty; copies],
+            },
             round_trips: Arc::default(),
             _node: node,
         })
     }
 
     fn offsets(&self) -> Vec<usize> {
-        self.sims.iter().scan(0, |start, sim| {
-            let here = *start;
-            *start += sim.copies;
-            Some(here)
-        }).collect()
+        self.sims
+            .iter()
+            .scan(0, |start, sim| {
+                let here = *start;
+                *start += sim.copies;
+                Some(here)
+            })
+            .collect()
     }
 
     /// Resets the listed copies of each sim (global indices), with seeds when given.
     fn reset_copies(&mut self, ended: &[Vec<u32>], seeds: Option<u64>) -> Result<(), StepError> {
         let od = self.spec.observation_dim();
         let offsets = self.offsets();
-        let requests = self.sims.iter().zip(ended).zip(&offsets).filter(|((_, e), _)| !e.is_empty()).map(|((sim, local), &offset)| {
-            let seeds = seeds.map_or(vec![], |seed| local.iter().map(|&i| seed + offset as u64 + i as u64).collect());
-            let request = ResetRequest { env_indices: local.clone(), seeds, demo_ids: vec![] };
-            async move {
-                let response = call(&sim.reset, &sim.namespace, "reset", request).await?;
-                if !response.success || response.observations.len() != local.len() * od {
-                    return Err(remote(&sim.namespace, format!("reset refused: {}", response.message)));
+        let requests = self.sims.iter().zip(ended).zip(&offsets).filter(|((_, e), _)| !e.is_empty()).map(
+            |((sim, local), &offset)| {
+                let seeds =
+                    seeds.map_or(vec![], |seed| local.iter().map(|&i| seed + offset as u64 + i as u64).collect());
+                let request = ResetRequest { env_indices: local.clone(), seeds, demo_ids: vec![] };
+                async move {
+                    let response = call(&sim.reset, &sim.namespace, "reset", request).await?;
+                    if !response.success || response.observations.len() != local.len() * od {
+                        return Err(remote(&sim.namespace, format!("reset refused: {}", response.message)));
+                    }
+                    Ok((offset, local.clone(), response.observations))
                 }
-                Ok((offset, local.clone(), response.observations))
-            }
-        });
+            },
+        );
         let results = self.runtime.block_on(try_join_all(requests))?;
         self.round_trips.fetch_add(results.len() as u64, Ordering::Relaxed);
         for (offset, local, observations) in results {
@@ -168,13 +207,19 @@ impl VectorEnv for LockstepEnv {
         check_action_count(actions, self.num_envs(), &self.spec)?;
         let offsets = self.offsets();
         let requests = self.sims.iter().zip(&offsets).map(|(sim, &offset)| {
-            let request = StepRequest { env_indices: vec![], actions: actions[offset * ad..(offset + sim.copies) * ad].to_vec() };
+            let request =
+                StepRequest { env_indices: vec![], actions: actions[offset * ad..(offset + sim.copies) * ad].to_vec() };
             async move {
                 let response = call(&sim.step, &sim.namespace, "step", request).await?;
                 let rows = sim.copies;
                 if !response.success
                     || response.observations.len() != rows * od
-                    || [response.rewards.len(), response.x_positions.len(), response.terminated.len(), response.truncated.len()] != [rows; 4]
+                    || [
+                        response.rewards.len(),
+                        response.x_positions.len(),
+                        response.terminated.len(),
+                        response.truncated.len(),
+                    ] != [rows; 4]
                 {
                     return Err(remote(&sim.namespace, format!("step refused: {}", response.message)));
                 }

@@ -3,7 +3,11 @@
 use clap::Parser;
 
 #[derive(Parser)]
-#[command(name = "wgail-trainer", version, about = "Weighted GAIL on demonstration bags, with the weights published on /wgail/demo_weights.")]
+#[command(
+    name = "wgail-trainer",
+    version,
+    about = "Weighted GAIL on demonstration bags, with the weights published on /wgail/demo_weights."
+)]
 struct Cli {
     #[command(flatten)]
     trainer: wgail_trainer_node::args::TrainerArgs,

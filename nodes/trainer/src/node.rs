@@ -58,7 +58,9 @@ pub async fn run(
             let out = args.out.clone().context("--out names the run directory (or --resume an old one)")?;
             let mut config = args.trainer_config()?;
             let bags = args.bags.clone();
-            let data = tokio::task::spawn_blocking(move || demos::load(&bags)).await.context("reading the bags panicked")??;
+            let data = tokio::task::spawn_blocking(move || demos::load(&bags))
+                .await
+                .context("reading the bags panicked")??;
             let (task, note) = demos::task_for_bags(config.ppo.task, args.names_task()?, &data.tasks)?;
             if let Some(note) = note {
                 tracing::info!("{note}");
@@ -94,7 +96,8 @@ pub async fn run(
 
     let mut node = wgail_ros::spinning_node(&context, "/wgail", "trainer")?;
     let weights_publisher = wgail_ros::publisher::<DemoWeights>(&mut node, topics::DEMO_WEIGHTS, &qos::demo_weights())?;
-    let status_publisher = wgail_ros::publisher::<TrainerStatus>(&mut node, topics::TRAINER_STATUS, &qos::reliable_stream(10))?;
+    let status_publisher =
+        wgail_ros::publisher::<TrainerStatus>(&mut node, topics::TRAINER_STATUS, &qos::reliable_stream(10))?;
 
     let (sender, mut receiver) = tokio::sync::mpsc::unbounded_channel();
     let stop = Arc::new(AtomicBool::new(false));

@@ -94,10 +94,18 @@ impl Copy {
     async fn reset(&mut self, index: usize, seed: Option<u64>) -> Result<(), StepError> {
         self.episodes += 1;
         let demo_id = format!("rollout-{index}-{}", self.episodes);
-        let request = ResetRequest { env_indices: vec![], seeds: seed.into_iter().collect(), demo_ids: vec![demo_id.clone()] };
+        let request =
+            ResetRequest { env_indices: vec![], seeds: seed.into_iter().collect(), demo_ids: vec![demo_id.clone()] };
         let response = self.client.call_reset(request, STEP_TIMEOUT).await.map_err(|e| remote(self.namespace(), e))?;
         if response.observations.len() != self.observation.len() {
-            return Err(remote(self.namespace(), format!("reset gave {} observation values, not {}", response.observations.len(), self.observation.len())));
+            return Err(remote(
+                self.namespace(),
+                format!(
+                    "reset gave {} observation values, not {}",
+                    response.observations.len(),
+                    self.observation.len()
+                ),
+            ));
         }
         self.observation = response.observations;
         self.demo_id = demo_id;
@@ -127,7 +135,12 @@ impl Copy {
     async fn record_of(&self, step: u64) -> Result<StepRecord, StepError> {
         loop {
             match timeout(STEP_TIMEOUT, self.client.records.async_take()).await {
-                Err(_) => return Err(remote(self.namespace(), format!("no step record for step {step} within {} s", STEP_TIMEOUT.as_secs()))),
+                Err(_) => {
+                    return Err(remote(
+                        self.namespace(),
+                        format!("no step record for step {step} within {} s", STEP_TIMEOUT.as_secs()),
+                    ))
+                }
                 Ok(Err(e)) => tracing::warn!("sim {}: dropped an undecodable step record: {e:?}", self.namespace()),
                 Ok(Ok((record, _))) if record.demo_id == self.demo_id && record.step == step => return Ok(record),
                 Ok(Ok(_)) => {} // another episode's, or a step already past
@@ -141,16 +154,26 @@ impl Copy {
             Some(i) => self.seen.swap_remove(i),
             None => loop {
                 match timeout(STEP_TIMEOUT, self.client.observations.async_take()).await {
-                    Err(_) => return Err(remote(self.namespace(), format!("no observation of step {step} within {} s", STEP_TIMEOUT.as_secs()))),
+                    Err(_) => {
+                        return Err(remote(
+                            self.namespace(),
+                            format!("no observation of step {step} within {} s", STEP_TIMEOUT.as_secs()),
+                        ))
+                    }
                     Ok(Err(e)) => tracing::warn!("sim {}: dropped an undecodable observation: {e:?}", self.namespace()),
-                    Ok(Ok((observation, _))) if observation.demo_id == self.demo_id && observation.step == step => break observation,
+                    Ok(Ok((observation, _))) if observation.demo_id == self.demo_id && observation.step == step => {
+                        break observation
+                    }
                     Ok(Ok(_)) => {}
                 }
             },
         };
         self.seen.retain(|o| o.step > step);
         if observation.values.len() != self.observation.len() || observation.values.iter().any(|v| !v.is_finite()) {
-            return Err(remote(self.namespace(), format!("observation of step {step} is malformed: {} values", observation.values.len())));
+            return Err(remote(
+                self.namespace(),
+                format!("observation of step {step} is malformed: {} values", observation.values.len()),
+            ));
         }
         Ok(observation)
     }
@@ -158,13 +181,25 @@ impl Copy {
     /// One learner step: `action` goes out, and the step it lands on (the one after the newest
     /// observation) comes back, with the rewards of any steps the copy took on its own before.
     async fn step(&mut self, index: usize, action: &[f64]) -> Result<CopyStep, StepError> {
-        let empty = StepInfo { reward: 0.0, reward_terms: [0.0; MAX_REWARD_TERMS], x_position: 0.0, terminated: false, truncated: false };
+        let empty = StepInfo {
+            reward: 0.0,
+            reward_terms: [0.0; MAX_REWARD_TERMS],
+            x_position: 0.0,
+            terminated: false,
+            truncated: false,
+        };
         let target = self.newest_step();
         if target - self.step > MAX_LAG_STEPS {
             let (held, x_position) = (self.observation.clone(), self.x_position);
             self.reset(index, None).await?;
             let info = StepInfo { truncated: true, x_position, ..empty };
-            return Ok(CopyStep { next: self.observation.clone(), final_observation: Some(held), info, late_steps: 0, resynced: true });
+            return Ok(CopyStep {
+                next: self.observation.clone(),
+                final_observation: Some(held),
+                info,
+                late_steps: 0,
+                resynced: true,
+            });
         }
         self.client.publish_command(action.to_vec()).await.map_err(|e| remote(self.namespace(), e))?;
         let mut info = empty;
@@ -174,7 +209,13 @@ impl Copy {
         for step in self.step..=target {
             let record = self.record_of(step).await?;
             late.recorded(step, &record.action_commanded);
-            info = StepInfo { reward: info.reward + record.reward, x_position: record.x_position, terminated: record.terminated, truncated: record.truncated, ..empty };
+            info = StepInfo {
+                reward: info.reward + record.reward,
+                x_position: record.x_position,
+                terminated: record.terminated,
+                truncated: record.truncated,
+                ..empty
+            };
             self.x_position = record.x_position;
             self.step = step;
             if info.done() {
@@ -186,7 +227,13 @@ impl Copy {
         let after = self.observation_of(self.step + 1).await?;
         if info.done() {
             self.reset(index, None).await?;
-            return Ok(CopyStep { next: self.observation.clone(), final_observation: Some(after.values), info, late_steps, resynced: false });
+            return Ok(CopyStep {
+                next: self.observation.clone(),
+                final_observation: Some(after.values),
+                info,
+                late_steps,
+                resynced: false,
+            });
         }
         self.observation = after.values;
         self.step += 1;
@@ -198,7 +245,12 @@ impl StreamingEnv {
     /// Finds each namespace's streaming sim (or bridge) by its env spec and services, waiting up
     /// to `discovery`, and checks they all run `task`. Each copy gets a DDS participant of its
     /// own on `dds` (in one participant, the second node's service discovery stalled).
-    pub async fn connect(dds: &DdsConfig, namespaces: &[String], task: Task, discovery: Duration) -> anyhow::Result<StreamingEnv> {
+    pub async fn connect(
+        dds: &DdsConfig,
+        namespaces: &[String],
+        task: Task,
+        discovery: Duration,
+    ) -> anyhow::Result<StreamingEnv> {
         use anyhow::bail;
         let local = Env::new(task)?.spec().clone();
         let mut copies = Vec::new();
@@ -206,22 +258,57 @@ impl StreamingEnv {
             let client = StreamingClient::on(&dds.context()?, namespace, &format!("trainer_rollouts_{index}"))?;
             let spec = client.find_sim(discovery).await?;
             if spec.task != task.id() || spec.mode != "streaming" {
-                bail!("sim {namespace} runs {} in {} mode; streaming rollouts need {task} in streaming mode", spec.task, spec.mode);
+                bail!(
+                    "sim {namespace} runs {} in {} mode; streaming rollouts need {task} in streaming mode",
+                    spec.task,
+                    spec.mode
+                );
             }
-            if spec.observation_names.len() != local.observation_dim() || spec.action_names.len() != local.action_dim() {
-                bail!("sim {namespace}: {}-dim observations and {}-dim actions, {task} has {} and {}", spec.observation_names.len(), spec.action_names.len(), local.observation_dim(), local.action_dim());
+            if spec.observation_names.len() != local.observation_dim() || spec.action_names.len() != local.action_dim()
+            {
+                bail!(
+                    "sim {namespace}: {}-dim observations and {}-dim actions, {task} has {} and {}",
+                    spec.observation_names.len(),
+                    spec.action_names.len(),
+                    local.observation_dim(),
+                    local.action_dim()
+                );
             }
             // The policy learns within the task's bounds; a bridge clipping to others would
             // apply something else than every command.
             if spec.action_low != local.action_low || spec.action_high != local.action_high {
-                bail!("sim {namespace}: action bounds {:?} to {:?}, {task} has {:?} to {:?}", spec.action_low, spec.action_high, local.action_low, local.action_high);
+                bail!(
+                    "sim {namespace}: action bounds {:?} to {:?}, {task} has {:?} to {:?}",
+                    spec.action_low,
+                    spec.action_high,
+                    local.action_low,
+                    local.action_high
+                );
             }
-            copies.push(Copy { client, demo_id: String::new(), step: 0, episodes: 0, observation: vec![0.0; local.observation_dim()], seen: Vec::new(), x_position: 0.0 });
+            copies.push(Copy {
+                client,
+                demo_id: String::new(),
+                step: 0,
+                episodes: 0,
+                observation: vec![0.0; local.observation_dim()],
+                seen: Vec::new(),
+                x_position: 0.0,
+            });
         }
-        let empty = StepInfo { reward: 0.0, reward_terms: [0.0; MAX_REWARD_TERMS], x_position: 0.0, terminated: false, truncated: false };
+        let empty = StepInfo {
+            reward: 0.0,
+            reward_terms: [0.0; MAX_REWARD_TERMS],
+            x_position: 0.0,
+            terminated: false,
+            truncated: false,
+        };
         let rows = copies.len() * local.observation_dim();
         Ok(StreamingEnv {
-            last: VecStep { observations: vec![0.0; rows], final_observations: vec![0.0; rows], infos: vec![empty; copies.len()] },
+            last: VecStep {
+                observations: vec![0.0; rows],
+                final_observations: vec![0.0; rows],
+                infos: vec![empty; copies.len()],
+            },
             copies,
             spec: local,
             runtime: tokio::runtime::Handle::current(),

@@ -10,13 +10,13 @@ use std::sync::Arc;
 use std::time::Duration;
 
 use wgail_envs::Task;
-use wgail_rl::gail::WeightSchedule;
+use wgail_experiment::config::{Method, TrainerConfig};
+use wgail_experiment::run::Trainer;
 use wgail_rl::config::PpoConfig;
+use wgail_rl::gail::WeightSchedule;
 use wgail_rl::vector_env::VectorEnv;
 use wgail_ros::DdsConfig;
 use wgail_sim_node::Mode;
-use wgail_experiment::config::{Method, TrainerConfig};
-use wgail_experiment::run::Trainer;
 use wgail_trainer_node::streaming::StreamingEnv;
 
 /// 10 ms of wall time per 50 ms step: slack for a loaded 2-core machine.
@@ -62,7 +62,18 @@ async fn a_copy_left_alone_is_cut_and_reset_and_training_runs_to_its_budget() {
     let config = TrainerConfig {
         method: Method::Wgail,
         schedule: WeightSchedule { warmup_steps: 256, interval_steps: 256, stop_steps: 1024 },
-        ppo: PpoConfig { task: Task::HalfCheetah, seed: 3, total_steps: 1024, num_envs: 2, steps_per_env: 256, minibatch_size: 64, epochs: 2, eval_interval_steps: 100_000, eval_episodes: 1, ..PpoConfig::default() },
+        ppo: PpoConfig {
+            task: Task::HalfCheetah,
+            seed: 3,
+            total_steps: 1024,
+            num_envs: 2,
+            steps_per_env: 256,
+            minibatch_size: 64,
+            epochs: 2,
+            eval_interval_steps: 100_000,
+            eval_episodes: 1,
+            ..PpoConfig::default()
+        },
         discriminator: wgail_rl::gail::DiscriminatorConfig { batch_size: 64, ..Default::default() },
         checkpoint_interval_steps: 100_000,
         ..TrainerConfig::default()
@@ -84,7 +95,11 @@ async fn a_copy_left_alone_is_cut_and_reset_and_training_runs_to_its_budget() {
     }
 
     assert_eq!(summary.env_steps, 1024);
-    let (steps, late, resyncs) = (counters.steps.load(Ordering::Relaxed), counters.late_steps.load(Ordering::Relaxed), counters.resyncs.load(Ordering::Relaxed));
+    let (steps, late, resyncs) = (
+        counters.steps.load(Ordering::Relaxed),
+        counters.late_steps.load(Ordering::Relaxed),
+        counters.resyncs.load(Ordering::Relaxed),
+    );
     assert_eq!(steps, 1024, "two copies, 512 vector steps");
     eprintln!("streaming rollouts: {steps} steps, {late} late, {resyncs} resyncs");
     // Timing is the machine's; that the trainer's commands are what the sims mostly apply is not.

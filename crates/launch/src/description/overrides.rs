@@ -19,10 +19,7 @@ pub(crate) struct Override {
 /// Splits at the first '=', then at the first '.' after the node name (which has none, except
 /// `/**`), then at the next '.' for a map entry; the value is YAML, so `[/a, /b]` is a list.
 pub(crate) fn parse(text: &str) -> Result<Override, Problem> {
-    let bad = |reason: &str| Problem::BadOverride {
-        text: text.into(),
-        reason: reason.into(),
-    };
+    let bad = |reason: &str| Problem::BadOverride { text: text.into(), reason: reason.into() };
     let shape = "expected NODE.KEY=VALUE";
     let (target, value_text) = text.split_once('=').ok_or_else(|| bad(shape))?;
     let (node, path) = match target.strip_prefix("/**.") {
@@ -36,15 +33,9 @@ pub(crate) fn parse(text: &str) -> Result<Override, Problem> {
     if node.is_empty() || key.is_empty() || entry.is_some_and(str::is_empty) {
         return Err(bad(shape));
     }
-    let value = yaml::parse_inline(value_text)
-        .map_err(|error| bad(&format!("the value is not valid YAML: {error}")))?;
-    Ok(Override {
-        text: text.into(),
-        node: node.into(),
-        key: key.into(),
-        entry: entry.map(str::to_owned),
-        value,
-    })
+    let value =
+        yaml::parse_inline(value_text).map_err(|error| bad(&format!("the value is not valid YAML: {error}")))?;
+    Ok(Override { text: text.into(), node: node.into(), key: key.into(), entry: entry.map(str::to_owned), value })
 }
 
 impl Override {
@@ -64,10 +55,7 @@ impl Override {
             }
             _ => Err(Problem::BadOverride {
                 text: self.text.clone(),
-                reason: format!(
-                    "parameter {} is not a map, so it has no entry {entry:?}",
-                    self.key
-                ),
+                reason: format!("parameter {} is not a map, so it has no entry {entry:?}", self.key),
             }),
         }
     }

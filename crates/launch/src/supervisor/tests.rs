@@ -6,8 +6,7 @@ use std::thread;
 const WATCHDOG: Duration = Duration::from_secs(10);
 
 /// A child that stops cleanly on SIGINT, saying so.
-const STOPPABLE: &str =
-    "trap 'echo got INT; exit 0' INT; echo ready; while true; do sleep 0.05; done";
+const STOPPABLE: &str = "trap 'echo got INT; exit 0' INT; echo ready; while true; do sleep 0.05; done";
 
 struct Run {
     outcome: Outcome,
@@ -17,19 +16,11 @@ struct Run {
 
 impl Run {
     fn launch_lines(&self) -> Vec<&str> {
-        self.lines
-            .iter()
-            .filter(|(node, _)| node == "launch")
-            .map(|(_, line)| line.as_str())
-            .collect()
+        self.lines.iter().filter(|(node, _)| node == "launch").map(|(_, line)| line.as_str()).collect()
     }
 
     fn lines_of(&self, node: &str) -> Vec<&str> {
-        self.lines
-            .iter()
-            .filter(|(from, _)| from == node)
-            .map(|(_, line)| line.as_str())
-            .collect()
+        self.lines.iter().filter(|(from, _)| from == node).map(|(_, line)| line.as_str()).collect()
     }
 
     /// Where a line is in the whole output, to check order.
@@ -46,9 +37,7 @@ fn description(nodes: &[(&str, &str, &str)], run_dir: &Path) -> Description {
     let mut text = String::new();
     for (name, script, extra) in nodes {
         let script = serde_json::to_string(script).unwrap();
-        text.push_str(&format!(
-            "{name}:\n  executable: sh\n  arguments: [\"-c\", {script}]\n"
-        ));
+        text.push_str(&format!("{name}:\n  executable: sh\n  arguments: [\"-c\", {script}]\n"));
         if !extra.is_empty() {
             text.push_str(&format!("  {extra}\n"));
         }
@@ -57,11 +46,7 @@ fn description(nodes: &[(&str, &str, &str)], run_dir: &Path) -> Description {
 }
 
 fn options(grace: Duration) -> Options {
-    Options {
-        log_dir: None,
-        grace,
-        search_dirs: Vec::new(),
-    }
+    Options { log_dir: None, grace, search_dirs: Vec::new() }
 }
 
 /// Launches with a watchdog, and `interrupt_after` sets interrupts to 1 from another thread.
@@ -80,40 +65,24 @@ fn run(description: &Description, options: &Options, interrupt_after: Option<Dur
             }
             interrupts.store(2, Ordering::SeqCst);
         });
-        let outcome = launch(description, options, &interrupts, &mut |node, line| {
-            lines.push((node.to_owned(), line.to_owned()))
-        });
+        let outcome =
+            launch(description, options, &interrupts, &mut |node, line| lines.push((node.to_owned(), line.to_owned())));
         done.store(true, Ordering::SeqCst);
         outcome.unwrap()
     });
     let elapsed = started.elapsed();
-    assert!(
-        elapsed < Duration::from_secs(8),
-        "took {elapsed:?}: {lines:#?}"
-    );
-    Run {
-        outcome,
-        lines,
-        elapsed,
-    }
+    assert!(elapsed < Duration::from_secs(8), "took {elapsed:?}: {lines:#?}");
+    Run { outcome, lines, elapsed }
 }
 
 #[test]
 fn start_after_waits_for_a_clean_exit() {
     let dir = tempfile::tempdir().unwrap();
     let nodes = [
-        (
-            "b",
-            "test -f ${run_dir}/flag && echo saw flag",
-            "start_after: [a]",
-        ),
+        ("b", "test -f ${run_dir}/flag && echo saw flag", "start_after: [a]"),
         ("a", "sleep 0.2; touch ${run_dir}/flag", ""),
     ];
-    let run = run(
-        &description(&nodes, dir.path()),
-        &options(Duration::from_secs(2)),
-        None,
-    );
+    let run = run(&description(&nodes, dir.path()), &options(Duration::from_secs(2)), None);
     assert_eq!(run.outcome.state("a"), Some(NodeState::Finished));
     assert_eq!(run.outcome.state("b"), Some(NodeState::Finished));
     assert_eq!(run.lines_of("b"), ["saw flag"]);
@@ -124,19 +93,9 @@ fn start_after_waits_for_a_clean_exit() {
 #[test]
 fn stop_after_sends_sigint_once_the_others_end() {
     let dir = tempfile::tempdir().unwrap();
-    let nodes = [
-        ("server", STOPPABLE, "stop_after: [client]"),
-        ("client", "sleep 0.3; echo done", ""),
-    ];
-    let run = run(
-        &description(&nodes, dir.path()),
-        &options(Duration::from_secs(2)),
-        None,
-    );
-    assert_eq!(
-        run.outcome.state("server"),
-        Some(NodeState::Stopped(Exit::Code(0)))
-    );
+    let nodes = [("server", STOPPABLE, "stop_after: [client]"), ("client", "sleep 0.3; echo done", "")];
+    let run = run(&description(&nodes, dir.path()), &options(Duration::from_secs(2)), None);
+    assert_eq!(run.outcome.state("server"), Some(NodeState::Stopped(Exit::Code(0))));
     assert_eq!(run.outcome.state("client"), Some(NodeState::Finished));
     let stopping = run.position("launch", "stopping server (after client)");
     assert!(run.position("launch", "client finished") < stopping);
@@ -154,32 +113,15 @@ fn a_death_stops_the_rest_in_reverse_order() {
         ("doomed", "sleep 0.3; echo bye; exit 3", ""),
         ("later", "echo should not run", "start_after: [first]"),
     ];
-    let run = run(
-        &description(&nodes, dir.path()),
-        &options(Duration::from_secs(2)),
-        None,
-    );
+    let run = run(&description(&nodes, dir.path()), &options(Duration::from_secs(2)), None);
     let outcome = &run.outcome;
-    assert_eq!(
-        outcome.state("doomed"),
-        Some(NodeState::Died(Exit::Code(3)))
-    );
+    assert_eq!(outcome.state("doomed"), Some(NodeState::Died(Exit::Code(3))));
     assert_eq!(outcome.state("later"), Some(NodeState::NotStarted));
-    assert_eq!(
-        outcome.state("first"),
-        Some(NodeState::Stopped(Exit::Code(0)))
-    );
-    assert_eq!(
-        outcome.state("second"),
-        Some(NodeState::Stopped(Exit::Code(0)))
-    );
+    assert_eq!(outcome.state("first"), Some(NodeState::Stopped(Exit::Code(0))));
+    assert_eq!(outcome.state("second"), Some(NodeState::Stopped(Exit::Code(0))));
     assert_eq!(outcome.failed.as_deref(), Some("doomed"));
     assert_eq!(outcome.exit_code(), 1);
-    let ends: Vec<&str> = run
-        .launch_lines()
-        .into_iter()
-        .filter(|line| !line.contains(" started (pid"))
-        .collect();
+    let ends: Vec<&str> = run.launch_lines().into_iter().filter(|line| !line.contains(" started (pid")).collect();
     assert_eq!(
         ends,
         [
@@ -197,45 +139,22 @@ fn a_death_stops_the_rest_in_reverse_order() {
 #[test]
 fn a_death_by_signal_names_the_signal() {
     let dir = tempfile::tempdir().unwrap();
-    let run = run(
-        &description(&[("victim", "kill -9 $$", "")], dir.path()),
-        &options(Duration::from_secs(2)),
-        None,
-    );
-    assert!(
-        run.launch_lines()
-            .contains(&"victim died: killed by signal 9 (SIGKILL)"),
-        "{:?}",
-        run.lines
-    );
-    assert_eq!(
-        run.outcome.state("victim"),
-        Some(NodeState::Died(Exit::Signal(libc::SIGKILL)))
-    );
+    let run = run(&description(&[("victim", "kill -9 $$", "")], dir.path()), &options(Duration::from_secs(2)), None);
+    assert!(run.launch_lines().contains(&"victim died: killed by signal 9 (SIGKILL)"), "{:?}", run.lines);
+    assert_eq!(run.outcome.state("victim"), Some(NodeState::Died(Exit::Signal(libc::SIGKILL))));
 }
 
 #[test]
 fn an_interrupt_stops_everything_with_130() {
     let dir = tempfile::tempdir().unwrap();
-    let nodes = [
-        ("a", STOPPABLE, ""),
-        ("b", "while true; do sleep 0.05; done", ""),
-        ("c", "true", "start_after: [b]"),
-    ];
-    let run = run(
-        &description(&nodes, dir.path()),
-        &options(Duration::from_secs(2)),
-        Some(Duration::from_millis(300)),
-    );
+    let nodes = [("a", STOPPABLE, ""), ("b", "while true; do sleep 0.05; done", ""), ("c", "true", "start_after: [b]")];
+    let run = run(&description(&nodes, dir.path()), &options(Duration::from_secs(2)), Some(Duration::from_millis(300)));
     let outcome = &run.outcome;
     assert!(outcome.interrupted);
     assert_eq!(outcome.failed, None);
     assert_eq!(outcome.exit_code(), 130);
     assert_eq!(outcome.state("a"), Some(NodeState::Stopped(Exit::Code(0))));
-    assert!(
-        matches!(outcome.state("b"), Some(NodeState::Stopped(_))),
-        "{outcome}"
-    );
+    assert!(matches!(outcome.state("b"), Some(NodeState::Stopped(_))), "{outcome}");
     assert_eq!(outcome.state("c"), Some(NodeState::NotStarted));
     assert!(run.position("launch", "b stopped") < run.position("launch", "a stopped"));
     assert!(run.elapsed < Duration::from_secs(3), "{:?}", run.elapsed);
@@ -244,23 +163,14 @@ fn an_interrupt_stops_everything_with_130() {
 #[test]
 fn a_node_ignoring_sigint_is_killed_after_the_grace() {
     let dir = tempfile::tempdir().unwrap();
-    let nodes = [(
-        "stubborn",
-        "trap '' INT; while true; do sleep 0.05; done",
-        "",
-    )];
+    let nodes = [("stubborn", "trap '' INT; while true; do sleep 0.05; done", "")];
     let run = run(
         &description(&nodes, dir.path()),
         &options(Duration::from_millis(300)),
         // Late enough that the shell has set its trap on a loaded machine.
         Some(Duration::from_millis(500)),
     );
-    assert!(
-        run.launch_lines()
-            .contains(&"stubborn did not stop within 300 ms: killed"),
-        "{:?}",
-        run.lines
-    );
+    assert!(run.launch_lines().contains(&"stubborn did not stop within 300 ms: killed"), "{:?}", run.lines);
     assert_eq!(run.outcome.state("stubborn"), Some(NodeState::Killed));
     assert_eq!(run.outcome.exit_code(), 130);
     assert!(run.elapsed < Duration::from_secs(3), "{:?}", run.elapsed);
@@ -269,45 +179,28 @@ fn a_node_ignoring_sigint_is_killed_after_the_grace() {
 #[test]
 fn a_second_interrupt_kills_at_once() {
     let dir = tempfile::tempdir().unwrap();
-    let nodes = [(
-        "stubborn",
-        "trap '' INT; while true; do sleep 0.05; done",
-        "",
-    )];
+    let nodes = [("stubborn", "trap '' INT; while true; do sleep 0.05; done", "")];
     let interrupts = AtomicUsize::new(2);
     let description = description(&nodes, dir.path());
     let started = Instant::now();
     let mut lines = Vec::new();
-    let outcome = launch(
-        &description,
-        &options(Duration::from_secs(30)),
-        &interrupts,
-        &mut |node, line| lines.push(format!("{node}: {line}")),
-    )
+    let outcome = launch(&description, &options(Duration::from_secs(30)), &interrupts, &mut |node, line| {
+        lines.push(format!("{node}: {line}"))
+    })
     .unwrap();
     assert!(started.elapsed() < Duration::from_secs(3));
     assert_eq!(outcome.state("stubborn"), Some(NodeState::Killed));
-    assert!(
-        lines.contains(&"launch: second interrupt: killing stubborn".to_owned()),
-        "{lines:?}"
-    );
+    assert!(lines.contains(&"launch: second interrupt: killing stubborn".to_owned()), "{lines:?}");
 }
 
 #[test]
 fn the_last_lines_of_a_fast_child_arrive() {
     let dir = tempfile::tempdir().unwrap();
-    let script = "i=0; while [ $i -lt 300 ]; do echo line $i; i=$((i+1)); done; printf 'half\\rfull\\r\\n'; printf 'tail' >&2";
-    let run = run(
-        &description(&[("fast", script, "")], dir.path()),
-        &options(Duration::from_secs(2)),
-        None,
-    );
+    let script =
+        "i=0; while [ $i -lt 300 ]; do echo line $i; i=$((i+1)); done; printf 'half\\rfull\\r\\n'; printf 'tail' >&2";
+    let run = run(&description(&[("fast", script, "")], dir.path()), &options(Duration::from_secs(2)), None);
     // stdout and stderr are separate pipes, so only the order within each is defined.
-    let stdout: Vec<&str> = run
-        .lines_of("fast")
-        .into_iter()
-        .filter(|line| *line != "tail")
-        .collect();
+    let stdout: Vec<&str> = run.lines_of("fast").into_iter().filter(|line| *line != "tail").collect();
     let mut expected: Vec<String> = (0..300).map(|i| format!("line {i}")).collect();
     expected.extend(["half".into(), "full".into()]);
     assert_eq!(stdout, expected);
@@ -319,11 +212,7 @@ fn the_last_lines_of_a_fast_child_arrive() {
 fn a_child_closing_its_output_early_is_fine() {
     let dir = tempfile::tempdir().unwrap();
     let nodes = [("quiet", "echo early; exec >&- 2>&-; sleep 0.2", "")];
-    let run = run(
-        &description(&nodes, dir.path()),
-        &options(Duration::from_secs(2)),
-        None,
-    );
+    let run = run(&description(&nodes, dir.path()), &options(Duration::from_secs(2)), None);
     assert_eq!(run.outcome.state("quiet"), Some(NodeState::Finished));
     assert_eq!(run.lines_of("quiet"), ["early"]);
 }
@@ -333,20 +222,11 @@ fn log_files_hold_each_nodes_lines() {
     let dir = tempfile::tempdir().unwrap();
     let log_dir = dir.path().join("logs/nested");
     let nodes = [("a", "echo one; echo two >&2", ""), ("b", "echo three", "")];
-    let options = Options {
-        log_dir: Some(log_dir.clone()),
-        ..options(Duration::from_secs(2))
-    };
+    let options = Options { log_dir: Some(log_dir.clone()), ..options(Duration::from_secs(2)) };
     run(&description(&nodes, dir.path()), &options, None);
     let a_log = std::fs::read_to_string(log_dir.join("a.log")).unwrap();
-    assert!(
-        a_log.contains("one\n") && a_log.contains("two\n"),
-        "{a_log:?}"
-    );
-    assert_eq!(
-        std::fs::read_to_string(log_dir.join("b.log")).unwrap(),
-        "three\n"
-    );
+    assert!(a_log.contains("one\n") && a_log.contains("two\n"), "{a_log:?}");
+    assert_eq!(std::fs::read_to_string(log_dir.join("b.log")).unwrap(), "three\n");
 }
 
 #[test]
@@ -356,18 +236,12 @@ fn a_missing_executable_starts_nothing() {
         "a:\n  executable: sh\n  arguments: [-c, 'touch {}/flag']\nb:\n  executable: no-such-program-wgail\n",
         dir.path().display()
     );
-    let description =
-        Description::parse(&text, Path::new("/cfg/launch.yaml"), dir.path(), &[]).unwrap();
-    let options = Options {
-        search_dirs: vec![PathBuf::from("/nowhere")],
-        ..options(Duration::from_secs(1))
-    };
+    let description = Description::parse(&text, Path::new("/cfg/launch.yaml"), dir.path(), &[]).unwrap();
+    let options = Options { search_dirs: vec![PathBuf::from("/nowhere")], ..options(Duration::from_secs(1)) };
     let error = launch(&description, &options, &AtomicUsize::new(0), &mut |_, _| {}).unwrap_err();
     let message = error.to_string();
     assert!(
-        message.starts_with(
-            "node b: executable \"no-such-program-wgail\" not found (looked in /nowhere, "
-        ),
+        message.starts_with("node b: executable \"no-such-program-wgail\" not found (looked in /nowhere, "),
         "{message}"
     );
     thread::sleep(Duration::from_millis(100));
@@ -377,22 +251,11 @@ fn a_missing_executable_starts_nothing() {
 #[test]
 fn the_outcome_records_resolved_command_lines() {
     let dir = tempfile::tempdir().unwrap();
-    let run = run(
-        &description(&[("a", "exit 0", "")], dir.path()),
-        &options(Duration::from_secs(1)),
-        None,
-    );
+    let run = run(&description(&[("a", "exit 0", "")], dir.path()), &options(Duration::from_secs(1)), None);
     let command = &run.outcome.nodes[0].command;
-    assert!(
-        Path::new(&command[0]).is_absolute() && command[0].ends_with("/sh"),
-        "{command:?}"
-    );
+    assert!(Path::new(&command[0]).is_absolute() && command[0].ends_with("/sh"), "{command:?}");
     assert_eq!(&command[1..], ["-c", "exit 0"]);
-    assert!(
-        run.outcome.to_string().contains("a     finished     0"),
-        "{}",
-        run.outcome
-    );
+    assert!(run.outcome.to_string().contains("a     finished     0"), "{}", run.outcome);
 }
 
 #[test]
@@ -415,22 +278,10 @@ fn a_launcher_that_inherited_sigint_ignored_still_stops_its_nodes_cleanly() {
     // SAFETY: setting a signal's disposition; nothing here relies on a SIGINT handler.
     let previous = unsafe { libc::signal(libc::SIGINT, libc::SIG_IGN) };
     let dir = tempfile::tempdir().unwrap();
-    let nodes = [
-        ("server", STOPPABLE, "stop_after: [client]"),
-        ("client", "sleep 0.3", ""),
-    ];
-    let run = run(
-        &description(&nodes, dir.path()),
-        &options(Duration::from_secs(2)),
-        None,
-    );
+    let nodes = [("server", STOPPABLE, "stop_after: [client]"), ("client", "sleep 0.3", "")];
+    let run = run(&description(&nodes, dir.path()), &options(Duration::from_secs(2)), None);
     // SAFETY: as above.
     unsafe { libc::signal(libc::SIGINT, previous) };
-    assert_eq!(
-        run.outcome.state("server"),
-        Some(NodeState::Stopped(Exit::Code(0))),
-        "{}",
-        run.outcome
-    );
+    assert_eq!(run.outcome.state("server"), Some(NodeState::Stopped(Exit::Code(0))), "{}", run.outcome);
     assert!(run.position("server", "got INT") < run.position("launch", "server stopped"));
 }

@@ -39,7 +39,9 @@ fn demonstrations() -> Demonstrations {
         observations: (0..pairs * od).map(|_| rng.random_range(-1.0..1.0)).collect(),
         actions: (0..pairs * ad).map(|_| rng.random_range(-1.0..1.0)).collect(),
         demo_of_pair: (0..pairs).map(|i| (i >= pairs / 2) as u32).collect(),
-        demos: ["a", "b"].map(|id| DemoInfo { demo_id: id.into(), operator_name: id.into(), confidence: None }).to_vec(),
+        demos: ["a", "b"]
+            .map(|id| DemoInfo { demo_id: id.into(), operator_name: id.into(), confidence: None })
+            .to_vec(),
     }
 }
 

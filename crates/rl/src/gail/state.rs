@@ -48,7 +48,8 @@ impl WeightedGail {
             last_stats: self.last_stats,
         };
         let path = dir.join(STATE_FILE);
-        let json = serde_json::to_vec(&state).map_err(|source| CheckpointError::State { path: path.clone(), source })?;
+        let json =
+            serde_json::to_vec(&state).map_err(|source| CheckpointError::State { path: path.clone(), source })?;
         std::fs::write(&path, json).map_err(|source| CheckpointError::Io { path, source })?;
         let d = &self.discriminator;
         let cpu = |t: &Tensor| t.detach().to_device(Device::Cpu);
@@ -60,7 +61,8 @@ impl WeightedGail {
             ("input_inv_std", cpu(&d.input_inv_std)),
         ];
         let path = dir.join(TENSORS_FILE);
-        Tensor::write_safetensors(&tensors, &path).map_err(|e| CheckpointError::Tensors { path, message: e.to_string() })
+        Tensor::write_safetensors(&tensors, &path)
+            .map_err(|e| CheckpointError::Tensors { path, message: e.to_string() })
     }
 
     /// Restores the state [`WeightedGail::save_state`] wrote, after checking it belongs to these
@@ -68,12 +70,14 @@ impl WeightedGail {
     pub fn load_state(&mut self, dir: &Path) -> Result<(), CheckpointError> {
         let path = dir.join(STATE_FILE);
         let bytes = std::fs::read(&path).map_err(|source| CheckpointError::Io { path: path.clone(), source })?;
-        let state: GailState = serde_json::from_slice(&bytes).map_err(|source| CheckpointError::State { path: path.clone(), source })?;
+        let state: GailState =
+            serde_json::from_slice(&bytes).map_err(|source| CheckpointError::State { path: path.clone(), source })?;
         if state.format != FORMAT {
             return Err(CheckpointError::Format { path, found: state.format });
         }
         let ids: Vec<&str> = self.demos.demos.iter().map(|d| d.demo_id.as_str()).collect();
-        if state.demo_ids.iter().map(String::as_str).ne(ids.iter().copied()) || state.weights.len() != self.demos.len() {
+        if state.demo_ids.iter().map(String::as_str).ne(ids.iter().copied()) || state.weights.len() != self.demos.len()
+        {
             return Err(CheckpointError::Mismatch {
                 path,
                 what: format!(
@@ -98,7 +102,12 @@ impl WeightedGail {
         let (params, first, second) = (find("params")?, find("adam.first_moment")?, find("adam.second_moment")?);
         let expected = self.discriminator.params.numel() as i64;
         if params.numel() as i64 != expected {
-            return Err(CheckpointError::TensorSize { path: tensors_path, name: "params", expected, got: params.numel() as i64 });
+            return Err(CheckpointError::TensorSize {
+                path: tensors_path,
+                name: "params",
+                expected,
+                got: params.numel() as i64,
+            });
         }
         tch::no_grad(|| self.discriminator.params.copy_(&params));
         self.discriminator.adam.first_moment = first;

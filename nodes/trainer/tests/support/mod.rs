@@ -10,7 +10,13 @@ pub use bags::*;
 use wgail_envs::Task;
 
 /// A HalfCheetah sim node on loopback DDS, running until the sender is used or dropped.
-pub fn sim_node(mode: wgail_sim_node::Mode, namespace: &str, domain: u16, copies: u32, real_time_factor: f64) -> (tokio::sync::oneshot::Sender<()>, tokio::task::JoinHandle<anyhow::Result<()>>) {
+pub fn sim_node(
+    mode: wgail_sim_node::Mode,
+    namespace: &str,
+    domain: u16,
+    copies: u32,
+    real_time_factor: f64,
+) -> (tokio::sync::oneshot::Sender<()>, tokio::task::JoinHandle<anyhow::Result<()>>) {
     let args = wgail_sim_node::SimArgs {
         task: Task::HalfCheetah,
         mode,
@@ -23,7 +29,10 @@ pub fn sim_node(mode: wgail_sim_node::Mode, namespace: &str, domain: u16, copies
         dds: wgail_ros::DdsArgs { domain: Some(domain), loopback: true },
     };
     let (stop, stopped) = tokio::sync::oneshot::channel::<()>();
-    (stop, tokio::spawn(wgail_sim_node::run(args, async move {
-        let _ = stopped.await;
-    })))
+    (
+        stop,
+        tokio::spawn(wgail_sim_node::run(args, async move {
+            let _ = stopped.await;
+        })),
+    )
 }
