@@ -99,7 +99,7 @@ fn demonstrations_read_back_with_their_operators_across_split_files() {
         .count();
     assert!(files > 2, "the bag should have split, has {files} file(s)");
 
-    let dataset = Dataset::read(&[path.clone()], ReadMode::Strict).unwrap();
+    let dataset = Dataset::read(std::slice::from_ref(&path), ReadMode::Strict).unwrap();
     assert_eq!((dataset.observation_dim, dataset.action_dim, dataset.pairs()), (11, 3, 700));
     let [first, second] = &dataset.demonstrations[..] else { panic!("{:?}", dataset.demonstrations.len()) };
     assert_eq!(
@@ -127,7 +127,7 @@ fn a_directory_without_metadata_is_named() {
     let dir = tempfile::tempdir().unwrap();
     let path = two_demo_bag(dir.path(), SplitPolicy::default());
     std::fs::remove_file(path.join("metadata.yaml")).unwrap();
-    let err = Dataset::read(&[path.clone()], ReadMode::Strict).unwrap_err();
+    let err = Dataset::read(std::slice::from_ref(&path), ReadMode::Strict).unwrap_err();
     assert!(matches!(&err, BagError::MissingMetadata(p) if p == &path), "{err}");
     assert!(err.to_string().contains("no metadata.yaml"));
 }
@@ -141,7 +141,7 @@ fn a_truncated_file_is_an_error_or_salvaged_on_request() {
     let bytes = std::fs::read(&file).unwrap();
     std::fs::write(&file, &bytes[..bytes.len() * 6 / 10]).unwrap();
 
-    let err = Dataset::read(&[path.clone()], ReadMode::Strict).unwrap_err();
+    let err = Dataset::read(std::slice::from_ref(&path), ReadMode::Strict).unwrap_err();
     assert!(matches!(&err, BagError::Corrupt { path: p, .. } if p == &file), "{err}");
     assert!(err.to_string().contains("two_demos_0.mcap: not a valid MCAP file"), "{err}");
 
@@ -191,7 +191,7 @@ fn a_demonstration_without_actions_is_an_error_or_left_out_with_a_warning() {
     rec.event(EpisodeEvent::START, "ckpt2-00000002", "ckpt2", None);
     rec.event(EpisodeEvent::ABORT, "ckpt2-00000002", "ckpt2", None);
     rec.bag.finish().unwrap();
-    let err = Dataset::read(&[path.clone()], ReadMode::Strict).unwrap_err();
+    let err = Dataset::read(std::slice::from_ref(&path), ReadMode::Strict).unwrap_err();
     assert!(err.to_string().contains("demonstration ckpt2-00000002 has no actions"), "{err}");
     let salvaged = Dataset::read(&[path], ReadMode::Salvage).unwrap();
     assert_eq!(salvaged.demonstrations.len(), 1);
@@ -237,7 +237,7 @@ fn merge_joins_bags_and_filter_keeps_or_drops_demonstrations() {
 
     let merged = dir.path().join("merged");
     merge(&[first, second], &merged).unwrap();
-    let dataset = Dataset::read(&[merged.clone()], ReadMode::Strict).unwrap();
+    let dataset = Dataset::read(std::slice::from_ref(&merged), ReadMode::Strict).unwrap();
     let ids: Vec<&str> = dataset.demonstrations.iter().map(|d| d.demo_id.as_str()).collect();
     assert_eq!(ids, ["ckpt1-00000001", "ckpt2-00000003", "ckpt3-00000002"]);
     assert_eq!(dataset.pairs(), 750);
@@ -351,7 +351,7 @@ fn a_type_wgail_msgs_does_not_define_is_an_error_unless_salvaging() {
         )
         .unwrap();
     writer.finish().unwrap();
-    let err = Dataset::read(&[file.clone()], ReadMode::Strict).unwrap_err();
+    let err = Dataset::read(std::slice::from_ref(&file), ReadMode::Strict).unwrap_err();
     assert!(
         err.to_string()
             .contains("topic /camera/image has type 'sensor_msgs/msg/Image', which wgail-msgs does not define"),

@@ -14,7 +14,8 @@ pub struct Args {
 }
 
 pub fn run(args: Args) -> Result<()> {
-    let checks: [(&str, Box<dyn Fn() -> Result<String>>); 3] = [
+    type Check = Box<dyn Fn() -> Result<String>>;
+    let checks: [(&str, Check); 3] = [
         ("libtorch", Box::new(check_torch)),
         ("MuJoCo", Box::new(check_mujoco)),
         ("DDS", Box::new(move || check_dds(args.domain))),

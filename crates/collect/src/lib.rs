@@ -54,9 +54,7 @@ pub struct CollectArgs {
     pub steps_per_demo: u64,
     /// The sim's real-time factor while recording. By default each control step gets 2.5 ms of
     /// wall time: 20x for HalfCheetah and Ant (50 ms steps), 3.2x for Hopper and Walker2d
-    /// (8 ms). At that pace, on a 2-core machine, the operator answers all but about 1 step in
-    /// 1000 in time (a few in 100 while the machine is also building); late steps are counted
-    /// and reported.
+    /// (8 ms). Late steps are counted and reported.
     #[arg(long)]
     pub real_time_factor: Option<f64>,
     /// The three operators' confidences, instead of each checkpoint's evaluation return divided
@@ -245,7 +243,7 @@ fn prepare(args: &CollectArgs, on_event: &mut (dyn FnMut(Event<'_>) + Send)) -> 
         .collect())
 }
 
-fn stopper() -> (oneshot::Sender<()>, impl std::future::Future<Output = ()>) {
+fn stopper() -> (oneshot::Sender<()>, impl Future<Output = ()>) {
     let (stop, stopped) = oneshot::channel::<()>();
     (stop, async move {
         let _ = stopped.await;

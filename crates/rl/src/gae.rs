@@ -23,7 +23,7 @@ pub fn advantages(
     lambda: f32,
 ) -> (Vec<f32>, Vec<f32>) {
     let len = rewards.len();
-    assert!(values.len() == len && next.len() == len && len % envs == 0, "rollout arrays disagree in length");
+    assert!(values.len() == len && next.len() == len && len.is_multiple_of(envs), "rollout arrays disagree in length");
     let mut advantages = vec![0.0f32; len];
     let mut running = vec![0.0f32; envs];
     for index in (0..len).rev() {

@@ -32,6 +32,10 @@ impl LayerSlot {
     pub fn len(&self) -> i64 {
         self.outputs * (self.inputs + 1)
     }
+
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
 }
 
 /// The sizes that fix the parameter layout; saved in checkpoints and checked on load.

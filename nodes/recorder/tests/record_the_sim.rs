@@ -122,7 +122,7 @@ async fn a_recorded_demonstration_reads_back_and_rosbags_reads_the_bag() {
     assert_eq!(summary.dropped, 0);
     assert!(summary.written > 50, "{summary:?}");
 
-    let dataset = Dataset::read(&[bag_dir.clone()], ReadMode::Strict).unwrap();
+    let dataset = Dataset::read(std::slice::from_ref(&bag_dir), ReadMode::Strict).unwrap();
     let demo =
         dataset.demonstrations.iter().find(|d| d.demo_id == demo_id).expect("the demonstration was not recorded");
     assert_eq!((demo.operator_name.as_str(), demo.confidence, demo.aborted), ("steady", Some(0.9), false));

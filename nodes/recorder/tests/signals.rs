@@ -143,7 +143,7 @@ async fn after_sigkill_mid_recording_every_flushed_message_is_recovered() {
 
     let recovered = dir.path().join("recovered");
     let summary = recover(&crashed, &recovered).unwrap();
-    let dataset = Dataset::read(&[recovered.clone()], ReadMode::Strict).unwrap();
+    let dataset = Dataset::read(std::slice::from_ref(&recovered), ReadMode::Strict).unwrap();
     let steps = &dataset.demonstrations[0].steps;
     assert_eq!(steps.len() as u64, summary.messages);
     // Flushed every 0.2 s: whatever was sent 0.5 s before the kill was on disk.

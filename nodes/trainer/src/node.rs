@@ -49,7 +49,7 @@ pub async fn run(
     let checkpoint = args.resume.as_deref().map(wgail_rl::train::resolve_checkpoint).transpose()?;
     enum Start {
         Resume(PathBuf),
-        New(PathBuf, BagDemonstrations),
+        New(PathBuf, Box<BagDemonstrations>),
     }
     // A new run reads its bags here, once: the task they were recorded on chooses the env.
     let (mut config, start) = match checkpoint {
@@ -66,7 +66,7 @@ pub async fn run(
                 tracing::info!("{note}");
             }
             config.ppo.task = task;
-            (config, Start::New(out, data))
+            (config, Start::New(out, Box::new(data)))
         }
     };
     let discovery = Duration::from_secs_f64(args.discovery_timeout);
@@ -87,7 +87,7 @@ pub async fn run(
     let bags = args.bags.clone();
     let trainer = tokio::task::spawn_blocking(move || match start {
         Start::Resume(checkpoint) => Trainer::resume(&checkpoint, &bags, args.steps, env),
-        Start::New(out, data) => Trainer::on_demonstrations(config, data, &out, env),
+        Start::New(out, data) => Trainer::on_demonstrations(config, *data, &out, env),
     })
     .await
     .context("the trainer's set-up panicked")??;

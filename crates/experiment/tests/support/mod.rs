@@ -9,13 +9,15 @@ use wgail_bag::{BagWriter, QosProfile, SplitPolicy, Stamps};
 use wgail_envs::{Env, Task};
 use wgail_msgs::{EnvSpec, EpisodeEvent, StepRecord};
 
+/// The action an operator takes for an observation.
+pub type Act<'a> = Box<dyn Fn(&[f64]) -> Vec<f64> + 'a>;
+
 pub struct Operator<'a> {
     pub name: &'a str,
     pub confidence: f64,
     pub demos: usize,
     pub steps: usize,
-    /// The action for an observation.
-    pub act: Box<dyn Fn(&[f64]) -> Vec<f64> + 'a>,
+    pub act: Act<'a>,
 }
 
 /// Writes one bag holding every operator's demonstrations of `task`, seeded `seed`, `seed + 1`, ….
