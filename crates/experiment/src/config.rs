@@ -49,9 +49,9 @@ pub struct TrainerConfig {
     pub method: Method,
     /// Eq. 19's β.
     pub beta: f64,
-    /// Rescale the weights to mean 1 after each estimation. The reference code does not; we
-    /// do by default, because unnormalized weights shrink the demonstration term as D sharpens
-    /// and the policy then loses its signal (measured; see README).
+    /// Rescale the weights to mean 1 after each estimation. The reference code does not; we do
+    /// by default, because unnormalized weights shrink the demonstration term as D sharpens,
+    /// and the policy then loses its signal.
     pub normalize_weights: bool,
     pub schedule: WeightSchedule,
     pub discriminator: DiscriminatorConfig,

@@ -48,8 +48,8 @@ pub struct PpoConfig {
     pub adam_epsilon: f64,
     /// Threads stepping the env copies (1: in the training thread).
     pub env_threads: usize,
-    /// On the CPU, run the update without libtorch ([`crate::fused`]): same arithmetic, other
-    /// rounding, several times faster. Off by default, so earlier runs reproduce bit for bit.
+    /// On the CPU, run the update without libtorch ([`crate::fused`]): the same arithmetic,
+    /// rounded differently, several times faster.
     pub fused_cpu_update: bool,
     pub eval_interval_steps: u64,
     pub eval_episodes: usize,
