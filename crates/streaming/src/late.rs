@@ -12,8 +12,8 @@
 //! - the policy node answers with the commands it sends;
 //! - the operator node also counts the action its imperfection model drew for an observation it
 //!   skipped for a newer one: a held mistake repeats it, so the sim may apply it all the same;
-//! - a streaming rollout answers one observation per transition and judges each transition on
-//!   its own, so the steps a copy took on its own before the command landed are late.
+//! - a streaming rollout answers one observation per transition, judged on its own, so the steps
+//!   a copy took on its own before the command landed are late; it counts late transitions.
 
 use std::collections::HashMap;
 

@@ -155,9 +155,9 @@ pub async fn run(
     if let Some(counters) = streaming_counters {
         let load = |c: &std::sync::atomic::AtomicU64| c.load(Ordering::Relaxed);
         tracing::info!(
-            "streaming rollouts: {} steps, {} late, {} episodes cut to resync",
+            "streaming rollouts: {} steps, {} of them late, {} episodes cut to resync",
             load(&counters.steps),
-            load(&counters.late_steps),
+            load(&counters.late),
             load(&counters.resyncs)
         );
     }

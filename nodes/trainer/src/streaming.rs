@@ -8,9 +8,9 @@
 //! records say what was applied:
 //! - when a command comes a little late (the copy is up to 4 steps past the observation it was
 //!   chosen from), it lands on the step after the newest observation, and the rewards of the
-//!   steps between are added to that step's. Each step that applied something else than the
-//!   answer to its own observation is *late* ([`LateSteps`]): a command that lands k steps after
-//!   its observation makes k + 1 of them;
+//!   steps between are added to that step's. A transition is *late* when any of its steps was
+//!   ([`LateSteps`]), as one that lands after its observation always is: the rollout's unit is
+//!   the transition, so late transitions are counted, not late steps;
 //! - when the copy is further on (it was left alone, as during a PPO update), the transition
 //!   cannot be completed: the episode is cut there, reported as truncated with reward 0 and
 //!   the held observation as its final one (PPO bootstraps its value), and the copy is reset.
@@ -46,7 +46,8 @@ const SETTLE: Duration = Duration::from_millis(100);
 #[derive(Debug, Default)]
 pub struct StreamingCounters {
     pub steps: AtomicU64,
-    pub late_steps: AtomicU64,
+    /// Transitions with a late step.
+    pub late: AtomicU64,
     pub resyncs: AtomicU64,
 }
 
@@ -81,7 +82,7 @@ struct CopyStep {
     next: Vec<f64>,
     final_observation: Option<Vec<f64>>,
     info: StepInfo,
-    late_steps: u64,
+    late: bool,
     resynced: bool,
 }
 
@@ -197,7 +198,7 @@ impl Copy {
                 next: self.observation.clone(),
                 final_observation: Some(held),
                 info,
-                late_steps: 0,
+                late: false,
                 resynced: true,
             });
         }
@@ -223,7 +224,7 @@ impl Copy {
             }
         }
         late.finish();
-        let late_steps = late.count();
+        let late = late.count() > 0;
         let after = self.observation_of(self.step + 1).await?;
         if info.done() {
             self.reset(index, None).await?;
@@ -231,13 +232,13 @@ impl Copy {
                 next: self.observation.clone(),
                 final_observation: Some(after.values),
                 info,
-                late_steps,
+                late,
                 resynced: false,
             });
         }
         self.observation = after.values;
         self.step += 1;
-        Ok(CopyStep { next: self.observation.clone(), final_observation: None, info, late_steps, resynced: false })
+        Ok(CopyStep { next: self.observation.clone(), final_observation: None, info, late, resynced: false })
     }
 }
 
@@ -352,7 +353,7 @@ impl VectorEnv for StreamingEnv {
             }
             self.last.infos[i] = result.info;
             self.counters.steps.fetch_add(1, Ordering::Relaxed);
-            self.counters.late_steps.fetch_add(result.late_steps, Ordering::Relaxed);
+            self.counters.late.fetch_add(u64::from(result.late), Ordering::Relaxed);
             self.counters.resyncs.fetch_add(u64::from(result.resynced), Ordering::Relaxed);
         }
         Ok(&self.last)

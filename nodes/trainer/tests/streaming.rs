@@ -97,13 +97,13 @@ async fn a_copy_left_alone_is_cut_and_reset_and_training_runs_to_its_budget() {
     assert_eq!(summary.env_steps, 1024);
     let (steps, late, resyncs) = (
         counters.steps.load(Ordering::Relaxed),
-        counters.late_steps.load(Ordering::Relaxed),
+        counters.late.load(Ordering::Relaxed),
         counters.resyncs.load(Ordering::Relaxed),
     );
     assert_eq!(steps, 1024, "two copies, 512 vector steps");
     eprintln!("streaming rollouts: {steps} steps, {late} late, {resyncs} resyncs");
     // Timing is the machine's; that the trainer's commands are what the sims mostly apply is not.
-    assert!(late < steps / 2, "{late} of {steps} steps applied something else than the trainer's command");
+    assert!(late < steps / 2, "{late} of {steps} transitions applied something else than the trainer's command");
     let operators: Vec<&String> = summary.operators.keys().collect();
     assert_eq!(operators, ["good", "poor"]);
 }
