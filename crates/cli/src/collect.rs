@@ -25,6 +25,18 @@ pub fn run(args: CollectArgs) -> Result<()> {
                 bar.set_message(format!("{name} demo {}", demo + 1));
                 bar.set_position(done);
             }
+            Event::Recorded { operator, recorded } => bar.suspend(|| {
+                println!(
+                    "{}: {} demonstrations, {} pairs, {} late steps, {} messages recorded ({} dropped) into {}",
+                    operator.name,
+                    recorded.summary.demos.len(),
+                    recorded.dataset.pairs(),
+                    recorded.summary.late_steps(),
+                    recorded.recording.written,
+                    recorded.recording.dropped,
+                    operator.bag.display()
+                )
+            }),
             Event::Note(line) => bar.println(line),
         },
     ));
@@ -33,18 +45,6 @@ pub fn run(args: CollectArgs) -> Result<()> {
         Err(_) => bar.abandon(),
     }
     let collection = collection?;
-    for (operator, recorded) in collection.operators.iter().zip(&collection.recorded) {
-        println!(
-            "{}: {} demonstrations, {} pairs, {} late steps, {} messages recorded ({} dropped) into {}",
-            operator.name,
-            recorded.summary.demos.len(),
-            recorded.dataset.pairs(),
-            recorded.summary.late_steps(),
-            recorded.recording.written,
-            recorded.recording.dropped,
-            operator.bag.display()
-        );
-    }
     print_tables(&args, &collection);
     println!("collection: {}", args.out.join("collection.json").display());
     Ok(())

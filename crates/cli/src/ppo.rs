@@ -2,18 +2,18 @@
 //! or, with `algorithm: trpo` in the config (configs/trpo.yaml), TRPO.
 
 use std::path::{Path, PathBuf};
-use std::sync::atomic::Ordering;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
 
-use anyhow::{bail, Context as _, Result};
+use anyhow::Result;
 use indicatif::{ProgressBar, ProgressStyle};
 use wgail_envs::{Env, Task};
-use wgail_experiment::provenance::provenance;
-use wgail_rl::checkpoint::{self, Provenance};
+use wgail_experiment::expert_run::ExpertRun;
+use wgail_experiment::layout::read_yaml;
+use wgail_rl::checkpoint;
 use wgail_rl::config::PpoConfig;
 use wgail_rl::eval::{evaluate, final_figures, FINAL_EVALUATIONS};
-use wgail_rl::learner::OnPolicyLearner;
-use wgail_rl::reward::EnvReward;
-use wgail_rl::train::{self, TrainOptions};
+use wgail_rl::train;
 
 #[derive(clap::Subcommand)]
 pub enum Command {
@@ -128,10 +128,7 @@ pub fn run(command: Command) -> Result<()> {
 
 fn load_config(args: &TrainArgs) -> Result<PpoConfig> {
     let mut config = match &args.config {
-        Some(path) => {
-            let text = std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
-            serde_saphyr::from_str(&text).with_context(|| format!("{}: not a valid PPO config", path.display()))?
-        }
+        Some(path) => read_yaml(path, "a valid PPO config")?,
         None => PpoConfig::default(),
     };
     if let Some(task) = args.task {
@@ -155,40 +152,31 @@ fn load_config(args: &TrainArgs) -> Result<PpoConfig> {
 
 fn train_new(args: TrainArgs) -> Result<()> {
     let config = load_config(&args)?;
-    if args.out.join(train::METRICS_FILE).exists() {
-        bail!("{} already holds a run; resume it with `wgail ppo resume {}`", args.out.display(), args.out.display());
-    }
-    std::fs::create_dir_all(&args.out).with_context(|| format!("creating {}", args.out.display()))?;
-    let config_path = args.out.join("config.yaml");
-    std::fs::write(&config_path, serde_saphyr::to_string(&config)?)
-        .with_context(|| format!("writing {}", config_path.display()))?;
     tch::set_num_threads(args.common.torch_threads);
-    let ppo = OnPolicyLearner::new(config, wgail_rl::training_device())?;
-    drive(ppo, &args.out, &provenance(None), &args.common)
+    let run = ExpertRun::new(config, &args.out)?;
+    drive(run, &args.common)
 }
 
 fn resume(args: ResumeArgs) -> Result<()> {
-    let checkpoint = train::resolve_checkpoint(&args.checkpoint)?;
-    let run = train::run_of_checkpoint(&checkpoint).context("a checkpoint sits in <run>/checkpoints/")?.to_owned();
     tch::set_num_threads(args.common.torch_threads);
-    let (ppo, provenance) = checkpoint::resume(&checkpoint, wgail_rl::training_device(), args.steps)?;
-    println!("resuming {} at {} env steps", checkpoint.display(), ppo.counters.env_steps);
-    drive(ppo, &run, &provenance, &args.common)
+    let run = ExpertRun::resume(&args.checkpoint, args.steps)?;
+    println!("resuming {} at {} env steps", run.dir.display(), run.learner.counters.env_steps);
+    drive(run, &args.common)
 }
 
-fn drive(mut ppo: OnPolicyLearner, run: &Path, provenance: &Provenance, common: &CommonArgs) -> Result<()> {
-    let options = TrainOptions::new(common.checkpoint_every);
-    let stop = options.stop.clone();
-    stop_on_signal(stop)?;
-    let bar = if common.quiet { ProgressBar::hidden() } else { ProgressBar::new(ppo.config.total_steps) };
+fn drive(mut run: ExpertRun, common: &CommonArgs) -> Result<()> {
+    let stop = Arc::new(AtomicBool::new(false));
+    stop_on_signal(stop.clone())?;
+    let (learner, dir) = (&run.learner, run.dir.clone());
+    let bar = if common.quiet { ProgressBar::hidden() } else { ProgressBar::new(learner.config.total_steps) };
     bar.set_style(ProgressStyle::with_template(
         "{spinner} [{elapsed_precise}] {wide_bar} {human_pos}/{human_len} steps, {per_sec}, eta {eta} | {msg}",
     )?);
-    bar.set_position(ppo.counters.env_steps);
-    let task = ppo.config.task;
-    bar.println(format!("training PPO on {task} into {}", run.display()));
+    bar.set_position(learner.counters.env_steps);
+    let task = learner.config.task;
+    bar.println(format!("training PPO on {task} into {}", dir.display()));
     let mut last_eval = None;
-    train::train(&mut ppo, &mut EnvReward, run, provenance, &options, |report, _| {
+    run.train(common.checkpoint_every, stop.clone(), |report| {
         bar.set_position(report.counters.env_steps);
         if let Some(eval) = report.evaluation {
             last_eval = Some(eval.mean_return());
@@ -198,28 +186,29 @@ fn drive(mut ppo: OnPolicyLearner, run: &Path, provenance: &Provenance, common: 
         bar.set_message(format!("train return {train_return}, eval {eval_return}"));
     })?;
     bar.finish_and_clear();
-    if options.stop.load(Ordering::SeqCst) && !ppo.is_done() {
+    let learner = &run.learner;
+    if stop.load(Ordering::SeqCst) && !learner.is_done() {
         println!(
             "stopped at {} env steps; checkpoint written, resume with `wgail ppo resume {}`",
-            ppo.counters.env_steps,
-            run.display()
+            learner.counters.env_steps,
+            dir.display()
         );
     }
-    plot_learning_curve(run)?;
-    if let Some((ret, x)) = final_figures(&ppo.evaluations) {
+    plot_learning_curve(&dir)?;
+    if let Some((ret, x)) = final_figures(&learner.evaluations) {
         println!(
             "{task}: final return {ret:.1}, final x {x:.2} (mean of the last {} evaluations of {} episodes)",
-            FINAL_EVALUATIONS.min(ppo.evaluations.len()),
-            ppo.config.eval_episodes
+            FINAL_EVALUATIONS.min(learner.evaluations.len()),
+            learner.config.eval_episodes
         );
     }
-    println!("metrics: {}", run.join(train::METRICS_FILE).display());
-    println!("checkpoints: {}", run.join(train::CHECKPOINTS_DIR).display());
+    println!("metrics: {}", dir.join(train::METRICS_FILE).display());
+    println!("checkpoints: {}", dir.join(train::CHECKPOINTS_DIR).display());
     Ok(())
 }
 
 /// SIGINT or SIGTERM asks training to stop after the current iteration, with a checkpoint.
-fn stop_on_signal(stop: std::sync::Arc<std::sync::atomic::AtomicBool>) -> Result<()> {
+fn stop_on_signal(stop: Arc<AtomicBool>) -> Result<()> {
     let runtime = tokio::runtime::Builder::new_current_thread().enable_all().build()?;
     std::thread::Builder::new().name("stop-signal".into()).spawn(move || {
         runtime.block_on(wgail_ros::shutdown_signal());

@@ -1,7 +1,6 @@
 //! `wgail train`, `wgail weights` and `wgail report`: the trainer node with a progress bar, the
 //! live weights table for people without ROS, and a run's plots.
 
-use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 
@@ -9,7 +8,7 @@ use anyhow::{Context as _, Result};
 use futures::StreamExt;
 use indicatif::{ProgressBar, ProgressStyle};
 use wgail_experiment::layout::{EVALUATION_FILE, PROVENANCE_FILE, REPORT_DIR, SUMMARY_FILE};
-use wgail_experiment::summary::Summary;
+use wgail_experiment::summary::{operator_weights, Summary};
 use wgail_msgs::DemoWeights;
 use wgail_policy_node::Evaluation;
 use wgail_ros::{qos, topics, DdsArgs};
@@ -99,16 +98,9 @@ pub struct WeightsArgs {
 
 fn print_table(message: &DemoWeights, demos: bool) {
     println!("iteration {}, {} env steps, β {}", message.iteration, message.env_steps, message.beta);
-    let mut operators: BTreeMap<&str, (usize, f64, u64)> = BTreeMap::new();
-    for d in &message.demos {
-        let entry = operators.entry(&d.operator_name).or_default();
-        entry.0 += 1;
-        entry.1 += d.mean_weight * d.steps as f64;
-        entry.2 += d.steps as u64;
-    }
     println!("{:<16} {:>6} {:>8} {:>12}", "operator", "demos", "pairs", "mean weight");
-    for (operator, (count, weighted, steps)) in operators {
-        println!("{operator:<16} {count:>6} {steps:>8} {:>12.3}", weighted / steps.max(1) as f64);
+    for (operator, o) in operator_weights(&message.demos, |_| None) {
+        println!("{operator:<16} {:>6} {:>8} {:>12.3}", o.demos, o.pairs, o.mean_weight);
     }
     if demos {
         println!("{:<28} {:<16} {:>6} {:>8} {:>8} {:>8}", "demo", "operator", "steps", "mean", "min", "max");

@@ -21,7 +21,7 @@ use anyhow::{bail, ensure, Context as _, Result};
 use tokio::sync::{oneshot, watch};
 use wgail_bag::{compose_stage, Dataset, Demonstration, ReadMode, StageBag, StageMember};
 use wgail_envs::Task;
-use wgail_operator_node::{DemoOutcome, MistakeKind, OperatorArgs, OperatorSummary, Progress};
+use wgail_operator_node::{DemoOutcome, ImperfectionArgs, OperatorArgs, OperatorSummary, Progress};
 use wgail_recorder_node::{RecorderArgs, RecordingSummary};
 use wgail_rl::skill::{ReturnSource, Skill};
 use wgail_ros::DdsArgs;
@@ -65,22 +65,10 @@ pub struct CollectArgs {
     /// start 2^20 and 2^21 further on, so no two demonstrations share a seed.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
-    /// Operators send their skill's mean action instead of sampling its Gaussian.
-    #[arg(long)]
-    pub mean_action: bool,
-    /// Extra Gaussian noise on every operator's actions, in action units (0: the checkpoints'
-    /// own quality and spread are the only imperfection, as in the paper).
-    #[arg(long, default_value_t = 0.0)]
-    pub noise_std: f64,
-    /// Probability per step that an operator starts a mistake.
-    #[arg(long, default_value_t = 0.0)]
-    pub mistake_prob: f64,
-    /// Steps a mistake lasts.
-    #[arg(long, default_value_t = 10)]
-    pub mistake_steps: u32,
-    /// What a mistake does.
-    #[arg(long, value_enum, default_value_t = MistakeKind::Random)]
-    pub mistake_kind: MistakeKind,
+    // How every operator errs; by default only by its checkpoint's quality and its own spread,
+    // as in the paper.
+    #[command(flatten)]
+    pub imperfection: ImperfectionArgs,
     /// Hide the progress bar.
     #[arg(long)]
     pub quiet: bool,
@@ -136,7 +124,9 @@ pub enum Event<'a> {
     /// `done` of the `total` pairs the checkpoints record in all; `name`'s demonstration `demo`
     /// (from 0) is being recorded.
     Recording { name: &'a str, demo: usize, done: u64, total: u64 },
-    /// A line for the user: a checkpoint recorded and checked, or a warning.
+    /// A checkpoint's bag is recorded and checked.
+    Recorded { operator: &'a Operator, recorded: &'a Recorded },
+    /// A line for the user: how a recording went, or a warning.
     Note(String),
 }
 
@@ -285,7 +275,9 @@ async fn record_all(
                 operator.name
             )));
         }
-        recorded.push(Recorded { summary, recording, dataset });
+        let done = Recorded { summary, recording, dataset };
+        on_event(Event::Recorded { operator, recorded: &done });
+        recorded.push(done);
     }
     Ok(recorded)
 }
@@ -329,11 +321,7 @@ async fn record_one(
         namespace,
         operator_name: operator.name.into(),
         confidence: Some(operator.confidence),
-        mean_action: args.mean_action,
-        noise_std: args.noise_std,
-        mistake_prob: args.mistake_prob,
-        mistake_steps: args.mistake_steps,
-        mistake_kind: args.mistake_kind,
+        imperfection: args.imperfection.clone(),
         demos: args.demos_per_checkpoint,
         min_pairs: Some(args.pairs_per_checkpoint()),
         max_steps: Some(args.steps_per_demo),
@@ -467,8 +455,11 @@ fn build_stages(args: &CollectArgs, operators: &[Operator], recorded: &[Recorded
             bag: &operators[m].bag,
             demonstrations: in_recorded_order(&recorded[m]),
         };
-        let bag =
-            compose_stage(&members.iter().map(of).collect::<Vec<_>>(), args.pairs_per_stage, &args.out.join(name))?;
+        let sources = members.iter().map(of).collect::<Vec<_>>();
+        let bag = compose_stage(&sources, args.pairs_per_stage, &args.out.join(name)).with_context(|| {
+            let from: Vec<&str> = sources.iter().map(|m| m.name).collect();
+            format!("composing {name} from {}", from.join(", "))
+        })?;
         let mut counts = [0; 3];
         for (&member, &taken) in members.iter().zip(&bag.taken) {
             counts[member] = taken;
@@ -509,11 +500,12 @@ fn write_collection_json(args: &CollectArgs, collection: &Collection) -> Result<
             serde_json::json!({ "name": s.name, "bag": s.name, "demonstrations_per_checkpoint": counts, "pairs": s.bag.pairs, "demo_ids": s.bag.demo_ids })
         })
         .collect();
+    let imperfection = &args.imperfection;
     let summary = serde_json::json!({
         "task": collection.task, "pairs_per_stage": args.pairs_per_stage, "min_demos_per_checkpoint": args.demos_per_checkpoint, "steps_per_demo": args.steps_per_demo,
         "real_time_factor": args.real_time_factor(), "imperfection": {
-            "mean_action": args.mean_action, "noise_std": args.noise_std, "mistake_prob": args.mistake_prob, "mistake_steps": args.mistake_steps,
-            "mistake_kind": format!("{:?}", args.mistake_kind),
+            "mean_action": imperfection.mean_action, "noise_std": imperfection.noise_std, "mistake_prob": imperfection.mistake_prob,
+            "mistake_steps": imperfection.mistake_steps, "mistake_kind": format!("{:?}", imperfection.mistake_kind),
         },
         "checkpoints": checkpoints, "stages": stages,
     });

@@ -15,7 +15,8 @@ use crate::spec::EnvSpec;
 use crate::tasks::{self, Outcome, ResetNoise, Task, MAX_REWARD_TERMS};
 
 /// What one step returns beside the observation.
-#[derive(Debug, Clone, Copy, PartialEq)]
+/// `StepInfo::default()` is a step of no reward that ended nothing, at x 0.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct StepInfo {
     /// The environment's own reward (the sum of its terms).
     pub reward: f64,

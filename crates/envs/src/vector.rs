@@ -52,12 +52,10 @@ impl VecEnv {
                 .expect("building the env thread pool")
         });
         let obs_dim = envs[0].spec().observation_dim();
-        let empty_info =
-            StepInfo { reward: 0.0, reward_terms: [0.0; 4], x_position: 0.0, terminated: false, truncated: false };
         let last = VecStep {
             observations: vec![0.0; num_envs * obs_dim],
             final_observations: vec![0.0; num_envs * obs_dim],
-            infos: vec![empty_info; num_envs],
+            infos: vec![StepInfo::default(); num_envs],
         };
         Ok(VecEnv { envs, pool, last })
     }

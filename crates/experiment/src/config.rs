@@ -1,4 +1,5 @@
-//! The trainer's settings: one YAML file (`configs/trainer-*.yaml`), every field optional.
+//! The trainer's settings: one YAML file (`configs/trainer.yaml` holds the defaults), every
+//! field optional.
 
 use serde::{Deserialize, Serialize};
 use wgail_rl::bc::BcConfig;

@@ -38,3 +38,14 @@ impl ExperimentError {
 }
 
 pub type Result<T, E = ExperimentError> = std::result::Result<T, E>;
+
+/// An error with its causes, `a: b: c`, for a log line.
+pub fn with_causes(error: &dyn std::error::Error) -> String {
+    let mut text = error.to_string();
+    let mut cause = error.source();
+    while let Some(source) = cause {
+        text = format!("{text}: {source}");
+        cause = source.source();
+    }
+    text
+}

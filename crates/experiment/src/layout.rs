@@ -43,15 +43,25 @@ pub struct WeightsUpdate {
 
 /// The weights history of a run, in order.
 pub fn read_history(run: &Path) -> Result<Vec<WeightsUpdate>> {
-    let path = run.join(WEIGHTS_HISTORY_FILE);
-    let text = std::fs::read_to_string(&path).map_err(ExperimentError::io(&path))?;
-    text.lines()
-        .enumerate()
-        .filter(|(_, line)| !line.trim().is_empty())
-        .map(|(i, line)| {
-            serde_json::from_str(line).map_err(|e| ExperimentError::unreadable(&path, format!("line {}: {e}", i + 1)))
-        })
-        .collect()
+    Ok(wgail_rl::train::read_jsonl(&run.join(WEIGHTS_HISTORY_FILE))?)
+}
+
+/// Refuses a directory that already holds a run, saying how to `resume` it.
+pub(crate) fn refuse_occupied(dir: &Path, resume: &str) -> Result<()> {
+    if dir.join(wgail_rl::train::METRICS_FILE).exists() || dir.join(SUMMARY_FILE).exists() {
+        let dir = dir.display();
+        return Err(ExperimentError::Refused(format!("{dir} already holds a run; {resume}, or choose another --out")));
+    }
+    Ok(())
+}
+
+/// Makes `dir` a run directory with `config` in its `config.yaml`; refuses one that holds a run.
+pub(crate) fn create_run_dir(dir: &Path, config: &impl Serialize, resume: &str) -> Result<()> {
+    refuse_occupied(dir, resume)?;
+    std::fs::create_dir_all(dir).map_err(ExperimentError::io(dir))?;
+    let path = dir.join(CONFIG_FILE);
+    let text = serde_saphyr::to_string(config).map_err(|e| ExperimentError::unreadable(&path, e))?;
+    std::fs::write(&path, text).map_err(ExperimentError::io(&path))
 }
 
 /// Appends one JSON line to `path`.
@@ -77,7 +87,12 @@ pub fn run_dir_of(checkpoint: &Path) -> Result<PathBuf> {
 
 /// The trainer config of the run a checkpoint belongs to.
 pub fn saved_config(checkpoint: &Path) -> Result<TrainerConfig> {
-    let path = run_dir_of(checkpoint)?.join(CONFIG_FILE);
-    let text = std::fs::read_to_string(&path).map_err(ExperimentError::io(&path))?;
-    serde_saphyr::from_str(&text).map_err(|e| ExperimentError::unreadable(&path, format!("not a trainer config: {e}")))
+    read_yaml(&run_dir_of(checkpoint)?.join(CONFIG_FILE), "a trainer config")
+}
+
+/// A YAML file's contents as `T` (a config), or an error that names the file and says it is not
+/// `what`.
+pub fn read_yaml<T: serde::de::DeserializeOwned>(path: &Path, what: &str) -> Result<T> {
+    let text = std::fs::read_to_string(path).map_err(ExperimentError::io(path))?;
+    serde_saphyr::from_str(&text).map_err(|e| ExperimentError::unreadable(path, format!("not {what}: {e}")))
 }

@@ -4,12 +4,14 @@
 //! - [`run`]: one training run of weighted GAIL (or a baseline) on demonstration bags
 //!   ([`demos`]), with the settings of [`config`]; it resumes from its checkpoints, and writes
 //!   the files of [`layout`]: the weights history, [`summary`] and [`report`];
-//! - [`experts`]: picking the three operator skills of a task from expert runs;
+//! - [`expert_run`]: training an expert on the env reward, and [`experts`]: picking the three
+//!   operator skills of a task from expert runs;
 //! - [`provenance`]: the commit a run was made by.
 
 pub mod config;
 pub mod demos;
 mod error;
+pub mod expert_run;
 pub mod experts;
 pub mod layout;
 pub mod provenance;
@@ -17,4 +19,4 @@ pub mod report;
 pub mod run;
 pub mod summary;
 
-pub use error::{ExperimentError, Result};
+pub use error::{with_causes, ExperimentError, Result};

@@ -1,4 +1,4 @@
-//! The run's plots, from its files (so `wgail train report RUN` can redraw them any time):
+//! The run's plots, from its files (so `wgail report RUN` can redraw them any time):
 //! the learning curve, each demonstration's weight over training, and the weights per operator.
 
 use std::collections::BTreeMap;

@@ -21,6 +21,9 @@ use crate::error::{ExperimentError, Result};
 use crate::layout::{self, append_json_line, write_json, WeightsUpdate};
 use crate::summary::{best_operator_auc, operator_weights, Summary};
 
+/// How a user resumes a trainer run, for the refusal of an occupied directory.
+const RESUME: &str = "resume it with --resume";
+
 pub enum Event<'a> {
     /// After each iteration, as `/wgail/trainer_status` carries it (the node stamps the header).
     Progress(&'a TrainerStatus),
@@ -38,6 +41,11 @@ pub struct Trainer {
     provenance: Provenance,
 }
 
+/// The weight of every pair: 1 without a discriminator (BC).
+fn pair_weights(demos: &Demonstrations, gail: Option<&WeightedGail>) -> Vec<f64> {
+    gail.map_or_else(|| vec![1.0; demos.len()], |gail| gail.weights.clone())
+}
+
 fn weights_update(
     demos: &Demonstrations,
     gail: Option<&WeightedGail>,
@@ -45,10 +53,7 @@ fn weights_update(
     env_steps: u64,
     beta: f64,
 ) -> WeightsUpdate {
-    let (weights, estimation) = match gail {
-        Some(gail) => (gail.weights.clone(), gail.estimations),
-        None => (vec![1.0; demos.len()], 0),
-    };
+    let (weights, estimation) = (pair_weights(demos, gail), gail.map_or(0, |gail| gail.estimations));
     let mut steps = vec![0u32; demos.demos.len()];
     for &d in &demos.demo_of_pair {
         steps[d as usize] += 1;
@@ -107,12 +112,7 @@ impl Trainer {
         run_dir: &Path,
         env: Option<Box<dyn VectorEnv>>,
     ) -> Result<Trainer> {
-        if run_dir.join(train::METRICS_FILE).exists() || run_dir.join(layout::SUMMARY_FILE).exists() {
-            return Err(ExperimentError::Refused(format!(
-                "{} already holds a run; resume it or choose another --out",
-                run_dir.display()
-            )));
-        }
+        layout::refuse_occupied(run_dir, RESUME)?;
         let device = wgail_rl::training_device();
         let learner = match env {
             Some(env) => OnPolicyLearner::with_env(config.ppo.clone(), env, device)?,
@@ -129,14 +129,11 @@ impl Trainer {
                 spec.action_dim()
             )));
         }
-        std::fs::create_dir_all(run_dir).map_err(ExperimentError::io(run_dir))?;
+        layout::create_run_dir(run_dir, &config, RESUME)?;
         let gail = new_gail(&config, &data.demos, device);
         let dataset = DatasetRef { bags: data.bags.clone(), run: run_dir.display().to_string() };
         let provenance =
             crate::provenance::provenance(Some(serde_json::to_value(dataset).expect("a dataset reference is JSON")));
-        let config_path = run_dir.join(layout::CONFIG_FILE);
-        let config_text = serde_saphyr::to_string(&config).map_err(|e| ExperimentError::unreadable(&config_path, e))?;
-        std::fs::write(&config_path, config_text).map_err(ExperimentError::io(&config_path))?;
         write_json(
             &run_dir.join(layout::PROVENANCE_FILE),
             &serde_json::json!({
@@ -259,10 +256,7 @@ impl Trainer {
     fn write_outputs(&self, stopped_early: bool) -> Result<Summary> {
         let update = self.weights_update();
         // Per-pair weights, which `wgail bag filter --weights` reads.
-        let weights = match &self.gail {
-            Some(gail) => gail.weights.clone(),
-            None => vec![1.0; self.data.demos.len()],
-        };
+        let weights = pair_weights(&self.data.demos, self.gail.as_ref());
         let demos = &self.data.demos;
         let pairs = self
             .data
@@ -295,14 +289,16 @@ impl Trainer {
             env_steps: self.learner.counters.env_steps,
             final_return: figures.map(|f| f.0),
             final_x: figures.map(|f| f.1),
-            operators: operator_weights(demos, &update),
+            operators: operator_weights(&update.demos, |id| {
+                demos.demos.iter().find(|d| d.demo_id == id).expect("the rows come from the demonstrations").confidence
+            }),
             best_operator_auc: best_operator_auc(demos, &weights),
             stopped_early,
         };
         write_json(&self.run_dir.join(layout::SUMMARY_FILE), &summary)?;
         // The data is saved; a plot that cannot be drawn must not fail the run (`wgail report` redraws).
         if let Err(e) = crate::report::write(&self.run_dir) {
-            log::warn!("the report of {} was not drawn: {e}", self.run_dir.display());
+            log::warn!("the report of {} was not drawn: {}", self.run_dir.display(), crate::error::with_causes(&e));
         }
         Ok(summary)
     }

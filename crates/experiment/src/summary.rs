@@ -4,10 +4,10 @@
 use std::collections::BTreeMap;
 
 use serde::{Deserialize, Serialize};
+use wgail_msgs::DemoWeight;
 use wgail_rl::gail::Demonstrations;
 
 use crate::config::Method;
-use crate::layout::WeightsUpdate;
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Summary {
@@ -34,17 +34,17 @@ pub struct OperatorWeight {
     pub confidence: Option<f64>,
 }
 
-/// Each operator's demonstrations, pairs and mean weight over its pairs, from `update`.
-pub fn operator_weights(demos: &Demonstrations, update: &WeightsUpdate) -> BTreeMap<String, OperatorWeight> {
+/// Each operator's demonstrations, pairs and mean weight over its pairs, from the rows of its
+/// demonstrations (as `/wgail/demo_weights` carries them); `confidence_of` gives a
+/// demonstration's confidence by its id.
+pub fn operator_weights(
+    rows: &[DemoWeight],
+    confidence_of: impl Fn(&str) -> Option<f64>,
+) -> BTreeMap<String, OperatorWeight> {
     let mut operators: BTreeMap<String, OperatorWeight> = BTreeMap::new();
-    for row in &update.demos {
-        let confidence = demos.demos.iter().find(|d| d.demo_id == row.demo_id).and_then(|d| d.confidence);
-        let entry = operators.entry(row.operator_name.clone()).or_insert(OperatorWeight {
-            demos: 0,
-            pairs: 0,
-            mean_weight: 0.0,
-            confidence,
-        });
+    for row in rows {
+        let empty = OperatorWeight { demos: 0, pairs: 0, mean_weight: 0.0, confidence: confidence_of(&row.demo_id) };
+        let entry = operators.entry(row.operator_name.clone()).or_insert(empty);
         entry.demos += 1;
         entry.pairs += row.steps as usize;
         entry.mean_weight += row.mean_weight * row.steps as f64;

@@ -2,8 +2,8 @@
 //! [`crate::ppo_loss`], then the clipping and Adam of [`crate::adam`], on plain `f32` buffers in
 //! the [`Layout`] of the flat parameter tensor, with matrixmultiply's GEMM.
 //!
-//! For networks this small, libtorch's dispatch (about 90 small ops per minibatch, ~2.5 µs
-//! each) costs more than the arithmetic. The tests check this path against the libtorch one.
+//! For networks this small, libtorch's dispatch of some 90 small ops per minibatch costs more
+//! than the arithmetic. The tests check this path against the libtorch one.
 //! All buffers are row-major, one row per sample.
 
 use std::ops::Range;

@@ -1,8 +1,8 @@
 //! The actor-critic networks, with every parameter in one flat tensor.
 //!
 //! One flat tensor makes the optimizer a handful of tensor ops per step instead of a handful
-//! per layer (the update step is the cost to beat against SB3), and makes its moments ours to
-//! save: tch cannot save an optimizer's state (tch-rs#360).
+//! per layer, and makes its moments ours to save: tch cannot save an optimizer's state
+//! (tch-rs#360).
 
 use rand::RngExt;
 use rand_chacha::ChaCha8Rng;

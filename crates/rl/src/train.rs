@@ -207,10 +207,6 @@ pub fn train<R: RewardSource>(
 
         let every = options.checkpoint_interval_steps.max(1);
         let stopping = options.stop.load(Ordering::SeqCst);
-        if steps / every > before / every || learner.is_done() || stopping {
-            let dir = checkpoint_dir(run, steps);
-            checkpoint::save_with(learner, &dir, provenance, true, |staging| reward.save(staging))?;
-        }
         let report = IterationReport {
             counters: &learner.counters,
             total_steps: learner.config.total_steps,
@@ -218,7 +214,13 @@ pub fn train<R: RewardSource>(
             episodes,
             evaluation: evaluation.as_ref(),
         };
+        // The iteration's rows (the metrics, and any the caller writes) go before its checkpoint,
+        // so a resumed run never misses one; those after its checkpoint it drops.
         on_iteration(&report, reward);
+        if steps / every > before / every || learner.is_done() || stopping {
+            let dir = checkpoint_dir(run, steps);
+            checkpoint::save_with(learner, &dir, provenance, true, |staging| reward.save(staging))?;
+        }
         if stopping {
             break;
         }
@@ -228,6 +230,11 @@ pub fn train<R: RewardSource>(
 
 /// Reads a run's metrics, for plots and tables.
 pub fn read_metrics(path: &Path) -> Result<Vec<MetricsRow>, TrainError> {
+    read_jsonl(path)
+}
+
+/// Reads the rows of a JSONL file, naming the line that does not parse.
+pub fn read_jsonl<T: serde::de::DeserializeOwned>(path: &Path) -> Result<Vec<T>, TrainError> {
     let io = |source| TrainError::Io { path: path.to_owned(), source };
     let text = std::fs::read_to_string(path).map_err(io)?;
     text.lines()

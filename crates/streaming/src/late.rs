@@ -111,4 +111,21 @@ mod tests {
         late.recorded(5, &[0.2]);
         assert_eq!(late.count(), 2, "an answer that was there in time is not late");
     }
+
+    #[test]
+    fn a_transition_whose_command_landed_after_its_observation_is_late() {
+        // A rollout answered the observation of step 5, but the copy had stepped 5 with the
+        // command before, and the answer landed on step 6.
+        let mut late = LateSteps::default();
+        late.answered(5, &[0.3]);
+        late.recorded(5, &[0.1]);
+        late.recorded(6, &[0.3]);
+        late.finish();
+        assert_eq!(late.count(), 2);
+        let mut on_time = LateSteps::default();
+        on_time.answered(7, &[0.3]);
+        on_time.recorded(7, &[0.3]);
+        on_time.finish();
+        assert_eq!(on_time.count(), 0);
+    }
 }

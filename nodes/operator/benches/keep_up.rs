@@ -11,7 +11,7 @@ use futures::StreamExt;
 use tokio::sync::oneshot;
 use wgail_envs::Task;
 use wgail_msgs::SimStatus;
-use wgail_operator_node::{MistakeKind, OperatorArgs};
+use wgail_operator_node::{ImperfectionArgs, MistakeKind, OperatorArgs};
 use wgail_recorder_node::RecorderArgs;
 use wgail_rl::checkpoint::{self, Provenance};
 use wgail_rl::config::PpoConfig;
@@ -88,11 +88,13 @@ async fn one_factor(checkpoint: &Path, bags: &Path, real_time_factor: f64, demos
         namespace: namespace.clone(),
         operator_name: "bench".into(),
         confidence: Some(1.0),
-        mean_action: true,
-        noise_std: 0.0,
-        mistake_prob: 0.0,
-        mistake_steps: 1,
-        mistake_kind: MistakeKind::Random,
+        imperfection: ImperfectionArgs {
+            mean_action: true,
+            noise_std: 0.0,
+            mistake_prob: 0.0,
+            mistake_steps: 1,
+            mistake_kind: MistakeKind::Random,
+        },
         demos,
         min_pairs: None,
         max_steps: None,

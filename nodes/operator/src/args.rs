@@ -21,22 +21,8 @@ pub struct OperatorArgs {
     /// The operator's quality in [0, 1], sent as each demonstration's confidence; none when left out.
     #[arg(long)]
     pub confidence: Option<f64>,
-    /// Send the skill's mean action instead of sampling the skill's own Gaussian (deterministic
-    /// demonstrations; GAIL stalls on them, see the README).
-    #[arg(long)]
-    pub mean_action: bool,
-    /// Standard deviation of extra Gaussian noise on every action, in action units.
-    #[arg(long, default_value_t = 0.0)]
-    pub noise_std: f64,
-    /// Probability per step that a mistake starts.
-    #[arg(long, default_value_t = 0.0)]
-    pub mistake_prob: f64,
-    /// Steps a mistake lasts.
-    #[arg(long, default_value_t = 10)]
-    pub mistake_steps: u32,
-    /// What a mistake does: a random action in the bounds, the last action held, or either.
-    #[arg(long, value_enum, default_value_t = MistakeKind::Random)]
-    pub mistake_kind: MistakeKind,
+    #[command(flatten)]
+    pub imperfection: ImperfectionArgs,
     /// Demonstrations to give, one after the other.
     #[arg(long, default_value_t = 1)]
     pub demos: usize,
@@ -65,13 +51,30 @@ pub struct OperatorArgs {
     pub dds: DdsArgs,
 }
 
-impl OperatorArgs {
-    /// Whether to give another demonstration after `given` of them holding `pairs` pairs.
-    pub fn wants_another(&self, given: usize, pairs: u64) -> bool {
-        given < self.demos || self.min_pairs.is_some_and(|min| pairs < min)
-    }
+/// How an operator errs: the imperfection model of the crate's docs, as options.
+#[derive(Debug, Clone, clap::Args)]
+pub struct ImperfectionArgs {
+    /// Send the skill's mean action instead of sampling the skill's own Gaussian (deterministic
+    /// demonstrations, on which GAIL stalls).
+    #[arg(long)]
+    pub mean_action: bool,
+    /// Standard deviation of extra Gaussian noise on every action, in action units.
+    #[arg(long, default_value_t = 0.0)]
+    pub noise_std: f64,
+    /// Probability per step that a mistake starts.
+    #[arg(long, default_value_t = 0.0)]
+    pub mistake_prob: f64,
+    /// Steps a mistake lasts.
+    #[arg(long, default_value_t = 10)]
+    pub mistake_steps: u32,
+    /// What a mistake does: a random action in the bounds, the last action held, or either.
+    #[arg(long, value_enum, default_value_t = MistakeKind::Random)]
+    pub mistake_kind: MistakeKind,
+}
 
-    pub fn imperfection(&self) -> Imperfection {
+impl ImperfectionArgs {
+    /// The model these options set (the skill's own spread aside).
+    pub fn model(&self) -> Imperfection {
         Imperfection {
             noise_std: self.noise_std,
             mistake_prob: self.mistake_prob,
@@ -79,10 +82,17 @@ impl OperatorArgs {
             mistake_kind: self.mistake_kind,
         }
     }
+}
+
+impl OperatorArgs {
+    /// Whether to give another demonstration after `given` of them holding `pairs` pairs.
+    pub fn wants_another(&self, given: usize, pairs: u64) -> bool {
+        given < self.demos || self.min_pairs.is_some_and(|min| pairs < min)
+    }
 
     /// Checks the combination of options, naming the one that is wrong.
     pub fn validate(&self) -> Result<(), String> {
-        self.imperfection().validate().map_err(|e| format!("--noise-std/--mistake-*: {e}"))?;
+        self.imperfection.model().validate().map_err(|e| format!("--noise-std/--mistake-*: {e}"))?;
         if self.operator_name.is_empty()
             || !self.operator_name.chars().all(|c| c.is_ascii_alphanumeric() || matches!(c, '_' | '-' | '.'))
         {
@@ -133,7 +143,7 @@ mod tests {
             (args.namespace.as_str(), args.demos, args.min_pairs, args.max_steps, args.confidence),
             ("/sim0", 1, None, None, None)
         );
-        assert_eq!(args.imperfection(), Imperfection { mistake_steps: 10, ..Imperfection::NONE });
+        assert_eq!(args.imperfection.model(), Imperfection { mistake_steps: 10, ..Imperfection::NONE });
         args.validate().unwrap();
     }
 

@@ -49,7 +49,7 @@ pub mod demo;
 pub mod imperfection;
 mod node;
 
-pub use args::OperatorArgs;
+pub use args::{ImperfectionArgs, OperatorArgs};
 pub use demo::{DemoOutcome, DemoSummary, OperatorSummary};
 pub use imperfection::{ImperfectOperator, Imperfection, MistakeKind, OperatorAction};
 pub use node::{run, run_with_progress, Progress};

@@ -151,8 +151,9 @@ pub async fn run_with_progress(
         let current = state.logs.len();
         state.index_of.insert(started.demo_id.clone(), current);
         state.logs.push(DemoLog::new(started.demo_id.clone(), started.seed, step_limit));
-        let mut hand = ImperfectOperator::new(args.imperfection(), &spec.action_low, &spec.action_high, started.seed)?;
-        if !args.mean_action {
+        let mut hand =
+            ImperfectOperator::new(args.imperfection.model(), &spec.action_low, &spec.action_high, started.seed)?;
+        if !args.imperfection.mean_action {
             hand = hand.sampling_skill(&skill.action_std());
         }
         let mut next_step = 0u64;

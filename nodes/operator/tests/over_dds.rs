@@ -11,7 +11,8 @@ use wgail_bag::{Bag, Dataset, ReadMode};
 use wgail_envs::{Env, Task};
 use wgail_msgs::{cdr, EpisodeEvent, Observation, RosMessage, SimStatus, StepRecord};
 use wgail_operator_node::{
-    DemoOutcome, DemoSummary, ImperfectOperator, Imperfection, MistakeKind, OperatorArgs, OperatorSummary, Progress,
+    DemoOutcome, DemoSummary, ImperfectOperator, Imperfection, ImperfectionArgs, MistakeKind, OperatorArgs,
+    OperatorSummary, Progress,
 };
 use wgail_recorder_node::RecorderArgs;
 use wgail_rl::checkpoint::{self, Provenance};
@@ -95,11 +96,13 @@ fn operator_args(checkpoint: &Path, namespace: &str, domain: u16, name: &str) ->
         namespace: namespace.into(),
         operator_name: name.into(),
         confidence: None,
-        mean_action: true,
-        noise_std: 0.0,
-        mistake_prob: 0.0,
-        mistake_steps: 10,
-        mistake_kind: MistakeKind::Random,
+        imperfection: ImperfectionArgs {
+            mean_action: true,
+            noise_std: 0.0,
+            mistake_prob: 0.0,
+            mistake_steps: 10,
+            mistake_kind: MistakeKind::Random,
+        },
         demos: 1,
         min_pairs: None,
         max_steps: None,
@@ -146,8 +149,8 @@ fn read_all_along<T: RosMessage + Sync>(
 }
 
 /// Keeping up: a step is late only where a stall of the machine delayed an answer by a whole
-/// period. Measured at 5x real time: 0–1 in 2,000 with two busy loops beside the test (at 10x:
-/// 28–73, and 16 of 150 once in CI). An operator that does not keep up is late nearly every step.
+/// period, so a quarter of the steps leaves room for a loaded machine (BENCHMARKS.md, the
+/// operator's keep-up table), while an operator that does not keep up is late nearly every step.
 fn kept_up(demo: &DemoSummary) -> bool {
     demo.late_steps * 4 <= demo.steps
 }
@@ -251,8 +254,12 @@ async fn recorded_demonstrations_follow_the_skill_and_the_imperfection_model() {
         Imperfection { noise_std: 0.1, mistake_prob: 0.05, mistake_steps: 5, mistake_kind: MistakeKind::Either };
     let mut shaky = operator_args(&checkpoint, ns, domain, "shaky");
     (shaky.seed, shaky.confidence, shaky.max_steps) = (11, Some(0.3), Some(150));
-    (shaky.noise_std, shaky.mistake_prob, shaky.mistake_steps, shaky.mistake_kind) =
-        (model.noise_std, model.mistake_prob, model.mistake_steps, model.mistake_kind);
+    (
+        shaky.imperfection.noise_std,
+        shaky.imperfection.mistake_prob,
+        shaky.imperfection.mistake_steps,
+        shaky.imperfection.mistake_kind,
+    ) = (model.noise_std, model.mistake_prob, model.mistake_steps, model.mistake_kind);
     let shaky = wgail_operator_node::run(shaky, std::future::pending()).await.unwrap();
     println!("{shaky}");
     let cut = &shaky.demos[0];

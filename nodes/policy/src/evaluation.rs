@@ -34,7 +34,7 @@ pub struct EpisodeResult {
     /// x of the agent's root body after the last step.
     pub final_x: f64,
     pub end: EpisodeEnd,
-    /// Steps whose applied command was not the node's answer to that step's observation
+    /// Steps whose commanded action was not the node's answer to that step's observation
     /// ([`LateSteps`]).
     pub late_steps: u64,
 }
@@ -192,6 +192,15 @@ mod tests {
         let result = tally.finish(EpisodeEnd::Terminated);
         assert_eq!((result.steps, result.episode_return, result.final_x, result.late_steps), (3, 6.0, 0.3, 1));
         assert_eq!(result.seed, Some(7));
+    }
+
+    #[test]
+    fn a_record_before_its_answer_waits_for_it() {
+        let mut tally = EpisodeTally::new("policy-2".into(), None);
+        assert_eq!(tally.record(&record(1, 0.5, 1.0, 0.1, false)), None); // the record first, after a stall
+        tally.answered(1, &[0.5]);
+        assert_eq!(tally.record(&record(2, 0.5, 1.0, 0.2, true)), Some(EpisodeEnd::Terminated)); // never answered
+        assert_eq!(tally.finish(EpisodeEnd::Terminated).late_steps, 1);
     }
 
     #[test]

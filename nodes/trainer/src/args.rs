@@ -6,6 +6,7 @@ use wgail_envs::Task;
 use wgail_ros::DdsArgs;
 
 use wgail_experiment::config::{Method, TrainerConfig};
+use wgail_experiment::layout::read_yaml;
 
 #[derive(Debug, Clone, clap::Args)]
 pub struct TrainerArgs {
@@ -66,13 +67,8 @@ pub struct TrainerArgs {
 impl TrainerArgs {
     /// The config file (or the defaults) with the flags applied.
     pub fn trainer_config(&self) -> anyhow::Result<TrainerConfig> {
-        use anyhow::Context as _;
         let mut config = match &self.config {
-            Some(path) => {
-                let text = std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
-                serde_saphyr::from_str(&text)
-                    .with_context(|| format!("{}: not a valid trainer config", path.display()))?
-            }
+            Some(path) => read_yaml(path, "a valid trainer config")?,
             None => TrainerConfig::default(),
         };
         for assignment in &self.overrides {
@@ -102,16 +98,13 @@ impl TrainerArgs {
     /// Whether the user chose the task: `--task`, `--set ppo.task=…` or `ppo.task` in the
     /// config file. Otherwise the bags' own task is used.
     pub fn names_task(&self) -> anyhow::Result<bool> {
-        use anyhow::Context as _;
         if self.task.is_some()
             || self.overrides.iter().any(|a| a.split_once('=').is_some_and(|(path, _)| path == "ppo.task"))
         {
             return Ok(true);
         }
         let Some(path) = &self.config else { return Ok(false) };
-        let text = std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
-        let tree: serde_json::Value =
-            serde_saphyr::from_str(&text).with_context(|| format!("{}: not a valid trainer config", path.display()))?;
+        let tree: serde_json::Value = read_yaml(path, "a valid trainer config")?;
         Ok(tree.pointer("/ppo/task").is_some())
     }
 }

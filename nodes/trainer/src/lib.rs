@@ -8,4 +8,5 @@
 pub mod args;
 pub mod lockstep;
 pub mod node;
+mod sims;
 pub mod streaming;

@@ -12,10 +12,12 @@ use std::time::Duration;
 use futures::future::try_join_all;
 use futures::StreamExt;
 use ros2_client::{Client, Context, Node};
-use wgail_envs::{Env, EnvSpec, StepInfo, Task, VecEnvSnapshot, VecStep, MAX_REWARD_TERMS};
+use wgail_envs::{Env, EnvSpec, StepInfo, Task, VecEnvSnapshot, VecStep};
 use wgail_msgs::{EnvSpec as EnvSpecMessage, Reset, ResetRequest, ResetResponse, Step, StepRequest, StepResponse};
 use wgail_rl::vector_env::{StepError, VectorEnv};
 use wgail_ros::{qos, topics};
+
+use crate::sims::{check_action_count, check_spec, remote};
 
 /// How long a sim may take to answer one request before the step fails.
 const REPLY_TIMEOUT: Duration = Duration::from_secs(20);
@@ -37,10 +39,6 @@ pub struct LockstepEnv {
     _node: Node,
 }
 
-fn remote(namespace: &str, what: impl std::fmt::Display) -> StepError {
-    StepError::Remote(format!("sim {namespace}: {what}"))
-}
-
 async fn call<Q, R>(client: &Client<Q, R>, namespace: &str, what: &str, request: Q) -> Result<R, StepError>
 where
     Q: ros2_client::Message + 'static,
@@ -51,15 +49,6 @@ where
         Ok(Err(e)) => Err(remote(namespace, format!("{what} failed: {e:?}"))),
         Ok(Ok(response)) => Ok(response),
     }
-}
-
-/// The actions of one step over ROS 2 must be one action per copy, or the remote end would be
-/// sent a malformed request.
-pub(crate) fn check_action_count(actions: &[f64], copies: usize, spec: &EnvSpec) -> Result<(), StepError> {
-    if actions.len() == copies * spec.action_dim() {
-        return Ok(());
-    }
-    Err(StepError::Remote(format!("{} action values for {copies} copies of {}", actions.len(), spec.task)))
 }
 
 impl LockstepEnv {
@@ -91,23 +80,7 @@ impl LockstepEnv {
                     discovery.as_secs()
                 ),
             };
-            if spec.task != task.id() || spec.mode != "lockstep" {
-                bail!(
-                    "sim {namespace} runs {} in {} mode; the trainer needs {task} in lockstep mode",
-                    spec.task,
-                    spec.mode
-                );
-            }
-            if spec.observation_names.len() != local.observation_dim() || spec.action_names.len() != local.action_dim()
-            {
-                bail!(
-                    "sim {namespace}: {}-dim observations and {}-dim actions, {task} has {} and {}",
-                    spec.observation_names.len(),
-                    spec.action_names.len(),
-                    local.observation_dim(),
-                    local.action_dim()
-                );
-            }
+            check_spec(namespace, &spec, task, "lockstep", &local)?;
             let reset = wgail_ros::client::<Reset>(&mut node, &topics::under(namespace, topics::sim::RESET))?;
             let step = wgail_ros::client::<Step>(&mut node, &topics::under(namespace, topics::sim::STEP))?;
             let missing = |name: &str| format!("sim {namespace}: no {name} service within {} s", discovery.as_secs());
@@ -120,13 +93,6 @@ impl LockstepEnv {
             sims.push(Sim { namespace: namespace.clone(), copies: spec.num_envs as usize, reset, step });
         }
         let copies: usize = sims.iter().map(|s| s.copies).sum();
-        let empty = StepInfo {
-            reward: 0.0,
-            reward_terms: [0.0; MAX_REWARD_TERMS],
-            x_position: 0.0,
-            terminated: false,
-            truncated: false,
-        };
         let od = local.observation_dim();
         Ok(LockstepEnv {
             sims,
@@ -135,7 +101,7 @@ impl LockstepEnv {
             last: VecStep {
                 observations: vec![0.0; copies * od],
                 final_observations: vec![0.0; copies * od],
-                infos: vec![empty; copies],
+                infos: vec![StepInfo::default(); copies],
             },
             round_trips: Arc::default(),
             _node: node,
@@ -236,10 +202,10 @@ impl VectorEnv for LockstepEnv {
                 self.last.observations[global * od..(global + 1) * od].copy_from_slice(row);
                 let info = StepInfo {
                     reward: response.rewards[i],
-                    reward_terms: [0.0; MAX_REWARD_TERMS],
                     x_position: response.x_positions[i],
                     terminated: response.terminated[i],
                     truncated: response.truncated[i],
+                    ..StepInfo::default()
                 };
                 if info.done() {
                     self.last.final_observations[global * od..(global + 1) * od].copy_from_slice(row);

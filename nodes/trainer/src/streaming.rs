@@ -26,13 +26,13 @@ use std::time::Duration;
 
 use futures::future::try_join_all;
 use tokio::time::timeout;
-use wgail_envs::{Env, EnvSpec, StepInfo, Task, VecEnvSnapshot, VecStep, MAX_REWARD_TERMS};
+use wgail_envs::{Env, EnvSpec, StepInfo, Task, VecEnvSnapshot, VecStep};
 use wgail_msgs::{Observation, ResetRequest, StepRecord};
 use wgail_rl::vector_env::{StepError, VectorEnv};
 use wgail_ros::DdsConfig;
 use wgail_streaming::{LateSteps, StreamingClient};
 
-use crate::lockstep::check_action_count;
+use crate::sims::{check_action_count, check_spec, remote};
 
 /// How long a copy may take to step once before the rollout fails.
 const STEP_TIMEOUT: Duration = Duration::from_secs(20);
@@ -70,10 +70,6 @@ pub struct StreamingEnv {
     runtime: tokio::runtime::Handle,
     last: VecStep,
     pub counters: Arc<StreamingCounters>,
-}
-
-fn remote(namespace: &str, what: impl std::fmt::Display) -> StepError {
-    StepError::Remote(format!("sim {namespace}: {what}"))
 }
 
 /// What one copy's step gave: the next observation, the final one if the episode ended, and
@@ -182,13 +178,7 @@ impl Copy {
     /// One learner step: `action` goes out, and the step it lands on (the one after the newest
     /// observation) comes back, with the rewards of any steps the copy took on its own before.
     async fn step(&mut self, index: usize, action: &[f64]) -> Result<CopyStep, StepError> {
-        let empty = StepInfo {
-            reward: 0.0,
-            reward_terms: [0.0; MAX_REWARD_TERMS],
-            x_position: 0.0,
-            terminated: false,
-            truncated: false,
-        };
+        let empty = StepInfo::default();
         let target = self.newest_step();
         if target - self.step > MAX_LAG_STEPS {
             let (held, x_position) = (self.observation.clone(), self.x_position);
@@ -245,47 +235,19 @@ impl Copy {
 impl StreamingEnv {
     /// Finds each namespace's streaming sim (or bridge) by its env spec and services, waiting up
     /// to `discovery`, and checks they all run `task`. Each copy gets a DDS participant of its
-    /// own on `dds` (in one participant, the second node's service discovery stalled).
+    /// own on `dds`: in one participant, RustDDS 0.15.1 stalls a second node's service discovery.
     pub async fn connect(
         dds: &DdsConfig,
         namespaces: &[String],
         task: Task,
         discovery: Duration,
     ) -> anyhow::Result<StreamingEnv> {
-        use anyhow::bail;
         let local = Env::new(task)?.spec().clone();
         let mut copies = Vec::new();
         for (index, namespace) in namespaces.iter().enumerate() {
             let client = StreamingClient::on(&dds.context()?, namespace, &format!("trainer_rollouts_{index}"))?;
             let spec = client.find_sim(discovery).await?;
-            if spec.task != task.id() || spec.mode != "streaming" {
-                bail!(
-                    "sim {namespace} runs {} in {} mode; streaming rollouts need {task} in streaming mode",
-                    spec.task,
-                    spec.mode
-                );
-            }
-            if spec.observation_names.len() != local.observation_dim() || spec.action_names.len() != local.action_dim()
-            {
-                bail!(
-                    "sim {namespace}: {}-dim observations and {}-dim actions, {task} has {} and {}",
-                    spec.observation_names.len(),
-                    spec.action_names.len(),
-                    local.observation_dim(),
-                    local.action_dim()
-                );
-            }
-            // The policy learns within the task's bounds; a bridge clipping to others would
-            // apply something else than every command.
-            if spec.action_low != local.action_low || spec.action_high != local.action_high {
-                bail!(
-                    "sim {namespace}: action bounds {:?} to {:?}, {task} has {:?} to {:?}",
-                    spec.action_low,
-                    spec.action_high,
-                    local.action_low,
-                    local.action_high
-                );
-            }
+            check_spec(namespace, &spec, task, "streaming", &local)?;
             copies.push(Copy {
                 client,
                 demo_id: String::new(),
@@ -296,19 +258,12 @@ impl StreamingEnv {
                 x_position: 0.0,
             });
         }
-        let empty = StepInfo {
-            reward: 0.0,
-            reward_terms: [0.0; MAX_REWARD_TERMS],
-            x_position: 0.0,
-            terminated: false,
-            truncated: false,
-        };
         let rows = copies.len() * local.observation_dim();
         Ok(StreamingEnv {
             last: VecStep {
                 observations: vec![0.0; rows],
                 final_observations: vec![0.0; rows],
-                infos: vec![empty; copies.len()],
+                infos: vec![StepInfo::default(); copies.len()],
             },
             copies,
             spec: local,

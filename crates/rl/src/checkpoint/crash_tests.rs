@@ -67,12 +67,11 @@ fn gail() -> WeightedGail {
     WeightedGail::new(demonstrations(), Weighting::Wgail { beta: 1.0 }, schedule, true, disc, 2, Device::Cpu)
 }
 
-/// Trains to the budget, or until the crash armed once `arm_after` steps have been checkpointed.
+/// Trains to the budget, or until the crash armed after the iteration that reaches `arm.0` steps.
 fn run(learner: &mut OnPolicyLearner, gail: &mut WeightedGail, dir: &Path, arm: Option<(u64, SaveStage)>) {
     let options = TrainOptions::new(256);
     train(learner, gail, dir, &Provenance::default(), &options, |report, _| {
-        if let Some((after, stage)) = arm.filter(|(after, _)| report.counters.env_steps == *after) {
-            assert_eq!(after % 256, 0, "arm right after a checkpoint");
+        if let Some((_, stage)) = arm.filter(|(after, _)| report.counters.env_steps == *after) {
             CRASH_AT.set(Some(stage));
         }
     })
@@ -96,7 +95,8 @@ fn resume_takes_the_last_complete_checkpoint_whatever_stage_a_crash_interrupted(
         let run_dir = dir.path().join(format!("{stage:?}"));
         let (mut first, mut first_gail) = (learner(), gail());
         let crashed = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-            run(&mut first, &mut first_gail, &run_dir, Some((512, stage)));
+            // Armed between the checkpoints at 512 and 768 steps (every 256, rollouts of 128).
+            run(&mut first, &mut first_gail, &run_dir, Some((640, stage)));
         }));
         assert!(crashed.is_err(), "{stage:?}: the armed crash did not happen");
         drop((first, first_gail));
