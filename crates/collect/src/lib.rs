@@ -157,9 +157,9 @@ impl CollectArgs {
         self.pairs_per_stage.div_ceil(2)
     }
 
-    /// The factor in use: the flag's, or the per-task default `run` resolved.
+    /// The factor in use: the flag's, or the per-task default [`collect`] resolved.
     fn real_time_factor(&self) -> f64 {
-        self.real_time_factor.expect("run resolves the real-time factor before recording")
+        self.real_time_factor.expect("collect resolves the real-time factor before recording")
     }
 }
 
