@@ -99,15 +99,7 @@ fn main() {
     println!("hand gradient speed-up: {:.2}x", autograd / ours);
 
     // The same step on host buffers, without libtorch.
-    let host = [
-        &batch.observations,
-        &batch.actions,
-        &batch.old_log_probs,
-        &batch.advantages,
-        &batch.returns,
-        &batch.old_values,
-    ]
-    .map(wgail_rl::inference::to_vec_f32);
+    let host = wgail_rl::fused::host_rows(&batch);
     let rows_of = MinibatchRows {
         observations: &host[0],
         actions: &host[1],

@@ -357,6 +357,12 @@ fn tanh(x: f32) -> f32 {
     x * p / q
 }
 
+/// A minibatch's tensors as host rows, in [`MinibatchRows`] order.
+pub fn host_rows(batch: &Minibatch) -> [Vec<f32>; 6] {
+    let Minibatch { observations, actions, old_log_probs, advantages, returns, old_values } = batch;
+    [observations, actions, old_log_probs, advantages, returns, old_values].map(to_vec_f32)
+}
+
 /// The minibatch steps of [`update`], on host copies of the rollout and of the optimizer state.
 struct HostSteps<'a> {
     fused: FusedPpo,
@@ -397,9 +403,8 @@ pub fn update(
     config: &PpoConfig,
     learning_rate: f64,
 ) -> UpdateStats {
-    let Minibatch { observations, actions, old_log_probs, advantages, returns, old_values } = all;
     let (od, ad) = (net.arch.observation_dim, net.arch.action_dim);
-    let host = [observations, actions, old_log_probs, advantages, returns, old_values].map(to_vec_f32);
+    let host = host_rows(all);
     let batch = host[2].len();
     let settings = StepSettings {
         learning_rate,
@@ -442,7 +447,7 @@ pub fn update(
         approx_kl: mean(sums.approx_kl),
         clip_fraction: mean(sums.clip_fraction),
         grad_norm: mean(sums.grad_norm),
-        explained_variance: explained_variance(returns, old_values),
+        explained_variance: explained_variance(&all.returns, &all.old_values),
         learning_rate,
         step_fraction: None,
     }
@@ -453,19 +458,7 @@ mod tests {
     use super::*;
     use crate::adam::{clip_grad_norm, Adam};
     use crate::inference::to_vec_f32;
-    use crate::ppo_loss::{clipping_case as case, loss_and_gradient, Minibatch};
-
-    fn host(batch: &Minibatch) -> [Vec<f32>; 6] {
-        [
-            &batch.observations,
-            &batch.actions,
-            &batch.old_log_probs,
-            &batch.advantages,
-            &batch.returns,
-            &batch.old_values,
-        ]
-        .map(to_vec_f32)
-    }
+    use crate::ppo_loss::{clipping_case as case, loss_and_gradient};
 
     fn rows(h: &[Vec<f32>; 6]) -> MinibatchRows<'_> {
         MinibatchRows {
@@ -490,7 +483,7 @@ mod tests {
             let terms = loss_and_gradient(&mut net, &batch, &c);
             let expected = to_vec_f32(&net.grad);
             let mut fused = FusedPpo::new(net.layout.clone(), 6, 3);
-            let data = host(&batch);
+            let data = host_rows(&batch);
             let figures = fused.loss_and_gradient(&net.params_to_vec(), &rows(&data), &c);
 
             let scale = expected.iter().fold(0.0f32, |m, g| m.max(g.abs()));
@@ -518,7 +511,7 @@ mod tests {
         let c = coefficients(true, true);
         let (max_grad_norm, learning_rate) = (0.5, 3e-4);
         let mut adam = Adam::new(&net.params, 1e-5);
-        let data = host(&batch);
+        let data = host_rows(&batch);
         let mut fused = FusedPpo::new(net.layout.clone(), 6, 3);
         let (mut params, mut m, mut v, mut steps) =
             (net.params_to_vec(), vec![0.0; net.layout.len as usize], vec![0.0; net.layout.len as usize], 0);
