@@ -13,6 +13,7 @@ discriminator:             # D(s, a): tanh MLP on (s, a) scaled by the demonstra
   updates_per_round: 4     # discriminator steps per rollout
   batch_size: 1024         # agent and demonstration pairs per step
   gradient_penalty: 10.0   # λ of a WGAN-GP penalty on D, as DAC's (0: the paper's plain D; RESULTS.md)
+  fused_cpu_update: false  # true: D's steps and reward without libtorch on the CPU (BENCHMARKS.md)
 ppo:
   task: HalfCheetah-v5
   seed: 1

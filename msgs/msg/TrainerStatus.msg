@@ -13,3 +13,11 @@ float64 mean_episode_return  # of the training episodes that ended in the last i
 float64 mean_episode_final_x # their final x-position (NaN if none)
 float64 eval_return          # of the latest evaluation (NaN before the first)
 float64 eval_final_x         # of the latest evaluation (NaN before the first)
+# Wall seconds of the last iteration's phases (a checkpoint's are in the iteration after it)
+float64 rollout_s
+float64 policy_update_s
+float64 discriminator_s      # the discriminator's steps
+float64 reward_s             # -log D of the rollout
+float64 weight_estimation_s  # Eq. 19 for every demonstrated pair, when due
+float64 evaluation_s
+float64 checkpoint_s

@@ -27,13 +27,47 @@ pub fn train(args: TrainerArgs) -> Result<()> {
             progress_bar.set_length(p.total_steps);
             progress_bar.set_position(p.env_steps);
             progress_bar.set_message(format!(
-                "D acc agent {:.2} demo {:.2}, estimations {}, eval return {:.0}, {:.0} steps/s",
-                p.disc_agent_accuracy, p.disc_demo_accuracy, p.weight_estimations, p.eval_return, p.steps_per_second
+                "D acc agent {:.2} demo {:.2}, estimations {}, eval return {:.0}, {:.0} steps/s ({})",
+                p.disc_agent_accuracy,
+                p.disc_demo_accuracy,
+                p.weight_estimations,
+                p.eval_return,
+                p.steps_per_second,
+                phase_times(p)
             ));
         }))?;
     bar.finish_and_clear();
     print_summary(&summary, &run);
     Ok(())
+}
+
+/// The last iteration's phases in milliseconds, the idle ones left out:
+/// `rollout 98 ms, policy 71, D 43, reward 2, eval 470`.
+fn phase_times(p: &wgail_msgs::TrainerStatus) -> String {
+    let phases = [
+        ("rollout", p.rollout_s),
+        ("policy", p.policy_update_s),
+        ("D", p.discriminator_s),
+        ("reward", p.reward_s),
+        ("weights", p.weight_estimation_s),
+        ("eval", p.evaluation_s),
+        ("checkpoint", p.checkpoint_s),
+    ];
+    let shown: Vec<String> = phases
+        .iter()
+        .filter(|(_, s)| *s >= 5e-4)
+        .enumerate()
+        .map(
+            |(i, (name, s))| {
+                if i == 0 {
+                    format!("{name} {:.0} ms", s * 1e3)
+                } else {
+                    format!("{name} {:.0}", s * 1e3)
+                }
+            },
+        )
+        .collect();
+    shown.join(", ")
 }
 
 /// A run's outcome for people: the weights per operator, the figures, and where things are.

@@ -299,6 +299,7 @@ async fn record_one(
         mode: Mode::Streaming,
         namespace: namespace.clone(),
         num_envs: 1,
+        threads: None,
         real_time_factor: args.real_time_factor(),
         command_timeout: 0.5,
         auto_reset: false,

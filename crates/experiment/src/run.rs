@@ -239,6 +239,14 @@ impl Trainer {
             status.weight_estimations = gail.estimations;
             status.mean_episode_return = report.row.episode_return.unwrap_or(f64::NAN);
             status.mean_episode_final_x = report.row.episode_final_x.unwrap_or(f64::NAN);
+            let phases = &report.row.phases;
+            status.rollout_s = phases.rollout_s;
+            status.policy_update_s = phases.policy_update_s;
+            status.discriminator_s = phases.discriminator_s;
+            status.reward_s = phases.reward_s;
+            status.weight_estimation_s = phases.weight_estimation_s;
+            status.evaluation_s = phases.evaluation_s;
+            status.checkpoint_s = phases.checkpoint_s;
             on_event(Event::Progress(&status));
             if gail.estimations > estimations {
                 estimations = gail.estimations;

@@ -8,7 +8,7 @@ use tch::nn::{Module, OptimizerConfig};
 use tch::{nn, Device, Kind, Tensor};
 use wgail_rl::adam::{clip_grad_norm, Adam};
 use wgail_rl::config::PpoConfig;
-use wgail_rl::fused::{FusedPpo, MinibatchRows, OptimizerState, StepSettings};
+use wgail_rl::fused::{AdamSettings, FusedPpo, MinibatchRows, OptimizerState, StepSettings};
 use wgail_rl::nets::{gaussian_log_prob, ActorCritic, Architecture};
 use wgail_rl::ppo_loss::{loss_and_gradient, Minibatch};
 
@@ -111,7 +111,8 @@ fn main() {
     let mut fused = FusedPpo::new(net.layout.clone(), obs_dim as usize, act_dim as usize);
     let (mut params, mut first_moment, mut second_moment, mut steps) =
         (net.params_to_vec(), vec![0.0; net.layout.len as usize], vec![0.0; net.layout.len as usize], 0);
-    let settings = StepSettings { learning_rate: 1e-4, max_grad_norm: 0.5, beta1: 0.9, beta2: 0.999, epsilon: 1e-5 };
+    let adam = AdamSettings { learning_rate: 1e-4, beta1: 0.9, beta2: 0.999, epsilon: 1e-5 };
+    let settings = StepSettings { max_grad_norm: 0.5, adam };
     let fused_step = time("fused (no libtorch): loss + backward + clip + Adam", iterations, || {
         let mut state = OptimizerState {
             params: &mut params,

@@ -1,10 +1,9 @@
 //! The PPO minibatch step on the CPU without libtorch: the loss and gradient of
 //! [`crate::ppo_loss`], then the clipping and Adam of [`crate::adam`], on plain `f32` buffers in
-//! the [`Layout`] of the flat parameter tensor, with matrixmultiply's GEMM.
+//! the [`Layout`] of the flat parameter tensor, with the kernels of [`crate::host_mlp`].
 //!
 //! For networks this small, libtorch's dispatch of some 90 small ops per minibatch costs more
 //! than the arithmetic. The tests check this path against the libtorch one.
-//! All buffers are row-major, one row per sample.
 
 use std::ops::Range;
 
@@ -13,8 +12,10 @@ use tch::Tensor;
 
 use crate::adam::Adam;
 use crate::config::PpoConfig;
+use crate::host_mlp::{adam_step, backward, forward};
+pub use crate::host_mlp::{AdamSettings, OptimizerState};
 use crate::inference::to_vec_f32;
-use crate::nets::{ActorCritic, LayerSlot, Layout, LOG_2PI};
+use crate::nets::{ActorCritic, Layout, LOG_2PI};
 use crate::ppo_loss::{LossCoefficients, Minibatch};
 use crate::update::{explained_variance, minibatch_epochs, MinibatchSteps, UpdateStats};
 
@@ -28,22 +29,11 @@ pub struct MinibatchRows<'a> {
     pub old_values: &'a [f32],
 }
 
-/// The parameters and Adam's state, in [`Layout`] order.
-pub struct OptimizerState<'a> {
-    pub params: &'a mut [f32],
-    pub first_moment: &'a mut [f32],
-    pub second_moment: &'a mut [f32],
-    pub steps: &'a mut u64,
-}
-
-/// Adam's constants and the step's learning rate and gradient-norm cap.
+/// The step's gradient-norm cap, and Adam's constants and learning rate.
 #[derive(Debug, Clone, Copy)]
 pub struct StepSettings {
-    pub learning_rate: f64,
     pub max_grad_norm: f64,
-    pub beta1: f64,
-    pub beta2: f64,
-    pub epsilon: f64,
+    pub adam: AdamSettings,
 }
 
 /// What [`crate::ppo_loss::LossTerms`] holds, plus the gradient norm before clipping.
@@ -99,27 +89,12 @@ impl FusedPpo {
         let norm = self.grad.iter().map(|&g| f64::from(g) * f64::from(g)).sum::<f64>().sqrt();
         figures.grad_norm = norm;
         let scale = (s.max_grad_norm / (norm + 1e-6)).min(1.0) as f32;
-        *state.steps += 1;
-        let bias_correction1 = 1.0 - s.beta1.powi(*state.steps as i32);
-        let bias_correction2_sqrt = (1.0 - s.beta2.powi(*state.steps as i32)).sqrt();
-        let (b1, b2, eps) = ((1.0 - s.beta1) as f32, (1.0 - s.beta2) as f32, s.epsilon as f32);
-        let (step_size, bc2) = ((s.learning_rate / bias_correction1) as f32, bias_correction2_sqrt as f32);
-        for (((p, g), m), v) in state
-            .params
-            .iter_mut()
-            .zip(&self.grad)
-            .zip(state.first_moment.iter_mut())
-            .zip(state.second_moment.iter_mut())
-        {
-            let g = g * scale;
-            *m += b1 * (g - *m);
-            *v += b2 * (g * g - *v);
-            *p -= *m / ((*v).sqrt() / bc2 + eps) * step_size;
-        }
+        adam_step(state, &self.grad, scale, &s.adam);
         figures
     }
 
-    /// The loss of `batch` at `params`, leaving `∂L/∂params` in the gradient buffer.
+    /// The loss of `batch` at `params`, leaving `∂L/∂params` in the gradient buffer. The policy
+    /// and the value net are independent, so their halves run side by side on [`update_pool`].
     pub fn loss_and_gradient(
         &mut self,
         params: &[f32],
@@ -130,85 +105,131 @@ impl FusedPpo {
         let rows = batch.observations.len() / od;
         assert_eq!(batch.observations.len(), rows * od, "observations are not whole rows");
         assert_eq!(batch.actions.len(), rows * ad, "actions do not match the observations' rows");
-        let n = rows as f32;
-        let log_std = &params[self.layout.log_std_offset as usize..][..ad];
-        let std: Vec<f32> = log_std.iter().map(|l| l.exp()).collect();
+        let layout = &self.layout;
+        // The flat layout is policy layers, value layers, log-std: three disjoint gradient parts.
+        let (policy_grad, rest) = self.grad.split_at_mut(layout.value[0].offset as usize);
+        let (value_grad, log_std_grad) = rest.split_at_mut((layout.log_std_offset - layout.value[0].offset) as usize);
+        let (policy, value_loss) = update_pool().install(|| {
+            rayon::join(
+                || policy_term(layout, params, batch, c, policy_grad, log_std_grad, rows, ad),
+                || value_term(layout, params, batch, c, value_grad, rows),
+            )
+        });
+        StepFigures { value_loss, ..policy }
+    }
+}
 
-        let policy = mlp_forward(&self.layout.policy, params, batch.observations, rows);
-        let value = mlp_forward(&self.layout.value, params, batch.observations, rows);
+/// Two threads for the policy and value halves of a minibatch step (one, on a single core).
+fn update_pool() -> &'static rayon::ThreadPool {
+    static POOL: std::sync::OnceLock<rayon::ThreadPool> = std::sync::OnceLock::new();
+    POOL.get_or_init(|| {
+        let threads = std::thread::available_parallelism().map_or(1, |n| n.get().min(2));
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .thread_name(|i| format!("fused-update-{i}"))
+            .build()
+            .expect("building the update thread pool")
+    })
+}
 
-        // Policy term.
-        let (mean, a) = (policy.output(), batch.actions);
-        let mut z = vec![0.0f32; rows * ad];
-        let mut log_ratio = vec![0.0f32; rows];
-        for r in 0..rows {
-            let mut log_prob = -0.5 * (LOG_2PI as f32) * ad as f32;
+/// The clipped surrogate and the entropy bonus: their figures, and their gradient in the policy
+/// layers (`grad`, from the first policy slot on) and the log-std (`log_std_grad`).
+#[allow(clippy::too_many_arguments)]
+fn policy_term(
+    layout: &Layout,
+    params: &[f32],
+    batch: &MinibatchRows<'_>,
+    c: &LossCoefficients,
+    grad: &mut [f32],
+    log_std_grad: &mut [f32],
+    rows: usize,
+    ad: usize,
+) -> StepFigures {
+    let n = rows as f32;
+    let log_std = &params[layout.log_std_offset as usize..][..ad];
+    let std: Vec<f32> = log_std.iter().map(|l| l.exp()).collect();
+    let policy = forward(&layout.policy, params, batch.observations, rows);
+    let (mean, a) = (policy.output(), batch.actions);
+    let mut z = vec![0.0f32; rows * ad];
+    let mut log_ratio = vec![0.0f32; rows];
+    for r in 0..rows {
+        let mut log_prob = -0.5 * (LOG_2PI as f32) * ad as f32;
+        for d in 0..ad {
+            let zi = (a[r * ad + d] - mean[r * ad + d]) / std[d];
+            z[r * ad + d] = zi;
+            log_prob += -0.5 * zi * zi - log_std[d];
+        }
+        log_ratio[r] = log_prob - batch.old_log_probs[r];
+    }
+    let ratio: Vec<f32> = log_ratio.iter().map(|l| l.exp()).collect();
+    let advantages = normalized(batch.advantages, c.normalize_advantages);
+    let (low, high) = ((1.0 - c.clip_coef) as f32, (1.0 + c.clip_coef) as f32);
+    let mut policy_loss = 0.0f64;
+    let mut d_mean = vec![0.0f32; rows * ad];
+    let mut d_log_std: Vec<f32> = vec![-(c.entropy_coef as f32); ad];
+    for r in 0..rows {
+        let unclipped = -advantages[r] * ratio[r];
+        let clipped = -advantages[r] * ratio[r].clamp(low, high);
+        policy_loss += f64::from(unclipped.max(clipped));
+        // Where the unclipped term is the max its gradient flows; elsewhere the term is flat.
+        if unclipped >= clipped {
+            let d_log_prob = -advantages[r] / n * ratio[r];
             for d in 0..ad {
-                let zi = (a[r * ad + d] - mean[r * ad + d]) / std[d];
-                z[r * ad + d] = zi;
-                log_prob += -0.5 * zi * zi - log_std[d];
+                let zi = z[r * ad + d];
+                d_mean[r * ad + d] = d_log_prob * zi / std[d];
+                d_log_std[d] += d_log_prob * (zi * zi - 1.0);
             }
-            log_ratio[r] = log_prob - batch.old_log_probs[r];
-        }
-        let ratio: Vec<f32> = log_ratio.iter().map(|l| l.exp()).collect();
-        let advantages = normalized(batch.advantages, c.normalize_advantages);
-        let (low, high) = ((1.0 - c.clip_coef) as f32, (1.0 + c.clip_coef) as f32);
-        let mut policy_loss = 0.0f64;
-        let mut d_mean = vec![0.0f32; rows * ad];
-        let mut d_log_std: Vec<f32> = vec![-(c.entropy_coef as f32); ad];
-        for r in 0..rows {
-            let unclipped = -advantages[r] * ratio[r];
-            let clipped = -advantages[r] * ratio[r].clamp(low, high);
-            policy_loss += f64::from(unclipped.max(clipped));
-            // Where the unclipped term is the max its gradient flows; elsewhere the term is flat.
-            if unclipped >= clipped {
-                let d_log_prob = -advantages[r] / n * ratio[r];
-                for d in 0..ad {
-                    let zi = z[r * ad + d];
-                    d_mean[r * ad + d] = d_log_prob * zi / std[d];
-                    d_log_std[d] += d_log_prob * (zi * zi - 1.0);
-                }
-            }
-        }
-
-        // Value term.
-        let v = value.output();
-        let value_coef = c.value_coef as f32;
-        let mut value_loss = 0.0f64;
-        let mut d_value = vec![0.0f32; rows];
-        for r in 0..rows {
-            let error = v[r] - batch.returns[r];
-            if c.clip_value_loss {
-                let change = v[r] - batch.old_values[r];
-                let clipped_error =
-                    batch.old_values[r] + change.clamp(-c.clip_coef as f32, c.clip_coef as f32) - batch.returns[r];
-                let (plain, capped) = (error * error, clipped_error * clipped_error);
-                value_loss += 0.5 * f64::from(plain.max(capped));
-                let inside = if change.abs() < c.clip_coef as f32 { 1.0 } else { 0.0 };
-                d_value[r] = if plain >= capped { error } else { clipped_error * inside } * value_coef / n;
-            } else {
-                value_loss += 0.5 * f64::from(error * error);
-                d_value[r] = error * value_coef / n;
-            }
-        }
-
-        mlp_backward(&self.layout.policy, params, &mut self.grad, &policy, d_mean);
-        mlp_backward(&self.layout.value, params, &mut self.grad, &value, d_value);
-        self.grad[self.layout.log_std_offset as usize..][..ad].copy_from_slice(&d_log_std);
-
-        let entropy: f64 = log_std.iter().map(|&l| f64::from(l) + 0.5 * (1.0 + LOG_2PI)).sum();
-        let approx_kl =
-            ratio.iter().zip(&log_ratio).map(|(&q, &l)| f64::from((q - 1.0) - l)).sum::<f64>() / rows as f64;
-        let clipped = ratio.iter().filter(|&&q| (q - 1.0).abs() > c.clip_coef as f32).count();
-        StepFigures {
-            policy_loss: policy_loss / rows as f64,
-            value_loss: value_loss / rows as f64,
-            entropy,
-            approx_kl,
-            clip_fraction: clipped as f64 / rows as f64,
-            grad_norm: 0.0,
         }
     }
+    backward(&layout.policy, params, grad, &policy, d_mean, &[], false);
+    log_std_grad[..ad].copy_from_slice(&d_log_std);
+
+    let entropy: f64 = log_std.iter().map(|&l| f64::from(l) + 0.5 * (1.0 + LOG_2PI)).sum();
+    let approx_kl = ratio.iter().zip(&log_ratio).map(|(&q, &l)| f64::from((q - 1.0) - l)).sum::<f64>() / rows as f64;
+    let clipped = ratio.iter().filter(|&&q| (q - 1.0).abs() > c.clip_coef as f32).count();
+    StepFigures {
+        policy_loss: policy_loss / rows as f64,
+        value_loss: 0.0,
+        entropy,
+        approx_kl,
+        clip_fraction: clipped as f64 / rows as f64,
+        grad_norm: 0.0,
+    }
+}
+
+/// The (clipped) value loss, with its gradient in the value layers (`grad`, from the first
+/// value slot on).
+fn value_term(
+    layout: &Layout,
+    params: &[f32],
+    batch: &MinibatchRows<'_>,
+    c: &LossCoefficients,
+    grad: &mut [f32],
+    rows: usize,
+) -> f64 {
+    let n = rows as f32;
+    let value = forward(&layout.value, params, batch.observations, rows);
+    let v = value.output();
+    let value_coef = c.value_coef as f32;
+    let mut value_loss = 0.0f64;
+    let mut d_value = vec![0.0f32; rows];
+    for r in 0..rows {
+        let error = v[r] - batch.returns[r];
+        if c.clip_value_loss {
+            let change = v[r] - batch.old_values[r];
+            let clipped_error =
+                batch.old_values[r] + change.clamp(-c.clip_coef as f32, c.clip_coef as f32) - batch.returns[r];
+            let (plain, capped) = (error * error, clipped_error * clipped_error);
+            value_loss += 0.5 * f64::from(plain.max(capped));
+            let inside = if change.abs() < c.clip_coef as f32 { 1.0 } else { 0.0 };
+            d_value[r] = if plain >= capped { error } else { clipped_error * inside } * value_coef / n;
+        } else {
+            value_loss += 0.5 * f64::from(error * error);
+            d_value[r] = error * value_coef / n;
+        }
+    }
+    backward(&layout.value, params, grad, &value, d_value, &[], false);
+    value_loss / rows as f64
 }
 
 /// `(x − mean)/(std + 1e-8)` with the unbiased std, as the libtorch path; or `x` itself.
@@ -221,140 +242,6 @@ fn normalized(x: &[f32], normalize: bool) -> Vec<f32> {
     let var = x.iter().map(|&v| (f64::from(v) - mean).powi(2)).sum::<f64>() / (n - 1.0).max(1.0);
     let denominator = var.sqrt() + 1e-8;
     x.iter().map(|&v| ((f64::from(v) - mean) / denominator) as f32).collect()
-}
-
-/// An MLP's forward pass over `rows` inputs: each layer's output, tanh applied but to the last.
-struct MlpTrace<'a> {
-    input: &'a [f32],
-    outputs: Vec<Vec<f32>>,
-}
-
-impl MlpTrace<'_> {
-    fn output(&self) -> &[f32] {
-        self.outputs.last().expect("an MLP has at least one layer")
-    }
-
-    fn input_of(&self, layer: usize) -> &[f32] {
-        if layer == 0 {
-            self.input
-        } else {
-            &self.outputs[layer - 1]
-        }
-    }
-}
-
-fn weight<'p>(slot: &LayerSlot, params: &'p [f32]) -> &'p [f32] {
-    &params[slot.offset as usize..][..(slot.inputs * slot.outputs) as usize]
-}
-
-fn bias<'p>(slot: &LayerSlot, params: &'p [f32]) -> &'p [f32] {
-    &params[(slot.offset + slot.inputs * slot.outputs) as usize..][..slot.outputs as usize]
-}
-
-fn mlp_forward<'a>(slots: &[LayerSlot], params: &[f32], input: &'a [f32], rows: usize) -> MlpTrace<'a> {
-    let mut trace = MlpTrace { input, outputs: Vec::with_capacity(slots.len()) };
-    for (i, slot) in slots.iter().enumerate() {
-        let (inputs, outputs) = (slot.inputs as usize, slot.outputs as usize);
-        // y = b + x·Wᵀ, with W [out, in] row-major, so Wᵀ has strides (1, in).
-        let mut y: Vec<f32> = bias(slot, params).repeat(rows);
-        let x = trace.input_of(i);
-        gemm(
-            rows,
-            inputs,
-            outputs,
-            Strided(x, inputs, 1),
-            Strided(weight(slot, params), 1, inputs),
-            (&mut y, outputs),
-            1.0,
-        );
-        if i + 1 < slots.len() {
-            y.iter_mut().for_each(|v| *v = tanh(*v));
-        }
-        trace.outputs.push(y);
-    }
-    trace
-}
-
-/// Writes the parameter gradient of `Σ d_output · output` into the slots' places in `grad`:
-/// `dW = dᵀ·x`, `db = Σ d`, then `d ← (d·W)·tanh'` for the layer below.
-fn mlp_backward(slots: &[LayerSlot], params: &[f32], grad: &mut [f32], trace: &MlpTrace<'_>, d_output: Vec<f32>) {
-    let mut d = d_output;
-    let rows = trace.input.len() / slots[0].inputs as usize;
-    for i in (0..slots.len()).rev() {
-        let slot = &slots[i];
-        let (inputs, outputs) = (slot.inputs as usize, slot.outputs as usize);
-        let below = trace.input_of(i);
-        let weight_grad = &mut grad[slot.offset as usize..][..inputs * outputs];
-        gemm(outputs, rows, inputs, Strided(&d, 1, outputs), Strided(below, inputs, 1), (weight_grad, inputs), 0.0);
-        let bias_grad = &mut grad[(slot.offset as usize + inputs * outputs)..][..outputs];
-        bias_grad.fill(0.0);
-        for row in d.chunks_exact(outputs) {
-            bias_grad.iter_mut().zip(row).for_each(|(b, g)| *b += g);
-        }
-        if i > 0 {
-            let mut below_d = vec![0.0f32; rows * inputs];
-            gemm(
-                rows,
-                outputs,
-                inputs,
-                Strided(&d, outputs, 1),
-                Strided(weight(slot, params), inputs, 1),
-                (&mut below_d, inputs),
-                0.0,
-            );
-            below_d.iter_mut().zip(below).for_each(|(g, &h)| *g *= 1.0 - h * h);
-            d = below_d;
-        }
-    }
-}
-
-/// A matrix in a slice: (data, row stride, column stride).
-struct Strided<'a>(&'a [f32], usize, usize);
-
-/// `c ← a·b + beta·c` for `a` `[m, k]`, `b` `[k, n]` and a row-major `c` `[m, n]` (given with
-/// its row stride).
-fn gemm(m: usize, k: usize, n: usize, a: Strided<'_>, b: Strided<'_>, c: (&mut [f32], usize), beta: f32) {
-    let last = |rows: usize, cols: usize, rs: usize, cs: usize| (rows - 1) * rs + (cols - 1) * cs;
-    assert!(m > 0 && k > 0 && n > 0, "empty matrix product");
-    assert!(last(m, k, a.1, a.2) < a.0.len() && last(k, n, b.1, b.2) < b.0.len(), "a factor is out of its slice");
-    assert!(last(m, n, c.1, 1) < c.0.len(), "the product is out of its slice");
-    // SAFETY: the asserts above keep every strided index of the three matrices in bounds, and
-    // `c` is borrowed mutably, so it aliases neither factor.
-    unsafe {
-        matrixmultiply::sgemm(
-            m,
-            k,
-            n,
-            1.0,
-            a.0.as_ptr(),
-            a.1 as isize,
-            a.2 as isize,
-            b.0.as_ptr(),
-            b.1 as isize,
-            b.2 as isize,
-            beta,
-            c.0.as_mut_ptr(),
-            c.1 as isize,
-            1,
-        );
-    }
-}
-
-/// `tanh` as a rational function (Eigen's `ptanh` for floats), branch-free so it vectorizes;
-/// within 5e-7 of `tanh` everywhere (the test below).
-#[inline]
-fn tanh(x: f32) -> f32 {
-    const CLAMP: f32 = 7.905_311;
-    let x = x.clamp(-CLAMP, CLAMP);
-    let x2 = x * x;
-    let p = x2
-        * (x2
-            * (x2 * (x2 * (x2 * (x2 * -2.760_768_5e-16 + 2.000_188e-13) + -8.604_672e-11) + 5.122_297e-8)
-                + 1.485_722_4e-5)
-            + 6.372_619_3e-4)
-        + 4.893_524_6e-3;
-    let q = x2 * (x2 * (x2 * 1.198_258_4e-6 + 1.185_347_1e-4) + 2.268_434_6e-3) + 4.893_525e-3;
-    x * p / q
 }
 
 /// A minibatch's tensors as host rows, in [`MinibatchRows`] order.
@@ -407,11 +294,8 @@ pub fn update(
     let host = host_rows(all);
     let batch = host[2].len();
     let settings = StepSettings {
-        learning_rate,
         max_grad_norm: config.max_grad_norm,
-        beta1: adam.beta1,
-        beta2: adam.beta2,
-        epsilon: adam.epsilon,
+        adam: AdamSettings { learning_rate, beta1: adam.beta1, beta2: adam.beta2, epsilon: adam.epsilon },
     };
     let (mut params, mut first_moment, mut second_moment) =
         (to_vec_f32(&net.params), to_vec_f32(&adam.first_moment), to_vec_f32(&adam.second_moment));
@@ -515,8 +399,10 @@ mod tests {
         let mut fused = FusedPpo::new(net.layout.clone(), 6, 3);
         let (mut params, mut m, mut v, mut steps) =
             (net.params_to_vec(), vec![0.0; net.layout.len as usize], vec![0.0; net.layout.len as usize], 0);
-        let settings =
-            StepSettings { learning_rate, max_grad_norm, beta1: adam.beta1, beta2: adam.beta2, epsilon: adam.epsilon };
+        let settings = StepSettings {
+            max_grad_norm,
+            adam: AdamSettings { learning_rate, beta1: adam.beta1, beta2: adam.beta2, epsilon: adam.epsilon },
+        };
         for _ in 0..3 {
             let _ = loss_and_gradient(&mut net, &batch, &c);
             let norm = clip_grad_norm(&mut net.grad, max_grad_norm).double_value(&[]);
@@ -537,24 +423,5 @@ mod tests {
         assert!(difference < 1e-3 * moved, "the parameters differ by {difference}, having moved by up to {moved}");
         let moments = to_vec_f32(&adam.first_moment).iter().zip(&m).fold(0.0f32, |d, (a, b)| d.max((a - b).abs()));
         assert!(moments < 1e-6, "the first moments differ by {moments}");
-    }
-
-    #[test]
-    fn the_rational_tanh_is_within_a_few_ulp() {
-        let worst = (-200_000..=200_000)
-            .map(|i| i as f32 * 1e-4)
-            .map(|x| (f64::from(tanh(x)) - f64::from(x).tanh()).abs())
-            .fold(0.0, f64::max);
-        assert!(worst < 5e-7, "max error {worst}");
-        assert_eq!((tanh(100.0), tanh(-100.0)), (1.0, -1.0));
-    }
-
-    #[test]
-    fn gemm_follows_the_strides() {
-        // a = [[1, 2], [3, 4]] row-major; b = aᵀ through the strides.
-        let a = [1.0f32, 2.0, 3.0, 4.0];
-        let mut c = [1.0f32; 4];
-        gemm(2, 2, 2, Strided(&a, 2, 1), Strided(&a, 1, 2), (&mut c, 2), 1.0);
-        assert_eq!(c, [6.0, 12.0, 12.0, 26.0]);
     }
 }

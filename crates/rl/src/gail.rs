@@ -28,7 +28,9 @@ use crate::inference::to_vec_f32;
 use crate::nets::{init_orthogonal, mlp_output, mlp_slots, ActorCritic, LayerSlot};
 use crate::normalize::ObservationNormalizer;
 
+pub mod host;
 mod state;
+use crate::host_mlp::{AdamSettings, OptimizerState};
 use crate::learner::OnPolicyLearner;
 use crate::reward::RewardSource;
 use crate::rollout::Rollout;
@@ -132,6 +134,11 @@ pub struct DiscriminatorConfig {
     /// pairs. 0 is the paper's plain D, and the value of a config that leaves it out.
     #[serde(default)]
     pub gradient_penalty: f64,
+    /// On the CPU, run D's steps and its reward without libtorch ([`host`]): the same
+    /// arithmetic, rounded differently, several times faster. A config that leaves it out
+    /// gets libtorch, as configs did before it.
+    #[serde(default)]
+    pub fused_cpu_update: bool,
 }
 
 impl Default for DiscriminatorConfig {
@@ -144,6 +151,7 @@ impl Default for DiscriminatorConfig {
             updates_per_round: 4,
             batch_size: 1024,
             gradient_penalty: 10.0,
+            fused_cpu_update: false,
         }
     }
 }
@@ -192,6 +200,7 @@ pub struct Discriminator {
     pub adam: Adam,
     input_mean: Tensor,
     input_inv_std: Tensor,
+    observation_dim: usize,
     config: DiscriminatorConfig,
 }
 
@@ -226,11 +235,58 @@ impl Discriminator {
         let pairs = Tensor::cat(&[demos.observation_tensor(Device::Cpu), demos.action_tensor(Device::Cpu)], 1);
         let input_mean = pairs.mean_dim(0, false, Kind::Float).to_device(device);
         let input_inv_std = (pairs.std_dim(0, false, false) + 1e-6).reciprocal().to_device(device);
-        Discriminator { slots, params, adam, input_mean, input_inv_std, config }
+        let observation_dim = demos.observation_dim;
+        Discriminator { slots, params, adam, input_mean, input_inv_std, observation_dim, config }
     }
 
     pub fn config(&self) -> &DiscriminatorConfig {
         &self.config
+    }
+
+    /// Whether steps and rewards run on [`host`] buffers rather than libtorch.
+    fn on_host(&self) -> bool {
+        self.config.fused_cpu_update && self.params.device() == Device::Cpu
+    }
+
+    /// `(s, a)` rows scaled as [`Self::scaled`] scales them, on the host.
+    fn scaled_rows(&self, observations: &[f32], actions: &[f32], rows: impl Iterator<Item = usize>) -> Vec<f32> {
+        let (mean, inv_std) = (to_vec_f32(&self.input_mean), to_vec_f32(&self.input_inv_std));
+        let (od, ad) = (self.observation_dim, mean.len() - self.observation_dim);
+        let mut out = Vec::with_capacity(mean.len() * rows.size_hint().0);
+        for row in rows {
+            let pair = observations[row * od..(row + 1) * od].iter().chain(&actions[row * ad..(row + 1) * ad]);
+            out.extend(pair.zip(mean.iter().zip(&inv_std)).map(|(x, (m, s))| (x - m) * s));
+        }
+        out
+    }
+
+    /// Steps on host copies of the parameters and Adam's moments, which are then copied back.
+    fn host_steps(&mut self, steps: &[host::StepRows<'_>]) -> Vec<host::HostStepFigures> {
+        let (mut params, mut first_moment, mut second_moment) =
+            (to_vec_f32(&self.params), to_vec_f32(&self.adam.first_moment), to_vec_f32(&self.adam.second_moment));
+        let mut grad = vec![0.0f32; params.len()];
+        let mut state = OptimizerState {
+            params: &mut params,
+            first_moment: &mut first_moment,
+            second_moment: &mut second_moment,
+            steps: &mut self.adam.steps,
+        };
+        let adam = AdamSettings {
+            learning_rate: self.config.learning_rate,
+            beta1: self.adam.beta1,
+            beta2: self.adam.beta2,
+            epsilon: self.adam.epsilon,
+        };
+        let lambda = self.config.gradient_penalty as f32;
+        let figures =
+            steps.iter().map(|rows| host::step(&self.slots, &mut state, &mut grad, rows, lambda, &adam)).collect();
+        let back = |values: &[f32], into: &mut Tensor| {
+            tch::no_grad(|| into.copy_(&Tensor::from_slice(values)));
+        };
+        back(&params, &mut self.params);
+        back(&first_moment, &mut self.adam.first_moment);
+        back(&second_moment, &mut self.adam.second_moment);
+        figures
     }
 
     /// Logits `[batch]` for raw observations `[batch, obs]` and actions `[batch, act]`.
@@ -403,57 +459,138 @@ impl WeightedGail {
         self.weights = weights_from_logs(&log_w, self.normalize_weights);
         self.estimations += 1;
     }
-
-    fn sample_rows(&mut self, rows: usize, count: usize) -> Tensor {
-        let index: Vec<i64> = (0..count).map(|_| self.rng.random_range(0..rows) as i64).collect();
-        Tensor::from_slice(&index).to_device(self.device)
-    }
 }
 
-impl RewardSource for WeightedGail {
-    fn rewards(&mut self, rollout: &Rollout) -> Vec<f64> {
+/// The pairs of one discriminator step, drawn with replacement: rows of the rollout, rows of the
+/// demonstrations, and the gradient penalty's mixing fractions (for the first agent rows).
+struct StepDraw {
+    agent: Vec<usize>,
+    demo: Vec<usize>,
+    mix: Option<Vec<f32>>,
+}
+
+impl WeightedGail {
+    fn draw(&mut self, rollout_len: usize) -> StepDraw {
+        let batch = self.discriminator.config.batch_size;
+        let agent_rows = batch.min(rollout_len);
+        let agent = (0..agent_rows).map(|_| self.rng.random_range(0..rollout_len)).collect();
+        let demo = (0..batch).map(|_| self.rng.random_range(0..self.demos.len())).collect();
+        let mix = (self.discriminator.config.gradient_penalty > 0.0)
+            .then(|| (0..agent_rows).map(|_| self.rng.random::<f32>()).collect());
+        StepDraw { agent, demo, mix }
+    }
+
+    /// The steps on libtorch, one Adam step per draw.
+    fn fit_on_libtorch(&mut self, rollout: &Rollout, draws: &[StepDraw]) -> Vec<host::HostStepFigures> {
         let f = |values: &[f32], columns: usize| {
             Tensor::from_slice(values).view([-1, columns as i64]).to_device(self.device)
+        };
+        let index = |rows: &[usize]| {
+            Tensor::from_slice(&rows.iter().map(|&r| r as i64).collect::<Vec<_>>()).to_device(self.device)
         };
         let agent_obs = f(&rollout.raw_observations, rollout.observation_dim);
         let agent_actions = f(&rollout.applied_actions, rollout.action_dim);
         let weights =
             Tensor::from_slice(&self.weights.iter().map(|&w| w as f32).collect::<Vec<_>>()).to_device(self.device);
-        let batch = self.discriminator.config.batch_size;
-        let (mut loss, mut penalty, mut agent_acc, mut demo_acc) = (0.0, 0.0, 0.0, 0.0);
+        draws
+            .iter()
+            .map(|draw| {
+                let (agent_index, demo_index) = (index(&draw.agent), index(&draw.demo));
+                let mix = draw.mix.as_ref().map(|mix| f(mix, 1));
+                let agent = (agent_obs.index_select(0, &agent_index), agent_actions.index_select(0, &agent_index));
+                let demo = (
+                    self.demo_observations.index_select(0, &demo_index),
+                    self.demo_actions.index_select(0, &demo_index),
+                );
+                let step = self.discriminator.step(
+                    (&agent.0, &agent.1),
+                    (&demo.0, &demo.1),
+                    &weights.index_select(0, &demo_index),
+                    mix.as_ref(),
+                );
+                host::HostStepFigures {
+                    loss: step.loss.double_value(&[]),
+                    gradient_penalty: step.gradient_penalty.double_value(&[]),
+                    agent_accuracy: step.agent_accuracy.double_value(&[]),
+                    demo_accuracy: step.demo_accuracy.double_value(&[]),
+                }
+            })
+            .collect()
+    }
+
+    /// The same steps on host buffers ([`host`]).
+    fn fit_on_host(&mut self, rollout: &Rollout, draws: &[StepDraw]) -> Vec<host::HostStepFigures> {
+        let d = &self.discriminator;
+        let gradient_penalty = d.config.gradient_penalty > 0.0;
+        let prepared: Vec<_> = draws
+            .iter()
+            .map(|draw| {
+                let agent =
+                    d.scaled_rows(&rollout.raw_observations, &rollout.applied_actions, draw.agent.iter().copied());
+                let demo = d.scaled_rows(&self.demos.observations, &self.demos.actions, draw.demo.iter().copied());
+                let weights: Vec<f32> = draw.demo.iter().map(|&row| self.weights[row] as f32).collect();
+                let width = d.input_mean.size()[0] as usize;
+                let between = draw
+                    .mix
+                    .as_ref()
+                    .filter(|_| gradient_penalty)
+                    .map(|mix| host::between_rows(&agent, &demo, mix, width));
+                (agent, demo, weights, between)
+            })
+            .collect();
+        let rows: Vec<host::StepRows<'_>> = prepared
+            .iter()
+            .map(|(agent, demo, demo_weights, between)| host::StepRows {
+                agent,
+                demo,
+                demo_weights,
+                between: between.as_deref(),
+            })
+            .collect();
+        self.discriminator.host_steps(&rows)
+    }
+}
+
+impl RewardSource for WeightedGail {
+    /// `updates_per_round` steps of D on Eq. 3 with the current weights.
+    fn fit(&mut self, rollout: &Rollout) {
         let rounds = self.discriminator.config.updates_per_round;
-        for _ in 0..rounds {
-            let agent_rows = batch.min(rollout.len());
-            let agent_index = self.sample_rows(rollout.len(), agent_rows);
-            let demo_index = self.sample_rows(self.demos.len(), batch);
-            let mix = (self.discriminator.config.gradient_penalty > 0.0).then(|| {
-                let fractions: Vec<f32> = (0..agent_rows).map(|_| self.rng.random::<f32>()).collect();
-                Tensor::from_slice(&fractions).view([-1, 1]).to_device(self.device)
-            });
-            let agent = (agent_obs.index_select(0, &agent_index), agent_actions.index_select(0, &agent_index));
-            let demo =
-                (self.demo_observations.index_select(0, &demo_index), self.demo_actions.index_select(0, &demo_index));
-            let step = self.discriminator.step(
-                (&agent.0, &agent.1),
-                (&demo.0, &demo.1),
-                &weights.index_select(0, &demo_index),
-                mix.as_ref(),
-            );
-            loss += step.loss.double_value(&[]);
-            penalty += step.gradient_penalty.double_value(&[]);
-            agent_acc += step.agent_accuracy.double_value(&[]);
-            demo_acc += step.demo_accuracy.double_value(&[]);
-        }
-        let rewards = tch::no_grad(|| gail_reward(&self.discriminator.logits(&agent_obs, &agent_actions)));
-        let rewards: Vec<f64> = to_vec_f32(&rewards).into_iter().map(f64::from).collect();
-        let n = rounds.max(1) as f64;
-        self.last_stats = DiscriminatorStats {
-            loss: loss / n,
-            gradient_penalty: penalty / n,
-            agent_accuracy: agent_acc / n,
-            demo_accuracy: demo_acc / n,
-            mean_reward: rewards.iter().sum::<f64>() / rewards.len().max(1) as f64,
+        let draws: Vec<StepDraw> = (0..rounds).map(|_| self.draw(rollout.len())).collect();
+        let figures = if self.discriminator.on_host() {
+            self.fit_on_host(rollout, &draws)
+        } else {
+            self.fit_on_libtorch(rollout, &draws)
         };
+        let n = rounds.max(1) as f64;
+        let mean = |of: fn(&host::HostStepFigures) -> f64| figures.iter().map(of).sum::<f64>() / n;
+        self.last_stats = DiscriminatorStats {
+            loss: mean(|f| f.loss),
+            gradient_penalty: mean(|f| f.gradient_penalty),
+            agent_accuracy: mean(|f| f.agent_accuracy),
+            demo_accuracy: mean(|f| f.demo_accuracy),
+            mean_reward: self.last_stats.mean_reward,
+        };
+    }
+
+    /// −log D of every transition, under D as [`Self::fit`] left it.
+    fn rewards(&mut self, rollout: &Rollout) -> Vec<f64> {
+        let d = &self.discriminator;
+        let rewards: Vec<f64> = if d.on_host() {
+            let rows = d.scaled_rows(&rollout.raw_observations, &rollout.applied_actions, 0..rollout.len());
+            let logits = host::logits(&d.slots, &to_vec_f32(&d.params), &rows);
+            logits.iter().map(|&l| f64::from(host::softplus(-l))).collect()
+        } else {
+            let f = |values: &[f32], columns: usize| {
+                Tensor::from_slice(values).view([-1, columns as i64]).to_device(self.device)
+            };
+            let (obs, actions) = (
+                f(&rollout.raw_observations, rollout.observation_dim),
+                f(&rollout.applied_actions, rollout.action_dim),
+            );
+            let rewards = tch::no_grad(|| gail_reward(&d.logits(&obs, &actions)));
+            to_vec_f32(&rewards).into_iter().map(f64::from).collect()
+        };
+        self.last_stats.mean_reward = rewards.iter().sum::<f64>() / rewards.len().max(1) as f64;
         rewards
     }
 
@@ -649,5 +786,131 @@ mod tests {
             !plain.params.detach().allclose(&penalized.params.detach(), 1e-7, 1e-9, false),
             "the penalty moves D differently"
         );
+    }
+
+    /// A small D on 5 + 2 inputs, with agent (12) and demonstration (16) pairs, demonstration
+    /// weights and mixing fractions, as host rows.
+    struct HostCase {
+        d: Discriminator,
+        agent: (Vec<f32>, Vec<f32>),
+        demo: (Vec<f32>, Vec<f32>),
+        weights: Vec<f32>,
+        mix: Vec<f32>,
+    }
+
+    fn host_case(hidden: Vec<usize>, seed: u64) -> HostCase {
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let mut values =
+            |n: usize, scale: f32| -> Vec<f32> { (0..n).map(|_| (rng.random::<f32>() - 0.4) * scale).collect() };
+        let demos = Demonstrations {
+            observation_dim: 5,
+            action_dim: 2,
+            observations: values(40 * 5, 3.0),
+            actions: values(40 * 2, 2.0),
+            demo_of_pair: vec![0; 40],
+            demos: vec![DemoInfo { demo_id: "d".into(), operator_name: "op".into(), confidence: None }],
+        };
+        let (agent, demo) = ((values(12 * 5, 4.0), values(12 * 2, 2.0)), (values(16 * 5, 3.0), values(16 * 2, 2.0)));
+        let weights = values(16, 2.0).iter().map(|w| w.abs() + 0.1).collect();
+        let mix = values(12, 1.0).iter().map(|m| (m + 0.4).clamp(0.0, 1.0)).collect();
+        let config = DiscriminatorConfig { hidden, gradient_penalty: 10.0, ..DiscriminatorConfig::default() };
+        let mut d = Discriminator::new(&demos, config, Device::Cpu, &mut ChaCha8Rng::seed_from_u64(seed + 1));
+        // Off the orthogonal initialization, where a linear D's penalty is 0.
+        tch::no_grad(|| {
+            let _ = d.params.g_mul_scalar_(1.5);
+        });
+        HostCase { d, agent, demo, weights, mix }
+    }
+
+    impl HostCase {
+        fn tensors(&self) -> [Tensor; 6] {
+            let t = |v: &[f32], c: i64| Tensor::from_slice(v).view([-1, c]);
+            [
+                t(&self.agent.0, 5),
+                t(&self.agent.1, 2),
+                t(&self.demo.0, 5),
+                t(&self.demo.1, 2),
+                t(&self.weights, 1).squeeze_dim(1),
+                t(&self.mix, 1),
+            ]
+        }
+
+        /// The host rows of one step: scaled pairs, weights and the penalty's points.
+        fn rows(&self) -> (Vec<f32>, Vec<f32>, Vec<f32>) {
+            let agent = self.d.scaled_rows(&self.agent.0, &self.agent.1, 0..12);
+            let demo = self.d.scaled_rows(&self.demo.0, &self.demo.1, 0..16);
+            let between = host::between_rows(&agent, &demo, &self.mix, 7);
+            (agent, demo, between)
+        }
+    }
+
+    #[test]
+    fn the_host_loss_penalty_and_gradient_match_libtorchs_autograd() {
+        for (hidden, seed) in [(vec![8, 6], 11), (vec![10], 12), (vec![], 13), (vec![100, 100], 14)] {
+            let mut case = host_case(hidden.clone(), seed);
+            let [ao, aa, dobs, da, w, mix] = case.tensors();
+            case.d.params.zero_grad();
+            let d = &case.d;
+            let (agent_input, demo_input) = (d.scaled(&ao, &aa), d.scaled(&dobs, &da));
+            let loss =
+                weighted_discriminator_loss(&d.logits_of_scaled(&agent_input), &d.logits_of_scaled(&demo_input), &w);
+            let penalty = d.gradient_penalty(&agent_input, &demo_input.narrow(0, 0, 12), &mix);
+            (&loss + &penalty).backward();
+            let expected = to_vec_f32(&d.params.grad());
+
+            let (agent, demo, between) = case.rows();
+            let rows =
+                host::StepRows { agent: &agent, demo: &demo, demo_weights: &case.weights, between: Some(&between) };
+            let mut grad = vec![f32::NAN; expected.len()];
+            let figures = host::loss_and_gradient(&d.slots, &to_vec_f32(&d.params), &mut grad, &rows, 10.0);
+
+            let scale = expected.iter().fold(0.0f32, |m, g| m.max(g.abs()));
+            let difference = expected.iter().zip(&grad).fold(0.0f32, |m, (e, g)| m.max((e - g).abs()));
+            assert!(
+                difference < 1e-5 * scale.max(1.0),
+                "{hidden:?}: the gradient differs by {difference} (max {scale})"
+            );
+            for (name, ours, theirs) in [
+                ("loss", figures.loss, loss.double_value(&[])),
+                ("penalty", figures.gradient_penalty, penalty.double_value(&[])),
+            ] {
+                assert!((ours - theirs).abs() < 1e-5 * theirs.abs().max(1.0), "{hidden:?}: {name} {ours} vs {theirs}");
+            }
+            assert!(figures.gradient_penalty > 1e-3, "{hidden:?}: the penalty should be active");
+        }
+    }
+
+    #[test]
+    fn host_steps_move_d_like_libtorch_steps() {
+        let mut reference = host_case(vec![16, 16], 21);
+        let mut host = host_case(vec![16, 16], 21);
+        let start = to_vec_f32(&host.d.params);
+        let [ao, aa, dobs, da, w, mix] = reference.tensors();
+        let (agent, demo, between) = host.rows();
+        for _ in 0..3 {
+            let step = reference.d.step((&ao, &aa), (&dobs, &da), &w, Some(&mix));
+            let rows =
+                host::StepRows { agent: &agent, demo: &demo, demo_weights: &host.weights, between: Some(&between) };
+            let figures = host.d.host_steps(&[rows])[0];
+            let accuracy = (step.agent_accuracy.double_value(&[]), step.demo_accuracy.double_value(&[]));
+            assert!((figures.agent_accuracy - accuracy.0).abs() + (figures.demo_accuracy - accuracy.1).abs() < 1e-6);
+        }
+        assert_eq!((host.d.adam.steps, reference.d.adam.steps), (3, 3));
+        let (ours, theirs) = (to_vec_f32(&host.d.params), to_vec_f32(&reference.d.params));
+        let moved = theirs.iter().zip(&start).fold(0.0f32, |m, (a, b)| m.max((a - b).abs()));
+        let difference = theirs.iter().zip(&ours).fold(0.0f32, |m, (a, b)| m.max((a - b).abs()));
+        assert!(
+            moved > 1e-3 && difference < 1e-3 * moved,
+            "the parameters differ by {difference}, having moved by {moved}"
+        );
+        let rows = reference.d.scaled(&ao, &aa);
+        let logits = to_vec_f32(&tch::no_grad(|| reference.d.logits_of_scaled(&rows)));
+        let host_logits = host::logits(&host.d.slots, &ours, &agent);
+        let worst = logits.iter().zip(&host_logits).fold(0.0f32, |m, (a, b)| m.max((a - b).abs()));
+        assert!(worst < 1e-4, "the logits differ by {worst}");
+        for x in [-100.0f32, -3.0, 0.0, 2.5, 100.0] {
+            let expected = gail_reward(&Tensor::from_slice(&[-x])).double_value(&[0]);
+            assert!((f64::from(host::softplus(x)) - expected).abs() < 1e-6, "softplus({x})");
+        }
     }
 }

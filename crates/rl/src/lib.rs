@@ -15,6 +15,7 @@ pub mod eval;
 pub mod fused;
 pub mod gae;
 pub mod gail;
+pub mod host_mlp;
 pub mod inference;
 pub mod learner;
 pub mod nets;

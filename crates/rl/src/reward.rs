@@ -9,6 +9,10 @@ use crate::rollout::Rollout;
 
 /// A reward for every transition of a rollout, and the state that comes with it.
 pub trait RewardSource {
+    /// Trains a learned reward on `rollout` before its rewards are read (GAIL's discriminator
+    /// steps); the env's reward has nothing to learn.
+    fn fit(&mut self, _rollout: &Rollout) {}
+
     /// One reward per transition of `rollout`, in its order.
     fn rewards(&mut self, rollout: &Rollout) -> Vec<f64>;
 

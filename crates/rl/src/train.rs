@@ -45,12 +45,47 @@ pub struct MetricsRow {
     pub eval_final_x: Option<f64>,
     #[serde(flatten)]
     pub update_stats: UpdateStats,
+    /// Env steps per second of training: the rollout and the update phases.
     pub steps_per_s: f64,
-    pub rollout_s: f64,
-    pub update_s: f64,
+    #[serde(flatten)]
+    pub phases: PhaseSeconds,
     /// The reward source's own figures (the discriminator's, for GAIL).
     #[serde(flatten)]
     pub reward: serde_json::Map<String, serde_json::Value>,
+}
+
+/// Wall seconds of each phase since the previous metrics row: 0 for an evaluation or a
+/// checkpoint that did not happen. A checkpoint is written after its iteration's row, so its time
+/// is in the next row.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct PhaseSeconds {
+    pub rollout_s: f64,
+    pub policy_update_s: f64,
+    pub discriminator_s: f64,
+    pub reward_s: f64,
+    pub weight_estimation_s: f64,
+    pub evaluation_s: f64,
+    pub checkpoint_s: f64,
+}
+
+impl PhaseSeconds {
+    /// The rollout and the update phases: what the env-step rate counts.
+    pub fn training_s(&self) -> f64 {
+        self.rollout_s + self.policy_update_s + self.discriminator_s + self.reward_s + self.weight_estimation_s
+    }
+}
+
+/// Seconds since the last lap.
+struct Lap(Instant);
+
+impl Lap {
+    fn next(&mut self) -> f64 {
+        let now = Instant::now();
+        let seconds = now.duration_since(self.0).as_secs_f64();
+        self.0 = now;
+        seconds
+    }
 }
 
 pub struct IterationReport<'a> {
@@ -173,20 +208,35 @@ pub fn train<R: RewardSource>(
     let mut metrics = BufWriter::new(file);
 
     let interval = learner.config.eval_interval_steps.max(1);
+    let mut checkpoint_s = 0.0;
     while !learner.is_done() {
-        let started = Instant::now();
+        let mut lap = Lap(Instant::now());
         let before = learner.counters.env_steps;
         let rollout = learner.collect_rollout()?;
-        let rollout_s = started.elapsed().as_secs_f64();
+        let rollout_s = lap.next();
+        reward.fit(&rollout);
+        let discriminator_s = lap.next();
         let rewards = reward.rewards(&rollout);
+        let reward_s = lap.next();
         let update_stats = learner.update(&rollout, rewards);
+        let policy_update_s = lap.next();
         reward.after_update(learner, before);
-        let update_s = started.elapsed().as_secs_f64() - rollout_s;
+        let weight_estimation_s = lap.next();
         let steps = learner.counters.env_steps;
         let evaluation = (steps / interval > before / interval || learner.is_done())
             .then(|| learner.evaluate())
             .transpose()?
             .cloned();
+        let evaluation_s = lap.next();
+        let phases = PhaseSeconds {
+            rollout_s,
+            policy_update_s,
+            discriminator_s,
+            reward_s,
+            weight_estimation_s,
+            evaluation_s: if evaluation.is_some() { evaluation_s } else { 0.0 },
+            checkpoint_s,
+        };
         let episodes = &rollout.finished_episodes;
         let row = MetricsRow {
             env_steps: steps,
@@ -197,9 +247,8 @@ pub fn train<R: RewardSource>(
             eval_return: evaluation.as_ref().map(Evaluation::mean_return),
             eval_final_x: evaluation.as_ref().map(Evaluation::mean_final_x),
             update_stats,
-            steps_per_s: rollout.len() as f64 / (rollout_s + update_s),
-            rollout_s,
-            update_s,
+            steps_per_s: rollout.len() as f64 / phases.training_s(),
+            phases,
             reward: reward.metrics(),
         };
         serde_json::to_writer(&mut metrics, &row).map_err(|e| io(e.into()))?;
@@ -217,9 +266,12 @@ pub fn train<R: RewardSource>(
         // The iteration's rows (the metrics, and any the caller writes) go before its checkpoint,
         // so a resumed run never misses one; those after its checkpoint it drops.
         on_iteration(&report, reward);
+        checkpoint_s = 0.0;
         if steps / every > before / every || learner.is_done() || stopping {
+            let saving = Instant::now();
             let dir = checkpoint_dir(run, steps);
             checkpoint::save_with(learner, &dir, provenance, true, |staging| reward.save(staging))?;
+            checkpoint_s = saving.elapsed().as_secs_f64();
         }
         if stopping {
             break;

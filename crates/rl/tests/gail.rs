@@ -61,9 +61,9 @@ fn config() -> PpoConfig {
     }
 }
 
-fn gail() -> WeightedGail {
+fn gail(fused_cpu_update: bool) -> WeightedGail {
     let schedule = WeightSchedule { warmup_steps: 256, interval_steps: 256, stop_steps: 768 };
-    let disc = DiscriminatorConfig { batch_size: 64, ..DiscriminatorConfig::default() };
+    let disc = DiscriminatorConfig { batch_size: 64, fused_cpu_update, ..DiscriminatorConfig::default() };
     WeightedGail::new(demonstrations(), Weighting::Wgail { beta: 1.0 }, schedule, false, disc, 3, Device::Cpu)
 }
 
@@ -79,6 +79,17 @@ fn run(ppo: &mut OnPolicyLearner, gail: &mut WeightedGail, dir: &Path, options: 
 
 #[test]
 fn weights_are_re_estimated_on_schedule_and_a_resumed_run_continues_exactly() {
+    weights_and_resume(true);
+}
+
+#[test]
+fn on_libtorch_weights_are_re_estimated_on_schedule_and_a_resumed_run_continues_exactly() {
+    weights_and_resume(false);
+}
+
+fn weights_and_resume(fused_cpu_update: bool) {
+    let gail = || gail(fused_cpu_update);
+    let config = || PpoConfig { fused_cpu_update, ..config() };
     let straight_dir = tempfile::tempdir().unwrap();
     let (mut ppo, mut straight) = (OnPolicyLearner::new(config(), Device::Cpu).unwrap(), gail());
     run(&mut ppo, &mut straight, straight_dir.path(), &TrainOptions::new(256), None);
@@ -91,6 +102,20 @@ fn weights_are_re_estimated_on_schedule_and_a_resumed_run_continues_exactly() {
         rows.iter().all(|r| r.reward.contains_key("disc_agent_accuracy")),
         "the discriminator's figures are in the metrics"
     );
+    // Each row times its phases; evaluations every 512 steps, checkpoints every 256, each
+    // checkpoint's time in the row after it.
+    for (i, row) in rows.iter().enumerate() {
+        let p = &row.phases;
+        let named = [p.rollout_s, p.policy_update_s, p.discriminator_s, p.reward_s, p.weight_estimation_s];
+        assert!(named.iter().all(|s| s.is_finite() && *s > 0.0), "row {i}: {p:?}");
+        assert_eq!(p.evaluation_s > 0.0, row.eval_return.is_some(), "row {i}: {p:?}");
+        let after_checkpoint = i > 0 && rows[i - 1].env_steps.is_multiple_of(256);
+        assert_eq!(p.checkpoint_s > 0.0, after_checkpoint, "row {i}: {p:?}");
+        assert!(
+            (row.steps_per_s * p.training_s() - 128.0).abs() < 1e-6,
+            "row {i}: the rate counts the training phases"
+        );
+    }
 
     let cut_dir = tempfile::tempdir().unwrap();
     let (mut first, mut first_gail) = (OnPolicyLearner::new(config(), Device::Cpu).unwrap(), gail());
@@ -113,7 +138,7 @@ fn weights_are_re_estimated_on_schedule_and_a_resumed_run_continues_exactly() {
 fn gail_state_of_other_demonstrations_is_refused() {
     let dir = tempfile::tempdir().unwrap();
     let (mut ppo, mut g) =
-        (OnPolicyLearner::new(PpoConfig { total_steps: 128, ..config() }, Device::Cpu).unwrap(), gail());
+        (OnPolicyLearner::new(PpoConfig { total_steps: 128, ..config() }, Device::Cpu).unwrap(), gail(true));
     run(&mut ppo, &mut g, dir.path(), &TrainOptions::new(128), None);
     let mut other_demos = demonstrations();
     other_demos.demos[0].demo_id = "someone-else".into();

@@ -120,6 +120,13 @@ pub struct TrainerStatus {
     pub mean_episode_final_x: f64,
     pub eval_return: f64,
     pub eval_final_x: f64,
+    pub rollout_s: f64,
+    pub policy_update_s: f64,
+    pub discriminator_s: f64,
+    pub reward_s: f64,
+    pub weight_estimation_s: f64,
+    pub evaluation_s: f64,
+    pub checkpoint_s: f64,
 }
 ros_message!(TrainerStatus, "wgail_msgs", "TrainerStatus");
 

@@ -51,6 +51,7 @@ async fn one_factor(checkpoint: &Path, bags: &Path, real_time_factor: f64, demos
         mode: Mode::Streaming,
         namespace: namespace.clone(),
         num_envs: 1,
+        threads: None,
         real_time_factor,
         command_timeout: 0.5,
         auto_reset: false,

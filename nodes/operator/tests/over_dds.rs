@@ -82,6 +82,7 @@ fn sim_args(task: Task, namespace: &str, domain: u16, real_time_factor: f64) -> 
         mode: Mode::Streaming,
         namespace: namespace.into(),
         num_envs: 1,
+        threads: None,
         real_time_factor,
         command_timeout: 0.5,
         auto_reset: false,

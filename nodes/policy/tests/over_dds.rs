@@ -38,6 +38,7 @@ fn streaming_sim(task: Task, namespace: &str, domain: u16) -> SimArgs {
         mode: Mode::Streaming,
         namespace: namespace.into(),
         num_envs: 1,
+        threads: None,
         real_time_factor: 10.0,
         command_timeout: 0.5,
         auto_reset: false,

@@ -36,6 +36,7 @@ async fn a_recorded_demonstration_reads_back_and_rosbags_reads_the_bag() {
         mode: Mode::Streaming,
         namespace: NS.into(),
         num_envs: 1,
+        threads: None,
         real_time_factor: 10.0,
         command_timeout: 0.5,
         auto_reset: false,

@@ -1,5 +1,6 @@
 //! Lockstep over ROS 2: env steps/s and round-trip latency, one copy per request and batched,
-//! beside the in-process env in the same run. Node and client share this machine, on loopback.
+//! with the sim node stepping a request's copies on one thread and on two, beside the in-process
+//! env in the same run. Node and client share this machine, on loopback.
 //!
 //!   cargo bench -p wgail-sim-node --bench lockstep -- [--seconds S]
 
@@ -14,12 +15,13 @@ use wgail_sim_node::{Mode, SimArgs};
 
 const DOMAIN: u16 = 90;
 
-async fn over_ros(task: Task, copies: u32, seconds: f64) -> (f64, f64) {
+async fn over_ros(task: Task, copies: u32, threads: usize, seconds: f64) -> (f64, f64) {
     let args = SimArgs {
         task,
         mode: Mode::Lockstep,
-        namespace: format!("/bench{copies}"),
+        namespace: format!("/bench{copies}x{threads}"),
         num_envs: copies,
+        threads: Some(threads),
         real_time_factor: 1.0,
         command_timeout: 0.5,
         auto_reset: false,
@@ -32,7 +34,7 @@ async fn over_ros(task: Task, copies: u32, seconds: f64) -> (f64, f64) {
         let _ = stopped.await;
     }));
     let context = DdsConfig::loopback(DOMAIN).context().unwrap();
-    let mut node = wgail_ros::spinning_node(&context, "/bench", &format!("client{copies}")).unwrap();
+    let mut node = wgail_ros::spinning_node(&context, "/bench", &format!("client{copies}x{threads}")).unwrap();
     let reset = wgail_ros::client::<Reset>(&mut node, &topics::under(&namespace, leaf::RESET)).unwrap();
     let step = wgail_ros::client::<Step>(&mut node, &topics::under(&namespace, leaf::STEP)).unwrap();
     reset.wait_for_service(&node).await;
@@ -54,8 +56,8 @@ async fn over_ros(task: Task, copies: u32, seconds: f64) -> (f64, f64) {
     (round_trips as f64 * f64::from(copies) / elapsed, elapsed / round_trips as f64 * 1e6)
 }
 
-fn in_process(task: Task, copies: usize, seconds: f64) -> f64 {
-    let mut env = VecEnv::new(task, copies, 1).unwrap();
+fn in_process(task: Task, copies: usize, threads: usize, seconds: f64) -> f64 {
+    let mut env = VecEnv::new(task, copies, threads).unwrap();
     let actions = vec![0.0; copies * env.spec().action_dim()];
     env.reset(Some(0));
     let (start, mut steps) = (Instant::now(), 0u64);
@@ -75,13 +77,15 @@ async fn main() {
     let task = Task::HalfCheetah;
     println!("| setup | env steps/s | round trip (µs) |");
     println!("|---|---:|---:|");
-    println!("| in-process VecEnv, 1 copy | {:.0} | - |", in_process(task, 1, seconds));
-    println!("| in-process VecEnv, 8 copies, 1 thread | {:.0} | - |", in_process(task, 8, seconds));
-    for copies in [1, 8, 32] {
-        let (steps_per_s, round_trip_us) = over_ros(task, copies, seconds).await;
+    println!("| in-process VecEnv, 1 copy | {:.0} | - |", in_process(task, 1, 1, seconds));
+    println!("| in-process VecEnv, 8 copies, 1 thread | {:.0} | - |", in_process(task, 8, 1, seconds));
+    println!("| in-process VecEnv, 8 copies, 2 threads | {:.0} | - |", in_process(task, 8, 2, seconds));
+    for (copies, threads) in [(1, 1), (8, 1), (8, 2), (32, 1), (32, 2)] {
+        let (steps_per_s, round_trip_us) = over_ros(task, copies, threads, seconds).await;
         println!(
-            "| lockstep over ROS 2, {copies} {} per request | {steps_per_s:.0} | {round_trip_us:.0} |",
-            if copies == 1 { "copy" } else { "copies" }
+            "| lockstep over ROS 2, {copies} {} per request, {threads} {} | {steps_per_s:.0} | {round_trip_us:.0} |",
+            if copies == 1 { "copy" } else { "copies" },
+            if threads == 1 { "sim thread" } else { "sim threads" }
         );
     }
 }

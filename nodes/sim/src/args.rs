@@ -34,6 +34,10 @@ pub struct SimArgs {
     /// Environment copies (lockstep mode; streaming serves one).
     #[arg(long, default_value_t = 1)]
     pub num_envs: u32,
+    /// Threads stepping a lockstep request's copies in parallel (default: one per core, and no
+    /// more than the copies).
+    #[arg(long)]
+    pub threads: Option<usize>,
     /// Sim time per wall-clock time in streaming mode: 1 is real time, 10 ten times faster.
     #[arg(long, default_value_t = 1.0)]
     pub real_time_factor: f64,
@@ -61,6 +65,9 @@ impl SimArgs {
         }
         if self.num_envs == 0 {
             return Err("--num-envs must be at least 1".into());
+        }
+        if self.threads == Some(0) {
+            return Err("--threads must be at least 1".into());
         }
         if self.mode == Mode::Streaming && self.num_envs != 1 {
             return Err(format!(

@@ -1,10 +1,13 @@
 //! Lockstep mode: the sim steps only when asked, as fast as the trainer asks, and is
 //! deterministic. A batched request advances many copies in one round trip.
 //!
+//! The copies a request names step in parallel, on the sim's own threads.
+//!
 //! A request is taken whole or not at all: if any index is unknown or repeated, any action row
 //! is bad (see [`crate::command`]) or any listed copy's episode is over, nothing is stepped and
 //! the response says why. Out-of-bounds values are clipped, as in streaming mode.
 
+use rayon::prelude::*;
 use wgail_envs::{EnvError, Task};
 use wgail_msgs::{ResetRequest, ResetResponse, StepRecord, StepRequest, StepResponse};
 
@@ -14,16 +17,27 @@ use crate::args::Mode;
 use crate::command::ActionBounds;
 use crate::copy::EnvCopy;
 
+/// A copy's share of a step request: its place in the request, and its commanded and applied
+/// action rows.
+struct Assigned<'a> {
+    place: usize,
+    commanded: &'a [f64],
+    applied: Vec<f64>,
+}
+
 pub struct LockstepSim {
     copies: Vec<EnvCopy>,
     bounds: ActionBounds,
+    /// Steps a request's copies; `None` steps them in the caller's thread.
+    pool: Option<rayon::ThreadPool>,
     /// The counters of bad or missing input and of work done, as `<ns>/status` carries them.
     pub status: SimStatus,
 }
 
 impl LockstepSim {
-    /// `num_envs` copies; copy `i` starts from seed `seed + i`.
-    pub fn new(task: Task, num_envs: u32, seed: u64) -> Result<Self, EnvError> {
+    /// `num_envs` copies, stepped on `threads` threads (1: in the caller's); copy `i` starts from
+    /// seed `seed + i`.
+    pub fn new(task: Task, num_envs: u32, threads: usize, seed: u64) -> Result<Self, EnvError> {
         let copies =
             (0..num_envs).map(|i| EnvCopy::new(task, i, seed + u64::from(i))).collect::<Result<Vec<_>, _>>()?;
         let spec = copies[0].env().spec();
@@ -33,7 +47,15 @@ impl LockstepSim {
             episodes: u64::from(num_envs),
             ..SimStatus::default()
         };
-        Ok(LockstepSim { copies, bounds, status })
+        let threads = threads.clamp(1, num_envs as usize);
+        let pool = (threads > 1).then(|| {
+            rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .thread_name(|i| format!("lockstep-{i}"))
+                .build()
+                .expect("building the lockstep thread pool")
+        });
+        Ok(LockstepSim { copies, bounds, pool, status })
     }
 
     pub fn copies(&self) -> &[EnvCopy] {
@@ -127,12 +149,26 @@ impl LockstepSim {
             observation_dim: self.copies[0].observation().len() as u32,
             ..Default::default()
         };
-        for ((&index, row), (applied_row, clipped)) in indices.iter().zip(request.actions.chunks(act_dim)).zip(applied)
+        let mut work: Vec<Option<Assigned<'_>>> = (0..self.copies.len()).map(|_| None).collect();
+        for (place, ((&index, commanded), (applied, clipped))) in
+            indices.iter().zip(request.actions.chunks(act_dim)).zip(applied).enumerate()
         {
             self.status.commands_clipped += u64::from(clipped);
-            let copy = &mut self.copies[index];
-            let (record, info) = copy.step(row, &applied_row).map_err(|e| e.to_string())?;
-            response.observations.extend_from_slice(copy.observation());
+            work[index] = Some(Assigned { place, commanded, applied });
+        }
+        let step_one = |(copy, work): (&mut EnvCopy, Option<Assigned<'_>>)| {
+            let Assigned { place, commanded, applied } = work?;
+            let stepped = copy.step(commanded, &applied);
+            Some((place, stepped.map(|(record, info)| (record, info, copy.observation().to_vec()))))
+        };
+        let mut stepped: Vec<_> = match &self.pool {
+            None => self.copies.iter_mut().zip(work).filter_map(step_one).collect(),
+            Some(pool) => pool.install(|| self.copies.par_iter_mut().zip(work).filter_map(step_one).collect()),
+        };
+        stepped.sort_by_key(|(k, _)| *k);
+        for (_, result) in stepped {
+            let (record, info, observation) = result.map_err(|e| e.to_string())?;
+            response.observations.extend_from_slice(&observation);
             response.rewards.push(info.reward);
             response.x_positions.push(info.x_position);
             response.terminated.push(info.terminated);
@@ -151,7 +187,7 @@ mod tests {
 
     #[test]
     fn is_the_in_process_env_step_for_step() {
-        let mut sim = LockstepSim::new(Task::Hopper, 2, 0).unwrap();
+        let mut sim = LockstepSim::new(Task::Hopper, 2, 2, 0).unwrap();
         let reset = sim.reset(&ResetRequest { seeds: vec![10, 11], ..Default::default() });
         assert!(reset.success);
         let mut lone: Vec<Env> = (0..2).map(|_| Env::new(Task::Hopper).unwrap()).collect();
@@ -173,8 +209,26 @@ mod tests {
     }
 
     #[test]
+    fn copies_stepped_in_parallel_answer_in_the_request_order() {
+        let mut parallel = LockstepSim::new(Task::Hopper, 3, 3, 5).unwrap();
+        let mut serial = LockstepSim::new(Task::Hopper, 3, 1, 5).unwrap();
+        let (mut parallel_records, mut serial_records) = (Vec::new(), Vec::new());
+        for t in 0..20 {
+            let actions: Vec<f64> = (0..6).map(|k| ((t * 7 + k) % 5) as f64 * 0.3 - 0.6).collect();
+            let request = StepRequest { env_indices: vec![2, 0], actions };
+            let (p, s) = (parallel.step(&request, &mut parallel_records), serial.step(&request, &mut serial_records));
+            assert!(p.success, "{}", p.message);
+            assert_eq!(p, s, "step {t}");
+        }
+        assert_eq!(parallel_records, serial_records);
+        let order: Vec<u32> = parallel_records.iter().take(4).map(|r| r.env_index).collect();
+        assert_eq!(order, [2, 0, 2, 0]);
+        assert_eq!(parallel.status.steps, 40);
+    }
+
+    #[test]
     fn bad_requests_change_nothing_and_say_why() {
-        let mut sim = LockstepSim::new(Task::InvertedPendulum, 2, 0).unwrap();
+        let mut sim = LockstepSim::new(Task::InvertedPendulum, 2, 2, 0).unwrap();
         let mut records = Vec::new();
         let before = sim.copies()[0].observation().to_vec();
         let cases: [(StepRequest, &str); 4] = [
@@ -199,7 +253,7 @@ mod tests {
 
     #[test]
     fn an_ended_episode_must_be_reset_before_it_steps_again() {
-        let mut sim = LockstepSim::new(Task::InvertedPendulum, 1, 0).unwrap();
+        let mut sim = LockstepSim::new(Task::InvertedPendulum, 1, 1, 0).unwrap();
         let mut records = Vec::new();
         let mut ended = false;
         for _ in 0..1000 {

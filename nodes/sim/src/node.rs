@@ -79,7 +79,8 @@ pub async fn run(args: SimArgs, shutdown: impl Future<Output = ()>) -> Result<()
             run_streaming(sim, &args, &mut node, outputs, shutdown).await
         }
         Mode::Lockstep => {
-            let sim = LockstepSim::new(args.task, args.num_envs, args.seed)?;
+            let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+            let sim = LockstepSim::new(args.task, args.num_envs, args.threads.unwrap_or(cores), args.seed)?;
             let _ =
                 env_spec.async_publish(env_spec_message(sim.copies()[0].env().spec(), args.mode, args.num_envs)).await;
             tracing::info!("{} in lockstep on {} with {} copies", args.task, args.namespace, args.num_envs);

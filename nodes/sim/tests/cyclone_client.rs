@@ -16,6 +16,7 @@ fn args(mode: Mode, domain: u16) -> SimArgs {
         mode,
         namespace: "/cyclone_sim".into(),
         num_envs: 1,
+        threads: None,
         real_time_factor: 20.0,
         command_timeout: 0.5,
         auto_reset: false,

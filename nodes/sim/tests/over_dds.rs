@@ -20,6 +20,7 @@ fn sim_args(mode: Mode, task: Task, domain: u16, num_envs: u32) -> SimArgs {
         mode,
         namespace: "/sim_test".into(),
         num_envs,
+        threads: None,
         real_time_factor: 20.0,
         command_timeout: 0.5,
         auto_reset: false,

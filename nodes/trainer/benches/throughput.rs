@@ -5,8 +5,10 @@
 //!
 //! `cargo bench -p wgail-trainer-node --bench throughput -- [--steps N] [--in-process-only] BAG`
 //!
-//! In process, it runs with 1 and with 2 env threads (the trainer's default is 2), without D's
-//! gradient penalty, and with the PPO update run without libtorch (`ppo.fused_cpu_update`).
+//! In process, it runs the trainer's settings with the fused CPU update (the PPO update and D's
+//! steps off libtorch: `ppo.fused_cpu_update` and `discriminator.fused_cpu_update`) on 2 and on
+//! 1 env thread, the same on libtorch, and without D's gradient penalty; over ROS 2, fused. Each row gives
+//! the seconds of each phase, summed over the run, from the run's metrics.
 
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -16,6 +18,7 @@ use std::time::{Duration, Instant};
 use wgail_envs::Task;
 use wgail_experiment::config::TrainerConfig;
 use wgail_experiment::run::Trainer;
+use wgail_rl::train::{read_metrics, PhaseSeconds, METRICS_FILE};
 use wgail_rl::vector_env::VectorEnv;
 use wgail_ros::{DdsArgs, DdsConfig};
 use wgail_sim_node::{Mode, SimArgs};
@@ -30,6 +33,8 @@ fn config(steps: u64, env_threads: usize) -> TrainerConfig {
     config.ppo.total_steps = steps;
     config.ppo.eval_interval_steps = u64::MAX;
     config.checkpoint_interval_steps = u64::MAX / 2;
+    config.ppo.fused_cpu_update = true;
+    config.discriminator.fused_cpu_update = true;
     config
 }
 
@@ -39,9 +44,10 @@ fn plain_d(mut config: TrainerConfig) -> TrainerConfig {
     config
 }
 
-/// With the PPO update run without libtorch (`ppo.fused_cpu_update`).
-fn fused(mut config: TrainerConfig) -> TrainerConfig {
-    config.ppo.fused_cpu_update = true;
+/// With the PPO update and D's steps and reward on libtorch.
+fn libtorch(mut config: TrainerConfig) -> TrainerConfig {
+    config.ppo.fused_cpu_update = false;
+    config.discriminator.fused_cpu_update = false;
     config
 }
 
@@ -51,6 +57,7 @@ fn sim(namespace: &str, copies: u32) -> tokio::sync::oneshot::Sender<()> {
         mode: Mode::Lockstep,
         namespace: namespace.into(),
         num_envs: copies,
+        threads: None,
         real_time_factor: 1.0,
         command_timeout: 0.5,
         auto_reset: false,
@@ -67,21 +74,31 @@ fn sim(namespace: &str, copies: u32) -> tokio::sync::oneshot::Sender<()> {
 async fn measure(label: &str, bag: PathBuf, steps: u64, config: TrainerConfig, env: Option<LockstepEnv>) {
     let dir = tempfile::tempdir().unwrap();
     let round_trips = env.as_ref().map(|e| e.round_trips.clone());
-    let (wall, iterations) = tokio::task::spawn_blocking(move || {
-        tch::set_num_threads(1);
-        let env = env.map(|e| Box::new(e) as Box<dyn VectorEnv>);
-        let mut trainer = Trainer::new(config, &[bag], &dir.path().join("run"), env).unwrap();
-        let start = Instant::now();
-        trainer.run(Arc::new(AtomicBool::new(false)), |_| {}).unwrap();
-        (start.elapsed().as_secs_f64(), trainer.learner.counters.updates)
+    let run = dir.path().join("run");
+    let (wall, iterations) = tokio::task::spawn_blocking({
+        let run = run.clone();
+        move || {
+            tch::set_num_threads(1);
+            let env = env.map(|e| Box::new(e) as Box<dyn VectorEnv>);
+            let mut trainer = Trainer::new(config, &[bag], &run, env).unwrap();
+            let start = Instant::now();
+            trainer.run(Arc::new(AtomicBool::new(false)), |_| {}).unwrap();
+            (start.elapsed().as_secs_f64(), trainer.learner.counters.updates)
+        }
     })
     .await
     .unwrap();
     let trips = round_trips.map_or(0, |t| t.load(Ordering::Relaxed));
+    let rows = read_metrics(&run.join(METRICS_FILE)).unwrap();
+    let total = |phase: fn(&PhaseSeconds) -> f64| rows.iter().map(|r| phase(&r.phases)).sum::<f64>();
     println!(
-        "{{\"setup\": \"{label}\", \"env_steps\": {steps}, \"wall_s\": {wall:.2}, \"env_steps_per_s\": {:.0}, \"round_trips_per_iteration\": {:.1}}}",
+        "{{\"setup\": \"{label}\", \"env_steps\": {steps}, \"wall_s\": {wall:.2}, \"env_steps_per_s\": {:.0}, \"round_trips_per_iteration\": {:.1}, \"rollout_s\": {:.3}, \"policy_update_s\": {:.3}, \"discriminator_s\": {:.3}, \"reward_s\": {:.3}}}",
         steps as f64 / wall,
-        trips as f64 / iterations.max(1) as f64
+        trips as f64 / iterations.max(1) as f64,
+        total(|p| p.rollout_s),
+        total(|p| p.policy_update_s),
+        total(|p| p.discriminator_s),
+        total(|p| p.reward_s),
     );
 }
 
@@ -95,20 +112,16 @@ async fn main() {
             .find(|a| !a.starts_with('-') && !a.ends_with("throughput") && a.parse::<u64>().is_err())
             .expect("a demonstration bag"),
     );
-    measure("in process, 8 copies, 1 env thread", bag.clone(), steps, config(steps, 1), None).await;
-    measure("in process, 8 copies, 2 env threads", bag.clone(), steps, config(steps, 2), None).await;
-    measure(
-        "in process, 8 copies, 1 env thread, plain D (no gradient penalty)",
-        bag.clone(),
-        steps,
-        plain_d(config(steps, 1)),
-        None,
-    )
-    .await;
-    measure("in process, 8 copies, 1 env thread, fused PPO update", bag.clone(), steps, fused(config(steps, 1)), None)
-        .await;
-    measure("in process, 8 copies, 2 env threads, fused PPO update", bag.clone(), steps, fused(config(steps, 2)), None)
-        .await;
+    let in_process = [
+        ("in process, 8 copies, 2 env threads, fused CPU update", config(steps, 2)),
+        ("in process, 8 copies, 1 env thread, fused CPU update", config(steps, 1)),
+        ("in process, 8 copies, 2 env threads, on libtorch", libtorch(config(steps, 2))),
+        ("in process, 8 copies, 1 env thread, on libtorch", libtorch(config(steps, 1))),
+        ("in process, 8 copies, 2 env threads, fused, plain D (no gradient penalty)", plain_d(config(steps, 2))),
+    ];
+    for (label, config) in in_process {
+        measure(label, bag.clone(), steps, config, None).await;
+    }
     if args.iter().any(|a| a == "--in-process-only") {
         return;
     }

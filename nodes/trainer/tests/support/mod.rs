@@ -22,6 +22,7 @@ pub fn sim_node(
         mode,
         namespace: namespace.into(),
         num_envs: copies,
+        threads: None,
         real_time_factor,
         command_timeout: 0.5,
         auto_reset: false,
