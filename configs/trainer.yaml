@@ -13,7 +13,7 @@ discriminator:             # D(s, a): tanh MLP on (s, a) scaled by the demonstra
   updates_per_round: 4     # discriminator steps per rollout
   batch_size: 1024         # agent and demonstration pairs per step
   gradient_penalty: 10.0   # λ of a WGAN-GP penalty on D, as DAC's (0: the paper's plain D; RESULTS.md)
-  fused_cpu_update: false  # true: D's steps and reward without libtorch on the CPU (BENCHMARKS.md)
+  fused_cpu_update: true   # D's steps and reward without libtorch on the CPU (false: on libtorch)
 ppo:
   task: HalfCheetah-v5
   seed: 1
@@ -36,7 +36,7 @@ ppo:
   hidden: [64, 64]
   adam_epsilon: 0.00001
   env_threads: 2
-  fused_cpu_update: false  # true: the PPO update without libtorch on the CPU, 3.8x faster (BENCHMARKS.md)
+  fused_cpu_update: true   # the PPO update without libtorch on the CPU (false: on libtorch; BENCHMARKS.md)
   eval_interval_steps: 20480
   eval_episodes: 5
 bc:                        # behavior cloning (method: bc)

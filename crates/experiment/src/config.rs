@@ -72,8 +72,14 @@ impl Default for TrainerConfig {
             normalize_weights: true,
             schedule: WeightSchedule { warmup_steps: 100_000, interval_steps: 100_000, stop_steps: 1_000_000 },
             discriminator: DiscriminatorConfig::default(),
-            // The benchmark's shape: 8 envs × 256 steps per update, on both cores.
-            ppo: PpoConfig { num_envs: 8, steps_per_env: 256, env_threads: 2, ..PpoConfig::default() },
+            // The benchmark's shape: 8 envs × 256 steps per update, on both cores, off libtorch.
+            ppo: PpoConfig {
+                num_envs: 8,
+                steps_per_env: 256,
+                env_threads: 2,
+                fused_cpu_update: true,
+                ..PpoConfig::default()
+            },
             bc: BcConfig::default(),
             checkpoint_interval_steps: 100_000,
             publish_period_s: 5.0,

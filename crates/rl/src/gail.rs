@@ -143,7 +143,7 @@ pub struct DiscriminatorConfig {
 
 impl Default for DiscriminatorConfig {
     /// The reference code's 2×100 tanh MLP and Adam at 1e-3; the imitation library's 4 steps
-    /// of 1,024-pair batches per round; DAC's gradient penalty of λ = 10.
+    /// of 1,024-pair batches per round; DAC's gradient penalty of λ = 10; the update off libtorch.
     fn default() -> Self {
         DiscriminatorConfig {
             hidden: vec![100, 100],
@@ -151,7 +151,7 @@ impl Default for DiscriminatorConfig {
             updates_per_round: 4,
             batch_size: 1024,
             gradient_penalty: 10.0,
-            fused_cpu_update: false,
+            fused_cpu_update: true,
         }
     }
 }
@@ -261,7 +261,7 @@ impl Discriminator {
     }
 
     /// Steps on host copies of the parameters and Adam's moments, which are then copied back.
-    fn host_steps(&mut self, steps: &[host::StepRows<'_>]) -> Vec<host::HostStepFigures> {
+    fn host_steps(&mut self, steps: &[host::StepRows<'_>]) -> Vec<host::StepValues> {
         let (mut params, mut first_moment, mut second_moment) =
             (to_vec_f32(&self.params), to_vec_f32(&self.adam.first_moment), to_vec_f32(&self.adam.second_moment));
         let mut grad = vec![0.0f32; params.len()];
@@ -481,7 +481,7 @@ impl WeightedGail {
     }
 
     /// The steps on libtorch, one Adam step per draw.
-    fn fit_on_libtorch(&mut self, rollout: &Rollout, draws: &[StepDraw]) -> Vec<host::HostStepFigures> {
+    fn fit_on_libtorch(&mut self, rollout: &Rollout, draws: &[StepDraw]) -> Vec<host::StepValues> {
         let f = |values: &[f32], columns: usize| {
             Tensor::from_slice(values).view([-1, columns as i64]).to_device(self.device)
         };
@@ -508,7 +508,7 @@ impl WeightedGail {
                     &weights.index_select(0, &demo_index),
                     mix.as_ref(),
                 );
-                host::HostStepFigures {
+                host::StepValues {
                     loss: step.loss.double_value(&[]),
                     gradient_penalty: step.gradient_penalty.double_value(&[]),
                     agent_accuracy: step.agent_accuracy.double_value(&[]),
@@ -519,7 +519,7 @@ impl WeightedGail {
     }
 
     /// The same steps on host buffers ([`host`]).
-    fn fit_on_host(&mut self, rollout: &Rollout, draws: &[StepDraw]) -> Vec<host::HostStepFigures> {
+    fn fit_on_host(&mut self, rollout: &Rollout, draws: &[StepDraw]) -> Vec<host::StepValues> {
         let d = &self.discriminator;
         let gradient_penalty = d.config.gradient_penalty > 0.0;
         let prepared: Vec<_> = draws
@@ -562,7 +562,7 @@ impl RewardSource for WeightedGail {
             self.fit_on_libtorch(rollout, &draws)
         };
         let n = rounds.max(1) as f64;
-        let mean = |of: fn(&host::HostStepFigures) -> f64| figures.iter().map(of).sum::<f64>() / n;
+        let mean = |of: fn(&host::StepValues) -> f64| figures.iter().map(of).sum::<f64>() / n;
         self.last_stats = DiscriminatorStats {
             loss: mean(|f| f.loss),
             gradient_penalty: mean(|f| f.gradient_penalty),

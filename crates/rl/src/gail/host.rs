@@ -5,9 +5,9 @@
 use crate::host_mlp::{adam_step, backward, forward, gemm, weight, AdamSettings, OptimizerState, Strided};
 use crate::nets::LayerSlot;
 
-/// What one step reports, as [`super::StepFigures`] does.
+/// What one step reports: [`super::StepFigures`] as numbers.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
-pub struct HostStepFigures {
+pub struct StepValues {
     pub loss: f64,
     pub gradient_penalty: f64,
     pub agent_accuracy: f64,
@@ -151,7 +151,7 @@ pub fn loss_and_gradient(
     grad: &mut [f32],
     rows: &StepRows<'_>,
     lambda: f32,
-) -> HostStepFigures {
+) -> StepValues {
     let d0 = slots[0].inputs as usize;
     let (na, nd) = (rows.agent.len() / d0, rows.demo.len() / d0);
     let input = [rows.agent, rows.demo].concat();
@@ -165,7 +165,7 @@ pub fn loss_and_gradient(
     let (agent_accuracy, demo_accuracy) = (share(agent_logits, |l| l > 0.0), share(demo_logits, |l| l < 0.0));
     backward(slots, params, grad, &trace, d_logits, &[], false);
     let gradient_penalty = rows.between.map_or(0.0, |between| gradient_penalty(slots, params, between, lambda, grad));
-    HostStepFigures { loss, gradient_penalty, agent_accuracy, demo_accuracy }
+    StepValues { loss, gradient_penalty, agent_accuracy, demo_accuracy }
 }
 
 /// [`loss_and_gradient`], then one Adam step on `state`; `grad` is scratch of the parameters'
@@ -177,7 +177,7 @@ pub fn step(
     rows: &StepRows<'_>,
     lambda: f32,
     adam: &AdamSettings,
-) -> HostStepFigures {
+) -> StepValues {
     let figures = loss_and_gradient(slots, state.params, grad, rows, lambda);
     adam_step(state, grad, 1.0, adam);
     figures
