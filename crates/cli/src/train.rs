@@ -42,7 +42,7 @@ pub fn train(args: TrainerArgs) -> Result<()> {
 }
 
 /// The last iteration's phases in milliseconds, the idle ones left out:
-/// `rollout 98 ms, policy 71, D 43, reward 2, eval 470`.
+/// `ms: rollout 98, policy 71, D 43, reward 2, eval 470`.
 fn phase_times(p: &wgail_msgs::TrainerStatus) -> String {
     let phases = [
         ("rollout", p.rollout_s),
@@ -53,21 +53,9 @@ fn phase_times(p: &wgail_msgs::TrainerStatus) -> String {
         ("eval", p.evaluation_s),
         ("checkpoint", p.checkpoint_s),
     ];
-    let shown: Vec<String> = phases
-        .iter()
-        .filter(|(_, s)| *s >= 5e-4)
-        .enumerate()
-        .map(
-            |(i, (name, s))| {
-                if i == 0 {
-                    format!("{name} {:.0} ms", s * 1e3)
-                } else {
-                    format!("{name} {:.0}", s * 1e3)
-                }
-            },
-        )
-        .collect();
-    shown.join(", ")
+    let shown: Vec<String> =
+        phases.iter().filter(|(_, s)| *s >= 5e-4).map(|(name, s)| format!("{name} {:.0}", s * 1e3)).collect();
+    format!("ms: {}", shown.join(", "))
 }
 
 /// A run's outcome for people: the weights per operator, the figures, and where things are.

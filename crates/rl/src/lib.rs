@@ -2,6 +2,8 @@
 //!
 //! - [`learner`]: the on-policy learner, updated by [`ppo`], [`fused`] or [`trpo`], on
 //!   [`rollout`]s of the vectorized env with a [`reward`] source; [`gail`] is one;
+//! - [`host_mlp`]: the CPU kernels that the fused PPO update and the discriminator's
+//!   (`gail::host`) share;
 //! - [`train`]: the loop around it, with metrics and [`checkpoint`]s that resume exactly;
 //! - [`eval`]: the project's one evaluation protocol;
 //! - [`policy`]: a trained policy frozen for acting (rollouts, operators, the policy node), and
