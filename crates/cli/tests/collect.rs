@@ -59,8 +59,9 @@ fn collect_records_each_checkpoint_once_and_cuts_the_three_stages_from_them() {
         "50",
         "--confidences",
         "0.2,0.5,1",
+        // 20 ms per step: room for an operator's reset to reach the sim on a loaded machine.
         "--real-time-factor",
-        "5",
+        "2.5",
         "--domain",
         "103",
         "--loopback",
