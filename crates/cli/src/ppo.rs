@@ -53,9 +53,9 @@ pub struct TrainArgs {
     /// Threads stepping the env copies.
     #[arg(long)]
     env_threads: Option<usize>,
-    /// Run the update on libtorch rather than the fused CPU kernels: slower, rounded differently.
+    /// Run the update without libtorch (on the CPU): several times faster, rounded differently.
     #[arg(long)]
-    libtorch_update: bool,
+    fused_cpu_update: bool,
     /// The run directory (created; an existing run there is refused: use `resume`).
     #[arg(long)]
     out: PathBuf,
@@ -146,7 +146,7 @@ fn load_config(args: &TrainArgs) -> Result<PpoConfig> {
     if let Some(n) = args.env_threads {
         config.env_threads = n;
     }
-    config.fused_cpu_update &= !args.libtorch_update;
+    config.fused_cpu_update |= args.fused_cpu_update;
     Ok(config)
 }
 

@@ -49,14 +49,14 @@ pub struct PpoConfig {
     /// Threads stepping the env copies (1: in the training thread).
     pub env_threads: usize,
     /// On the CPU, run the update without libtorch ([`crate::fused`]): the same arithmetic,
-    /// rounded differently, several times faster. `false` runs it on libtorch.
+    /// rounded differently, several times faster.
     pub fused_cpu_update: bool,
     pub eval_interval_steps: u64,
     pub eval_episodes: usize,
 }
 
 impl Default for PpoConfig {
-    /// CleanRL's `ppo_continuous_action.py` defaults, with the update off libtorch.
+    /// CleanRL's `ppo_continuous_action.py` defaults.
     fn default() -> Self {
         PpoConfig {
             algorithm: Algorithm::Ppo,
@@ -82,7 +82,7 @@ impl Default for PpoConfig {
             hidden: vec![64, 64],
             adam_epsilon: 1e-5,
             env_threads: 1,
-            fused_cpu_update: true,
+            fused_cpu_update: false,
             eval_interval_steps: 20_480,
             eval_episodes: DEFAULT_EVAL_EPISODES,
         }

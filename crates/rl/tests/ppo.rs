@@ -190,8 +190,8 @@ fn ppo_learns_to_balance_the_inverted_pendulum() {
 }
 
 #[test]
-fn ppo_with_the_libtorch_update_learns_to_balance_the_inverted_pendulum() {
-    learns_to_balance_the_inverted_pendulum(PpoConfig { fused_cpu_update: false, ..PpoConfig::default() });
+fn ppo_with_the_fused_update_learns_to_balance_the_inverted_pendulum() {
+    learns_to_balance_the_inverted_pendulum(PpoConfig { fused_cpu_update: true, ..PpoConfig::default() });
 }
 
 #[test]
