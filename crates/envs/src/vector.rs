@@ -79,11 +79,6 @@ impl VecEnv {
         &self.last.observations
     }
 
-    /// What the last `step` returned.
-    pub fn last_step(&self) -> &VecStep {
-        &self.last
-    }
-
     /// The observations to act on next: after `reset`, `step` or `restore`.
     pub fn observations(&self) -> &[f64] {
         &self.last.observations

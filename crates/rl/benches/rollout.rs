@@ -37,9 +37,9 @@ impl VectorEnv for Timed {
     }
     fn step(&mut self, actions: &[f64]) -> Result<&VecStep, StepError> {
         let started = Instant::now();
-        self.env.step(actions)?;
+        let step = self.env.step(actions)?;
         self.stepping_ns.fetch_add(started.elapsed().as_nanos() as u64, Ordering::Relaxed);
-        Ok(self.env.last_step())
+        Ok(step)
     }
     fn snapshot(&self) -> Option<VecEnvSnapshot> {
         Some(self.env.snapshot())
