@@ -8,5 +8,6 @@ uint64 commands_received
 uint64 commands_rejected     # wrong length, NaN or inf: ignored, the previous command holds
 uint64 commands_clipped      # values out of bounds: clipped to the action bounds
 uint64 command_timeouts      # steps that applied the zero action, no fresh command having come
+uint64 commands_late         # written before the episode's first observation went out: ignored
 uint64 requests_rejected     # reset or step requests answered with success false
 float64 real_time_factor     # sim time over wall time in the last period (streaming)

@@ -130,6 +130,7 @@ class SimStatus(IdlStruct, typename="wgail_msgs::msg::dds_::SimStatus_"):
     commands_rejected: uint64
     commands_clipped: uint64
     command_timeouts: uint64
+    commands_late: uint64
     requests_rejected: uint64
     real_time_factor: float64
 

@@ -93,7 +93,14 @@ fn mcap_ros2_and_rosbags_decode_every_message_type_the_stack_records() {
             confidence: 0.2,
             note: "operator let go".into(),
         }),
-        case(Observation { header: header(13), env_index: 0, demo_id: String::new(), step: 0, values: vec![] }),
+        case(Observation {
+            header: header(13),
+            env_index: 0,
+            demo_id: String::new(),
+            step: 0,
+            values: vec![],
+            terminal: true,
+        }),
         case(JointState {
             header: header(14),
             name: vec!["bthigh".into(), "bshin".into()],

@@ -9,8 +9,10 @@
 //! (`wgail_msgs/msg/Observation`) and commands (`std_msgs/msg/Float64MultiArray`). Then each
 //! command is paired with the latest observation logged before it; when several commands
 //! follow one observation, the last one before the next observation is the pair's action.
-//! This rests on receive times, not on what the robot applied, so it is used only where a bag
-//! has no step records, and a warning says so.
+//! As a streaming sim does (`msgs/README.md`), a terminal observation takes no command, and a
+//! step 0 observation takes none written (publish time) before it was published: those answer
+//! an earlier episode, and are left out. This rests on receive times, not on what the robot
+//! applied, so it is used only where a bag has no step records, and a warning says so.
 
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::PathBuf;
@@ -80,8 +82,9 @@ impl Dataset {
         let mut meta: BTreeMap<String, (String, Option<f64>, bool)> = BTreeMap::new();
         let mut records: BTreeMap<String, BTreeMap<u64, StepRecord>> = BTreeMap::new();
         let mut unnamed = 0usize;
-        let mut observations: Vec<Observation> = Vec::new();
+        let mut observations: Vec<(Observation, u64)> = Vec::new();
         let mut commands: Vec<(usize, Vec<f64>)> = Vec::new();
+        let mut unanswering = 0usize;
         let mut unknown: BTreeMap<(String, String), usize> = BTreeMap::new();
         let mut checked = BTreeSet::new();
         for (index, message) in messages.iter().enumerate() {
@@ -108,12 +111,17 @@ impl Dataset {
                 let spec: EnvSpec = decode(bag, message, index, &mut checked)?;
                 self.tasks.insert(spec.task);
             } else if message.type_name == Observation::type_name() {
-                observations.push(decode(bag, message, index, &mut checked)?);
+                observations.push((decode_observation(bag, message, index, &mut checked)?, message.publish_time));
             } else if message.type_name == Float64MultiArray::type_name() {
                 // Remember which observation was the latest when the command arrived.
                 let command: Float64MultiArray = decode(bag, message, index, &mut checked)?;
                 if let Some(latest) = observations.len().checked_sub(1) {
-                    commands.push((latest, command.data));
+                    let (observation, published) = &observations[latest];
+                    if observation.terminal || (observation.step == 0 && message.publish_time < *published) {
+                        unanswering += 1;
+                    } else {
+                        commands.push((latest, command.data));
+                    }
                 }
             }
         }
@@ -123,6 +131,12 @@ impl Dataset {
                 "{}: no step records; paired {paired} commands with the latest observation before each (fallback pairing, by receive time)",
                 bag.path.display()
             ));
+            if unanswering > 0 {
+                self.warnings.push(format!(
+                    "{}: left out {unanswering} commands that answer no observation (after a terminal one, or written before an episode's first)",
+                    bag.path.display()
+                ));
+            }
         }
         for ((topic, type_name), count) in unknown {
             let error = BagError::UnknownType { path: bag.path.clone(), topic, type_name };
@@ -211,6 +225,48 @@ impl Dataset {
     }
 }
 
+/// `wgail_msgs/msg/Observation` as bags recorded before its `terminal` field hold it.
+#[derive(serde::Deserialize)]
+struct ObservationBeforeTerminal {
+    header: wgail_msgs::std_msgs::Header,
+    env_index: u32,
+    demo_id: String,
+    step: u64,
+    values: Vec<f64>,
+}
+
+/// Decodes an observation of today's schema, or of the one before `terminal` (read as false).
+fn decode_observation(
+    bag: &Bag,
+    message: &BagMessage,
+    index: usize,
+    checked: &mut BTreeSet<String>,
+) -> Result<Observation, BagError> {
+    if checked.contains(&message.topic) {
+        return decode(bag, message, index, checked);
+    }
+    let earlier_key = format!("{}\u{0}before terminal", message.topic);
+    if !checked.contains(&earlier_key) {
+        let schema = definitions::schema_text(&Observation::type_name())?;
+        let earlier = schema.lines().filter(|l| !l.starts_with("bool terminal")).collect::<Vec<_>>().join("\n");
+        if message.schema_text.trim_end() == earlier {
+            checked.insert(earlier_key.clone());
+        }
+    }
+    if !checked.contains(&earlier_key) {
+        return decode(bag, message, index, checked);
+    }
+    let old: ObservationBeforeTerminal = cdr::decode(&message.data).map_err(|e| BagError::BadMessage {
+        path: bag.path.clone(),
+        topic: message.topic.clone(),
+        type_name: message.type_name.clone(),
+        index,
+        message: e.to_string(),
+    })?;
+    let ObservationBeforeTerminal { header, env_index, demo_id, step, values } = old;
+    Ok(Observation { header, env_index, demo_id, step, values, terminal: false })
+}
+
 /// Decodes a message whose schema must be wgail-msgs' own; each topic's schema is compared once.
 fn decode<T: RosMessage>(
     bag: &Bag,
@@ -240,7 +296,7 @@ fn decode<T: RosMessage>(
 /// Fallback pairing: one pair per observation, whose action is the last command logged after it
 /// and before the next observation. Returns the number of pairs made.
 fn pair_commands_with_observations(
-    observations: &[Observation],
+    observations: &[(Observation, u64)],
     commands: Vec<(usize, Vec<f64>)>,
     records: &mut BTreeMap<String, BTreeMap<u64, StepRecord>>,
 ) -> usize {
@@ -250,7 +306,7 @@ fn pair_commands_with_observations(
     }
     let mut paired = 0;
     for (index, action) in last_command {
-        let observation = &observations[index];
+        let (observation, _) = &observations[index];
         if observation.demo_id.is_empty() {
             continue;
         }

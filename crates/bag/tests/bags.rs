@@ -6,7 +6,7 @@ use std::path::{Path, PathBuf};
 use wgail_bag::qos::{Durability, History, Reliability};
 use wgail_bag::{BagError, BagWriter, Dataset, QosProfile, ReadMode, Ros2McapWriter, SplitPolicy, Stamps, TopicId};
 use wgail_msgs::sensor_msgs::JointState;
-use wgail_msgs::{EnvSpec, EpisodeEvent, StepRecord};
+use wgail_msgs::{cdr, EnvSpec, EpisodeEvent, StepRecord};
 
 fn qos() -> [QosProfile; 1] {
     [QosProfile::new(Reliability::Reliable, Durability::Volatile, History::KeepLast, 100)]
@@ -315,9 +315,24 @@ fn without_step_records_commands_pair_with_the_latest_observation() {
         let observation =
             Observation { demo_id: "arm-00000001".into(), step, values: vec![step as f64, 1.0], ..Default::default() };
         bag.write(observations, at(), &observation).unwrap();
+        if step == 0 {
+            // A late answer to an earlier episode: written before step 0's observation went out.
+            let mut late = at();
+            late.publish_time = late.log_time - 15;
+            bag.write(commands, late, &Float64MultiArray::from_vec(vec![-7.0])).unwrap();
+        }
         bag.write(commands, at(), &Float64MultiArray::from_vec(vec![step as f64 * 10.0])).unwrap();
         bag.write(commands, at(), &Float64MultiArray::from_vec(vec![step as f64 * 10.0 + 1.0])).unwrap();
     }
+    let terminal = Observation {
+        demo_id: "arm-00000001".into(),
+        step: 3,
+        values: vec![3.0, 1.0],
+        terminal: true,
+        ..Default::default()
+    };
+    bag.write(observations, at(), &terminal).unwrap();
+    bag.write(commands, at(), &Float64MultiArray::from_vec(vec![30.0])).unwrap(); // answers nothing
     bag.finish().unwrap();
 
     let dataset = Dataset::read(&[path], ReadMode::Strict).unwrap();
@@ -326,6 +341,11 @@ fn without_step_records_commands_pair_with_the_latest_observation() {
     assert_eq!(demo.observations, [0.0, 1.0, 1.0, 1.0, 2.0, 1.0]);
     assert_eq!(demo.actions, [1.0, 11.0, 21.0], "the last command before the next observation");
     assert!(dataset.warnings.iter().any(|w| w.contains("fallback pairing")), "{:?}", dataset.warnings);
+    assert!(
+        dataset.warnings.iter().any(|w| w.contains("left out 2 commands that answer no observation")),
+        "{:?}",
+        dataset.warnings
+    );
 }
 
 #[test]
@@ -367,4 +387,46 @@ fn recovering_a_directory_without_mcap_files_says_so() {
     let dir = tempfile::tempdir().unwrap();
     let err = wgail_bag::recover(dir.path(), &dir.path().join("out")).unwrap_err();
     assert!(err.to_string().ends_with("holds no .mcap files to recover"), "{err}");
+}
+
+#[test]
+fn observations_recorded_before_the_terminal_field_still_read() {
+    use wgail_msgs::std_msgs::Float64MultiArray;
+    #[derive(serde::Serialize)]
+    struct ObservationBeforeTerminal {
+        header: wgail_msgs::std_msgs::Header,
+        env_index: u32,
+        demo_id: String,
+        step: u64,
+        values: Vec<f64>,
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("older.mcap");
+    let mut writer = Ros2McapWriter::new(std::io::BufWriter::new(std::fs::File::create(&file).unwrap())).unwrap();
+    let schema = wgail_msgs::definitions::schema_text("wgail_msgs/msg/Observation").unwrap();
+    let earlier: Vec<&str> = schema.lines().filter(|l| !l.starts_with("bool terminal")).collect();
+    assert_eq!(earlier.len() + 1, schema.lines().count(), "today's schema has the terminal line");
+    let channel = writer
+        .add_channel_raw("/robot/observation", "wgail_msgs/msg/Observation", &earlier.join("\n"), &BTreeMap::new())
+        .unwrap();
+    let commands = writer.add_channel::<Float64MultiArray>("/robot/command", &BTreeMap::new()).unwrap();
+    for step in 0..2u64 {
+        let observation = ObservationBeforeTerminal {
+            header: Default::default(),
+            env_index: 0,
+            demo_id: "arm-00000002".into(),
+            step,
+            values: vec![step as f64],
+        };
+        let t = 10 * step + 1;
+        writer
+            .write_serialized(channel, Stamps { log_time: t, publish_time: t }, &cdr::encode(&observation).unwrap())
+            .unwrap();
+        let stamps = Stamps { log_time: t + 1, publish_time: t + 1 };
+        writer.write(commands, stamps, &Float64MultiArray::from_vec(vec![step as f64 + 0.5])).unwrap();
+    }
+    writer.finish().unwrap();
+    let dataset = Dataset::read(&[file], ReadMode::Strict).unwrap();
+    let demo = &dataset.demonstrations[0];
+    assert_eq!((demo.steps.clone(), demo.actions.clone()), (vec![0, 1], vec![0.5, 1.5]));
 }

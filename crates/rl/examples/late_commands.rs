@@ -1,5 +1,5 @@
 //! How a skill copes with late commands, in-process: each episode's first `ZEROS` steps apply
-//! the zero action (a streaming sim's rule before the first command of an episode arrives), and
+//! the zero action (what a streaming sim applies when step 0's command misses the timeout), and
 //! then every `EVERY`-th step holds the previous action (a command that came after the step).
 //!
 //! cargo run --release -p wgail-rl --example late_commands -- CHECKPOINT EPISODES STEPS ZEROS EVERY [sampled]

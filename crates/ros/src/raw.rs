@@ -50,6 +50,11 @@ impl<'de> Decode<'de, RawCdr> for RawCdrDecoder {
     }
 }
 
+/// Wall-clock nanoseconds since the epoch: the clock DDS source timestamps are read on.
+pub fn wall_nanos() -> i64 {
+    std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).unwrap_or_default().as_nanos() as i64
+}
+
 /// Nanoseconds since the epoch of an RTPS timestamp.
 pub fn timestamp_nanos(timestamp: Timestamp) -> u64 {
     let ticks = timestamp.to_ticks();

@@ -5,8 +5,8 @@
 //! comes first), so a step is judged by value once both are there, and a step recorded but never
 //! answered is late when the episode ends.
 //!
-//! The first step of an episode is never judged: the sim steps once, with the zero action, in
-//! the tick that serves the reset, before any answer can reach it.
+//! Step 0 is judged like any other: the sim waits for its command (`msgs/README.md`), and takes
+//! the zero action only when none came within the command timeout.
 //!
 //! The drivers differ in what counts as an answer, on purpose:
 //! - the policy node answers with the commands it sends;
@@ -32,7 +32,7 @@ impl LateSteps {
     /// The driver's answer to the observation of `step`.
     pub fn answered(&mut self, step: u64, action: &[f64]) {
         match self.unanswered.remove(&step) {
-            Some(commanded) => self.judge(step, Some(action), &commanded),
+            Some(commanded) => self.judge(Some(action), &commanded),
             None => {
                 self.answers.insert(step, action.to_vec());
             }
@@ -42,8 +42,8 @@ impl LateSteps {
     /// The step record of `step`: the sim applied `commanded`.
     pub fn recorded(&mut self, step: u64, commanded: &[f64]) {
         match self.answers.remove(&step) {
-            Some(answer) => self.judge(step, Some(&answer), commanded),
-            None if self.finished => self.judge(step, None, commanded),
+            Some(answer) => self.judge(Some(&answer), commanded),
+            None if self.finished => self.judge(None, commanded),
             None => {
                 self.unanswered.insert(step, commanded.to_vec());
             }
@@ -54,8 +54,8 @@ impl LateSteps {
     /// recorded from now on.
     pub fn finish(&mut self) {
         self.finished = true;
-        for (step, commanded) in std::mem::take(&mut self.unanswered) {
-            self.judge(step, None, &commanded);
+        for commanded in std::mem::take(&mut self.unanswered).into_values() {
+            self.judge(None, &commanded);
         }
     }
 
@@ -64,8 +64,8 @@ impl LateSteps {
         self.late
     }
 
-    fn judge(&mut self, step: u64, answer: Option<&[f64]>, commanded: &[f64]) {
-        if step > 0 && answer != Some(commanded) {
+    fn judge(&mut self, answer: Option<&[f64]>, commanded: &[f64]) {
+        if answer != Some(commanded) {
             self.late += 1;
         }
     }
@@ -78,7 +78,8 @@ mod tests {
     #[test]
     fn a_step_is_late_when_the_sim_applied_another_command_than_its_answer() {
         let mut late = LateSteps::default();
-        late.recorded(0, &[0.0]); // the zero action of the reset tick: never judged
+        late.answered(0, &[0.2]);
+        late.recorded(0, &[0.2]); // step 0 waited for its answer
         late.answered(1, &[0.5]);
         late.recorded(1, &[0.5]);
         late.answered(2, &[0.7]);
@@ -100,16 +101,16 @@ mod tests {
     #[test]
     fn steps_never_answered_are_late_at_the_end_and_after_it() {
         let mut late = LateSteps::default();
-        late.recorded(0, &[0.0]);
+        late.recorded(0, &[0.0]); // the command timeout passed: step 0 took the zero action
         late.recorded(3, &[0.1]);
         assert_eq!(late.count(), 0);
         late.finish();
-        assert_eq!(late.count(), 1);
+        assert_eq!(late.count(), 2);
         late.recorded(4, &[0.1]);
-        assert_eq!(late.count(), 2, "a record after the end is judged at once");
+        assert_eq!(late.count(), 3, "a record after the end is judged at once");
         late.answered(5, &[0.2]);
         late.recorded(5, &[0.2]);
-        assert_eq!(late.count(), 2, "an answer that was there in time is not late");
+        assert_eq!(late.count(), 3, "an answer that was there in time is not late");
     }
 
     #[test]

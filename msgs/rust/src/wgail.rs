@@ -54,6 +54,7 @@ pub struct Observation {
     pub demo_id: String,
     pub step: u64,
     pub values: Vec<f64>,
+    pub terminal: bool,
 }
 ros_message!(Observation, "wgail_msgs", "Observation");
 
@@ -98,6 +99,7 @@ pub struct SimStatus {
     pub commands_rejected: u64,
     pub commands_clipped: u64,
     pub command_timeouts: u64,
+    pub commands_late: u64,
     pub requests_rejected: u64,
     pub real_time_factor: f64,
 }

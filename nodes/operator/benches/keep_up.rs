@@ -113,7 +113,7 @@ async fn one_factor(checkpoint: &Path, bags: &Path, real_time_factor: f64, demos
     let recording = recorder_task.await.unwrap().unwrap();
     let _ = stop_sim.send(());
     sim_task.await.unwrap().unwrap();
-    let extra_timeouts = after.command_timeouts - idle.command_timeouts - demos as u64;
+    let timeouts = after.command_timeouts - idle.command_timeouts;
     let superseded: u64 = summary.demos.iter().map(|d| d.superseded_observations).sum();
     println!(
         "| {real_time_factor} | {:.2} | {} | {} | {} | {} | {} |",
@@ -121,7 +121,7 @@ async fn one_factor(checkpoint: &Path, bags: &Path, real_time_factor: f64, demos
         summary.steps(),
         summary.late_steps(),
         superseded,
-        extra_timeouts,
+        timeouts,
         recording.dropped
     );
 }
@@ -149,7 +149,7 @@ fn main() {
     let checkpoint = dir.path().join("ckpt");
     checkpoint::save(&ppo, &checkpoint, &Provenance::default(), false).unwrap();
     let runtime = tokio::runtime::Builder::new_multi_thread().enable_all().build().unwrap();
-    println!("| real-time factor | wall s per 1000 steps | steps | late steps | superseded observations | sim timeouts (beyond step 0) | recorder drops |");
+    println!("| real-time factor | wall s per 1000 steps | steps | late steps | superseded observations | sim timeouts | recorder drops |");
     println!("|---:|---:|---:|---:|---:|---:|---:|");
     for factor in factors {
         runtime.block_on(one_factor(&checkpoint, dir.path(), factor, demos));

@@ -196,7 +196,8 @@ mod tests {
     #[test]
     fn a_step_is_late_when_the_sim_applied_another_command_than_the_one_for_its_observation() {
         let mut log = DemoLog::new("op-00000001".into(), 3, 4);
-        log.recorded(0, &[0.0]); // the sim's zero action in the reset tick: not counted
+        log.commanded(0, &sent(&[0.3]));
+        log.recorded(0, &[0.3]); // step 0 waited for its command
         log.commanded(1, &sent(&[0.5]));
         log.recorded(1, &[0.5]);
         log.commanded(2, &sent(&[0.7]));
@@ -207,7 +208,7 @@ mod tests {
         assert!(log.complete());
         log.recorded(4, &[0.7]);
         let s = &log.summary;
-        assert_eq!((s.steps, s.commands, s.late_steps, s.overrun_steps), (5, 2, 2, 1));
+        assert_eq!((s.steps, s.commands, s.late_steps, s.overrun_steps), (5, 3, 2, 1));
     }
 
     #[test]
@@ -266,6 +267,7 @@ mod tests {
         a.recorded(1, &[0.0]);
         a.finish(DemoOutcome::Aborted("shut down".into()));
         let mut b = DemoLog::new("op-b".into(), 1, 10);
+        b.commanded(0, &OperatorAction { values: vec![0.0], mistake: None });
         b.recorded(0, &[0.0]);
         b.finish(DemoOutcome::Truncated);
         let summary =

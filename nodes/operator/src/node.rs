@@ -176,12 +176,13 @@ pub async fn run_with_progress(
                     }
                 }
                 Some(sample) = observation_stream.next() => {
-                    // Act on the newest observation of this demonstration; older ones are moot.
+                    // Act on the newest observation of this demonstration; older ones are moot, and
+                    // a terminal one takes no command (its step record ends the demonstration).
                     let waiting = std::iter::from_fn(|| graph.sim.observations.take().transpose()).take(256);
                     let mut batch: Vec<Observation> = std::iter::once(sample)
                         .chain(waiting)
                         .filter_map(|sample| state.screen(sample))
-                        .filter(|o| o.demo_id == started.demo_id && o.step >= next_step)
+                        .filter(|o| o.demo_id == started.demo_id && o.step >= next_step && !o.terminal)
                         .collect();
                     batch.sort_by_key(|o| o.step);
                     let Some(observation) = batch.pop() else { continue };

@@ -49,13 +49,13 @@ fn untrained_checkpoint(task: Task, seed: u64, dir: &Path) -> PathBuf {
     path
 }
 
-/// Checks that every record after the first (the sim's zero action) commands `answers[step]`,
-/// the operator's answer to that step's observation, bit for bit, or, where the operator was
-/// late, an earlier answer the sim still held, or the sim's zero action when it held none (no
-/// answer of the episode had come yet, or the held one timed out). Returns the late steps.
+/// Checks that every record commands `answers[step]`, the operator's answer to that step's
+/// observation, bit for bit, or, where the operator was late, an earlier answer the sim still
+/// held, or the sim's zero action when it held none (step 0's answer did not come within the
+/// command timeout, or the held one timed out). Returns the late steps.
 fn late_steps(records: &[&StepRecord], answers: &[Vec<f64>]) -> Vec<u64> {
     let mut late = Vec::new();
-    for (i, record) in records.iter().enumerate().skip(1) {
+    for (i, record) in records.iter().enumerate() {
         if record.action_commanded != answers[i] {
             let zero_action = record.action_commanded.iter().all(|&a| a == 0.0);
             assert!(
@@ -315,8 +315,8 @@ async fn recorded_demonstrations_follow_the_skill_and_the_imperfection_model() {
         let mut first = vec![0.0; 17];
         env.observe(&mut first).unwrap();
         assert_eq!(mine[0].observation, first, "{id} did not start from seed {seed}");
-        assert_eq!(mine[0].action_commanded, [0.0; 6], "the sim steps the reset tick with the zero action");
         let answers: Vec<Vec<f64>> = mine.iter().map(|r| skill.intended_action(&r.observation)).collect();
+        assert_eq!(mine[0].action_commanded, answers[0], "{id}: step 0 waits for the answer to its observation");
         let late = late_steps(&mine, &answers);
         assert_eq!(
             late.len() as u64,
@@ -327,9 +327,9 @@ async fn recorded_demonstrations_follow_the_skill_and_the_imperfection_model() {
         let moves = answers.windows(2).filter(|w| w[0] != w[1]).count();
         assert!(moves > 990, "the skill's answers should change with the observation: {moves} of 999 did");
     }
-    // A timeout is a step the sim took with its zero action, holding no fresh command: each
-    // episode's first, taken in the tick that served the reset, and any before the first answer
-    // came or after a stall longer than the command timeout. The skill never answers exactly zero.
+    // A timeout is a step the sim took with its zero action, holding no fresh command: step 0
+    // when its answer did not come within the command timeout, and any step after a stall longer
+    // than the timeout. The skill never answers exactly zero.
     let zero_steps = records
         .iter()
         .filter(|r| expected_ids[..2].contains(&r.demo_id) && r.action_commanded.iter().all(|&a| a == 0.0))

@@ -183,6 +183,7 @@ mod tests {
     #[test]
     fn an_episode_sums_its_records_and_counts_late_answers() {
         let mut tally = EpisodeTally::new("policy-1".into(), Some(7));
+        tally.answered(0, &[0.0]);
         tally.answered(1, &[0.5]);
         tally.answered(2, &[0.25]);
         assert_eq!(tally.record(&record(0, 0.0, 1.0, 0.1, false)), None);

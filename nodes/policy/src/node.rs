@@ -74,8 +74,13 @@ struct Driver<'a> {
     step_limit: Option<u64>,
     /// Set once the limit's observation came: the episode ends with the record before it.
     cutting: bool,
-    /// The episode that ended last and the step of its final observation, which gets no answer.
+    /// The episode that ended last and the step of its final observation.
     ended: Option<(String, u64)>,
+    /// The latest episode's terminal observation came (cleared when an episode begins).
+    terminal_seen: bool,
+    /// The next episode's first observation, held until the current episode's last record
+    /// comes (the two topics are not ordered with each other; the sim waits for step 0).
+    deferred: Option<Observation>,
     results: Vec<EpisodeResult>,
     commands: u64,
     bad_observations: u64,
@@ -97,6 +102,8 @@ impl<'a> Driver<'a> {
             step_limit,
             cutting: false,
             ended: None,
+            terminal_seen: false,
+            deferred: None,
             results: Vec::new(),
             commands: 0,
             bad_observations: 0,
@@ -131,7 +138,7 @@ impl<'a> Driver<'a> {
                     return Ok(());
                 }
                 Some(sample) = records.next() => match sample {
-                    Ok((record, _)) => self.on_record(&record).await,
+                    Ok((record, _)) => self.on_record(&record).await?,
                     Err(e) => {
                         let topic = client.name(leaf::STEP_RECORD);
                         self.bad_input.warn(|| format!("dropped an undecodable step record on {topic}: {e:?}"));
@@ -141,9 +148,16 @@ impl<'a> Driver<'a> {
                     // Act on the newest observation of the episode; older ones are moot, the sim stepped past them.
                     let waiting = std::iter::from_fn(|| client.observations.take().transpose()).take(256);
                     let screened: Vec<Observation> = std::iter::once(sample).chain(waiting).filter_map(|s| self.screen(s)).collect();
-                    let newest = screened.into_iter().filter(|o| self.to_answer(o)).max_by_key(|o| o.step);
-                    if let Some(observation) = newest {
-                        self.act(observation).await?;
+                    // The topic keeps order: what came before a terminal observation is of an ended episode.
+                    let terminal = screened.iter().rposition(|o| o.terminal);
+                    self.terminal_seen |= terminal.is_some();
+                    let fresh = screened.into_iter().skip(terminal.map_or(0, |i| i + 1));
+                    let newest = fresh.filter(|o| self.to_answer(o)).max_by_key(|o| o.step);
+                    match newest {
+                        // The next episode's first observation waits for the last record of this one.
+                        Some(observation) if self.awaits_last_record() => self.deferred = Some(observation),
+                        Some(observation) => self.act(observation).await?,
+                        None => {}
                     }
                 }
                 _ = tokio::time::sleep_until(deadline.unwrap_or_else(Instant::now).into()), if deadline.is_some() => {
@@ -175,6 +189,12 @@ impl<'a> Driver<'a> {
         self.current = Some(EpisodeTally::new(demo_id, seed));
         self.next_step = 0;
         self.cutting = false;
+        self.terminal_seen = false;
+    }
+
+    /// Following the sim, the current episode's terminal observation came but not its last record.
+    fn awaits_last_record(&self) -> bool {
+        !self.resetting() && self.terminal_seen && self.current.is_some()
     }
 
     /// Ends the current episode, if any; `park` resets the sim out of it when the sim would
@@ -218,18 +238,22 @@ impl<'a> Driver<'a> {
     }
 
     /// Whether an observation gets an answer: one of the episode driven, not yet answered, or,
-    /// without resets of its own, any but the final observation of an episode that ended.
+    /// without resets of its own, any but those of an episode that ended. A terminal
+    /// observation never does: no step follows it.
     fn to_answer(&self, observation: &Observation) -> bool {
-        if self.cutting {
+        if self.cutting || observation.terminal {
             return false;
         }
         let current = self.current.as_ref().filter(|t| t.demo_id() == observation.demo_id);
         if self.resetting() {
             return current.is_some() && observation.step >= self.next_step;
         }
-        let final_of_ended =
-            self.ended.as_ref().is_some_and(|(id, step)| *id == observation.demo_id && observation.step >= *step);
-        current.map_or(!final_of_ended, |_| observation.step >= self.next_step || observation.step == 0)
+        // Before the ended episode's terminal observation, its own still come: not a new episode's.
+        let stale_of_ended = self.current.is_none()
+            && !self.terminal_seen
+            && observation.step > 0
+            && self.ended.as_ref().is_some_and(|(id, _)| *id == observation.demo_id);
+        current.map_or(!stale_of_ended, |_| observation.step >= self.next_step || observation.step == 0)
     }
 
     /// Without resets of its own, the node follows the sim: a new demo id, or a step count that
@@ -283,14 +307,18 @@ impl<'a> Driver<'a> {
         Ok(())
     }
 
-    async fn on_record(&mut self, record: &StepRecord) {
+    async fn on_record(&mut self, record: &StepRecord) -> Result<()> {
         self.follow_record(record);
-        let Some(tally) = self.current.as_mut().filter(|t| t.demo_id() == record.demo_id) else { return };
+        let Some(tally) = self.current.as_mut().filter(|t| t.demo_id() == record.demo_id) else { return Ok(()) };
         if let Some(end) = tally.record(record) {
             self.conclude(end);
+            if let Some(observation) = self.deferred.take() {
+                self.act(observation).await?;
+            }
         } else if self.step_limit.is_some_and(|limit| record.step + 1 >= limit) {
             self.finish_current(EpisodeEnd::StepLimit, true).await;
         }
+        Ok(())
     }
 
     fn evaluation(&self, spec: &EnvSpec) -> Evaluation {

@@ -14,10 +14,6 @@ use wgail_ros::raw;
 use crate::args::RecorderArgs;
 use crate::recording::{self, Recorder, RecordingSummary};
 
-fn wall_nanos() -> u64 {
-    std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).unwrap_or_default().as_nanos() as u64
-}
-
 /// Subscribes as rosbag2 does: reliable only if every publisher offers it (a reliable reader
 /// never matches a best-effort writer), transient-local only if every publisher offers it.
 async fn matched_qos(context: &Context, topic: &str, timeout: Duration) -> (bool, bool) {
@@ -70,7 +66,7 @@ async fn record_topic(
     while let Some(sample) = samples.next().await {
         match sample {
             Ok(sample) => {
-                let log_time = wall_nanos();
+                let log_time = raw::wall_nanos() as u64;
                 let publish_time = sample.source_timestamp().map_or(log_time, raw::timestamp_nanos);
                 recorder.offer(index, Stamps { log_time, publish_time }, sample.into_value().0);
             }

@@ -5,8 +5,9 @@
 //!   ignored and counted, and the previous command holds.
 //! - A value outside the action bounds is **clipped** to them, and the command counted as clipped.
 //!   The step record keeps both: the command as received and the action as applied.
-//! - A command is held for at most the timeout (sim time); after that, or before the first
-//!   command of an episode, the **zero action** is applied and the step counted as a timeout.
+//! - A command is held for at most the timeout (sim time); after that the **zero action** is
+//!   applied and the step counted as a timeout. Step 0 waits for its command
+//!   ([`crate::streaming`]), and takes the zero action when none comes within the timeout.
 
 use wgail_msgs::SimStatus;
 
@@ -93,6 +94,11 @@ impl CommandHold {
                 Err(rejection)
             }
         }
+    }
+
+    /// Whether a command came since the last [`CommandHold::clear`].
+    pub fn holds_command(&self) -> bool {
+        self.received_at.is_some()
     }
 
     /// Forgets the held command, as at the start of an episode.

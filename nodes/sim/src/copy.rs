@@ -88,6 +88,7 @@ impl EnvCopy {
             demo_id: self.demo_id.clone(),
             step: self.step,
             values: self.observation.clone(),
+            terminal: self.episode_over,
         }
     }
 

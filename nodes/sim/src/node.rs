@@ -11,12 +11,13 @@ use wgail_msgs::rosgraph_msgs::Clock;
 use wgail_msgs::sensor_msgs::JointState;
 use wgail_msgs::std_msgs::{Float64MultiArray, Header};
 use wgail_msgs::{EnvSpec, Observation, Reset, SimStatus, Step, StepRecord};
+use wgail_ros::raw::wall_nanos;
 use wgail_ros::topics::{self, sim as leaf};
 use wgail_ros::{qos, RateLimitedWarning};
 
 use crate::args::{Mode, SimArgs};
 use crate::lockstep::LockstepSim;
-use crate::streaming::StreamingSim;
+use crate::streaming::{StreamingSim, Tick};
 
 struct Outputs {
     step_record: Publisher<StepRecord>,
@@ -121,8 +122,9 @@ async fn run_streaming(
             _ = ticks.tick() => {
                 for _ in 0..MAX_INPUTS_PER_TICK {
                     match commands.take() {
-                        Ok(Some((command, _))) => {
-                            if let Err(rejection) = sim.command(&command.data) {
+                        Ok(Some((command, info))) => {
+                            let written_at = info.source_timestamp().map(|t| t.to_nanos());
+                            if let Err(rejection) = sim.command(&command.data, written_at) {
                                 bad_input.warn(|| format!("rejected a command on {}: {rejection}", name(leaf::COMMAND)));
                             }
                         }
@@ -137,7 +139,7 @@ async fn run_streaming(
                 for _ in 0..MAX_INPUTS_PER_TICK {
                     match resets.receive_request() {
                         Ok(Some((id, request))) => {
-                            let response = sim.reset(&request);
+                            let response = sim.reset(&request, wall_nanos());
                             if !response.success {
                                 bad_input.warn(|| format!("rejected a reset: {}", response.message));
                             }
@@ -151,13 +153,19 @@ async fn run_streaming(
                         }
                     }
                 }
-                if let Some(record) = sim.tick() {
-                    outputs.publish_records(vec![record]).await;
-                    let copy = sim.copy();
-                    let _ = observation.async_publish(copy.observation_msg()).await;
-                    let _ = joint_states.async_publish(copy.joint_state_msg()).await;
-                    let now = Time::from_nanos((copy.sim_time_s() * 1e9).round() as u64);
-                    let _ = clock.async_publish(Clock { clock: now }).await;
+                match sim.tick(wall_nanos()) {
+                    Tick::Stepped(record) => {
+                        outputs.publish_records(vec![record]).await;
+                        let copy = sim.copy();
+                        let _ = observation.async_publish(copy.observation_msg()).await;
+                        let _ = joint_states.async_publish(copy.joint_state_msg()).await;
+                        let now = Time::from_nanos((copy.sim_time_s() * 1e9).round() as u64);
+                        let _ = clock.async_publish(Clock { clock: now }).await;
+                    }
+                    Tick::AutoReset => {
+                        let _ = observation.async_publish(sim.copy().observation_msg()).await;
+                    }
+                    Tick::Waiting => {}
                 }
             }
         }

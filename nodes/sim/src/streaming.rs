@@ -1,5 +1,12 @@
 //! Streaming mode, like a robot: the sim steps at the control rate whatever comes in, applies
 //! the held command (see [`crate::command`]), and waits for a reset when an episode ends.
+//!
+//! **Step 0.** An episode's first step waits for its command: it is taken with the first command
+//! written after the episode's first observation went out, or with the zero action once the
+//! command timeout has passed in control periods. Commands and resets come on separate readers,
+//! and a command carries no header, so a late answer to the previous episode is told apart by
+//! its DDS source timestamp: one written before the reset was served is counted as late and
+//! ignored.
 
 use wgail_envs::{EnvError, Task};
 use wgail_msgs::{ResetRequest, ResetResponse, StepRecord};
@@ -10,10 +17,33 @@ use crate::args::Mode;
 use crate::command::{ActionBounds, CommandHold, Rejection};
 use crate::copy::EnvCopy;
 
+/// Wall-clock nanoseconds since the Unix epoch, the unit of DDS source timestamps.
+pub type WallNanos = i64;
+
+/// What one control tick did.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Tick {
+    Stepped(StepRecord),
+    /// An episode began on its own (`--auto-reset`): publish its first observation.
+    AutoReset,
+    /// Step 0 waits for its command, or the ended episode for a reset.
+    Waiting,
+}
+
+/// An episode whose step 0 waits for its command.
+#[derive(Debug, Clone, Copy)]
+struct FirstCommandWait {
+    /// When the episode began; commands written earlier answer an earlier one.
+    began_at: Option<WallNanos>,
+    periods_waited: u32,
+}
+
 pub struct StreamingSim {
     copy: EnvCopy,
     hold: CommandHold,
     auto_reset: bool,
+    command_timeout_s: f64,
+    first_command: Option<FirstCommandWait>,
     /// The counters of bad or missing input and of work done, as `<ns>/status` carries them.
     pub status: SimStatus,
 }
@@ -24,21 +54,37 @@ impl StreamingSim {
         let spec = copy.env().spec();
         let bounds = ActionBounds { low: spec.action_low.clone(), high: spec.action_high.clone() };
         let status = SimStatus { mode: Mode::Streaming.as_str().to_owned(), episodes: 1, ..SimStatus::default() };
-        Ok(StreamingSim { copy, hold: CommandHold::new(bounds, command_timeout_s), auto_reset, status })
+        Ok(StreamingSim {
+            copy,
+            hold: CommandHold::new(bounds, command_timeout_s),
+            auto_reset,
+            command_timeout_s,
+            first_command: Some(FirstCommandWait { began_at: None, periods_waited: 0 }),
+            status,
+        })
     }
 
     pub fn copy(&self) -> &EnvCopy {
         &self.copy
     }
 
-    /// A command from `<ns>/command`.
-    pub fn command(&mut self, values: &[f64]) -> Result<(), Rejection> {
+    /// A command from `<ns>/command`, written at `written_at` (its source timestamp, if known).
+    pub fn command(&mut self, values: &[f64], written_at: Option<WallNanos>) -> Result<(), Rejection> {
+        let began_at = self.first_command.and_then(|wait| wait.began_at);
+        if let (Some(began), Some(written)) = (began_at, written_at) {
+            if written < began {
+                self.status.commands_received += 1;
+                self.status.commands_late += 1;
+                return Ok(());
+            }
+        }
         let now = self.copy.sim_time_s();
         self.hold.offer(values, now, &mut self.status)
     }
 
-    /// A request to `<ns>/reset`. Streaming mode serves one copy: `env_indices` is empty or `[0]`.
-    pub fn reset(&mut self, request: &ResetRequest) -> ResetResponse {
+    /// A request to `<ns>/reset`, served at `now`. Streaming mode serves one copy: `env_indices`
+    /// is empty or `[0]`.
+    pub fn reset(&mut self, request: &ResetRequest, now: WallNanos) -> ResetResponse {
         let rejected = |status: &mut SimStatus, message: String| {
             status.requests_rejected += 1;
             ResetResponse { success: false, message, ..Default::default() }
@@ -52,9 +98,7 @@ impl StreamingSim {
         if request.seeds.len() > 1 || request.demo_ids.len() > 1 {
             return rejected(&mut self.status, "one copy takes at most one seed and one demo id".into());
         }
-        self.copy.reset(request.seeds.first().copied(), request.demo_ids.first().cloned().unwrap_or_default());
-        self.hold.clear();
-        self.status.episodes += 1;
+        self.begin(request.seeds.first().copied(), request.demo_ids.first().cloned().unwrap_or_default(), now);
         let observations = self.copy.observation().to_vec();
         ResetResponse {
             success: true,
@@ -64,15 +108,31 @@ impl StreamingSim {
         }
     }
 
-    /// One control step, or `None` while the ended episode waits for a reset.
-    pub fn tick(&mut self) -> Option<StepRecord> {
+    fn begin(&mut self, seed: Option<u64>, demo_id: String, now: WallNanos) {
+        self.copy.reset(seed, demo_id);
+        self.hold.clear();
+        self.first_command = Some(FirstCommandWait { began_at: Some(now), periods_waited: 0 });
+        self.status.episodes += 1;
+    }
+
+    /// One control tick at `now`.
+    pub fn tick(&mut self, now: WallNanos) -> Tick {
         if self.copy.episode_over() {
             if !self.auto_reset {
-                return None;
+                return Tick::Waiting;
             }
-            self.copy.reset(None, String::new());
-            self.hold.clear();
-            self.status.episodes += 1;
+            self.begin(None, String::new(), now);
+            return Tick::AutoReset;
+        }
+        if let Some(wait) = &mut self.first_command {
+            // The timeout in whole control periods, rounding off float dust.
+            let periods = (self.command_timeout_s / self.copy.env().spec().control_period_s - 1e-9).ceil();
+            let timed_out = f64::from(wait.periods_waited) >= periods;
+            if !(self.hold.holds_command() || timed_out) {
+                wait.periods_waited += 1;
+                return Tick::Waiting;
+            }
+            self.first_command = None;
         }
         let now = self.copy.sim_time_s();
         let (commanded, applied) = self.hold.action_at(now, &mut self.status);
@@ -80,7 +140,7 @@ impl StreamingSim {
         let (record, _) =
             self.copy.step(&commanded, &applied).expect("admitted actions have the right length and are finite");
         self.status.steps += 1;
-        Some(record)
+        Tick::Stepped(record)
     }
 }
 
@@ -88,31 +148,82 @@ impl StreamingSim {
 mod tests {
     use super::*;
 
+    const SECOND: WallNanos = 1_000_000_000;
+
+    fn stepped(tick: Tick) -> StepRecord {
+        match tick {
+            Tick::Stepped(record) => record,
+            other => panic!("expected a step, got {other:?}"),
+        }
+    }
+
+    fn named_reset(sim: &mut StreamingSim, demo_id: &str, now: WallNanos) {
+        let request = ResetRequest { seeds: vec![3], demo_ids: vec![demo_id.into()], ..Default::default() };
+        assert!(sim.reset(&request, now).success);
+    }
+
     #[test]
     fn steps_with_the_held_command_and_waits_for_a_reset_at_the_end() {
         let mut sim = StreamingSim::new(Task::InvertedPendulum, 0, 1.0, false).unwrap();
-        sim.command(&[5.0]).unwrap();
-        let record = sim.tick().unwrap();
+        sim.command(&[5.0], None).unwrap();
+        let record = stepped(sim.tick(0));
         assert_eq!((record.action_commanded.as_slice(), record.action_applied.as_slice()), (&[5.0][..], &[3.0][..]));
         assert_eq!(sim.status.commands_clipped, 1);
         let mut steps = 1;
-        while sim.tick().is_some() {
+        while let Tick::Stepped(_) = sim.tick(0) {
             steps += 1;
             assert!(steps < 1000);
         }
-        assert!(sim.tick().is_none(), "still waiting for a reset");
-        let response =
-            sim.reset(&ResetRequest { seeds: vec![3], demo_ids: vec!["op-00000001".into()], ..Default::default() });
-        assert!(response.success);
-        let record = sim.tick().unwrap();
+        assert!(sim.copy().observation_msg().terminal, "the last observation says the episode ended");
+        assert_eq!(sim.tick(0), Tick::Waiting, "still waiting for a reset");
+        named_reset(&mut sim, "op-00000001", 10 * SECOND);
+        assert!(!sim.copy().observation_msg().terminal);
+        sim.command(&[0.5], Some(10 * SECOND + 1)).unwrap();
+        let record = stepped(sim.tick(10 * SECOND + 2));
         assert_eq!((record.demo_id.as_str(), record.step), ("op-00000001", 0));
-        assert_eq!(record.action_applied, [0.0], "the command does not outlive its episode");
+        assert_eq!(record.action_applied, [0.5], "step 0 takes the first command after the reset");
+    }
+
+    #[test]
+    fn step_0_waits_for_its_command_and_ignores_a_late_answer_to_the_last_episode() {
+        let mut sim = StreamingSim::new(Task::InvertedPendulum, 0, 1.0, false).unwrap();
+        named_reset(&mut sim, "op-00000001", 10 * SECOND);
+        for _ in 0..5 {
+            assert_eq!(sim.tick(10 * SECOND), Tick::Waiting, "no command yet: step 0 waits");
+        }
+        // An answer to the previous episode, written before the reset, lands now.
+        sim.command(&[0.9], Some(10 * SECOND - 1)).unwrap();
+        assert_eq!(sim.tick(10 * SECOND), Tick::Waiting, "the late answer is not step 0's command");
+        assert_eq!(sim.status.commands_late, 1);
+        sim.command(&[-0.4], Some(10 * SECOND + 5)).unwrap();
+        let record = stepped(sim.tick(10 * SECOND));
+        assert_eq!((record.step, record.action_applied.as_slice()), (0, &[-0.4][..]));
+        assert_eq!(sim.status.command_timeouts, 0);
+        assert_eq!(sim.status.commands_late, 1, "later commands are the episode's own");
+    }
+
+    #[test]
+    fn step_0_takes_the_zero_action_once_the_command_timeout_passes() {
+        // InvertedPendulum's control period is 0.04 s: a 0.2 s timeout is 5 periods.
+        let mut sim = StreamingSim::new(Task::InvertedPendulum, 0, 0.2, false).unwrap();
+        named_reset(&mut sim, "op-00000002", SECOND);
+        let mut waited = 0;
+        let record = loop {
+            match sim.tick(SECOND) {
+                Tick::Waiting => waited += 1,
+                tick => break stepped(tick),
+            }
+            assert!(waited < 100, "step 0 never came");
+        };
+        assert_eq!(waited, 5);
+        assert_eq!((record.step, record.action_applied.as_slice()), (0, &[0.0][..]));
+        assert_eq!(sim.status.command_timeouts, 1);
     }
 
     #[test]
     fn bad_resets_are_answered_and_counted() {
         let mut sim = StreamingSim::new(Task::InvertedPendulum, 0, 1.0, false).unwrap();
-        let response = sim.reset(&ResetRequest { env_indices: vec![1], ..Default::default() });
+        let response = sim.reset(&ResetRequest { env_indices: vec![1], ..Default::default() }, 0);
         assert!(!response.success && response.message.contains("one copy, index 0"), "{}", response.message);
         assert_eq!(sim.status.requests_rejected, 1);
     }
@@ -120,10 +231,18 @@ mod tests {
     #[test]
     fn auto_reset_starts_the_next_episode_itself() {
         let mut sim = StreamingSim::new(Task::InvertedPendulum, 0, 1.0, true).unwrap();
-        sim.command(&[3.0]).unwrap();
+        sim.command(&[3.0], None).unwrap();
+        let mut auto_resets = 0;
         for _ in 0..200 {
-            assert!(sim.tick().is_some());
+            match sim.tick(0) {
+                Tick::AutoReset => {
+                    auto_resets += 1;
+                    sim.command(&[3.0], Some(1)).unwrap();
+                }
+                Tick::Waiting => panic!("the command was there: nothing to wait for"),
+                Tick::Stepped(_) => {}
+            }
         }
-        assert!(sim.status.episodes > 1);
+        assert!(auto_resets > 0 && sim.status.episodes > 1);
     }
 }

@@ -17,8 +17,8 @@
 //!   These are *resyncs*; a rollout after an update starts with one per copy, so with rollouts
 //!   shorter than the task's episodes the training-episode figures are of cut episodes (the
 //!   evaluations, in process, are not affected);
-//! - our sim applies the zero action in the tick that serves a reset, so an episode starts for
-//!   the learner after that step, from the observation of step 1 (its reward is not counted).
+//! - step 0 waits for its command (`msgs/README.md`), so an episode starts for the learner at
+//!   the observation the reset returned.
 
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::Arc;
@@ -39,8 +39,6 @@ const STEP_TIMEOUT: Duration = Duration::from_secs(20);
 /// A copy this many steps past the observation held has been left alone (a PPO update): its
 /// episode is cut and reset. Fewer are late steps, whose rewards are added to the next.
 const MAX_LAG_STEPS: u64 = 4;
-/// How long a reset waits for the step a sim takes in the tick that served it.
-const SETTLE: Duration = Duration::from_millis(100);
 
 /// What the streaming env counts, for the metrics and the tests.
 #[derive(Debug, Default)]
@@ -108,13 +106,7 @@ impl Copy {
         self.demo_id = demo_id;
         self.step = 0;
         self.seen.clear();
-        // Our sim steps once, with the zero action, in the tick that serves the reset; the
-        // episode then starts for us after that step (a bridge that waits is acted on at once).
-        if let Ok(record) = timeout(SETTLE, self.record_of(0)).await {
-            record?;
-            self.observation = self.observation_of(1).await?.values;
-            self.step = 1;
-        }
+        // Step 0 waits for our command (`msgs/README.md`), so the episode starts here.
         Ok(())
     }
 
