@@ -16,7 +16,7 @@ def spread(values, digits=1):
     if not values:
         return "-"
     mean = statistics.fmean(values)
-    std = statistics.pstdev(values) if len(values) > 1 else 0.0
+    std = statistics.stdev(values) if len(values) > 1 else 0.0
     return f"{mean:,.{digits}f} ± {std:,.{digits}f} (n={len(values)})"
 
 

@@ -12,7 +12,7 @@ use wgail_experiment::expert_run::ExpertRun;
 use wgail_experiment::layout::read_yaml;
 use wgail_rl::checkpoint;
 use wgail_rl::config::PpoConfig;
-use wgail_rl::eval::{evaluate, final_figures, FINAL_EVALUATIONS};
+use wgail_rl::eval::{evaluate_with, final_figures, EvalAction, FINAL_EVALUATIONS};
 use wgail_rl::train;
 
 #[derive(clap::Subcommand)]
@@ -92,6 +92,9 @@ pub struct EvalArgs {
     checkpoint: PathBuf,
     #[arg(long, default_value_t = wgail_rl::eval::DEFAULT_EVAL_EPISODES)]
     episodes: usize,
+    /// Act by sampling the policy's Gaussian, as an operator does, instead of its mean.
+    #[arg(long)]
+    sampled: bool,
     /// Print one JSON object instead of text.
     #[arg(long)]
     json: bool,
@@ -105,7 +108,8 @@ pub struct PickArgs {
     /// Where the policy-only checkpoints ckpt1..3 and experts.json go.
     #[arg(long)]
     out: PathBuf,
-    #[arg(long, default_value_t = wgail_rl::eval::DEFAULT_EVAL_EPISODES)]
+    /// Episodes each skill is judged on (sampled action, fixed seeds).
+    #[arg(long, default_value_t = wgail_rl::eval::SKILL_EVAL_EPISODES)]
     episodes: usize,
 }
 
@@ -227,7 +231,8 @@ fn eval(args: EvalArgs) -> Result<()> {
     let checkpoint = train::resolve_checkpoint(&args.checkpoint)?;
     let loaded = checkpoint::load_policy(&checkpoint)?;
     let mut env = Env::new(loaded.task)?;
-    let evaluation = evaluate(&loaded.policy, &mut env, args.episodes, loaded.counters.env_steps)?;
+    let action = if args.sampled { EvalAction::Sampled } else { EvalAction::Mean };
+    let evaluation = evaluate_with(&loaded.policy, &mut env, args.episodes, loaded.counters.env_steps, action)?;
     let std = |v: &[f64]| {
         let m = v.iter().sum::<f64>() / v.len() as f64;
         (v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / v.len() as f64).sqrt()
@@ -237,7 +242,7 @@ fn eval(args: EvalArgs) -> Result<()> {
             "{}",
             serde_json::json!({
                 "checkpoint": checkpoint, "task": loaded.task, "env_steps": loaded.counters.env_steps,
-                "episodes": args.episodes, "mean_return": evaluation.mean_return(), "std_return": std(&evaluation.returns),
+                "episodes": args.episodes, "action": action, "mean_return": evaluation.mean_return(), "std_return": std(&evaluation.returns),
                 "mean_final_x": evaluation.mean_final_x(), "std_final_x": std(&evaluation.final_x),
                 "returns": evaluation.returns, "final_x": evaluation.final_x, "lengths": evaluation.lengths,
             })
@@ -269,14 +274,15 @@ fn pick_experts(args: PickArgs) -> Result<()> {
     let picks = wgail_experiment::experts::pick_experts(&args.runs, args.episodes, &args.out)?;
     for pick in &picks.skills {
         let evaluation = &pick.evaluation;
+        let min_x = evaluation.final_x.iter().copied().fold(f64::INFINITY, f64::min);
         println!(
-            "{}: {} at {} env steps: return {:.1}, final x {:.2} ({:.0}% of the best)",
+            "{}: {} at {} env steps: final x {:.2} (lowest episode {min_x:.2}, {:.0}% of ckpt3), return {:.1}",
             pick.name,
             pick.source.display(),
             evaluation.env_steps,
-            evaluation.mean_return(),
             evaluation.mean_final_x(),
-            100.0 * pick.fraction_of_best
+            100.0 * pick.share_of_best,
+            evaluation.mean_return(),
         );
     }
     let (mean_return, mean_x) = picks.seed_means();
@@ -287,6 +293,10 @@ fn pick_experts(args: PickArgs) -> Result<()> {
         picks.runs.len(),
         written.display()
     );
+    let broken = picks.violations();
+    if !broken.is_empty() {
+        anyhow::bail!("the picked skills break the rules (exported anyway):\n  {}", broken.join("\n  "));
+    }
     Ok(())
 }
 

@@ -45,6 +45,8 @@ pub struct PpoConfig {
     pub normalize_advantages: bool,
     pub normalize_rewards: bool,
     pub hidden: Vec<usize>,
+    /// The policy's log-std at the start (CleanRL: 0; rl-baselines3-zoo's HalfCheetah PPO: −2).
+    pub log_std_init: f64,
     pub adam_epsilon: f64,
     /// Threads stepping the env copies (1: in the training thread).
     pub env_threads: usize,
@@ -80,6 +82,7 @@ impl Default for PpoConfig {
             normalize_advantages: true,
             normalize_rewards: true,
             hidden: vec![64, 64],
+            log_std_init: 0.0,
             adam_epsilon: 1e-5,
             env_threads: 1,
             fused_cpu_update: false,

@@ -1,9 +1,12 @@
-//! The one evaluation protocol of the project, used for experts, the trainer and the demo:
-//! the deterministic (mean) action, `episodes` episodes from the fixed seeds
+//! The evaluation protocol of the project: `episodes` episodes from the fixed seeds
 //! `EVAL_SEED_BASE + k`, reporting each episode's return and its final x-position (x of the
-//! root at the episode's last step). A run's "final" figure is the mean over its last
+//! root at the episode's last step). Training runs and the trainer evaluate the mean action; an
+//! operator's skill is judged on [`SKILL_EVAL_EPISODES`] episodes of the sampled action, which
+//! is how operators act. A run's "final" figure is the mean over its last
 //! [`FINAL_EVALUATIONS`] evaluations (the paper uses its last 50).
 
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 use wgail_envs::{Env, EnvError};
 
@@ -14,6 +17,21 @@ use crate::policy::PolicySnapshot;
 pub const EVAL_SEED_BASE: u64 = 1_000_000;
 pub const DEFAULT_EVAL_EPISODES: usize = 5;
 pub const FINAL_EVALUATIONS: usize = 10;
+/// Episodes an operator skill is judged on.
+pub const SKILL_EVAL_EPISODES: usize = 20;
+/// The ChaCha stream of a sampled evaluation's action draws (episode k seeds it with its seed).
+const ACTION_STREAM: u64 = 7;
+
+/// The action an evaluation takes in each state.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum EvalAction {
+    /// The Gaussian's mean, clipped (the paper's evaluation of a learned policy).
+    #[default]
+    Mean,
+    /// A draw of the Gaussian, clipped, as an operator acting with the skill does by default.
+    Sampled,
+}
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Evaluation {
@@ -22,6 +40,9 @@ pub struct Evaluation {
     pub returns: Vec<f64>,
     pub final_x: Vec<f64>,
     pub lengths: Vec<u32>,
+    /// The action the episodes took (checkpoints written before this field evaluated the mean).
+    #[serde(default)]
+    pub action: EvalAction,
 }
 
 fn mean(values: &[f64]) -> f64 {
@@ -38,20 +59,38 @@ impl Evaluation {
     }
 }
 
+/// Evaluates the mean action.
 pub fn evaluate(
     policy: &PolicySnapshot,
     env: &mut Env,
     episodes: usize,
     env_steps: u64,
 ) -> Result<Evaluation, EnvError> {
-    let mut evaluation = Evaluation { env_steps, returns: vec![], final_x: vec![], lengths: vec![] };
+    evaluate_with(policy, env, episodes, env_steps, EvalAction::Mean)
+}
+
+/// Evaluates with the given action; a sampled episode's draws depend only on its seed.
+pub fn evaluate_with(
+    policy: &PolicySnapshot,
+    env: &mut Env,
+    episodes: usize,
+    env_steps: u64,
+    how: EvalAction,
+) -> Result<Evaluation, EnvError> {
+    let mut evaluation = Evaluation { env_steps, returns: vec![], final_x: vec![], lengths: vec![], action: how };
     let mut observation = vec![0.0; env.spec().observation_dim()];
     for k in 0..episodes {
-        env.reset(Some(EVAL_SEED_BASE + k as u64));
+        let seed = EVAL_SEED_BASE + k as u64;
+        env.reset(Some(seed));
         env.observe(&mut observation)?;
+        let mut draws = ChaCha8Rng::seed_from_u64(seed);
+        draws.set_stream(ACTION_STREAM);
         let (mut total, mut length) = (0.0, 0u32);
         let final_x = loop {
-            let action = policy.mean_action(&observation);
+            let action = match how {
+                EvalAction::Mean => policy.mean_action(&observation),
+                EvalAction::Sampled => policy.sampled_action(&observation, &mut draws),
+            };
             let info = env.step(&action, &mut observation)?;
             total += info.reward;
             length += 1;

@@ -433,22 +433,26 @@ impl WeightedGail {
         confidence.iter().map(|c| if mean > 0.0 { c / mean } else { 1.0 }).collect()
     }
 
+    /// D's logit on every demonstrated pair.
+    pub fn demo_logits(&self) -> Tensor {
+        tch::no_grad(|| self.discriminator.logits(&self.demo_observations, &self.demo_actions))
+    }
+
+    /// log π_θ(a|s) of every demonstrated pair under `policy`.
+    pub fn demo_log_probs(&self, policy: &ActorCritic, normalizer: &ObservationNormalizer) -> Tensor {
+        let normalized = normalizer.normalize(&self.demos.observations.iter().map(|&x| x as f64).collect::<Vec<_>>());
+        let obs = Tensor::from_slice(&normalized).view([-1, self.demos.observation_dim as i64]).to_device(self.device);
+        tch::no_grad(|| policy.log_prob(&obs, &self.demo_actions))
+    }
+
     /// Log-weights of every demonstrated pair under the current D (and policy, for WGAIL),
     /// before [`weights_from_logs`]; `None` for the fixed weightings.
     pub fn log_weights(&self, policy: &ActorCritic, normalizer: &ObservationNormalizer) -> Option<Vec<f64>> {
-        let logits = tch::no_grad(|| self.discriminator.logits(&self.demo_observations, &self.demo_actions));
+        let logits = self.demo_logits();
         let log_w = match self.weighting {
             Weighting::Unit | Weighting::Confidence => return None,
             Weighting::InverseDiscriminator => (-&logits).softplus(),
-            Weighting::Wgail { beta } => {
-                let normalized =
-                    normalizer.normalize(&self.demos.observations.iter().map(|&x| x as f64).collect::<Vec<_>>());
-                let obs = Tensor::from_slice(&normalized)
-                    .view([-1, self.demos.observation_dim as i64])
-                    .to_device(self.device);
-                let log_pi = policy.log_prob(&obs, &self.demo_actions);
-                wgail_log_weights(&log_pi, &logits, beta)
-            }
+            Weighting::Wgail { beta } => wgail_log_weights(&self.demo_log_probs(policy, normalizer), &logits, beta),
         };
         Some(to_vec_f32(&log_w).into_iter().map(f64::from).collect())
     }

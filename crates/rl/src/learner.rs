@@ -83,6 +83,7 @@ impl OnPolicyLearner {
         };
         let mut rng = ChaCha8Rng::seed_from_u64(config.seed);
         let net = ActorCritic::new(arch, device, &mut rng);
+        net.set_log_std(config.log_std_init);
         let adam = Adam::new(&net.params, config.adam_epsilon);
         let mut observation_normalizer = ObservationNormalizer::new(spec.observation_dim());
         observation_normalizer.stats.update(env.reset(Some(config.seed))?);

@@ -235,6 +235,13 @@ impl ActorCritic {
         mlp_forward(&self.policy, observations).0
     }
 
+    /// Sets every action dimension's log-std to `value` (the initial exploration spread).
+    pub fn set_log_std(&self, value: f64) {
+        tch::no_grad(|| {
+            let _ = self.log_std.shallow_clone().fill_(value);
+        });
+    }
+
     pub fn log_std(&self) -> &Tensor {
         &self.log_std
     }

@@ -46,6 +46,14 @@ impl PolicySnapshot {
         self.clip(mean.iter().map(|&m| m as f64))
     }
 
+    /// A draw of the Gaussian for a raw observation, clipped to the action bounds: how the
+    /// operators act by default.
+    pub fn sampled_action<R: Rng>(&self, observation: &[f64], rng: &mut R) -> Vec<f64> {
+        let mut sample = vec![0.0f32; self.action_dim()];
+        self.sample_normalized(&self.normalizer.normalize(observation), rng, &mut sample);
+        self.clip(sample.iter().map(|&a| a as f64))
+    }
+
     /// A sample `mean + std·ε` for an already normalized observation, unclipped (the log-prob
     /// is of this sample); the caller clips it for the env with [`PolicySnapshot::clip`].
     pub fn sample_normalized<R: Rng>(&self, normalized: &[f32], rng: &mut R, out: &mut [f32]) {

@@ -271,9 +271,11 @@ fn every_shipped_expert_scores_the_evaluation_it_was_picked_by() {
             let loaded = checkpoint::load_policy(&dir).unwrap_or_else(|e| panic!("{}: {e}", dir.display()));
             let [picked] = &loaded.evaluations[..] else { panic!("{}: one evaluation expected", dir.display()) };
             let mut env = wgail_envs::Env::new(loaded.task).unwrap();
+            let episodes = picked.returns.len();
             let again =
-                wgail_rl::eval::evaluate(&loaded.policy, &mut env, picked.returns.len(), picked.env_steps).unwrap();
-            // The protocol is deterministic (mean action, fixed seeds): the same episodes again.
+                wgail_rl::eval::evaluate_with(&loaded.policy, &mut env, episodes, picked.env_steps, picked.action)
+                    .unwrap();
+            // The protocol is deterministic (fixed seeds, seeded draws): the same episodes again.
             for (k, (was, is)) in picked.returns.iter().zip(&again.returns).enumerate() {
                 assert!(
                     (was - is).abs() <= 1e-6 * was.abs().max(1.0),

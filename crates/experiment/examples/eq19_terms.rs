@@ -1,0 +1,38 @@
+//! The two terms of Eq. 19 per operator, at a trainer checkpoint: the mean over each operator's
+//! pairs of log π_θ(a|s) and of −logit D(s,a), and of their sum over β + 1, the log-weight.
+//! Where the weights rank operators unexpectedly, this says which term does it.
+//!
+//! cargo run --release -p wgail-experiment --example eq19_terms -- CHECKPOINT BAG...
+
+use std::collections::BTreeMap;
+use std::path::PathBuf;
+
+use wgail_experiment::run::Trainer;
+use wgail_rl::inference::to_vec_f32;
+
+fn main() -> Result<(), Box<dyn std::error::Error>> {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let [checkpoint, bags @ ..] = &args[..] else { return Err("usage: eq19_terms CHECKPOINT BAG...".into()) };
+    let bags: Vec<PathBuf> = bags.iter().map(PathBuf::from).collect();
+    let trainer = Trainer::resume(checkpoint.as_ref(), &bags, None, None)?;
+    let gail = trainer.gail.as_ref().ok_or("a BC run has no discriminator")?;
+    let learner = &trainer.learner;
+    let log_pi = to_vec_f32(&gail.demo_log_probs(&learner.net, &learner.observation_normalizer));
+    let logits = to_vec_f32(&gail.demo_logits());
+    let beta = trainer.config.beta;
+    let mut by_operator: BTreeMap<&str, (f64, f64, usize)> = BTreeMap::new();
+    for (pair, &demo) in gail.demos.demo_of_pair.iter().enumerate() {
+        let entry = by_operator.entry(&gail.demos.demos[demo as usize].operator_name).or_default();
+        entry.0 += f64::from(log_pi[pair]);
+        entry.1 -= f64::from(logits[pair]);
+        entry.2 += 1;
+    }
+    println!("{checkpoint} (β = {beta}), means over each operator's pairs:");
+    println!("| operator | pairs | log π_θ(a|s) | −logit D(s,a) | log w = (sum)/(β+1) |");
+    println!("|---|---:|---:|---:|---:|");
+    for (operator, (log_pi, neg_logit, n)) in by_operator {
+        let (log_pi, neg_logit) = (log_pi / n as f64, neg_logit / n as f64);
+        println!("| {operator} | {n} | {log_pi:.2} | {neg_logit:.2} | {:.2} |", (log_pi + neg_logit) / (beta + 1.0));
+    }
+    Ok(())
+}
