@@ -97,8 +97,10 @@ policy:                    # the trained policy, evaluated over ROS 2 on the str
     episodes: 3
     out: ${run_dir}/train/evaluation.json
 
-summary:                   # weights per operator, the evaluations, where everything is
-  executable: wgail
+summary:                   # weights per operator, the evaluations, where everything is, and the
+  executable: wgail        # verdict: the policy against the good operator's skill, and the weights
   arguments: [report, "${run_dir}/train"]
   ros_node: false          # a plain program: the /** (DDS) parameters are not for it
   start_after: [policy]
+  ros__parameters:
+    skill: ${config_dir}/../experts/HalfCheetah-v5/ckpt3

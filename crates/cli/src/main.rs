@@ -56,6 +56,10 @@ enum Command {
     Report {
         /// The run directory.
         run: std::path::PathBuf,
+        /// The checkpoint of the skill the run imitates (the best operator's): judge the run
+        /// against it, in plain words, and fail when it misses.
+        #[arg(long, value_name = "CHECKPOINT")]
+        skill: Option<std::path::PathBuf>,
     },
 }
 
@@ -101,7 +105,7 @@ fn main() -> std::process::ExitCode {
         Command::Ppo(command) => ppo::run(command),
         Command::Train(args) => train::train(args),
         Command::Weights(args) => train::watch(args),
-        Command::Report { run } => train::report(run),
+        Command::Report { run, skill } => train::report(run, skill),
     };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,

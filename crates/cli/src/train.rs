@@ -59,7 +59,8 @@ fn phase_times(p: &wgail_msgs::TrainerStatus) -> String {
 }
 
 /// A run's outcome for people: the weights per operator, the figures, and where things are.
-fn print_summary(summary: &Summary, run: &Path) {
+/// Returns the policy node's evaluation, when it wrote one.
+fn print_summary(summary: &Summary, run: &Path) -> Option<Evaluation> {
     let stopped = if summary.stopped_early { ", stopped early: resume with --resume" } else { "" };
     println!("{} on {} ({} env steps){stopped}", summary.method.name(), summary.task, summary.env_steps);
     if let (Some(ret), Some(x)) = (summary.final_return, summary.final_x) {
@@ -74,11 +75,17 @@ fn print_summary(summary: &Summary, run: &Path) {
         println!("ROC AUC of the weights for the most confident operator's pairs: {auc:.3}");
     }
     let evaluation_file = run.join(EVALUATION_FILE);
-    match std::fs::read_to_string(&evaluation_file).ok().map(|text| serde_json::from_str::<Evaluation>(&text)) {
-        Some(Ok(evaluation)) => println!("policy node: {evaluation}"),
-        Some(Err(e)) => println!("policy node: {} is unreadable: {e}", evaluation_file.display()),
-        None => {}
-    }
+    let evaluation = match std::fs::read_to_string(&evaluation_file).ok().map(|text| serde_json::from_str(&text)) {
+        Some(Ok(evaluation)) => {
+            println!("policy node: {evaluation}");
+            Some(evaluation)
+        }
+        Some(Err(e)) => {
+            println!("policy node: {} is unreadable: {e}", evaluation_file.display());
+            None
+        }
+        None => None,
+    };
     for bag in bags_of(run) {
         println!("bag:         {bag}");
     }
@@ -91,6 +98,7 @@ fn print_summary(summary: &Summary, run: &Path) {
         "run:         {}  (summary.json, weights.jsonl, metrics.jsonl, config.yaml, provenance.json)",
         run.display()
     );
+    evaluation
 }
 
 /// The bags a run was trained on, from its provenance.
@@ -179,12 +187,34 @@ pub fn watch(args: WeightsArgs) -> Result<()> {
 }
 
 /// Redraws a trainer run's plots into `<run>/report/` and prints its summary.
-pub fn report(run: PathBuf) -> Result<()> {
+pub fn report(run: PathBuf, skill: Option<PathBuf>) -> Result<()> {
     wgail_experiment::report::write(&run).with_context(|| format!("drawing the report of {}", run.display()))?;
     let path = run.join(SUMMARY_FILE);
     let text = std::fs::read_to_string(&path).with_context(|| format!("reading {}", path.display()))?;
     let summary: Summary =
         serde_json::from_str(&text).with_context(|| format!("{}: not a trainer summary", path.display()))?;
-    print_summary(&summary, &run);
+    let evaluation = print_summary(&summary, &run);
+    let Some(skill) = skill else { return Ok(()) };
+    // The skill's figure, by the protocol operator skills are judged by.
+    let loaded = wgail_rl::checkpoint::load_policy(&wgail_rl::train::resolve_checkpoint(&skill)?)?;
+    let mut env = wgail_envs::Env::new(loaded.task)?;
+    let episodes = wgail_rl::eval::SKILL_EVAL_EPISODES;
+    let skill_figure = wgail_rl::eval::evaluate_with(
+        &loaded.policy,
+        &mut env,
+        episodes,
+        loaded.counters.env_steps,
+        wgail_rl::eval::EvalAction::Sampled,
+    )?;
+    let policy_x = evaluation.and_then(|e| {
+        let xs: Vec<f64> = e.complete().map(|episode| episode.final_x).collect();
+        (!xs.is_empty()).then(|| xs.iter().sum::<f64>() / xs.len() as f64)
+    });
+    let verdict = wgail_experiment::summary::verdict(policy_x, skill_figure.mean_final_x(), summary.best_operator_auc);
+    for line in &verdict.lines {
+        println!("verdict: {line}");
+    }
+    println!("verdict: the skill is {} ({episodes} sampled episodes)", skill.display());
+    anyhow::ensure!(!verdict.failed, "this run missed the bar (see the verdict lines above)");
     Ok(())
 }

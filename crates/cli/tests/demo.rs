@@ -92,7 +92,10 @@ fn the_demo_records_trains_publishes_weights_and_evaluates_through_the_real_node
     let weights = gather_weights(DOMAIN);
     let output = launch(&run_dir, &small_demo(DOMAIN), Duration::from_secs(300));
     let stdout = &output.stdout;
-    assert!(output.status.success(), "wgail launch failed ({}):\n{stdout}", output.status);
+    // 8,192 steps cannot learn the task: the summary says so in plain words, and the launch
+    // fails on that alone (every other node ends with status 0, below).
+    assert!(stdout.contains("[summary] verdict: FAILED: the policy does not do the task"), "{stdout}");
+    assert!(!output.status.success(), "a missed bar fails the launch:\n{stdout}");
 
     // The bag: one demonstration per operator, as the recorder wrote it.
     let dataset = Dataset::read(&[run_dir.join("bag")], ReadMode::Strict).unwrap();
@@ -118,14 +121,15 @@ fn the_demo_records_trains_publishes_weights_and_evaluates_through_the_real_node
     assert!(evaluation.checkpoint.ends_with("checkpoints/step-000008192"), "{}", evaluation.checkpoint.display());
 
     // What the user reads: every node's ending, and the summary with its table and paths.
-    for node in
-        ["sim", "recorder", "good_operator", "poor_operator", "train_sim", "trainer", "weights", "policy", "summary"]
-    {
+    for node in ["sim", "recorder", "good_operator", "poor_operator", "train_sim", "trainer", "weights", "policy"] {
         assert!(
-            stdout.lines().any(|l| l.starts_with(node) && (l.contains("finished") || l.contains("stopped"))),
+            stdout.lines().any(|l| l.starts_with(&format!("{node} "))
+                && (l.contains("finished") || l.contains("stopped"))
+                && l.trim_end().ends_with(" 0")),
             "{node} did not end cleanly:\n{stdout}"
         );
     }
+    assert!(stdout.lines().any(|l| l.starts_with("summary ") && l.trim_end().ends_with(" 1")), "{stdout}");
     assert!(stdout.contains("[summary] good "), "{stdout}");
     assert!(stdout.contains("[summary] policy node: "), "{stdout}");
     assert!(run_dir.join("logs/trainer.log").exists() && run_dir.join("train/report/learning_curve.png").exists());

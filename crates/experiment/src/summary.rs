@@ -34,6 +34,60 @@ pub struct OperatorWeight {
     pub confidence: Option<f64>,
 }
 
+/// The share of the imitated skill's mean final x a trained policy must reach to do the task.
+pub const POLICY_SHARE_BAR: f64 = 0.5;
+/// The per-pair weight AUC at which the weights tell the best operator's pairs apart.
+pub const WEIGHTS_AUC_BAR: f64 = 0.7;
+
+/// A run judged in plain words: each line says what went right or wrong.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Verdict {
+    pub lines: Vec<String>,
+    pub failed: bool,
+}
+
+/// Judges a run: the policy's mean final x (over ROS, when a policy node drove it) against the
+/// skill it imitates, and the weights' AUC. A figure that is missing is a failure.
+pub fn verdict(policy_final_x: Option<f64>, skill_final_x: f64, auc: Option<f64>) -> Verdict {
+    let mut lines = vec![];
+    let mut failed = false;
+    match policy_final_x {
+        Some(x) => {
+            let share = x / skill_final_x;
+            if share >= POLICY_SHARE_BAR {
+                lines.push(format!(
+                    "the policy does the task: it went {x:.2} (mean final x), {:.0}% of the skill it imitates ({skill_final_x:.2})",
+                    100.0 * share
+                ));
+            } else {
+                failed = true;
+                lines.push(format!(
+                    "FAILED: the policy does not do the task: it went {x:.2} (mean final x), {:.0}% of the skill it imitates ({skill_final_x:.2}), under the {:.0}% bar",
+                    100.0 * share,
+                    100.0 * POLICY_SHARE_BAR
+                ));
+            }
+        }
+        None => {
+            failed = true;
+            lines.push("FAILED: no episode of the policy completed, so the run has no final x".into());
+        }
+    }
+    match auc {
+        Some(auc) if auc >= WEIGHTS_AUC_BAR => {
+            lines.push(format!("the weights pick out the best operator's pairs (AUC {auc:.3})"))
+        }
+        Some(auc) => {
+            failed = true;
+            lines.push(format!(
+                "FAILED: the weights do not pick out the best operator's pairs (AUC {auc:.3}, under {WEIGHTS_AUC_BAR})"
+            ));
+        }
+        None => lines.push("no AUC: the bag has one operator, or none with a confidence".into()),
+    }
+    Verdict { lines, failed }
+}
+
 /// Each operator's demonstrations, pairs and mean weight over its pairs, from the rows of its
 /// demonstrations (as `/wgail/demo_weights` carries them); `confidence_of` gives a
 /// demonstration's confidence by its id.
@@ -90,6 +144,20 @@ pub fn best_operator_auc(demos: &Demonstrations, weights: &[f64]) -> Option<f64>
 
 #[cfg(test)]
 mod tests {
+    use super::verdict;
+
+    #[test]
+    fn a_run_below_either_bar_is_called_a_failure_in_plain_words() {
+        let good = verdict(Some(104.5), 110.5, Some(0.95));
+        assert!(!good.failed, "{good:?}");
+        assert!(good.lines[0].starts_with("the policy does the task: it went 104.50"), "{good:?}");
+        let still = verdict(Some(0.27), 110.5, Some(0.95));
+        assert!(still.failed && still.lines[0].starts_with("FAILED: the policy does not do the task"), "{still:?}");
+        let backwards = verdict(Some(104.5), 110.5, Some(0.32));
+        assert!(backwards.failed && backwards.lines[1].contains("AUC 0.320, under 0.7"), "{backwards:?}");
+        assert!(verdict(None, 110.5, Some(0.9)).failed);
+    }
+
     use super::roc_auc;
 
     #[test]
