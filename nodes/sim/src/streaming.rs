@@ -6,7 +6,7 @@
 //! command timeout has passed in control periods. Commands and resets come on separate readers,
 //! and a command carries no header, so a late answer to the previous episode is told apart by
 //! its DDS source timestamp: one written before the reset was served is counted as late and
-//! ignored.
+//! ignored, at step 0 or later.
 
 use wgail_envs::{EnvError, Task};
 use wgail_msgs::{ResetRequest, ResetResponse, StepRecord};
@@ -30,20 +30,15 @@ pub enum Tick {
     Waiting,
 }
 
-/// An episode whose step 0 waits for its command.
-#[derive(Debug, Clone, Copy)]
-struct FirstCommandWait {
-    /// When the episode began; commands written earlier answer an earlier one.
-    began_at: Option<WallNanos>,
-    periods_waited: u32,
-}
-
 pub struct StreamingSim {
     copy: EnvCopy,
     hold: CommandHold,
     auto_reset: bool,
     command_timeout_s: f64,
-    first_command: Option<FirstCommandWait>,
+    /// While step 0 waits for its command: the control periods it has waited.
+    step_0_waited: Option<u32>,
+    /// When the episode began (None for the sim's first): commands written earlier are late.
+    began_at: Option<WallNanos>,
     /// The counters of bad or missing input and of work done, as `<ns>/status` carries them.
     pub status: SimStatus,
 }
@@ -59,7 +54,8 @@ impl StreamingSim {
             hold: CommandHold::new(bounds, command_timeout_s),
             auto_reset,
             command_timeout_s,
-            first_command: Some(FirstCommandWait { began_at: None, periods_waited: 0 }),
+            step_0_waited: Some(0),
+            began_at: None,
             status,
         })
     }
@@ -70,8 +66,7 @@ impl StreamingSim {
 
     /// A command from `<ns>/command`, written at `written_at` (its source timestamp, if known).
     pub fn command(&mut self, values: &[f64], written_at: Option<WallNanos>) -> Result<(), Rejection> {
-        let began_at = self.first_command.and_then(|wait| wait.began_at);
-        if let (Some(began), Some(written)) = (began_at, written_at) {
+        if let (Some(began), Some(written)) = (self.began_at, written_at) {
             if written < began {
                 self.status.commands_received += 1;
                 self.status.commands_late += 1;
@@ -111,7 +106,8 @@ impl StreamingSim {
     fn begin(&mut self, seed: Option<u64>, demo_id: String, now: WallNanos) {
         self.copy.reset(seed, demo_id);
         self.hold.clear();
-        self.first_command = Some(FirstCommandWait { began_at: Some(now), periods_waited: 0 });
+        self.step_0_waited = Some(0);
+        self.began_at = Some(now);
         self.status.episodes += 1;
     }
 
@@ -124,15 +120,14 @@ impl StreamingSim {
             self.begin(None, String::new(), now);
             return Tick::AutoReset;
         }
-        if let Some(wait) = &mut self.first_command {
+        if let Some(waited) = &mut self.step_0_waited {
             // The timeout in whole control periods, rounding off float dust.
             let periods = (self.command_timeout_s / self.copy.env().spec().control_period_s - 1e-9).ceil();
-            let timed_out = f64::from(wait.periods_waited) >= periods;
-            if !(self.hold.holds_command() || timed_out) {
-                wait.periods_waited += 1;
+            if !(self.hold.holds_command() || f64::from(*waited) >= periods) {
+                *waited += 1;
                 return Tick::Waiting;
             }
-            self.first_command = None;
+            self.step_0_waited = None;
         }
         let now = self.copy.sim_time_s();
         let (commanded, applied) = self.hold.action_at(now, &mut self.status);
@@ -199,7 +194,11 @@ mod tests {
         let record = stepped(sim.tick(10 * SECOND));
         assert_eq!((record.step, record.action_applied.as_slice()), (0, &[-0.4][..]));
         assert_eq!(sim.status.command_timeouts, 0);
-        assert_eq!(sim.status.commands_late, 1, "later commands are the episode's own");
+        // Another late answer, after step 0: still not the episode's.
+        sim.command(&[0.9], Some(10 * SECOND - 2)).unwrap();
+        let record = stepped(sim.tick(10 * SECOND));
+        assert_eq!((record.step, record.action_applied.as_slice()), (1, &[-0.4][..]));
+        assert_eq!(sim.status.commands_late, 2);
     }
 
     #[test]
