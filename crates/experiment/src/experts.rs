@@ -85,7 +85,7 @@ pub struct Candidate {
 
 impl Candidate {
     fn lowest_x(&self) -> f64 {
-        self.evaluation.final_x.iter().copied().fold(f64::INFINITY, f64::min)
+        lowest(&self.evaluation.final_x)
     }
 }
 
@@ -138,18 +138,25 @@ fn run_final(run: &Path) -> Result<RunFinal> {
     Ok(RunFinal { run: run.to_owned(), last_checkpoint: last, policy, final_return, final_x })
 }
 
-/// The candidate that meets the rules and `better` ranks first, else the first of all.
-fn choose<'c>(
-    candidates: &'c [Candidate],
-    better: impl Fn(&Candidate, &Candidate) -> std::cmp::Ordering,
-) -> &'c Candidate {
-    let first = |among: &mut dyn Iterator<Item = &'c Candidate>| among.min_by(|a, b| better(a, b));
-    first(&mut candidates.iter().filter(|c| c.violations.is_empty()))
-        .or_else(|| first(&mut candidates.iter()))
-        .expect("at least one candidate")
+/// The lowest final x of an evaluation's episodes.
+fn lowest(final_x: &[f64]) -> f64 {
+    final_x.iter().copied().fold(f64::INFINITY, f64::min)
 }
 
-fn pick(name: &'static str, chosen: &Candidate, best_x: f64, candidates: Vec<Candidate>) -> Pick {
+/// Picks, as `name`, the candidate that meets the rules and `better` ranks first, else the
+/// first of all; the pick keeps every candidate judged.
+fn pick(
+    name: &'static str,
+    candidates: Vec<Candidate>,
+    best_x: f64,
+    better: impl Fn(&Candidate, &Candidate) -> std::cmp::Ordering,
+) -> Pick {
+    let first = |meeting_rules: bool| {
+        (0..candidates.len())
+            .filter(|&i| !meeting_rules || candidates[i].violations.is_empty())
+            .min_by(|&a, &b| better(&candidates[a], &candidates[b]))
+    };
+    let chosen = &candidates[first(true).or_else(|| first(false)).expect("at least one candidate")];
     Pick {
         name,
         source: chosen.checkpoint.clone(),
@@ -182,15 +189,16 @@ pub fn pick_experts(runs: &[PathBuf], episodes: usize, out: &Path) -> Result<Pic
             best_candidates.push(Candidate { checkpoint: dir.clone(), screen_mean_x: None, evaluation, violations });
         }
     }
-    let best = choose(&best_candidates, |a, b| b.lowest_x().total_cmp(&a.lowest_x()));
+    let best = pick("ckpt3", best_candidates, 1.0, |a, b| b.lowest_x().total_cmp(&a.lowest_x()));
     let best_x = best.evaluation.mean_final_x();
-    let best_run = best.checkpoint.parent().and_then(Path::parent).expect("checkpoints/step-… in a run").to_owned();
+    let best = Pick { share_of_best: 1.0, ..best };
+    let best_run = best.source.parent().and_then(Path::parent).expect("checkpoints/step-… in a run").to_owned();
 
     // ckpt1, ckpt2: any run's checkpoints, but none of ckpt3's run from ckpt3 on.
     let mut screened = vec![];
     for run in &finals {
         let all = checkpoints(&run.run)?;
-        for dir in all.into_iter().filter(|c| run.run != best_run || *c < best.checkpoint) {
+        for dir in all.into_iter().filter(|c| run.run != best_run || *c < best.source) {
             let screen = judge(&mut env, &dir, SCREEN_EPISODES.min(episodes))?;
             screened.push((dir, screen.mean_final_x()));
         }
@@ -214,19 +222,16 @@ pub fn pick_experts(runs: &[PathBuf], episodes: usize, out: &Path) -> Result<Pic
             });
         }
         let distance = |c: &Candidate| (c.evaluation.mean_final_x() - target).abs();
-        let chosen = choose(&candidates, |a, b| distance(a).total_cmp(&distance(b)));
-        skills.push(pick(name, chosen, best_x, vec![]));
-        skills.last_mut().expect("just pushed").candidates = candidates;
+        skills.push(pick(name, candidates, best_x, |a, b| distance(a).total_cmp(&distance(b))));
     }
-    skills.push(pick("ckpt3", best, best_x, vec![]));
-    skills.last_mut().expect("just pushed").candidates = best_candidates;
+    skills.push(best);
     let picks = Picks { task, episodes, runs: finals, skills };
     export(&picks, out)?;
     Ok(picks)
 }
 
 fn evaluation_json(evaluation: &Evaluation) -> serde_json::Value {
-    let min_x = evaluation.final_x.iter().copied().fold(f64::INFINITY, f64::min);
+    let min_x = lowest(&evaluation.final_x);
     serde_json::json!({
         "env_steps": evaluation.env_steps, "episodes": evaluation.returns.len(),
         "mean_return": evaluation.mean_return(), "mean_final_x": evaluation.mean_final_x(), "min_final_x": min_x,
