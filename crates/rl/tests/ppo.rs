@@ -288,3 +288,19 @@ fn every_shipped_expert_scores_the_evaluation_it_was_picked_by() {
     }
     assert!(checked.len() >= 12, "HalfCheetah, Hopper, Walker2d and Ant each ship three skills: {checked:?}");
 }
+
+#[test]
+fn the_policy_starts_with_the_configured_log_std_and_a_checkpoint_keeps_it() {
+    let config = PpoConfig { task: Task::InvertedPendulum, num_envs: 1, log_std_init: -2.0, ..PpoConfig::default() };
+    let ppo = OnPolicyLearner::new(config, Device::Cpu).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    checkpoint::save(&ppo, dir.path(), &Provenance::default(), false).unwrap();
+    let std = checkpoint::load_policy(dir.path()).unwrap().policy.std();
+    assert!(std.iter().all(|s| (s - (-2f64).exp()).abs() < 1e-6), "{std:?}");
+    let default = OnPolicyLearner::new(
+        PpoConfig { task: Task::InvertedPendulum, num_envs: 1, ..PpoConfig::default() },
+        Device::Cpu,
+    )
+    .unwrap();
+    assert!(default.net.log_std().abs().max().double_value(&[]) == 0.0, "CleanRL's 0 by default");
+}
