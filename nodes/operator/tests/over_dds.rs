@@ -84,7 +84,7 @@ fn sim_args(task: Task, namespace: &str, domain: u16, real_time_factor: f64) -> 
         num_envs: 1,
         threads: None,
         real_time_factor,
-        command_timeout: 0.5,
+        command_timeout: 1.0, // step 0 waits up to 20 periods for the first answer
         auto_reset: false,
         seed: 0,
         dds: dds(domain),
