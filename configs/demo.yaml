@@ -21,10 +21,10 @@ sim:                       # the streaming sim the operators and the policy driv
   executable: wgail-sim
   stop_after: [policy]
   ros__parameters:
-    task: HalfCheetah-v5
+    task: Hopper-v5
     mode: streaming
     namespace: /sim0
-    real_time_factor: 20.0 # 2.5 ms of wall time per 50 ms control step
+    real_time_factor: 2.0  # 4 ms of wall time per 8 ms control step
 
 recorder:
   executable: wgail-recorder
@@ -36,7 +36,7 @@ recorder:
 good_operator:             # the best shipped expert, sampling its own Gaussian
   executable: wgail-operator
   ros__parameters:
-    checkpoint: ${config_dir}/../experts/HalfCheetah-v5/ckpt3
+    checkpoint: ${config_dir}/../experts/Hopper-v5/ckpt3
     namespace: /sim0
     operator_name: good
     confidence: 1.0
@@ -44,11 +44,11 @@ good_operator:             # the best shipped expert, sampling its own Gaussian
     seed: 0
     wait_for_recorder: true
 
-poor_operator:             # the first expert checkpoint, at about a fifth of the best's return
+poor_operator:             # the weakest shipped expert, at about a fifth of the best's final x
   executable: wgail-operator
   start_after: [good_operator]
   ros__parameters:
-    checkpoint: ${config_dir}/../experts/HalfCheetah-v5/ckpt1
+    checkpoint: ${config_dir}/../experts/Hopper-v5/ckpt1
     namespace: /sim0
     operator_name: poor
     confidence: 0.2
@@ -60,7 +60,7 @@ train_sim:                 # the trainer's rollouts: 8 copies stepped in lockste
   executable: wgail-sim
   stop_after: [trainer]
   ros__parameters:
-    task: HalfCheetah-v5
+    task: Hopper-v5
     mode: lockstep
     namespace: /train0
     num_envs: 8
@@ -72,12 +72,12 @@ trainer:                   # WGAIL on the bag, rolling out on /train0
     bag: ${run_dir}/bag
     out: ${run_dir}/train
     sim: /train0
-    steps: 409600          # about 3 minutes here; the weights separate within the first 100k
+    steps: 614400          # about 90 s here
     publish_period: 5.0
     set:                   # trainer config fields (configs/trainer.yaml), scaled to the budget
       schedule.warmup_steps: 40960
       schedule.interval_steps: 20480
-      schedule.stop_steps: 204800   # the early stop: no estimations in the second half
+      schedule.stop_steps: 614400   # re-estimated to the end
       checkpoint_interval_steps: 102400
 
 weights:                   # the live weights table, as `wgail weights` prints it
@@ -103,4 +103,4 @@ summary:                   # weights per operator, the evaluations, where everyt
   ros_node: false          # a plain program: the /** (DDS) parameters are not for it
   start_after: [policy]
   ros__parameters:
-    skill: ${config_dir}/../experts/HalfCheetah-v5/ckpt3
+    skill: ${config_dir}/../experts/Hopper-v5/ckpt3

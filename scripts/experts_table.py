@@ -1,13 +1,14 @@
 #!/usr/bin/env python3
 """The skills table of BENCHMARKS.md, from experts.json files (shipped or candidate families).
 
-    python3 scripts/experts_table.py experts/*/experts.json results/expert-candidates/*/experts.json
+    python3 scripts/experts_table.py experts/*/experts.json [CANDIDATES_DIR/*/experts.json]
 
 Rows: each skill's 20 sampled episodes (mean ± sample sd of final x and return, the lowest
 episode's final x, its share of ckpt3), beside the paper's TRPO expert (Table 1, final x) and CleanRL's PPO (v4 return, 1M steps).
 Files picked before the rules (no "picked_by") are skipped.
 """
 import json
+import os
 import statistics
 import sys
 
@@ -21,7 +22,7 @@ for path in sys.argv[1:]:
     picks = json.load(open(path))
     if "picked_by" not in picks:
         continue
-    family = "candidate" if "candidates" in path else "shipped"
+    family = "shipped" if os.path.normpath(path).startswith("experts" + os.sep) else "candidate"
     for skill in picks["skills"]:
         xs, rs = skill["final_x"], skill["returns"]
         best = skill["name"] == "ckpt3"

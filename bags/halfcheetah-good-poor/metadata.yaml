@@ -2,11 +2,55 @@ rosbag2_bagfile_information:
   version: 9
   storage_identifier: mcap
   duration:
-    nanoseconds: 16027553342
+    nanoseconds: 20767433484
   starting_time:
-    nanoseconds_since_epoch: 1797144934653406575
-  message_count: 24375
+    nanoseconds_since_epoch: 1797558426106662068
+  message_count: 24329
   topics_with_message_count:
+  - topic_metadata:
+      name: /sim0/step_record
+      type: wgail_msgs/msg/StepRecord
+      serialization_format: cdr
+      offered_qos_profiles:
+      - history: keep_last
+        depth: 10000
+        reliability: reliable
+        durability: volatile
+        deadline:
+          sec: 0
+          nsec: 0
+        lifespan:
+          sec: 0
+          nsec: 0
+        liveliness: automatic
+        liveliness_lease_duration:
+          sec: 0
+          nsec: 0
+        avoid_ros_namespace_conventions: false
+      type_description_hash: ""
+    message_count: 6105
+  - topic_metadata:
+      name: /sim0/observation
+      type: wgail_msgs/msg/Observation
+      serialization_format: cdr
+      offered_qos_profiles:
+      - history: keep_last
+        depth: 10000
+        reliability: reliable
+        durability: volatile
+        deadline:
+          sec: 0
+          nsec: 0
+        lifespan:
+          sec: 0
+          nsec: 0
+        liveliness: automatic
+        liveliness_lease_duration:
+          sec: 0
+          nsec: 0
+        avoid_ros_namespace_conventions: false
+      type_description_hash: ""
+    message_count: 6109
   - topic_metadata:
       name: /sim0/env_spec
       type: wgail_msgs/msg/EnvSpec
@@ -50,51 +94,7 @@ rosbag2_bagfile_information:
           nsec: 0
         avoid_ros_namespace_conventions: false
       type_description_hash: ""
-    message_count: 6124
-  - topic_metadata:
-      name: /sim0/step_record
-      type: wgail_msgs/msg/StepRecord
-      serialization_format: cdr
-      offered_qos_profiles:
-      - history: keep_last
-        depth: 10000
-        reliability: reliable
-        durability: volatile
-        deadline:
-          sec: 0
-          nsec: 0
-        lifespan:
-          sec: 0
-          nsec: 0
-        liveliness: automatic
-        liveliness_lease_duration:
-          sec: 0
-          nsec: 0
-        avoid_ros_namespace_conventions: false
-      type_description_hash: ""
-    message_count: 6124
-  - topic_metadata:
-      name: /sim0/observation
-      type: wgail_msgs/msg/Observation
-      serialization_format: cdr
-      offered_qos_profiles:
-      - history: keep_last
-        depth: 10000
-        reliability: reliable
-        durability: volatile
-        deadline:
-          sec: 0
-          nsec: 0
-        lifespan:
-          sec: 0
-          nsec: 0
-        liveliness: automatic
-        liveliness_lease_duration:
-          sec: 0
-          nsec: 0
-        avoid_ros_namespace_conventions: false
-      type_description_hash: ""
-    message_count: 6130
+    message_count: 6103
   - topic_metadata:
       name: /sim0/episode_events
       type: wgail_msgs/msg/EpisodeEvent
@@ -138,7 +138,7 @@ rosbag2_bagfile_information:
           nsec: 0
         avoid_ros_namespace_conventions: false
       type_description_hash: ""
-    message_count: 5984
+    message_count: 5999
   compression_format: ""
   compression_mode: ""
   relative_file_paths:
@@ -146,8 +146,8 @@ rosbag2_bagfile_information:
   files:
   - path: bag_0.mcap
     starting_time:
-      nanoseconds_since_epoch: 1797144934653406575
+      nanoseconds_since_epoch: 1797558426106662068
     duration:
-      nanoseconds: 16027553342
-    message_count: 24375
+      nanoseconds: 20767433484
+    message_count: 24329
   ros_distro: wgail-ros

@@ -253,25 +253,39 @@ fn rosbags_reads_a_split_bag_directory_and_every_file_stands_alone() {
     }
 }
 
-/// The sample bag in `bags/` reads in rosbags and mcap-ros2-support message for message as in
-/// wgail-bag, and holds the two operators' demonstrations its README promises.
+/// The sample bags in `bags/` read in rosbags and mcap-ros2-support message for message as in
+/// wgail-bag, and hold the two operators' demonstrations their README promises: 3 each, whole
+/// from step 0; HalfCheetah cannot fall, so its run the full 1,000 steps.
 #[test]
-fn the_shipped_sample_bag_reads_in_both_foreign_readers() {
-    let bag_dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../bags/halfcheetah-good-poor");
-    let ours =
-        wgail_bag::Bag::open(&bag_dir).unwrap().read_messages(wgail_bag::ReadMode::Strict, &mut Vec::new()).unwrap();
-    let output = python_peer("decode_with_foreign_readers.py").arg("rosbags").arg(&bag_dir).output().unwrap();
-    assert!(output.status.success(), "rosbags failed:\n{}", String::from_utf8_lossy(&output.stderr));
-    let rows: Vec<Value> = serde_json::from_slice(&output.stdout).unwrap();
-    assert_eq!(rows.len(), ours.len(), "rosbags read a different number of messages");
-    let output =
-        python_peer("decode_with_foreign_readers.py").arg("mcap").arg(bag_dir.join("bag_0.mcap")).output().unwrap();
-    assert!(output.status.success(), "mcap-ros2-support failed:\n{}", String::from_utf8_lossy(&output.stderr));
-    let rows: Vec<Value> = serde_json::from_slice(&output.stdout).unwrap();
-    assert_eq!(rows.len(), ours.len(), "mcap-ros2-support read a different number of messages");
+fn the_shipped_sample_bags_read_in_both_foreign_readers() {
+    for (name, full_length) in [("halfcheetah-good-poor", true), ("hopper-good-poor", false)] {
+        let bag_dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../bags").join(name);
+        let ours = wgail_bag::Bag::open(&bag_dir)
+            .unwrap()
+            .read_messages(wgail_bag::ReadMode::Strict, &mut Vec::new())
+            .unwrap();
+        let output = python_peer("decode_with_foreign_readers.py").arg("rosbags").arg(&bag_dir).output().unwrap();
+        assert!(output.status.success(), "{name}: rosbags failed:\n{}", String::from_utf8_lossy(&output.stderr));
+        let rows: Vec<Value> = serde_json::from_slice(&output.stdout).unwrap();
+        assert_eq!(rows.len(), ours.len(), "{name}: rosbags read a different number of messages");
+        let output =
+            python_peer("decode_with_foreign_readers.py").arg("mcap").arg(bag_dir.join("bag_0.mcap")).output().unwrap();
+        assert!(
+            output.status.success(),
+            "{name}: mcap-ros2-support failed:\n{}",
+            String::from_utf8_lossy(&output.stderr)
+        );
+        let rows: Vec<Value> = serde_json::from_slice(&output.stdout).unwrap();
+        assert_eq!(rows.len(), ours.len(), "{name}: mcap-ros2-support read a different number of messages");
 
-    let dataset = wgail_bag::Dataset::read(&[bag_dir], wgail_bag::ReadMode::Strict).unwrap();
-    let per_operator =
-        |name: &str| dataset.demonstrations.iter().filter(|d| d.operator_name == name && d.len() == 1000).count();
-    assert_eq!((per_operator("good"), per_operator("poor")), (3, 3));
+        let dataset = wgail_bag::Dataset::read(&[bag_dir], wgail_bag::ReadMode::Strict).unwrap();
+        let whole = |d: &&wgail_bag::Demonstration| {
+            d.steps[0] == 0 && d.steps.windows(2).all(|w| w[1] == w[0] + 1) && (!full_length || d.len() == 1000)
+        };
+        let per_operator = |operator: &str| {
+            dataset.demonstrations.iter().filter(|d| d.operator_name == operator).filter(whole).count()
+        };
+        assert_eq!((per_operator("good"), per_operator("poor")), (3, 3), "{name}");
+        assert_eq!(dataset.demonstrations.len(), 6, "{name}");
+    }
 }

@@ -25,8 +25,9 @@ pub enum Command {
     Eval(EvalArgs),
     /// Write a policy-only copy of a checkpoint (no optimizer or env state): small, for shipping.
     Export(ExportArgs),
-    /// Pick a task's three operator skills from finished runs: the best run's final checkpoint
-    /// (ckpt3) and the earlier ones closest to 20% (ckpt1) and 50% (ckpt2) of its return.
+    /// Pick a task's three operator skills from finished runs, by final x on sampled episodes:
+    /// a steady late checkpoint (ckpt3) and the ones nearest 20% (ckpt1) and 50% (ckpt2) of it;
+    /// fails, after exporting, when a skill breaks the rules (README, "Experts").
     PickExperts(PickArgs),
     /// Redraw a run's learning curve from its metrics.jsonl.
     Plot {
@@ -271,7 +272,15 @@ fn export(args: ExportArgs) -> Result<()> {
 }
 
 fn pick_experts(args: PickArgs) -> Result<()> {
-    let picks = wgail_experiment::experts::pick_experts(&args.runs, args.episodes, &args.out)?;
+    let bar = ProgressBar::new(0);
+    bar.set_style(ProgressStyle::with_template("{msg:>24} [{elapsed_precise}] {wide_bar} {pos}/{len} checkpoints")?);
+    let picks = wgail_experiment::experts::pick_experts(&args.runs, args.episodes, &args.out, &mut |progress| {
+        bar.set_length(progress.total as u64);
+        bar.set_position(progress.done as u64);
+        bar.set_message(format!("judging {}", progress.phase));
+    });
+    bar.finish_and_clear();
+    let picks = picks?;
     for pick in &picks.skills {
         let evaluation = &pick.evaluation;
         let min_x = evaluation.final_x.iter().copied().fold(f64::INFINITY, f64::min);

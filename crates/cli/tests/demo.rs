@@ -102,7 +102,11 @@ fn the_demo_records_trains_publishes_weights_and_evaluates_through_the_real_node
     let mut operators: Vec<&str> = dataset.demonstrations.iter().map(|d| d.operator_name.as_str()).collect();
     operators.sort();
     assert_eq!(operators, ["good", "poor"]);
-    assert!(dataset.demonstrations.iter().all(|d| d.len() >= 390), "400-step demonstrations");
+    // Whole demonstrations from step 0, to the operators' 400-step limit or to a fall.
+    for d in &dataset.demonstrations {
+        let whole = d.steps.iter().enumerate().all(|(k, &step)| step == k as u64);
+        assert!(whole && (20..=400).contains(&d.len()), "{}: {} pairs, steps {:?}", d.demo_id, d.len(), d.steps);
+    }
 
     // The weights, as a subscriber in another process saw them: re-estimated, for both operators.
     let weights = weights.lock().unwrap().clone();
@@ -117,7 +121,8 @@ fn the_demo_records_trains_publishes_weights_and_evaluates_through_the_real_node
     let evaluation: Evaluation =
         serde_json::from_str(&std::fs::read_to_string(run_dir.join("train/evaluation.json")).unwrap()).unwrap();
     assert_eq!(evaluation.episodes.len(), 1);
-    assert_eq!(evaluation.episodes[0].end, EpisodeEnd::Truncated);
+    let end = evaluation.episodes[0].end;
+    assert!(matches!(end, EpisodeEnd::Terminated | EpisodeEnd::Truncated), "the episode ran to its end: {end:?}");
     assert!(evaluation.checkpoint.ends_with("checkpoints/step-000008192"), "{}", evaluation.checkpoint.display());
 
     // What the user reads: every node's ending, and the summary with its table and paths.

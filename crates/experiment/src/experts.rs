@@ -167,10 +167,24 @@ fn pick(
     }
 }
 
+/// How far a pick has got: `done` of the phase's `total` checkpoints judged.
+#[derive(Debug, Clone, Copy)]
+pub struct PickProgress {
+    /// "ckpt3", "screening" (every earlier checkpoint, on a few episodes), "ckpt1" or "ckpt2".
+    pub phase: &'static str,
+    pub done: usize,
+    pub total: usize,
+}
+
 /// Picks the skills from `runs` (one task), judging each on `episodes` episodes, and exports
 /// them with `experts.json` into `out`. A pick that breaks a rule is still exported, and named
-/// in [`Picks::violations`].
-pub fn pick_experts(runs: &[PathBuf], episodes: usize, out: &Path) -> Result<Picks> {
+/// in [`Picks::violations`]. `progress` hears of every checkpoint judged.
+pub fn pick_experts(
+    runs: &[PathBuf],
+    episodes: usize,
+    out: &Path,
+    progress: &mut dyn FnMut(PickProgress),
+) -> Result<Picks> {
     let finals = runs.iter().map(|run| run_final(run)).collect::<Result<Vec<_>>>()?;
     let Some(first) = finals.first() else { return Err(ExperimentError::Refused("no runs to pick from".into())) };
     let task = first.policy.task;
@@ -180,14 +194,17 @@ pub fn pick_experts(runs: &[PathBuf], episodes: usize, out: &Path) -> Result<Pic
     let mut env = Env::new(task)?;
 
     // ckpt3: among each run's last checkpoints, the one whose worst episode goes furthest.
-    let mut best_candidates = vec![];
+    let mut last_checkpoints = vec![];
     for run in &finals {
         let all = checkpoints(&run.run)?;
-        for dir in &all[all.len().saturating_sub(BEST_CANDIDATES)..] {
-            let evaluation = judge(&mut env, dir, episodes)?;
-            let violations = skill_violations(&evaluation.final_x, episodes, None, 1.0);
-            best_candidates.push(Candidate { checkpoint: dir.clone(), screen_mean_x: None, evaluation, violations });
-        }
+        last_checkpoints.extend_from_slice(&all[all.len().saturating_sub(BEST_CANDIDATES)..]);
+    }
+    let mut best_candidates = vec![];
+    for (done, dir) in last_checkpoints.iter().enumerate() {
+        progress(PickProgress { phase: "ckpt3", done, total: last_checkpoints.len() });
+        let evaluation = judge(&mut env, dir, episodes)?;
+        let violations = skill_violations(&evaluation.final_x, episodes, None, 1.0);
+        best_candidates.push(Candidate { checkpoint: dir.clone(), screen_mean_x: None, evaluation, violations });
     }
     let best = pick("ckpt3", best_candidates, 1.0, |a, b| b.lowest_x().total_cmp(&a.lowest_x()));
     let best_x = best.evaluation.mean_final_x();
@@ -195,13 +212,15 @@ pub fn pick_experts(runs: &[PathBuf], episodes: usize, out: &Path) -> Result<Pic
     let best_run = best.source.parent().and_then(Path::parent).expect("checkpoints/step-… in a run").to_owned();
 
     // ckpt1, ckpt2: any run's checkpoints, but none of ckpt3's run from ckpt3 on.
-    let mut screened = vec![];
+    let mut earlier = vec![];
     for run in &finals {
-        let all = checkpoints(&run.run)?;
-        for dir in all.into_iter().filter(|c| run.run != best_run || *c < best.source) {
-            let screen = judge(&mut env, &dir, SCREEN_EPISODES.min(episodes))?;
-            screened.push((dir, screen.mean_final_x()));
-        }
+        earlier.extend(checkpoints(&run.run)?.into_iter().filter(|c| run.run != best_run || *c < best.source));
+    }
+    let (mut screened, total) = (vec![], earlier.len());
+    for (done, dir) in earlier.into_iter().enumerate() {
+        progress(PickProgress { phase: "screening", done, total });
+        let screen = judge(&mut env, &dir, SCREEN_EPISODES.min(episodes))?;
+        screened.push((dir, screen.mean_final_x()));
     }
     if screened.is_empty() {
         return Err(ExperimentError::Refused(format!("{}: no checkpoint before ckpt3", best_run.display())));
@@ -211,7 +230,9 @@ pub fn pick_experts(runs: &[PathBuf], episodes: usize, out: &Path) -> Result<Pic
         let target = share * best_x;
         screened.sort_by(|a, b| (a.1 - target).abs().total_cmp(&(b.1 - target).abs()));
         let mut candidates = vec![];
-        for (dir, screen_mean_x) in screened.iter().take(CANDIDATES) {
+        let total = screened.len().min(CANDIDATES);
+        for (done, (dir, screen_mean_x)) in screened.iter().take(CANDIDATES).enumerate() {
+            progress(PickProgress { phase: name, done, total });
             let evaluation = judge(&mut env, dir, episodes)?;
             let violations = skill_violations(&evaluation.final_x, episodes, Some(share), best_x);
             candidates.push(Candidate {
@@ -333,7 +354,7 @@ mod tests {
 
     /// Tasks whose shipped family predates the rules (picked by return, on 5 mean-action
     /// episodes): the expert issue replaces them. Each must still be the old family.
-    const NOT_YET_REGRADED: [&str; 2] = ["HalfCheetah-v5", "Ant-v5"];
+    const NOT_YET_REGRADED: [&str; 1] = ["Ant-v5"];
 
     /// The rules, on the figures each task's experts.json recorded for its shipped skills.
     #[test]

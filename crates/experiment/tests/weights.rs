@@ -1,6 +1,6 @@
 //! The paper's claim on a small budget: after training, WGAIL weighs the good operator's
-//! demonstrations above the poor one's. The operators are the shipped HalfCheetah experts
-//! ckpt3 (the best) and ckpt1 (about 20% of its return), acting as the operator node does:
+//! demonstrations above the poor one's. The operators are the shipped Walker2d experts ckpt3
+//! (the best) and ckpt1 (about 20% of its final x), acting as the operator node does:
 //! sampling from their own Gaussian, not only its mean (deterministic demonstrations let the
 //! discriminator tell the agent by its action noise alone, and GAIL then stalls).
 
@@ -22,7 +22,7 @@ use wgail_rl::policy::PolicySnapshot;
 
 #[test]
 fn wgail_weighs_the_good_operators_demonstrations_above_the_poor_ones() {
-    let experts = support::repo_root().join("experts/HalfCheetah-v5");
+    let experts = support::repo_root().join("experts/Walker2d-v5");
     let good = load_policy(&experts.join("ckpt3")).unwrap().policy;
     let poor = load_policy(&experts.join("ckpt1")).unwrap().policy;
     let dir = tempfile::tempdir().unwrap();
@@ -48,19 +48,19 @@ fn wgail_weighs_the_good_operators_demonstrations_above_the_poor_ones() {
             act: Box::new(|obs: &[f64]| sample(&poor, obs)),
         },
     ];
-    let bag = support::write_bag(&dir.path().join("bag"), Task::HalfCheetah, &operators, 100);
+    let bag = support::write_bag(&dir.path().join("bag"), Task::Walker2d, &operators, 100);
 
     let config = TrainerConfig {
         method: Method::Wgail,
-        schedule: WeightSchedule { warmup_steps: 16_384, interval_steps: 16_384, stop_steps: 65_536 },
+        schedule: WeightSchedule { warmup_steps: 32_768, interval_steps: 16_384, stop_steps: 131_072 },
         ppo: PpoConfig {
-            task: Task::HalfCheetah,
+            task: Task::Walker2d,
             seed: 1,
-            total_steps: 65_536,
+            total_steps: 131_072,
             num_envs: 8,
             steps_per_env: 256,
             env_threads: 2,
-            eval_interval_steps: 32_768,
+            eval_interval_steps: 65_536,
             eval_episodes: 1,
             ..PpoConfig::default()
         },
@@ -68,19 +68,22 @@ fn wgail_weighs_the_good_operators_demonstrations_above_the_poor_ones() {
         ..TrainerConfig::default()
     };
     tch::set_num_threads(1);
-    let mut trainer = Trainer::new(config, &[bag], &dir.path().join("run"), None).unwrap();
+    let mut trainer = Trainer::new(config, std::slice::from_ref(&bag), &dir.path().join("run"), None).unwrap();
     let summary = trainer.run(Arc::new(AtomicBool::new(false)), |_| {}).unwrap();
     let (good, poor) = (summary.operators["ckpt3"].mean_weight, summary.operators["ckpt1"].mean_weight);
     println!("mean weight: ckpt3 {good:.3}, ckpt1 {poor:.3}");
-    assert_eq!(trainer.gail.as_ref().unwrap().estimations, 4);
-    // Measured: 1.90 against 0.10 (seed 1).
+    assert_eq!(trainer.gail.as_ref().unwrap().estimations, 7);
+    // Measured: 1.36 against 0.51 (seed 1, AMD EPYC).
     assert!(
         good > 1.5 * poor && good - poor > 0.3,
         "the good operator's mean weight {good:.3} is not clearly above the poor one's {poor:.3}"
     );
     // The run's outputs exist: the per-pair weights file and the report.
     let weights = wgail_bag::weights::WeightsFile::read(&dir.path().join("run/weights.jsonl")).unwrap();
-    assert_eq!(weights.pairs.len(), 4000);
+    let dataset = wgail_bag::Dataset::read(&[bag], wgail_bag::ReadMode::Strict).unwrap();
+    let pairs: usize = dataset.demonstrations.iter().map(|d| d.len()).sum();
+    assert!(pairs > 8 * 100, "{pairs} pairs: the demonstrations fell at once");
+    assert_eq!(weights.pairs.len(), pairs);
     for plot in ["learning_curve.png", "weights_by_demo.png", "weights_by_operator.png", "final_weights.png"] {
         assert!(dir.path().join("run/report").join(plot).exists(), "{plot} missing");
     }
