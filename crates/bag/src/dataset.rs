@@ -3,7 +3,9 @@
 //! Pairs come from the sim's step records (`wgail_msgs/msg/StepRecord`), ordered by their step
 //! index: each record holds the observation the action was chosen from and the action as
 //! applied. Episode events (`wgail_msgs/msg/EpisodeEvent`) name each demonstration's operator
-//! and optional confidence, and mark aborted ones, which are kept.
+//! and optional confidence, and mark aborted ones, which are kept. A demonstration that
+//! started but never ended (the recording stopped while it was open) is kept and marked
+//! incomplete.
 //!
 //! **Fallback pairing.** A robot bridge that publishes no step records still gives observations
 //! (`wgail_msgs/msg/Observation`) and commands (`std_msgs/msg/Float64MultiArray`). Then each
@@ -23,6 +25,16 @@ use wgail_msgs::{cdr, definitions, EnvSpec, EpisodeEvent, Observation, RosMessag
 use crate::reader::{Bag, BagMessage, ReadMode};
 use crate::BagError;
 
+/// What a bag's episode events say of one demonstration.
+#[derive(Debug, Clone, Default)]
+struct EventsOfDemo {
+    operator_name: String,
+    confidence: Option<f64>,
+    aborted: bool,
+    /// An END or ABORT was recorded.
+    ended: bool,
+}
+
 /// One demonstration: one episode of one operator.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Demonstration {
@@ -30,6 +42,8 @@ pub struct Demonstration {
     pub operator_name: String,
     pub confidence: Option<f64>,
     pub aborted: bool,
+    /// It has a START but neither END nor ABORT: the recording stopped while it was open.
+    pub incomplete: bool,
     pub source_bag: PathBuf,
     /// Sim time from the first pair's stamp to the last's, in seconds.
     pub duration_s: f64,
@@ -42,6 +56,11 @@ pub struct Demonstration {
 }
 
 impl Demonstration {
+    /// Ended with END: neither aborted nor cut off by the end of the recording.
+    pub fn is_complete(&self) -> bool {
+        !self.aborted && !self.incomplete
+    }
+
     pub fn len(&self) -> usize {
         self.steps.len()
     }
@@ -79,7 +98,7 @@ impl Dataset {
     }
 
     fn add_bag(&mut self, bag: &Bag, messages: &[BagMessage], mode: ReadMode) -> Result<(), BagError> {
-        let mut meta: BTreeMap<String, (String, Option<f64>, bool)> = BTreeMap::new();
+        let mut meta: BTreeMap<String, EventsOfDemo> = BTreeMap::new();
         let mut records: BTreeMap<String, BTreeMap<u64, StepRecord>> = BTreeMap::new();
         let mut unnamed = 0usize;
         let mut observations: Vec<(Observation, u64)> = Vec::new();
@@ -94,12 +113,13 @@ impl Dataset {
             }
             if message.type_name == EpisodeEvent::type_name() {
                 let event: EpisodeEvent = decode(bag, message, index, &mut checked)?;
-                let entry = meta.entry(event.demo_id.clone()).or_insert((
-                    event.operator_name.clone(),
-                    event.confidence(),
-                    false,
-                ));
-                entry.2 |= event.kind == EpisodeEvent::ABORT;
+                let entry = meta.entry(event.demo_id.clone()).or_insert(EventsOfDemo {
+                    operator_name: event.operator_name.clone(),
+                    confidence: event.confidence(),
+                    ..EventsOfDemo::default()
+                });
+                entry.aborted |= event.kind == EpisodeEvent::ABORT;
+                entry.ended |= event.kind == EpisodeEvent::END || event.kind == EpisodeEvent::ABORT;
             } else if message.type_name == StepRecord::type_name() {
                 let record: StepRecord = decode(bag, message, index, &mut checked)?;
                 if record.demo_id.is_empty() {
@@ -154,7 +174,7 @@ impl Dataset {
         if records.is_empty() && meta.is_empty() {
             return Err(BagError::NoDemonstrations(bag.path.clone()));
         }
-        for (demo_id, (operator, _, _)) in &meta {
+        for (demo_id, EventsOfDemo { operator_name: operator, .. }) in &meta {
             if !records.contains_key(demo_id) {
                 let error = BagError::DemoWithoutActions { path: bag.path.clone(), demo_id: demo_id.clone() };
                 match mode {
@@ -164,18 +184,27 @@ impl Dataset {
             }
         }
         for (demo_id, steps) in records {
-            let (operator_name, confidence, aborted) = meta.get(&demo_id).cloned().unwrap_or_else(|| {
+            let events = meta.get(&demo_id).cloned().unwrap_or_else(|| {
                 self.warnings.push(format!(
                     "{}: demonstration {demo_id} has no episode events; its operator is unknown",
                     bag.path.display()
                 ));
-                (String::new(), None, false)
+                EventsOfDemo { ended: true, ..EventsOfDemo::default() }
             });
+            if !events.ended {
+                self.warnings.push(format!(
+                    "{}: demonstration {demo_id} ({} pairs) never ended: the recording stopped while it was open; marked incomplete",
+                    bag.path.display(),
+                    steps.len()
+                ));
+            }
+            let EventsOfDemo { operator_name, confidence, aborted, ended } = events;
             let mut demo = Demonstration {
                 demo_id: demo_id.clone(),
                 operator_name,
                 confidence,
                 aborted,
+                incomplete: !ended,
                 source_bag: bag.path.clone(),
                 duration_s: 0.0,
                 steps: Vec::with_capacity(steps.len()),

@@ -16,6 +16,8 @@ pub enum BagError {
     NotFound(PathBuf),
     #[error("{}: no metadata.yaml; a rosbag2 bag is a directory with metadata.yaml and .mcap files (or pass a single .mcap file)", .0.display())]
     MissingMetadata(PathBuf),
+    #[error("{}: no metadata.yaml, but {mcap_files} .mcap file(s): the recording was never finished (the recorder crashed or was killed, or it is still running); `wgail bag recover {} -o NEW_BAG` rewrites what was flushed", path.display(), path.display())]
+    UnfinishedRecording { path: PathBuf, mcap_files: usize },
     #[error("{}: bad metadata.yaml: {message}", path.display())]
     BadMetadata { path: PathBuf, message: String },
     #[error("{}: not a valid MCAP file ({message}); if the recorder crashed, `wgail bag recover` can rewrite what was flushed", path.display())]

@@ -46,7 +46,10 @@ impl Bag {
         if path.is_dir() {
             let metadata_path = path.join("metadata.yaml");
             if !metadata_path.is_file() {
-                return Err(BagError::MissingMetadata(path));
+                return Err(match mcap_files(&path)?.len() {
+                    0 => BagError::MissingMetadata(path),
+                    mcap_files => BagError::UnfinishedRecording { path, mcap_files },
+                });
             }
             let text = std::fs::read_to_string(&metadata_path).map_err(BagError::io(&metadata_path))?;
             let file: MetadataFile = serde_saphyr::from_str(&text)
@@ -78,6 +81,17 @@ impl Bag {
         messages.sort_by_key(|m| m.log_time);
         Ok(messages)
     }
+}
+
+/// The `.mcap` files directly in `dir`, sorted by name.
+pub(crate) fn mcap_files(dir: &Path) -> Result<Vec<PathBuf>, BagError> {
+    let mut files: Vec<PathBuf> = std::fs::read_dir(dir)
+        .map_err(BagError::io(dir))?
+        .filter_map(|entry| entry.ok().map(|e| e.path()))
+        .filter(|p| p.extension().is_some_and(|x| x == "mcap"))
+        .collect();
+    files.sort();
+    Ok(files)
 }
 
 pub(crate) fn read_file(

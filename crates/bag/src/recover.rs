@@ -25,12 +25,7 @@ fn crashed_files(path: &Path) -> Result<Vec<PathBuf>, BagError> {
     if !path.is_dir() {
         return Err(BagError::NotFound(path.to_path_buf()));
     }
-    let mut files: Vec<PathBuf> = std::fs::read_dir(path)
-        .map_err(BagError::io(path))?
-        .filter_map(|entry| entry.ok().map(|e| e.path()))
-        .filter(|p| p.extension().is_some_and(|x| x == "mcap"))
-        .collect();
-    files.sort();
+    let files = crate::reader::mcap_files(path)?;
     if files.is_empty() {
         return Err(BagError::NothingToRecover(path.to_path_buf()));
     }

@@ -19,6 +19,8 @@ pub struct TopicSummary {
 pub struct OperatorSummary {
     pub demonstrations: usize,
     pub aborted: usize,
+    /// Started but never ended: the recording stopped while they were open.
+    pub incomplete: usize,
     pub pairs: usize,
     /// Sim seconds of demonstration, summed over the operator's demonstrations.
     pub duration_s: f64,
@@ -57,6 +59,7 @@ impl BagSummary {
                     let entry = operators.entry(demo.operator_name.clone()).or_default();
                     entry.demonstrations += 1;
                     entry.aborted += usize::from(demo.aborted);
+                    entry.incomplete += usize::from(demo.incomplete);
                     entry.pairs += demo.len();
                     entry.duration_s += demo.duration_s;
                 }
@@ -95,15 +98,15 @@ impl fmt::Display for BagSummary {
         } else {
             writeln!(
                 f,
-                "\n{:<24} {:>14} {:>8} {:>10} {:>14}",
-                "operator", "demonstrations", "aborted", "pairs", "sim seconds"
+                "\n{:<24} {:>14} {:>8} {:>10} {:>10} {:>14}",
+                "operator", "demonstrations", "aborted", "incomplete", "pairs", "sim seconds"
             )?;
             for (operator, o) in &self.operators {
                 let name = if operator.is_empty() { "(unknown)" } else { operator };
                 writeln!(
                     f,
-                    "{:<24} {:>14} {:>8} {:>10} {:>14.2}",
-                    name, o.demonstrations, o.aborted, o.pairs, o.duration_s
+                    "{:<24} {:>14} {:>8} {:>10} {:>10} {:>14.2}",
+                    name, o.demonstrations, o.aborted, o.incomplete, o.pairs, o.duration_s
                 )?;
             }
         }

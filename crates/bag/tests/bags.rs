@@ -123,13 +123,60 @@ fn a_single_mcap_file_is_a_bag_too() {
 }
 
 #[test]
-fn a_directory_without_metadata_is_named() {
+fn a_recording_never_finished_is_named_with_the_command_that_recovers_it() {
     let dir = tempfile::tempdir().unwrap();
     let path = two_demo_bag(dir.path(), SplitPolicy::default());
     std::fs::remove_file(path.join("metadata.yaml")).unwrap();
     let err = Dataset::read(std::slice::from_ref(&path), ReadMode::Strict).unwrap_err();
-    assert!(matches!(&err, BagError::MissingMetadata(p) if p == &path), "{err}");
+    assert!(matches!(&err, BagError::UnfinishedRecording { path: p, mcap_files: 1 } if p == &path), "{err}");
+    let message = err.to_string();
+    assert!(message.contains("never finished") && message.contains("wgail bag recover"), "{message}");
+
+    // A directory with no .mcap files either is not a bag at all.
+    let empty = dir.path().join("empty");
+    std::fs::create_dir(&empty).unwrap();
+    let err = Dataset::read(std::slice::from_ref(&empty), ReadMode::Strict).unwrap_err();
+    assert!(matches!(&err, BagError::MissingMetadata(p) if p == &empty), "{err}");
     assert!(err.to_string().contains("no metadata.yaml"));
+}
+
+/// A demonstration still open when the recording stopped (a START, pairs, and no END), in a
+/// finished bag and in one recovered from a crash: kept, marked incomplete, counted apart.
+#[test]
+fn a_demonstration_that_never_ended_is_kept_and_marked_incomplete() {
+    let dir = tempfile::tempdir().unwrap();
+    let write = |path: &Path| {
+        let mut rec = Recording::new(path, SplitPolicy::default());
+        rec.demo("alice-00000001", "alice", Some(1.0), 50, EpisodeEvent::END);
+        rec.event(EpisodeEvent::START, "alice-00000002", "alice", Some(1.0));
+        rec.steps("alice-00000002", 30, 11);
+        rec
+    };
+    let finished = dir.path().join("finished");
+    write(&finished).bag.finish().unwrap();
+    let crashed = dir.path().join("crashed");
+    let mut rec = write(&crashed);
+    rec.bag.flush().unwrap();
+    std::mem::forget(rec); // as a killed recorder leaves it: flushed, never finished
+    let recovered = dir.path().join("recovered");
+    wgail_bag::recover(&crashed, &recovered).unwrap();
+
+    for path in [finished, recovered] {
+        let dataset = Dataset::read(std::slice::from_ref(&path), ReadMode::Strict).unwrap();
+        let [ended, open] = &dataset.demonstrations[..] else { panic!("{:?}", dataset.demonstrations) };
+        assert!(ended.is_complete() && !ended.incomplete, "{}", path.display());
+        assert!(open.incomplete && !open.aborted && !open.is_complete(), "{}", path.display());
+        assert_eq!(open.len(), 30);
+        assert!(
+            dataset.warnings.iter().any(|w| w.contains("alice-00000002 (30 pairs) never ended")),
+            "{:?}",
+            dataset.warnings
+        );
+        let summary = wgail_bag::BagSummary::of(&path, ReadMode::Strict).unwrap();
+        let alice = &summary.operators["alice"];
+        assert_eq!((alice.demonstrations, alice.aborted, alice.incomplete, alice.pairs), (2, 0, 1, 80));
+        assert!(summary.to_string().contains("incomplete"), "{summary}");
+    }
 }
 
 #[test]

@@ -404,13 +404,14 @@ fn check_recording(args: &CollectArgs, operator: &Operator, summary: &OperatorSu
     for given in &summary.demos {
         let demo = dataset.demonstrations.iter().find(|d| d.demo_id == given.demo_id).expect("the sets are equal");
         ensure!(
-            demo.operator_name == operator.name && demo.confidence == Some(operator.confidence) && !demo.aborted,
-            "{}: {} is from '{}' with confidence {:?}, aborted {}; expected '{}' with {}",
+            demo.operator_name == operator.name && demo.confidence == Some(operator.confidence) && demo.is_complete(),
+            "{}: {} is from '{}' with confidence {:?}, aborted {}, incomplete {}; expected '{}' with {}",
             bag.display(),
             demo.demo_id,
             demo.operator_name,
             demo.confidence,
             demo.aborted,
+            demo.incomplete,
             operator.name,
             operator.confidence
         );

@@ -65,12 +65,10 @@ pub fn load(bags: &[PathBuf]) -> Result<BagDemonstrations> {
     };
     let mut origin = vec![];
     for demo in &dataset.demonstrations {
-        if demo.aborted {
-            warnings.push(format!(
-                "{}: demonstration {} was aborted; left out",
-                demo.source_bag.display(),
-                demo.demo_id
-            ));
+        if !demo.is_complete() {
+            let why =
+                if demo.aborted { "was aborted" } else { "never ended (the recording stopped while it was open)" };
+            warnings.push(format!("{}: demonstration {} {why}; left out", demo.source_bag.display(), demo.demo_id));
             continue;
         }
         let index = demos.demos.len() as u32;

@@ -70,12 +70,17 @@ impl Graph {
 /// Acknowledgments would end the wait exactly, but ros2-client's `Publisher` does not expose them.
 const EVENT_DELIVERY_GRACE: Duration = Duration::from_secs(5);
 
+/// How often an operator that waited for a recorder checks that one still listens.
+const RECORDER_CHECK_PERIOD: Duration = Duration::from_millis(500);
+
 /// Why a demonstration's loop stopped.
 enum Ending {
     Episode(DemoOutcome),
     StepLimit,
     Stale,
     Shutdown,
+    /// Nothing subscribes to the episode events any more (with --wait-for-recorder).
+    RecorderGone,
 }
 
 /// A demonstration whose reset the sim has taken.
@@ -135,6 +140,9 @@ pub async fn run_with_progress(
     tokio::pin!(shutdown);
     let stale = Duration::from_secs_f64(args.stale_timeout);
     let mut prepared: Option<Started> = None;
+    let events_topic = graph.name(leaf::EPISODE_EVENTS);
+    let mut recorder_check = tokio::time::interval(RECORDER_CHECK_PERIOD);
+    recorder_check.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Skip);
 
     // Pairs of the demonstrations given so far, as their step records count them.
     let mut pairs_given = 0u64;
@@ -211,6 +219,11 @@ pub async fn run_with_progress(
                     on_progress(Progress::Acted { demo, step: observation.step });
                 }
                 _ = tokio::time::sleep_until((last_progress + stale).into()) => break Ending::Stale,
+                _ = recorder_check.tick(), if args.wait_for_recorder => {
+                    if graph.sim.remote_readers(&events_topic) == 0 {
+                        break Ending::RecorderGone;
+                    }
+                }
             }
         };
 
@@ -243,6 +256,17 @@ pub async fn run_with_progress(
                 tracing::warn!("aborting {demo_id}: {note}");
                 state.logs[current].finish(DemoOutcome::Aborted(note.clone()));
                 state.publish_event(EpisodeEvent::ABORT, &demo_id, note).await?;
+            }
+            Ending::RecorderGone => {
+                let note = format!("the recorder went away: nothing subscribes to {events_topic} any more");
+                state.logs[current].finish(DemoOutcome::Aborted(note.clone()));
+                state.park().await;
+                on_progress(Progress::Ended { demo, summary: &state.logs[current].summary });
+                return Err(anyhow!(
+                    "{note}; stopped in {demo_id}, demonstration {} of {}, so that no more go unrecorded",
+                    demo + 1,
+                    args.demos
+                ));
             }
             Ending::Shutdown => {
                 let note = "the operator was shut down".to_owned();

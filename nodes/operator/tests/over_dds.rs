@@ -452,3 +452,51 @@ async fn a_shutdown_or_a_silent_sim_aborts_the_demonstration_with_a_note() {
     assert_eq!(stranded.demos[0].outcome, Some(DemoOutcome::Aborted("no observation for 1 s".into())));
     assert!(stranded.demos[0].steps > 0);
 }
+
+/// An operator that waited for a recorder stops, and says why, once no recorder listens any
+/// more: demonstrations given after that would go unrecorded.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn an_operator_stops_when_the_recorder_it_waited_for_goes_away() {
+    let domain = 103;
+    let ns = "/op_orphan";
+    let dir = tempfile::tempdir().unwrap();
+    let checkpoint = untrained_checkpoint(Task::HalfCheetah, 3, dir.path());
+    let (stop_sim, sim_stopped) = stopper();
+    let sim_task = tokio::spawn(wgail_sim_node::run(sim_args(Task::HalfCheetah, ns, domain, 20.0), sim_stopped));
+
+    // The stand-in recorder: a participant of its own, subscribed as a recorder is.
+    let recorder_context = DdsConfig::loopback(domain).context().unwrap();
+    let mut recorder = wgail_ros::spinning_node(&recorder_context, "/op_orphan_recorder", "recorder").unwrap();
+    let events = wgail_ros::subscription::<EpisodeEvent>(
+        &mut recorder,
+        &topics::under(ns, leaf::EPISODE_EVENTS),
+        &qos::reliable_stream(100),
+    )
+    .unwrap();
+    let mut events = read_all_along(events);
+    let records = wgail_ros::subscription::<StepRecord>(
+        &mut recorder,
+        &topics::under(ns, leaf::STEP_RECORD),
+        &qos::reliable_stream(1000),
+    )
+    .unwrap();
+
+    let mut args = operator_args(&checkpoint, ns, domain, "orphan");
+    (args.demos, args.wait_for_recorder) = (20, true);
+    let operator = tokio::spawn(wgail_operator_node::run(args, std::future::pending()));
+    let first = tokio::time::timeout(LIMIT, events.next()).await.expect("no episode event").unwrap();
+    assert_eq!((first.operator_name.as_str(), first.kind), ("orphan", EpisodeEvent::START));
+    tokio::time::sleep(Duration::from_millis(300)).await;
+    drop((records, events, recorder, recorder_context));
+
+    let err = tokio::time::timeout(LIMIT, operator)
+        .await
+        .expect("the operator went on without its recorder")
+        .unwrap()
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("the recorder went away: nothing subscribes to /op_orphan/episode_events"), "{err}");
+    assert!(err.contains("demonstration ") && err.contains(" of 20"), "{err}");
+    let _ = stop_sim.send(());
+    sim_task.await.unwrap().unwrap();
+}

@@ -139,7 +139,9 @@ async fn after_sigkill_mid_recording_every_flushed_message_is_recovered() {
     let _ = recorder.wait();
     let sent_at = publishing.await.unwrap();
     assert!(!crashed.join("metadata.yaml").exists(), "a killed recorder cannot have finished the bag");
-    assert!(Bag::open(&crashed).is_err());
+    let err = Bag::open(&crashed).unwrap_err();
+    assert!(matches!(err, wgail_bag::BagError::UnfinishedRecording { .. }), "{err}");
+    assert!(err.to_string().contains("wgail bag recover"), "{err}");
 
     let recovered = dir.path().join("recovered");
     let summary = recover(&crashed, &recovered).unwrap();
