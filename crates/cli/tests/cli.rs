@@ -116,15 +116,13 @@ fn bag_info_shows_topics_and_demonstrations_per_operator() {
         "{text}"
     );
     assert!(
-        text.lines()
-            .any(|l| l.starts_with("good")
-                && l.split_whitespace().collect::<Vec<_>>() == ["good", "1", "0", "0", "4", "0.15"]),
+        text.lines().any(|l| l.starts_with("good")
+            && l.split_whitespace().collect::<Vec<_>>() == ["good", "1", "0", "0", "4", "0.15"]),
         "{text}"
     );
     assert!(
-        text.lines()
-            .any(|l| l.starts_with("poor")
-                && l.split_whitespace().collect::<Vec<_>>() == ["poor", "1", "1", "0", "4", "0.15"]),
+        text.lines().any(|l| l.starts_with("poor")
+            && l.split_whitespace().collect::<Vec<_>>() == ["poor", "1", "1", "0", "4", "0.15"]),
         "{text}"
     );
 
