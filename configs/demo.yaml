@@ -72,7 +72,7 @@ trainer:                   # WGAIL on the bag, rolling out on /train0
     bag: ${run_dir}/bag
     out: ${run_dir}/train
     sim: /train0
-    steps: 614400          # about 90 s here
+    steps: 614400          # about 75 s here
     publish_period: 5.0
     set:                   # trainer config fields (configs/trainer.yaml), scaled to the budget
       schedule.warmup_steps: 40960
