@@ -10,8 +10,9 @@ use serde_json::{json, Value};
 use wgail_bag::qos::{Durability, History, Reliability};
 use wgail_bag::{BagWriter, QosProfile, Ros2McapWriter, SplitPolicy, Stamps};
 use wgail_msgs::builtin_interfaces::Time;
+use wgail_msgs::geometry_msgs::{Quaternion, Vector3};
 use wgail_msgs::rosgraph_msgs::Clock;
-use wgail_msgs::sensor_msgs::JointState;
+use wgail_msgs::sensor_msgs::{Imu, JointState, Joy};
 use wgail_msgs::std_msgs::{Float64MultiArray, Header, MultiArrayDimension, MultiArrayLayout};
 use wgail_msgs::*;
 use wgail_tests::python_peer;
@@ -116,6 +117,16 @@ fn mcap_ros2_and_rosbags_decode_every_message_type_the_stack_records() {
             data: vec![0.5, -1.0],
         }),
         case(Clock { clock: Time { sec: 5, nanosec: 7 } }),
+        case(Joy { header: header(15), axes: vec![0.5, -1.0, 0.0], buttons: vec![0, 1, 0, 1] }),
+        case(Imu {
+            header: header(16),
+            orientation: Quaternion { x: 0.0, y: 0.5, z: -0.5, w: 0.75 },
+            orientation_covariance: [-1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+            angular_velocity: Vector3 { x: 0.25, y: -0.125, z: 1.0 },
+            angular_velocity_covariance: [0.5; 9],
+            linear_acceleration: Vector3 { x: 0.0, y: 0.0, z: 9.8125 },
+            linear_acceleration_covariance: [0.0; 9],
+        }),
     ];
     let (inputs, expected): (Vec<Value>, Vec<Value>) = cases.into_iter().unzip();
 

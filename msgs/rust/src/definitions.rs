@@ -46,13 +46,24 @@ pub const INTERFACE_FILES: &[InterfaceFile] = &[
     interface_file!("wgail_msgs", Srv, "Reset", "srv/Reset.srv"),
     interface_file!("wgail_msgs", Srv, "Step", "srv/Step.srv"),
     interface_file!("builtin_interfaces", Msg, "Time", "rust/upstream/builtin_interfaces/msg/Time.msg"),
+    interface_file!("builtin_interfaces", Msg, "Duration", "rust/upstream/builtin_interfaces/msg/Duration.msg"),
+    interface_file!("geometry_msgs", Msg, "Quaternion", "rust/upstream/geometry_msgs/msg/Quaternion.msg"),
+    interface_file!("geometry_msgs", Msg, "Vector3", "rust/upstream/geometry_msgs/msg/Vector3.msg"),
     interface_file!("std_msgs", Msg, "Header", "rust/upstream/std_msgs/msg/Header.msg"),
     interface_file!("std_msgs", Msg, "Float64MultiArray", "rust/upstream/std_msgs/msg/Float64MultiArray.msg"),
     interface_file!("std_msgs", Msg, "MultiArrayLayout", "rust/upstream/std_msgs/msg/MultiArrayLayout.msg"),
     interface_file!("std_msgs", Msg, "MultiArrayDimension", "rust/upstream/std_msgs/msg/MultiArrayDimension.msg"),
     interface_file!("sensor_msgs", Msg, "JointState", "rust/upstream/sensor_msgs/msg/JointState.msg"),
+    interface_file!("sensor_msgs", Msg, "Joy", "rust/upstream/sensor_msgs/msg/Joy.msg"),
+    interface_file!("sensor_msgs", Msg, "Imu", "rust/upstream/sensor_msgs/msg/Imu.msg"),
     interface_file!("rosgraph_msgs", Msg, "Clock", "rust/upstream/rosgraph_msgs/msg/Clock.msg"),
     interface_file!("std_srvs", Srv, "Trigger", "rust/upstream/std_srvs/srv/Trigger.srv"),
+    interface_file!(
+        "controller_manager_msgs",
+        Srv,
+        "SwitchController",
+        "rust/upstream/controller_manager_msgs/srv/SwitchController.srv"
+    ),
 ];
 
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]

@@ -10,7 +10,9 @@ pub mod idl;
 mod standard;
 mod wgail;
 
-pub use standard::{builtin_interfaces, rosgraph_msgs, sensor_msgs, std_msgs, std_srvs};
+pub use standard::{
+    builtin_interfaces, controller_manager_msgs, geometry_msgs, rosgraph_msgs, sensor_msgs, std_msgs, std_srvs,
+};
 pub use wgail::*;
 
 use serde::{de::DeserializeOwned, Serialize};

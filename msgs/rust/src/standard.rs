@@ -27,6 +27,43 @@ pub mod builtin_interfaces {
             Time::from_nanos(since_epoch.as_nanos() as u64)
         }
     }
+
+    /// `builtin_interfaces/msg/Duration`.
+    #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, PartialOrd, Ord, Serialize, Deserialize)]
+    pub struct Duration {
+        pub sec: i32,
+        pub nanosec: u32,
+    }
+    crate::ros_message!(Duration, "builtin_interfaces", "Duration");
+}
+
+pub mod geometry_msgs {
+    use serde::{Deserialize, Serialize};
+
+    /// `geometry_msgs/msg/Quaternion`. Its definition's default is the identity, w = 1.
+    #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+    pub struct Quaternion {
+        pub x: f64,
+        pub y: f64,
+        pub z: f64,
+        pub w: f64,
+    }
+    crate::ros_message!(Quaternion, "geometry_msgs", "Quaternion");
+
+    impl Default for Quaternion {
+        fn default() -> Self {
+            Quaternion { x: 0.0, y: 0.0, z: 0.0, w: 1.0 }
+        }
+    }
+
+    /// `geometry_msgs/msg/Vector3`.
+    #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+    pub struct Vector3 {
+        pub x: f64,
+        pub y: f64,
+        pub z: f64,
+    }
+    crate::ros_message!(Vector3, "geometry_msgs", "Vector3");
 }
 
 pub mod std_msgs {
@@ -75,6 +112,7 @@ pub mod std_msgs {
 }
 
 pub mod sensor_msgs {
+    use super::geometry_msgs::{Quaternion, Vector3};
     use super::std_msgs::Header;
     use serde::{Deserialize, Serialize};
 
@@ -88,6 +126,28 @@ pub mod sensor_msgs {
         pub effort: Vec<f64>,
     }
     crate::ros_message!(JointState, "sensor_msgs", "JointState");
+
+    /// `sensor_msgs/msg/Joy`: a gamepad's axes and buttons.
+    #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+    pub struct Joy {
+        pub header: Header,
+        pub axes: Vec<f32>,
+        pub buttons: Vec<i32>,
+    }
+    crate::ros_message!(Joy, "sensor_msgs", "Joy");
+
+    /// `sensor_msgs/msg/Imu`. A covariance's first element −1 means "not estimated".
+    #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+    pub struct Imu {
+        pub header: Header,
+        pub orientation: Quaternion,
+        pub orientation_covariance: [f64; 9],
+        pub angular_velocity: Vector3,
+        pub angular_velocity_covariance: [f64; 9],
+        pub linear_acceleration: Vector3,
+        pub linear_acceleration_covariance: [f64; 9],
+    }
+    crate::ros_message!(Imu, "sensor_msgs", "Imu");
 }
 
 pub mod rosgraph_msgs {
@@ -122,5 +182,39 @@ pub mod std_srvs {
     crate::ros_service!(
         /// `std_srvs/srv/Trigger`.
         Trigger, TriggerRequest, TriggerResponse, "std_srvs", "Trigger"
+    );
+}
+
+pub mod controller_manager_msgs {
+    use super::builtin_interfaces::Duration;
+    use serde::{Deserialize, Serialize};
+
+    /// `controller_manager_msgs/srv/SwitchController` request.
+    #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+    pub struct SwitchControllerRequest {
+        pub activate_controllers: Vec<String>,
+        pub deactivate_controllers: Vec<String>,
+        pub strictness: i32,
+        pub activate_asap: bool,
+        pub timeout: Duration,
+    }
+
+    impl SwitchControllerRequest {
+        pub const BEST_EFFORT: i32 = 1;
+        pub const STRICT: i32 = 2;
+        pub const AUTO: i32 = 3;
+        pub const FORCE_AUTO: i32 = 4;
+    }
+
+    /// `controller_manager_msgs/srv/SwitchController` response.
+    #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+    pub struct SwitchControllerResponse {
+        pub ok: bool,
+        pub message: String,
+    }
+
+    crate::ros_service!(
+        /// `controller_manager_msgs/srv/SwitchController`: ros2_control's controller switch.
+        SwitchController, SwitchControllerRequest, SwitchControllerResponse, "controller_manager_msgs", "SwitchController"
     );
 }

@@ -96,13 +96,19 @@ fn every_rust_type_matches_its_definition_and_every_definition_has_a_type() {
     check_service::<Reset>(&mut checked);
     check_service::<Step>(&mut checked);
     check_message::<builtin_interfaces::Time>(&mut checked);
+    check_message::<builtin_interfaces::Duration>(&mut checked);
+    check_message::<geometry_msgs::Quaternion>(&mut checked);
+    check_message::<geometry_msgs::Vector3>(&mut checked);
     check_message::<std_msgs::Header>(&mut checked);
     check_message::<std_msgs::Float64MultiArray>(&mut checked);
     check_message::<std_msgs::MultiArrayLayout>(&mut checked);
     check_message::<std_msgs::MultiArrayDimension>(&mut checked);
     check_message::<sensor_msgs::JointState>(&mut checked);
+    check_message::<sensor_msgs::Joy>(&mut checked);
+    check_message::<sensor_msgs::Imu>(&mut checked);
     check_message::<rosgraph_msgs::Clock>(&mut checked);
     check_service::<std_srvs::Trigger>(&mut checked);
+    check_service::<controller_manager_msgs::SwitchController>(&mut checked);
 
     let defined: BTreeSet<String> = INTERFACE_FILES
         .iter()
@@ -193,4 +199,22 @@ fn the_ros_package_the_crate_and_the_files_agree() {
     for path in &on_disk {
         assert!(cmake.contains(&format!("\"{path}\"")), "CMakeLists.txt does not list {path}");
     }
+}
+
+#[test]
+fn switch_controllers_strictness_constants_and_the_quaternions_default_match_their_definitions() {
+    use controller_manager_msgs::SwitchControllerRequest as Request;
+    let file = INTERFACE_FILES.iter().find(|f| f.name == "SwitchController").unwrap();
+    let (request, _) = idl::parse_service(file.package, file.name, file.text).unwrap();
+    let constants: Vec<(&str, &str)> = request.constants.iter().map(|c| (c.name.as_str(), c.value.as_str())).collect();
+    let rust = [Request::BEST_EFFORT, Request::STRICT, Request::AUTO, Request::FORCE_AUTO].map(|v| v.to_string());
+    assert_eq!(
+        constants,
+        [("BEST_EFFORT", &*rust[0]), ("STRICT", &*rust[1]), ("AUTO", &*rust[2]), ("FORCE_AUTO", &*rust[3])]
+    );
+
+    let quaternion = definitions::message_definition("geometry_msgs/Quaternion").unwrap();
+    let defaults: Vec<Option<&str>> = quaternion.fields.iter().map(|f| f.default.as_deref()).collect();
+    assert_eq!(defaults, [Some("0"), Some("0"), Some("0"), Some("1")]);
+    assert_eq!(geometry_msgs::Quaternion::default(), geometry_msgs::Quaternion { x: 0.0, y: 0.0, z: 0.0, w: 1.0 });
 }
