@@ -134,19 +134,50 @@ fn events(bag: &Path) -> Vec<EpisodeEvent> {
 }
 
 /// The latest status for which `until` holds.
-/// Takes every sample of `subscription` as it comes, in a task of its own, and hands it on.
-fn read_all_along<T: RosMessage + Sync>(
-    subscription: ros2_client::Subscription<T>,
-) -> futures::channel::mpsc::UnboundedReceiver<T> {
-    let (sender, receiver) = futures::channel::mpsc::unbounded();
-    tokio::spawn(async move {
-        while let Ok((sample, _)) = subscription.async_take().await {
-            if sender.unbounded_send(sample).is_err() {
-                break;
+/// A stand-in for the recorder the operators wait for: a participant of its own with a
+/// recorder's two subscriptions. It takes every episode event as it comes, in a task of its own
+/// (RustDDS 0.15.1 drops the samples a reader has not taken yet when their writer leaves).
+/// Dropping it takes it off the domain.
+struct StandInRecorder {
+    events: futures::channel::mpsc::UnboundedReceiver<EpisodeEvent>,
+    reader: tokio::task::AbortHandle,
+    _records: ros2_client::Subscription<StepRecord>,
+    _node: ros2_client::Node,
+    _context: ros2_client::Context,
+}
+
+impl StandInRecorder {
+    fn new(ns: &str, domain: u16) -> StandInRecorder {
+        let context = DdsConfig::loopback(domain).context().unwrap();
+        let mut node = wgail_ros::spinning_node(&context, &format!("{ns}_recorder"), "recorder").unwrap();
+        let subscription = wgail_ros::subscription::<EpisodeEvent>(
+            &mut node,
+            &topics::under(ns, leaf::EPISODE_EVENTS),
+            &qos::reliable_stream(100),
+        )
+        .unwrap();
+        let records = wgail_ros::subscription::<StepRecord>(
+            &mut node,
+            &topics::under(ns, leaf::STEP_RECORD),
+            &qos::reliable_stream(1000),
+        )
+        .unwrap();
+        let (sender, events) = futures::channel::mpsc::unbounded();
+        let reader = tokio::spawn(async move {
+            while let Ok((sample, _)) = subscription.async_take().await {
+                if sender.unbounded_send(sample).is_err() {
+                    break;
+                }
             }
-        }
-    });
-    receiver
+        });
+        StandInRecorder { events, reader: reader.abort_handle(), _records: records, _node: node, _context: context }
+    }
+}
+
+impl Drop for StandInRecorder {
+    fn drop(&mut self) {
+        self.reader.abort();
+    }
 }
 
 /// Keeping up: a step is late only where a stall of the machine delayed an answer by a whole
@@ -387,24 +418,8 @@ async fn a_shutdown_or_a_silent_sim_aborts_the_demonstration_with_a_note() {
     let checkpoint = untrained_checkpoint(Task::HalfCheetah, 2, dir.path());
     let (stop_sim, sim_stopped) = stopper();
     let sim_task = tokio::spawn(wgail_sim_node::run(sim_args(Task::HalfCheetah, ns, domain, 20.0), sim_stopped));
-    let context = DdsConfig::loopback(domain).context().unwrap();
-    let mut node = wgail_ros::spinning_node(&context, "/op_abort_client", "client").unwrap();
-    let events = wgail_ros::subscription::<EpisodeEvent>(
-        &mut node,
-        &topics::under(ns, leaf::EPISODE_EVENTS),
-        &qos::reliable_stream(100),
-    )
-    .unwrap();
-    // Read on all along, as a recorder does: RustDDS 0.15.1 drops the samples a reader has not
-    // taken yet when their writer leaves, and the first operator leaves before the test reads.
-    let mut events = read_all_along(events);
-    // With these two subscriptions the test stands in for a recorder, which the operators wait for.
-    let _records = wgail_ros::subscription::<StepRecord>(
-        &mut node,
-        &topics::under(ns, leaf::STEP_RECORD),
-        &qos::reliable_stream(1000),
-    )
-    .unwrap();
+    // Read on all along: the first operator leaves before the test reads its events.
+    let mut recorder = StandInRecorder::new(ns, domain);
 
     // Shut down after 50 steps, through the shutdown future.
     let (stop_operator, operator_stopped) = stopper();
@@ -430,13 +445,13 @@ async fn a_shutdown_or_a_silent_sim_aborts_the_demonstration_with_a_note() {
     let operator = tokio::spawn(wgail_operator_node::run(args, std::future::pending()));
     let mut kinds = Vec::new();
     let stranded_abort = loop {
-        let event = tokio::time::timeout(LIMIT, events.next()).await.expect("no episode events").unwrap();
+        let event = tokio::time::timeout(LIMIT, recorder.events.next()).await.expect("no episode events").unwrap();
         kinds.push((event.operator_name.clone(), event.kind));
         if event.operator_name == "stranded" && event.kind == EpisodeEvent::START {
             tokio::time::sleep(Duration::from_millis(300)).await;
             let _ = stop_sim.send(());
             sim_task.await.unwrap().unwrap();
-            break tokio::time::timeout(LIMIT, events.next()).await.expect("no abort").unwrap();
+            break tokio::time::timeout(LIMIT, recorder.events.next()).await.expect("no abort").unwrap();
         }
     };
     assert_eq!(
@@ -464,30 +479,15 @@ async fn an_operator_stops_when_the_recorder_it_waited_for_goes_away() {
     let (stop_sim, sim_stopped) = stopper();
     let sim_task = tokio::spawn(wgail_sim_node::run(sim_args(Task::HalfCheetah, ns, domain, 20.0), sim_stopped));
 
-    // The stand-in recorder: a participant of its own, subscribed as a recorder is.
-    let recorder_context = DdsConfig::loopback(domain).context().unwrap();
-    let mut recorder = wgail_ros::spinning_node(&recorder_context, "/op_orphan_recorder", "recorder").unwrap();
-    let events = wgail_ros::subscription::<EpisodeEvent>(
-        &mut recorder,
-        &topics::under(ns, leaf::EPISODE_EVENTS),
-        &qos::reliable_stream(100),
-    )
-    .unwrap();
-    let mut events = read_all_along(events);
-    let records = wgail_ros::subscription::<StepRecord>(
-        &mut recorder,
-        &topics::under(ns, leaf::STEP_RECORD),
-        &qos::reliable_stream(1000),
-    )
-    .unwrap();
+    let mut recorder = StandInRecorder::new(ns, domain);
 
     let mut args = operator_args(&checkpoint, ns, domain, "orphan");
     (args.demos, args.wait_for_recorder) = (20, true);
     let operator = tokio::spawn(wgail_operator_node::run(args, std::future::pending()));
-    let first = tokio::time::timeout(LIMIT, events.next()).await.expect("no episode event").unwrap();
+    let first = tokio::time::timeout(LIMIT, recorder.events.next()).await.expect("no episode event").unwrap();
     assert_eq!((first.operator_name.as_str(), first.kind), ("orphan", EpisodeEvent::START));
     tokio::time::sleep(Duration::from_millis(300)).await;
-    drop((records, events, recorder, recorder_context));
+    drop(recorder);
 
     let err = tokio::time::timeout(LIMIT, operator)
         .await
