@@ -133,6 +133,11 @@ class SimStatus(IdlStruct, typename="wgail_msgs::msg::dds_::SimStatus_"):
     commands_late: uint64
     requests_rejected: uint64
     real_time_factor: float64
+    joint_states_rejected: uint64
+    commands_rate_limited: uint64
+    watchdog_trips: uint64
+    emergency_stops: uint64
+    emergency_stop_latched: bool
 
 
 @dataclass

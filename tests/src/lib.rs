@@ -1,6 +1,8 @@
 //! Helpers for the integration tests in `tests/tests/`: where the project's Python environment
 //! is, and running foreign peers with a bounded lifetime.
 
+pub mod conformance;
+
 use std::io::Read;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};

@@ -13,7 +13,7 @@ use wgail_msgs::builtin_interfaces::Time;
 use wgail_msgs::geometry_msgs::{Quaternion, Vector3};
 use wgail_msgs::rosgraph_msgs::Clock;
 use wgail_msgs::sensor_msgs::{Imu, JointState, Joy};
-use wgail_msgs::std_msgs::{Float64MultiArray, Header, MultiArrayDimension, MultiArrayLayout};
+use wgail_msgs::std_msgs::{Bool, Float64MultiArray, Header, MultiArrayDimension, MultiArrayLayout};
 use wgail_msgs::*;
 use wgail_tests::python_peer;
 
@@ -117,6 +117,7 @@ fn mcap_ros2_and_rosbags_decode_every_message_type_the_stack_records() {
             data: vec![0.5, -1.0],
         }),
         case(Clock { clock: Time { sec: 5, nanosec: 7 } }),
+        case(Bool { data: true }),
         case(Joy { header: header(15), axes: vec![0.5, -1.0, 0.0], buttons: vec![0, 1, 0, 1] }),
         case(Imu {
             header: header(16),

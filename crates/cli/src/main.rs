@@ -35,6 +35,9 @@ enum Command {
     Record(wgail_recorder_node::RecorderArgs),
     /// Run the sim node: one MuJoCo environment over ROS 2, streaming or in lockstep.
     Sim(wgail_sim_node::SimArgs),
+    /// Run the bridge node: serve a ros2_control robot (configs/robots/) as the streaming
+    /// interface, with bounds, a rate limit, a watchdog and an emergency stop.
+    Bridge(wgail_bridge_node::BridgeArgs),
     /// Run the operator node: drive a streaming sim with a PPO checkpoint, imperfectly, like a teleoperator.
     Operate(wgail_operator_node::OperatorArgs),
     /// Record the paper's Stage 1, 2 and 3 demonstration bags from three checkpoints of a task.
@@ -91,6 +94,7 @@ fn main() -> std::process::ExitCode {
             Ok(())
         }),
         Command::Sim(args) => run_node(wgail_sim_node::run(args, wgail_ros::shutdown_signal())),
+        Command::Bridge(args) => run_node(wgail_bridge_node::run(args, wgail_ros::shutdown_signal())),
         Command::Operate(args) => run_node(async {
             let summary = wgail_operator_node::run(args, wgail_ros::shutdown_signal()).await?;
             println!("{summary}");

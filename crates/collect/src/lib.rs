@@ -303,6 +303,7 @@ async fn record_one(
         real_time_factor: args.real_time_factor(),
         command_timeout: 0.5,
         auto_reset: false,
+        controller: "effort_controller".into(),
         seed: first_seed,
         dds: args.dds.clone(),
     };
@@ -320,6 +321,7 @@ async fn record_one(
     let operator_args = OperatorArgs {
         checkpoint: operator.skill.checkpoint.clone(),
         namespace,
+        command_topic: None,
         operator_name: operator.name.into(),
         confidence: Some(operator.confidence),
         imperfection: args.imperfection.clone(),

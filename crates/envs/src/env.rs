@@ -223,13 +223,8 @@ impl Env {
             return Err(EnvError::EpisodeOver { task: self.task });
         }
         let root_before = self.root_xy_before_step;
-        self.data.ctrl_mut().copy_from_slice(action);
-        for _ in 0..self.spec.frame_skip {
-            self.data.step();
-        }
-        self.data.rne_post_constraint();
-        let root_after = tasks::root_xy(self.task, &self.data);
-        self.root_xy_before_step = root_after;
+        self.advance(action);
+        let root_after = self.root_xy_before_step;
         let x_velocity = (root_after[0] - root_before[0]) / self.spec.control_period_s;
 
         tasks::observe(self.task, &self.data, observation);
@@ -239,6 +234,23 @@ impl Env {
         let truncated = self.elapsed_steps >= self.spec.max_episode_steps;
         self.episode_over = terminated || truncated;
         Ok(StepInfo { reward, reward_terms, x_position: self.data.qpos()[0], terminated, truncated })
+    }
+
+    /// Applies `action` for one control step as a robot would: physics only, with no reward,
+    /// termination or time limit, so a robot stand-in steps on past where the task's episode ends.
+    pub fn step_physics(&mut self, action: &[f64]) -> Result<(), EnvError> {
+        self.check_action(action)?;
+        self.advance(action);
+        Ok(())
+    }
+
+    fn advance(&mut self, action: &[f64]) {
+        self.data.ctrl_mut().copy_from_slice(action);
+        for _ in 0..self.spec.frame_skip {
+            self.data.step();
+        }
+        self.data.rne_post_constraint();
+        self.root_xy_before_step = tasks::root_xy(self.task, &self.data);
     }
 
     fn check_action(&self, action: &[f64]) -> Result<(), EnvError> {

@@ -117,6 +117,26 @@ fn stepping_after_the_end_is_refused_until_reset() {
 }
 
 #[test]
+fn physics_steps_match_task_steps_and_go_on_past_the_end() {
+    let (mut task_env, mut robot) = (Env::new(Task::Hopper).unwrap(), Env::new(Task::Hopper).unwrap());
+    task_env.reset(Some(4));
+    robot.reset(Some(4));
+    let (mut obs, mut robot_obs) = (vec![0.0; 11], vec![0.0; 11]);
+    let mut steps = 0;
+    while !task_env.step(&[1.0, -1.0, 1.0], &mut obs).unwrap().done() {
+        robot.step_physics(&[1.0, -1.0, 1.0]).unwrap();
+        robot.observe(&mut robot_obs).unwrap();
+        assert_eq!(obs, robot_obs, "step {steps}");
+        steps += 1;
+        assert!(steps < 1000, "a full-force hopper falls");
+    }
+    for _ in 0..10 {
+        robot.step_physics(&[0.0; 3]).unwrap();
+    }
+    assert!(matches!(robot.step_physics(&[0.0]), Err(EnvError::ActionDim { .. })));
+}
+
+#[test]
 fn out_of_range_actions_are_clamped_but_cost_their_raw_value() {
     let (mut at_limit, mut beyond) = (Env::new(Task::HalfCheetah).unwrap(), Env::new(Task::HalfCheetah).unwrap());
     at_limit.reset(Some(3));

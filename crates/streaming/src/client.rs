@@ -41,6 +41,8 @@ pub struct StreamingClient {
     pub observations: Subscription<Observation>,
     pub records: Subscription<StepRecord>,
     pub commands: Publisher<Float64MultiArray>,
+    /// Where the commands go: `<ns>/command`, or a robot's own command topic.
+    pub command_topic: String,
     pub reset: Client<ResetRequest, ResetResponse>,
 }
 
@@ -55,16 +57,26 @@ impl StreamingClient {
         let context = context.clone();
         let mut node = wgail_ros::spinning_node(&context, namespace, node_name)?;
         let name = |l: &str| topics::under(namespace, l);
+        let command_topic = name(leaf::COMMAND);
         Ok(StreamingClient {
             env_spec: wgail_ros::subscription(&mut node, &name(leaf::ENV_SPEC), &qos::latched())?,
             observations: wgail_ros::subscription(&mut node, &name(leaf::OBSERVATION), &qos::reliable_stream(10))?,
             records: wgail_ros::subscription(&mut node, &name(leaf::STEP_RECORD), &qos::reliable_stream(1000))?,
-            commands: wgail_ros::publisher(&mut node, &name(leaf::COMMAND), &qos::reliable_stream(10))?,
+            commands: wgail_ros::publisher(&mut node, &command_topic, &qos::reliable_stream(10))?,
+            command_topic,
             reset: wgail_ros::client::<Reset>(&mut node, &name(leaf::RESET))?,
             namespace: namespace.to_owned(),
             context,
             node,
         })
+    }
+
+    /// Sends the commands to `topic` instead of `<ns>/command`, as a teleoperation device writes
+    /// straight to a robot's forward controller while a robot bridge records what it sees there.
+    pub fn commanding_on(mut self, topic: &str) -> Result<StreamingClient, ClientError> {
+        self.commands = wgail_ros::publisher(&mut self.node, topic, &qos::reliable_stream(10))?;
+        self.command_topic = topic.to_owned();
+        Ok(self)
     }
 
     /// The full name of a leaf of the sim's namespace.
@@ -90,7 +102,7 @@ impl StreamingClient {
             return Err(ClientError::NoService { service: self.name(leaf::RESET), wait });
         }
         if !wgail_ros::matched_within(wait, || self.commands.wait_for_subscription(&self.node)).await {
-            return Err(ClientError::NoCommandReader { topic: self.name(leaf::COMMAND), wait });
+            return Err(ClientError::NoCommandReader { topic: self.command_topic.clone(), wait });
         }
         Ok(spec)
     }
@@ -120,7 +132,7 @@ impl StreamingClient {
         self.commands
             .async_publish(Float64MultiArray::from_vec(action))
             .await
-            .map_err(|e| ClientError::Publish { topic: self.name(leaf::COMMAND), message: format!("{e:?}") })
+            .map_err(|e| ClientError::Publish { topic: self.command_topic.clone(), message: format!("{e:?}") })
     }
 
     /// Waits until something in another participant reads `topic`, up to `wait`.

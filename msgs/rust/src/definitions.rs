@@ -50,6 +50,7 @@ pub const INTERFACE_FILES: &[InterfaceFile] = &[
     interface_file!("geometry_msgs", Msg, "Quaternion", "rust/upstream/geometry_msgs/msg/Quaternion.msg"),
     interface_file!("geometry_msgs", Msg, "Vector3", "rust/upstream/geometry_msgs/msg/Vector3.msg"),
     interface_file!("std_msgs", Msg, "Header", "rust/upstream/std_msgs/msg/Header.msg"),
+    interface_file!("std_msgs", Msg, "Bool", "rust/upstream/std_msgs/msg/Bool.msg"),
     interface_file!("std_msgs", Msg, "Float64MultiArray", "rust/upstream/std_msgs/msg/Float64MultiArray.msg"),
     interface_file!("std_msgs", Msg, "MultiArrayLayout", "rust/upstream/std_msgs/msg/MultiArrayLayout.msg"),
     interface_file!("std_msgs", Msg, "MultiArrayDimension", "rust/upstream/std_msgs/msg/MultiArrayDimension.msg"),

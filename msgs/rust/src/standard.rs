@@ -95,6 +95,13 @@ pub mod std_msgs {
     }
     crate::ros_message!(MultiArrayLayout, "std_msgs", "MultiArrayLayout");
 
+    /// `std_msgs/msg/Bool`: a robot bridge's emergency-stop input.
+    #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+    pub struct Bool {
+        pub data: bool,
+    }
+    crate::ros_message!(Bool, "std_msgs", "Bool");
+
     /// `std_msgs/msg/Float64MultiArray`: the command type of ros2_control's forward controllers.
     #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
     pub struct Float64MultiArray {

@@ -102,6 +102,11 @@ pub struct SimStatus {
     pub commands_late: u64,
     pub requests_rejected: u64,
     pub real_time_factor: f64,
+    pub joint_states_rejected: u64,
+    pub commands_rate_limited: u64,
+    pub watchdog_trips: u64,
+    pub emergency_stops: u64,
+    pub emergency_stop_latched: bool,
 }
 ros_message!(SimStatus, "wgail_msgs", "SimStatus");
 

@@ -100,6 +100,7 @@ fn every_rust_type_matches_its_definition_and_every_definition_has_a_type() {
     check_message::<geometry_msgs::Quaternion>(&mut checked);
     check_message::<geometry_msgs::Vector3>(&mut checked);
     check_message::<std_msgs::Header>(&mut checked);
+    check_message::<std_msgs::Bool>(&mut checked);
     check_message::<std_msgs::Float64MultiArray>(&mut checked);
     check_message::<std_msgs::MultiArrayLayout>(&mut checked);
     check_message::<std_msgs::MultiArrayDimension>(&mut checked);

@@ -55,6 +55,7 @@ async fn one_factor(checkpoint: &Path, bags: &Path, real_time_factor: f64, demos
         real_time_factor,
         command_timeout: 0.5,
         auto_reset: false,
+        controller: "effort_controller".into(),
         seed: 0,
         dds: dds.clone(),
     };
@@ -87,6 +88,7 @@ async fn one_factor(checkpoint: &Path, bags: &Path, real_time_factor: f64, demos
     let args = OperatorArgs {
         checkpoint: checkpoint.to_owned(),
         namespace: namespace.clone(),
+        command_topic: None,
         operator_name: "bench".into(),
         confidence: Some(1.0),
         imperfection: ImperfectionArgs {

@@ -15,6 +15,11 @@ pub struct OperatorArgs {
     /// Namespace of the streaming sim to drive.
     #[arg(long, default_value = "/sim0")]
     pub namespace: String,
+    /// Write the commands on this topic instead of <ns>/command: a person's teleoperation device
+    /// writing straight to a robot's forward controller, e.g. /effort_controller/commands, while
+    /// a robot bridge on <ns> records what the robot was commanded.
+    #[arg(long, value_name = "TOPIC")]
+    pub command_topic: Option<String>,
     /// The operator's name, on its episode events and in its demo ids (<name>-<8 hex digits>).
     #[arg(long, default_value = "operator")]
     pub operator_name: String,
@@ -116,6 +121,9 @@ impl OperatorArgs {
         }
         if !self.namespace.starts_with('/') {
             return Err(format!("--namespace '{}' must be absolute, e.g. /sim0", self.namespace));
+        }
+        if let Some(topic) = self.command_topic.as_ref().filter(|t| !t.starts_with('/')) {
+            return Err(format!("--command-topic '{topic}' must be absolute, e.g. /effort_controller/commands"));
         }
         Ok(())
     }

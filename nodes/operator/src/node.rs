@@ -40,6 +40,9 @@ struct Graph {
 impl Graph {
     fn new(args: &OperatorArgs) -> Result<Graph> {
         let mut sim = StreamingClient::new(&args.dds, &args.namespace, "wgail_operator")?;
+        if let Some(topic) = &args.command_topic {
+            sim = sim.commanding_on(topic)?;
+        }
         let events_topic = sim.name(leaf::EPISODE_EVENTS);
         let events = wgail_ros::publisher(&mut sim.node, &events_topic, &qos::reliable_stream(100))?;
         Ok(Graph { sim, events })

@@ -86,6 +86,7 @@ fn sim_args(task: Task, namespace: &str, domain: u16, real_time_factor: f64) -> 
         real_time_factor,
         command_timeout: 1.0, // step 0 waits up to 20 periods for the first answer
         auto_reset: false,
+        controller: "effort_controller".into(),
         seed: 0,
         dds: dds(domain),
     }
@@ -95,6 +96,7 @@ fn operator_args(checkpoint: &Path, namespace: &str, domain: u16, name: &str) ->
     OperatorArgs {
         checkpoint: checkpoint.to_owned(),
         namespace: namespace.into(),
+        command_topic: None,
         operator_name: name.into(),
         confidence: None,
         imperfection: ImperfectionArgs {

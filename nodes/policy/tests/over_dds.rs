@@ -42,6 +42,7 @@ fn streaming_sim(task: Task, namespace: &str, domain: u16) -> SimArgs {
         real_time_factor: 10.0,
         command_timeout: 0.5,
         auto_reset: false,
+        controller: "effort_controller".into(),
         seed: 0,
         dds: dds(domain),
     }

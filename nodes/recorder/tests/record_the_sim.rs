@@ -40,6 +40,7 @@ async fn a_recorded_demonstration_reads_back_and_rosbags_reads_the_bag() {
         real_time_factor: 10.0,
         command_timeout: 0.5,
         auto_reset: false,
+        controller: "effort_controller".into(),
         seed: 0,
         dds: dds.clone(),
     };

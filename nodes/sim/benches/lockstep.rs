@@ -25,6 +25,7 @@ async fn over_ros(task: Task, copies: u32, threads: usize, seconds: f64) -> (f64
         real_time_factor: 1.0,
         command_timeout: 0.5,
         auto_reset: false,
+        controller: "effort_controller".into(),
         seed: 0,
         dds: DdsArgs { domain: Some(DOMAIN), loopback: true },
     };

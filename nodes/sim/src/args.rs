@@ -9,6 +9,9 @@ pub enum Mode {
     Streaming,
     /// Step only on `<ns>/step` requests, as fast as asked, deterministically.
     Lockstep,
+    /// A ros2_control robot stand-in: joint states out, a forward controller's effort commands
+    /// in, a `std_srvs/Trigger` reset, and none of wgail's own messages.
+    Ros2Control,
 }
 
 impl Mode {
@@ -16,6 +19,7 @@ impl Mode {
         match self {
             Mode::Streaming => "streaming",
             Mode::Lockstep => "lockstep",
+            Mode::Ros2Control => "ros2_control",
         }
     }
 }
@@ -44,6 +48,10 @@ pub struct SimArgs {
     /// Sim seconds a command is held before the zero action applies (streaming mode).
     #[arg(long, default_value_t = 0.5)]
     pub command_timeout: f64,
+    /// The forward controller whose `<ns>/<controller>/commands` topic takes efforts
+    /// (ros2-control mode).
+    #[arg(long, default_value = "effort_controller")]
+    pub controller: String,
     /// Start the next episode by itself when one ends, instead of waiting for `<ns>/reset`.
     #[arg(long)]
     pub auto_reset: bool,
@@ -69,10 +77,11 @@ impl SimArgs {
         if self.threads == Some(0) {
             return Err("--threads must be at least 1".into());
         }
-        if self.mode == Mode::Streaming && self.num_envs != 1 {
+        if self.mode != Mode::Lockstep && self.num_envs != 1 {
             return Err(format!(
-                "--num-envs {}: streaming mode serves one copy (use one namespace per operator)",
-                self.num_envs
+                "--num-envs {}: {} mode serves one copy (use one namespace per operator)",
+                self.num_envs,
+                self.mode.as_str()
             ));
         }
         if !self.namespace.starts_with('/') {

@@ -92,16 +92,21 @@ impl EnvCopy {
         }
     }
 
-    /// The hinge and slide joints (a free root joint is in the observation only).
     pub fn joint_state_msg(&self) -> JointState {
-        let joints = &self.env.spec().joints;
-        let (qpos, qvel) = (self.env.qpos(), self.env.qvel());
-        JointState {
-            header: stamp(self.sim_time_s),
-            name: joints.iter().map(|j| j.name.clone()).collect(),
-            position: joints.iter().map(|j| qpos[j.qpos_index]).collect(),
-            velocity: joints.iter().map(|j| qvel[j.qvel_index]).collect(),
-            effort: Vec::new(),
-        }
+        joint_state(&self.env, self.sim_time_s)
+    }
+}
+
+/// The hinge and slide joints at sim time `sim_time_s` (a free root joint is in the observation
+/// only).
+pub fn joint_state(env: &Env, sim_time_s: f64) -> JointState {
+    let joints = &env.spec().joints;
+    let (qpos, qvel) = (env.qpos(), env.qvel());
+    JointState {
+        header: stamp(sim_time_s),
+        name: joints.iter().map(|j| j.name.clone()).collect(),
+        position: joints.iter().map(|j| qpos[j.qpos_index]).collect(),
+        velocity: joints.iter().map(|j| qvel[j.qvel_index]).collect(),
+        effort: Vec::new(),
     }
 }

@@ -14,8 +14,8 @@ use wgail_msgs::{ResetRequest, ResetResponse, StepRecord, StepRequest, StepRespo
 use wgail_msgs::SimStatus;
 
 use crate::args::Mode;
-use crate::command::ActionBounds;
 use crate::copy::EnvCopy;
+use wgail_control::ActionBounds;
 
 /// A copy's share of a step request: its place in the request, and its commanded and applied
 /// action rows.

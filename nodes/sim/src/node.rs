@@ -10,6 +10,7 @@ use wgail_msgs::builtin_interfaces::Time;
 use wgail_msgs::rosgraph_msgs::Clock;
 use wgail_msgs::sensor_msgs::JointState;
 use wgail_msgs::std_msgs::{Float64MultiArray, Header};
+use wgail_msgs::std_srvs::{Trigger, TriggerResponse};
 use wgail_msgs::{EnvSpec, Observation, Reset, SimStatus, Step, StepRecord};
 use wgail_ros::raw::wall_nanos;
 use wgail_ros::topics::{self, sim as leaf};
@@ -17,6 +18,7 @@ use wgail_ros::{qos, RateLimitedWarning};
 
 use crate::args::{Mode, SimArgs};
 use crate::lockstep::LockstepSim;
+use crate::stand_in::{self, StandIn};
 use crate::streaming::{StreamingSim, Tick};
 
 struct Outputs {
@@ -65,6 +67,16 @@ pub async fn run(args: SimArgs, shutdown: impl Future<Output = ()>) -> Result<()
     args.validate().map_err(anyhow::Error::msg)?;
     let context = args.dds.config()?.context()?;
     let mut node = wgail_ros::spinning_node(&context, &args.namespace, "wgail_sim")?;
+    if args.mode == Mode::Ros2Control {
+        let robot = StandIn::new(args.task, args.seed, args.command_timeout)?;
+        tracing::info!(
+            "{} as a ros2_control stand-in on {} at {}x real time",
+            args.task,
+            args.namespace,
+            args.real_time_factor
+        );
+        return run_stand_in(robot, &args, &mut node, shutdown).await;
+    }
     let name = |l: &str| topics::under(&args.namespace, l);
     let outputs = Outputs {
         step_record: wgail_ros::publisher(&mut node, &name(leaf::STEP_RECORD), &qos::reliable_stream(1000))?,
@@ -79,6 +91,7 @@ pub async fn run(args: SimArgs, shutdown: impl Future<Output = ()>) -> Result<()
             tracing::info!("{} streaming on {} at {}x real time", args.task, args.namespace, args.real_time_factor);
             run_streaming(sim, &args, &mut node, outputs, shutdown).await
         }
+        Mode::Ros2Control => unreachable!("served above"),
         Mode::Lockstep => {
             let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
             let sim = LockstepSim::new(args.task, args.num_envs, args.threads.unwrap_or(cores), args.seed)?;
@@ -171,6 +184,74 @@ async fn run_streaming(
         }
     }
     outputs.publish_status(&sim.status, sim.copy().sim_time_s()).await;
+    Ok(())
+}
+
+async fn run_stand_in(
+    mut robot: StandIn,
+    args: &SimArgs,
+    node: &mut Node,
+    shutdown: impl Future<Output = ()>,
+) -> Result<()> {
+    let name = |l: &str| topics::under(&args.namespace, l);
+    let command_topic = name(&stand_in::command_leaf(&args.controller));
+    let commands = wgail_ros::subscription::<Float64MultiArray>(node, &command_topic, &qos::reliable_stream(10))?;
+    let resets = wgail_ros::server::<Trigger>(node, &name(stand_in::RESET))?;
+    let joint_states =
+        wgail_ros::publisher::<JointState>(node, &name(stand_in::JOINT_STATES), &qos::reliable_stream(10))?;
+    let clock = wgail_ros::publisher::<Clock>(node, topics::CLOCK, &qos::reliable_stream(10))?;
+
+    let period = robot.env().spec().control_period_s / args.real_time_factor;
+    let mut ticks = tokio::time::interval(Duration::from_secs_f64(period));
+    ticks.set_missed_tick_behavior(MissedTickBehavior::Delay);
+    let mut bad_input = RateLimitedWarning::new();
+    tokio::pin!(shutdown);
+    loop {
+        tokio::select! {
+            _ = &mut shutdown => break,
+            _ = ticks.tick() => {
+                for _ in 0..MAX_INPUTS_PER_TICK {
+                    match commands.take() {
+                        Ok(Some((command, info))) => {
+                            let written_at = info.source_timestamp().map(|t| t.to_nanos());
+                            if let Err(rejection) = robot.command(&command.data, written_at) {
+                                bad_input.warn(|| format!("rejected a command on {command_topic}: {rejection}"));
+                            }
+                        }
+                        Ok(None) => break,
+                        Err(e) => bad_input.warn(|| format!("dropped an undecodable command on {command_topic}: {e:?}")),
+                    }
+                }
+                for _ in 0..MAX_INPUTS_PER_TICK {
+                    match resets.receive_request() {
+                        Ok(Some((id, _))) => {
+                            robot.reset(wall_nanos());
+                            let response = TriggerResponse { success: true, message: String::new() };
+                            let _ = resets.async_send_response(id, response).await;
+                        }
+                        Ok(None) => break,
+                        Err(e) => bad_input.warn(|| format!("dropped an undecodable reset request: {e:?}")),
+                    }
+                }
+                // Joint states go out every period, as a joint_state_broadcaster's do; while step 0
+                // waits for its command they repeat the same stamp.
+                if robot.tick() {
+                    let now = Time::from_nanos((robot.joint_state().header.stamp.as_nanos()) as u64);
+                    let _ = clock.async_publish(Clock { clock: now }).await;
+                }
+                let _ = joint_states.async_publish(robot.joint_state()).await;
+            }
+        }
+    }
+    tracing::info!(
+        "stand-in done: {} steps, {} commands ({} rejected, {} clipped, {} late, {} timeouts)",
+        robot.status.steps,
+        robot.status.commands_received,
+        robot.status.commands_rejected,
+        robot.status.commands_clipped,
+        robot.status.commands_late,
+        robot.status.command_timeouts
+    );
     Ok(())
 }
 

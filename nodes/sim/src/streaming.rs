@@ -1,24 +1,13 @@
 //! Streaming mode, like a robot: the sim steps at the control rate whatever comes in, applies
-//! the held command (see [`crate::command`]), and waits for a reset when an episode ends.
-//!
-//! **Step 0.** An episode's first step waits for its command: it is taken with the first command
-//! written after the episode's first observation went out, or with the zero action once the
-//! command timeout has passed in control periods. Commands and resets come on separate readers,
-//! and a command carries no header, so a late answer to the previous episode is told apart by
-//! its DDS source timestamp: one written before the reset was served is counted as late and
-//! ignored, at step 0 or later.
+//! the held command, and waits for a reset when an episode ends. The command rules, step 0's
+//! wait and late answers included, are `wgail_control::command`'s.
 
+use wgail_control::{ActionBounds, EpisodeCommands, Rejection, WallNanos};
 use wgail_envs::{EnvError, Task};
-use wgail_msgs::{ResetRequest, ResetResponse, StepRecord};
-
-use wgail_msgs::SimStatus;
+use wgail_msgs::{ResetRequest, ResetResponse, SimStatus, StepRecord};
 
 use crate::args::Mode;
-use crate::command::{ActionBounds, CommandHold, Rejection};
 use crate::copy::EnvCopy;
-
-/// Wall-clock nanoseconds since the Unix epoch, the unit of DDS source timestamps.
-pub type WallNanos = i64;
 
 /// What one control tick did.
 #[derive(Debug, Clone, PartialEq)]
@@ -32,13 +21,8 @@ pub enum Tick {
 
 pub struct StreamingSim {
     copy: EnvCopy,
-    hold: CommandHold,
+    commands: EpisodeCommands,
     auto_reset: bool,
-    command_timeout_s: f64,
-    /// While step 0 waits for its command: the control periods it has waited.
-    step_0_waited: Option<u32>,
-    /// When the episode began (None for the sim's first): commands written earlier are late.
-    began_at: Option<WallNanos>,
     /// The counters of bad or missing input and of work done, as `<ns>/status` carries them.
     pub status: SimStatus,
 }
@@ -48,16 +32,9 @@ impl StreamingSim {
         let copy = EnvCopy::new(task, 0, seed)?;
         let spec = copy.env().spec();
         let bounds = ActionBounds { low: spec.action_low.clone(), high: spec.action_high.clone() };
+        let commands = EpisodeCommands::new(bounds, command_timeout_s, spec.control_period_s);
         let status = SimStatus { mode: Mode::Streaming.as_str().to_owned(), episodes: 1, ..SimStatus::default() };
-        Ok(StreamingSim {
-            copy,
-            hold: CommandHold::new(bounds, command_timeout_s),
-            auto_reset,
-            command_timeout_s,
-            step_0_waited: Some(0),
-            began_at: None,
-            status,
-        })
+        Ok(StreamingSim { copy, commands, auto_reset, status })
     }
 
     pub fn copy(&self) -> &EnvCopy {
@@ -66,15 +43,8 @@ impl StreamingSim {
 
     /// A command from `<ns>/command`, written at `written_at` (its source timestamp, if known).
     pub fn command(&mut self, values: &[f64], written_at: Option<WallNanos>) -> Result<(), Rejection> {
-        if let (Some(began), Some(written)) = (self.began_at, written_at) {
-            if written < began {
-                self.status.commands_received += 1;
-                self.status.commands_late += 1;
-                return Ok(());
-            }
-        }
         let now = self.copy.sim_time_s();
-        self.hold.offer(values, now, &mut self.status)
+        self.commands.offer(values, written_at, now, &mut self.status)
     }
 
     /// A request to `<ns>/reset`, served at `now`. Streaming mode serves one copy: `env_indices`
@@ -105,9 +75,7 @@ impl StreamingSim {
 
     fn begin(&mut self, seed: Option<u64>, demo_id: String, now: WallNanos) {
         self.copy.reset(seed, demo_id);
-        self.hold.clear();
-        self.step_0_waited = Some(0);
-        self.began_at = Some(now);
+        self.commands.begin(now);
         self.status.episodes += 1;
     }
 
@@ -120,17 +88,11 @@ impl StreamingSim {
             self.begin(None, String::new(), now);
             return Tick::AutoReset;
         }
-        if let Some(waited) = &mut self.step_0_waited {
-            // The timeout in whole control periods, rounding off float dust.
-            let periods = (self.command_timeout_s / self.copy.env().spec().control_period_s - 1e-9).ceil();
-            if !(self.hold.holds_command() || f64::from(*waited) >= periods) {
-                *waited += 1;
-                return Tick::Waiting;
-            }
-            self.step_0_waited = None;
+        if !self.commands.ready() {
+            return Tick::Waiting;
         }
         let now = self.copy.sim_time_s();
-        let (commanded, applied) = self.hold.action_at(now, &mut self.status);
+        let (commanded, applied) = self.commands.action_at(now, &mut self.status);
         let (commanded, applied) = (commanded.to_vec(), applied.to_vec());
         let (record, _) =
             self.copy.step(&commanded, &applied).expect("admitted actions have the right length and are finite");

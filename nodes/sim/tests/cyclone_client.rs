@@ -20,6 +20,7 @@ fn args(mode: Mode, domain: u16) -> SimArgs {
         real_time_factor: 20.0,
         command_timeout: 0.5,
         auto_reset: false,
+        controller: "effort_controller".into(),
         seed: 0,
         dds: DdsArgs { domain: Some(domain), loopback: true },
     }

@@ -6,11 +6,11 @@ use futures::StreamExt;
 use ros2_client::{Context, Node};
 use tokio::sync::oneshot;
 use wgail_envs::{Env, Task};
-use wgail_msgs::std_msgs::Float64MultiArray;
-use wgail_msgs::{EnvSpec, Reset, ResetRequest, SimStatus, Step, StepRecord, StepRequest};
+use wgail_msgs::{Reset, ResetRequest, Step, StepRecord, StepRequest};
 use wgail_ros::topics::{self, sim as leaf};
 use wgail_ros::{qos, DdsArgs, DdsConfig};
 use wgail_sim_node::{Mode, SimArgs};
+use wgail_tests::conformance::{self, Subject};
 
 const LIMIT: Duration = Duration::from_secs(30);
 
@@ -24,6 +24,7 @@ fn sim_args(mode: Mode, task: Task, domain: u16, num_envs: u32) -> SimArgs {
         real_time_factor: 20.0,
         command_timeout: 0.5,
         auto_reset: false,
+        controller: "effort_controller".into(),
         seed: 0,
         dds: DdsArgs { domain: Some(domain), loopback: true },
     }
@@ -116,75 +117,29 @@ async fn lockstep_over_ros_is_the_in_process_env_and_survives_bad_requests() {
     node_task.await.unwrap().unwrap();
 }
 
+/// The streaming interface's conformance checks (`wgail_tests::conformance`), which a robot
+/// bridge passes too (`nodes/bridge/tests/conformance.rs`).
+fn streaming_subject(domain: u16, real_time_factor: f64) -> Subject {
+    Subject {
+        domain,
+        namespace: "/sim_test".into(),
+        task: "HalfCheetah-v5",
+        observation_dim: 17,
+        action_dim: 6,
+        control_period_s: 0.05,
+        real_time_factor,
+    }
+}
+
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn streaming_steps_at_its_rate_takes_commands_and_counts_bad_ones() {
     let domain = 72;
     let (stop, node_task) = start_node(sim_args(Mode::Streaming, Task::HalfCheetah, domain, 1));
-    let (_context, mut node) = client_node(domain);
-    let spec = wgail_ros::subscription::<EnvSpec>(&mut node, &name(leaf::ENV_SPEC), &qos::latched()).unwrap();
-    let records =
-        wgail_ros::subscription::<StepRecord>(&mut node, &name(leaf::STEP_RECORD), &qos::reliable_stream(1000))
-            .unwrap();
-    let status =
-        wgail_ros::subscription::<SimStatus>(&mut node, &name(leaf::STATUS), &qos::reliable_stream(10)).unwrap();
-    let commands =
-        wgail_ros::publisher::<Float64MultiArray>(&mut node, &name(leaf::COMMAND), &qos::reliable_stream(10)).unwrap();
-    let reset = wgail_ros::client::<Reset>(&mut node, &name(leaf::RESET)).unwrap();
-
-    let (spec, _) = tokio::time::timeout(LIMIT, spec.async_take()).await.expect("no env spec").unwrap();
-    assert_eq!((spec.task.as_str(), spec.mode.as_str(), spec.num_envs), ("HalfCheetah-v5", "streaming", 1));
-    assert_eq!((spec.observation_names.len(), spec.action_names.len()), (17, 6));
-    assert!((spec.control_period_s - 0.05).abs() < 1e-12);
-
-    assert!(wgail_ros::matched_within(LIMIT, || reset.wait_for_service(&node)).await, "reset service never appeared");
-    let response = reset
-        .async_call_service(ResetRequest {
-            seeds: vec![1],
-            demo_ids: vec!["tester-0000beef".into()],
-            ..Default::default()
-        })
-        .await
-        .unwrap();
-    assert!(response.success);
-
-    // A valid command, two bad ones, then one out of bounds, which must show up clipped.
-    assert!(
-        wgail_ros::matched_within(LIMIT, || commands.wait_for_subscription(&node)).await,
-        "the sim never subscribed"
-    );
-    let out_of_bounds = vec![2.0, -3.0, 0.5, 0.0, 0.0, 0.0];
-    for data in [vec![0.1; 6], vec![0.0; 4], vec![f64::NAN; 6], out_of_bounds.clone()] {
-        commands.async_publish(Float64MultiArray::from_vec(data)).await.unwrap();
-        tokio::time::sleep(Duration::from_millis(20)).await;
-    }
-    let mut stream = Box::pin(records.async_stream());
-    let clipped = loop {
-        let (record, _) =
-            tokio::time::timeout(LIMIT, stream.next()).await.expect("step records stopped").unwrap().unwrap();
-        if record.demo_id == "tester-0000beef" && record.action_commanded == out_of_bounds {
-            break record;
-        }
-    };
-    assert_eq!(clipped.action_applied, [1.0, -1.0, 0.5, 0.0, 0.0, 0.0]);
-    assert_eq!(clipped.observation.len(), 17);
-
-    // The status counts the bad commands, and the sim runs at its real-time factor.
-    let mut status_stream = Box::pin(status.async_stream());
-    let counted = loop {
-        let (s, _) = tokio::time::timeout(LIMIT, status_stream.next()).await.expect("no status").unwrap().unwrap();
-        if s.commands_received >= 4 && s.real_time_factor > 0.0 {
-            break s;
-        }
-    };
-    assert_eq!((counted.commands_rejected, counted.commands_clipped), (2, 1), "{counted:?}");
-    assert!(counted.steps > 0 && counted.mode == "streaming");
-    assert!(counted.real_time_factor > 5.0, "ran at {}x, asked for 20x", counted.real_time_factor);
+    conformance::takes_commands_and_counts_bad_ones(&streaming_subject(domain, 20.0)).await;
     drop(stop);
     node_task.await.unwrap().unwrap();
 }
 
-/// A bounded flood of bad commands (2,000 NaN commands, sent as fast as DDS takes them) does
-/// not slow the sim: it keeps its real-time factor and counts what it rejects.
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_flood_of_bad_commands_does_not_stall_the_sim() {
     let domain = 75;
@@ -192,38 +147,7 @@ async fn a_flood_of_bad_commands_does_not_stall_the_sim() {
     args.real_time_factor = 10.0;
     args.auto_reset = true;
     let (stop, node_task) = start_node(args);
-    let (_context, mut node) = client_node(domain);
-    let status =
-        wgail_ros::subscription::<SimStatus>(&mut node, &name(leaf::STATUS), &qos::reliable_stream(10)).unwrap();
-    let commands =
-        wgail_ros::publisher::<Float64MultiArray>(&mut node, &name(leaf::COMMAND), &qos::reliable_stream(10)).unwrap();
-    assert!(
-        wgail_ros::matched_within(LIMIT, || commands.wait_for_subscription(&node)).await,
-        "the sim never subscribed"
-    );
-
-    let flood_started = std::time::Instant::now();
-    for _ in 0..2000 {
-        let _ = commands.async_publish(Float64MultiArray::from_vec(vec![f64::NAN; 6])).await;
-        if flood_started.elapsed() > Duration::from_secs(10) {
-            break;
-        }
-    }
-    // The first status published wholly after the flood shows the rate the sim kept meanwhile.
-    let mut stream = Box::pin(status.async_stream());
-    let mut reports = Vec::new();
-    while reports.len() < 3 {
-        let (s, _) = tokio::time::timeout(LIMIT, stream.next()).await.expect("no status").unwrap().unwrap();
-        reports.push(s);
-    }
-    let during = &reports[1];
-    println!("after the flood: {during:?}");
-    assert!(during.commands_rejected > 0 && during.commands_rejected == during.commands_received);
-    assert!(
-        during.real_time_factor > 7.0,
-        "the sim slowed to {}x under the flood (asked 10x)",
-        during.real_time_factor
-    );
+    conformance::a_flood_of_bad_commands_does_not_stall_it(&streaming_subject(domain, 10.0)).await;
     drop(stop);
     node_task.await.unwrap().unwrap();
 }

@@ -61,6 +61,7 @@ fn sim(namespace: &str, copies: u32) -> tokio::sync::oneshot::Sender<()> {
         real_time_factor: 1.0,
         command_timeout: 0.5,
         auto_reset: false,
+        controller: "effort_controller".into(),
         seed: 0,
         dds: DdsArgs { domain: Some(DOMAIN), loopback: true },
     };

@@ -26,6 +26,7 @@ pub fn sim_node(
         real_time_factor,
         command_timeout: 0.5,
         auto_reset: false,
+        controller: "effort_controller".into(),
         seed: 0,
         dds: wgail_ros::DdsArgs { domain: Some(domain), loopback: true },
     };

@@ -6,8 +6,12 @@
 //! - A value outside the action bounds is **clipped** to them, and the command counted as clipped.
 //!   The step record keeps both: the command as received and the action as applied.
 //! - A command is held for at most the timeout (sim time); after that the **zero action** is
-//!   applied and the step counted as a timeout. Step 0 waits for its command
-//!   ([`crate::streaming`]), and takes the zero action when none comes within the timeout.
+//!   applied and the step counted as a timeout.
+//! - **Step 0** waits for its command: it is taken with the first command written after the
+//!   episode began, or with the zero action once the command timeout has passed in control
+//!   periods. A command carries no header, so a late answer to the previous episode is told
+//!   apart by its DDS source timestamp: one written before the episode began is counted as late
+//!   and ignored, at step 0 or later ([`EpisodeCommands`]).
 
 use wgail_msgs::SimStatus;
 
@@ -116,6 +120,88 @@ impl CommandHold {
                 (&self.zero, &self.zero)
             }
         }
+    }
+}
+
+/// Wall-clock nanoseconds since the Unix epoch, the unit of DDS source timestamps.
+pub type WallNanos = i64;
+
+/// One episode's commands as an environment takes them: the held command, late answers to the
+/// previous episode, and step 0's wait.
+#[derive(Debug, Clone)]
+pub struct EpisodeCommands {
+    hold: CommandHold,
+    /// The command timeout in whole control periods, for step 0's wait.
+    timeout_periods: u32,
+    /// While step 0 waits for its command: the control periods it has waited.
+    step_0_waited: Option<u32>,
+    /// When the episode began (None before the first): commands written earlier are late.
+    began_at: Option<WallNanos>,
+}
+
+impl EpisodeCommands {
+    pub fn new(bounds: ActionBounds, timeout_s: f64, control_period_s: f64) -> Self {
+        // Rounding off float dust: 0.2 s at 0.04 s per period is 5 periods.
+        let timeout_periods = (timeout_s / control_period_s - 1e-9).ceil().max(0.0) as u32;
+        EpisodeCommands {
+            hold: CommandHold::new(bounds, timeout_s),
+            timeout_periods,
+            step_0_waited: Some(0),
+            began_at: None,
+        }
+    }
+
+    pub fn bounds(&self) -> &ActionBounds {
+        &self.hold.bounds
+    }
+
+    /// A command written at `written_at` (its source timestamp, if known), received at time `now`
+    /// (the clock the timeout is measured on).
+    pub fn offer(
+        &mut self,
+        values: &[f64],
+        written_at: Option<WallNanos>,
+        now: f64,
+        status: &mut SimStatus,
+    ) -> Result<(), Rejection> {
+        if let (Some(began), Some(written)) = (self.began_at, written_at) {
+            if written < began {
+                status.commands_received += 1;
+                status.commands_late += 1;
+                return Ok(());
+            }
+        }
+        self.hold.offer(values, now, status)
+    }
+
+    /// Starts an episode at wall time `now`: the held command is forgotten and step 0 waits.
+    pub fn begin(&mut self, now: WallNanos) {
+        self.hold.clear();
+        self.step_0_waited = Some(0);
+        self.began_at = Some(now);
+    }
+
+    /// Whether the next step may be taken at this control period. While step 0 waits for its
+    /// command this is false, and the period is counted toward the timeout.
+    pub fn ready(&mut self) -> bool {
+        if let Some(waited) = &mut self.step_0_waited {
+            if !(self.hold.holds_command() || *waited >= self.timeout_periods) {
+                *waited += 1;
+                return false;
+            }
+            self.step_0_waited = None;
+        }
+        true
+    }
+
+    /// Whether step 0 is still to be taken.
+    pub fn at_step_0(&self) -> bool {
+        self.step_0_waited.is_some()
+    }
+
+    /// The (commanded, applied) action at time `now`; see [`CommandHold::action_at`].
+    pub fn action_at(&self, now: f64, status: &mut SimStatus) -> (&[f64], &[f64]) {
+        self.hold.action_at(now, status)
     }
 }
 

@@ -1,0 +1,25 @@
+# Walker2d-v5's MuJoCo model as a ros2_control robot: the sim node's stand-in mode
+# (`wgail-sim --mode ros2-control --task Walker2d-v5`) publishes /joint_states, takes effort commands
+# on /effort_controller/commands and serves a std_srvs/Trigger reset. With this description the
+# bridge's observation is the task's own (`crates/control/tests/stand_in.rs`).
+task: Walker2d-v5
+control_rate_hz: 125          # the task's control period, 0.008 s
+max_episode_steps: 1000      # Gymnasium's time limit
+joint_states_topic: /joint_states
+observation:
+  positions: [rootz, rooty, thigh_joint, leg_joint, foot_joint, thigh_left_joint, leg_left_joint, foot_left_joint]
+  velocities: [rootx, rootz, rooty, thigh_joint, leg_joint, foot_joint, thigh_left_joint, leg_left_joint, foot_left_joint]
+  velocity_limit: 10         # Gymnasium clips Walker2d's velocities to ±10
+x_position_joint: rootx
+action:
+  joints: [thigh_joint, leg_joint, foot_joint, thigh_left_joint, leg_left_joint, foot_left_joint]
+  low: [-1, -1, -1, -1, -1, -1]
+  high: [1, 1, 1, 1, 1, 1]
+  command_topic: /effort_controller/commands
+  interface: effort
+reset:
+  trigger: /stand_in/reset
+command_timeout_s: 0.5
+safety:
+  joint_state_timeout_s: 0.25     # a loaded 2-core machine delays messages by tens of milliseconds
+  safe_command: zero

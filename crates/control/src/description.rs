@@ -1,0 +1,358 @@
+//! A robot described in YAML (`configs/robots/*.yaml`): which joints make the observation and the
+//! action, the command topic and interface, the control rate, how a reset happens, and the
+//! safety settings. Every field is checked on load; an error names the file, the field and what
+//! is wrong with it.
+
+use std::collections::BTreeSet;
+use std::path::Path;
+
+use serde::{Deserialize, Serialize};
+
+/// What a robot's command topic carries, which decides what holding the robot means.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum CommandInterface {
+    Position,
+    Velocity,
+    Effort,
+}
+
+/// The command sent when the joint states go stale or the emergency stop latches.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum SafeCommand {
+    /// Position interface: the measured positions of the action joints. Velocity and effort
+    /// interfaces: zero, as a forward controller cannot hold a pose by itself.
+    Hold,
+    /// Zero on every action joint, whatever the interface.
+    Zero,
+}
+
+/// How the robot gets back to its start pose.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ResetMethod {
+    /// Call a `std_srvs/srv/Trigger` service (a robot's own reset or homing node).
+    Trigger(String),
+    /// Switch controllers through `controller_manager_msgs/srv/SwitchController`.
+    SwitchController(SwitchControllerReset),
+    /// The operator puts the robot in its start pose and confirms it: the reset request is the
+    /// confirmation.
+    Manual,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SwitchControllerReset {
+    #[serde(default = "default_switch_service")]
+    pub service: String,
+    #[serde(default)]
+    pub activate: Vec<String>,
+    #[serde(default)]
+    pub deactivate: Vec<String>,
+}
+
+fn default_switch_service() -> String {
+    "/controller_manager/switch_controller".into()
+}
+
+/// The observation: positions, then velocities, of the named joints.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ObservationParts {
+    #[serde(default)]
+    pub positions: Vec<String>,
+    #[serde(default)]
+    pub velocities: Vec<String>,
+    /// Velocities are clipped to [−limit, limit] (Gymnasium's Hopper and Walker2d use 10).
+    #[serde(default)]
+    pub velocity_limit: Option<f64>,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ActionPart {
+    /// The commanded joints, in the command topic's order.
+    pub joints: Vec<String>,
+    pub low: Vec<f64>,
+    pub high: Vec<f64>,
+    /// A forward controller's `std_msgs/msg/Float64MultiArray` topic.
+    pub command_topic: String,
+    pub interface: CommandInterface,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SafetySettings {
+    /// The largest change of each action value from one control period to the next; default a
+    /// quarter of each joint's range.
+    #[serde(default)]
+    pub max_change_per_period: Option<f64>,
+    /// Joint states older than this (wall time) are stale; default 5 control periods.
+    #[serde(default)]
+    pub joint_state_timeout_s: Option<f64>,
+    /// What the watchdog and the emergency stop send.
+    #[serde(default = "default_safe_command")]
+    pub safe_command: SafeCommand,
+    /// A `std_msgs/msg/Bool` topic; default `<ns>/emergency_stop`.
+    #[serde(default)]
+    pub emergency_stop_topic: Option<String>,
+}
+
+fn default_safe_command() -> SafeCommand {
+    SafeCommand::Hold
+}
+
+impl Default for SafetySettings {
+    fn default() -> Self {
+        SafetySettings {
+            max_change_per_period: None,
+            joint_state_timeout_s: None,
+            safe_command: default_safe_command(),
+            emergency_stop_topic: None,
+        }
+    }
+}
+
+/// A robot, as the bridge serves it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RobotDescription {
+    /// The task id the bridge publishes in its EnvSpec (e.g. `Hopper-v5` for a robot, or a
+    /// stand-in, that matches that task's observation and action).
+    pub task: String,
+    pub control_rate_hz: f64,
+    /// Episodes are truncated after this many steps; 0 means never.
+    #[serde(default)]
+    pub max_episode_steps: u32,
+    #[serde(default = "default_joint_states_topic")]
+    pub joint_states_topic: String,
+    pub observation: ObservationParts,
+    /// The joint whose position is a step record's `x_position` (a planar robot's root slide).
+    #[serde(default)]
+    pub x_position_joint: Option<String>,
+    pub action: ActionPart,
+    pub reset: ResetMethod,
+    /// Seconds a command from `<ns>/command` is held before the safe command is sent.
+    #[serde(default = "default_command_timeout")]
+    pub command_timeout_s: f64,
+    #[serde(default)]
+    pub safety: SafetySettings,
+}
+
+fn default_joint_states_topic() -> String {
+    "/joint_states".into()
+}
+
+fn default_command_timeout() -> f64 {
+    0.5
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum DescriptionError {
+    #[error("robot description {path}: {source}")]
+    Read { path: String, source: std::io::Error },
+    #[error("robot description {path}: not a robot description: {message}")]
+    Parse { path: String, message: String },
+    #[error("robot description {path}: {field}: {problem}")]
+    Invalid { path: String, field: String, problem: String },
+}
+
+impl RobotDescription {
+    /// Reads and checks a description file.
+    pub fn load(path: &Path) -> Result<Self, DescriptionError> {
+        let shown = path.display().to_string();
+        let text =
+            std::fs::read_to_string(path).map_err(|source| DescriptionError::Read { path: shown.clone(), source })?;
+        Self::from_yaml(&text, &shown)
+    }
+
+    /// Parses and checks description text; `path` names it in errors.
+    pub fn from_yaml(text: &str, path: &str) -> Result<Self, DescriptionError> {
+        let description: RobotDescription = serde_saphyr::from_str(text)
+            .map_err(|e| DescriptionError::Parse { path: path.to_owned(), message: e.to_string() })?;
+        description.check().map_err(|(field, problem)| DescriptionError::Invalid {
+            path: path.to_owned(),
+            field: field.to_owned(),
+            problem,
+        })?;
+        Ok(description)
+    }
+
+    pub fn control_period_s(&self) -> f64 {
+        1.0 / self.control_rate_hz
+    }
+
+    /// The largest change per period of each action value.
+    pub fn max_change_per_period(&self) -> Vec<f64> {
+        let (low, high) = (&self.action.low, &self.action.high);
+        match self.safety.max_change_per_period {
+            Some(change) => vec![change; low.len()],
+            None => low.iter().zip(high).map(|(l, h)| (h - l) / 4.0).collect(),
+        }
+    }
+
+    pub fn joint_state_timeout_s(&self) -> f64 {
+        self.safety.joint_state_timeout_s.unwrap_or(5.0 * self.control_period_s())
+    }
+
+    /// Every joint the joint states must carry.
+    pub fn required_joints(&self) -> BTreeSet<&str> {
+        let parts = &self.observation;
+        parts
+            .positions
+            .iter()
+            .chain(&parts.velocities)
+            .chain(&self.action.joints)
+            .chain(&self.x_position_joint)
+            .map(String::as_str)
+            .collect()
+    }
+
+    fn check(&self) -> Result<(), (&'static str, String)> {
+        let positive = |field: &'static str, value: f64| {
+            if value.is_finite() && value > 0.0 {
+                Ok(())
+            } else {
+                Err((field, format!("{value} must be a positive number")))
+            }
+        };
+        if self.task.trim().is_empty() {
+            return Err(("task", "must name the task, e.g. Hopper-v5".into()));
+        }
+        positive("control_rate_hz", self.control_rate_hz)?;
+        if !(self.command_timeout_s.is_finite() && self.command_timeout_s >= 0.0) {
+            return Err(("command_timeout_s", format!("{} must be zero or more seconds", self.command_timeout_s)));
+        }
+        let parts = &self.observation;
+        if parts.positions.is_empty() && parts.velocities.is_empty() {
+            return Err(("observation", "names no joint positions or velocities".into()));
+        }
+        no_repeats("observation.positions", &parts.positions)?;
+        no_repeats("observation.velocities", &parts.velocities)?;
+        if let Some(limit) = parts.velocity_limit {
+            positive("observation.velocity_limit", limit)?;
+        }
+        let action = &self.action;
+        if action.joints.is_empty() {
+            return Err(("action.joints", "names no joint".into()));
+        }
+        no_repeats("action.joints", &action.joints)?;
+        for (field, values) in [("action.low", &action.low), ("action.high", &action.high)] {
+            if values.len() != action.joints.len() {
+                return Err((field, format!("{} values for {} joints", values.len(), action.joints.len())));
+            }
+            if let Some(v) = values.iter().find(|v| !v.is_finite()) {
+                return Err((field, format!("{v} is not a finite number")));
+            }
+        }
+        if let Some(k) = (0..action.joints.len()).find(|&k| action.low[k] >= action.high[k]) {
+            return Err((
+                "action.low",
+                format!("{}: low {} is not below high {}", action.joints[k], action.low[k], action.high[k]),
+            ));
+        }
+        topic_name("action.command_topic", &action.command_topic)?;
+        topic_name("joint_states_topic", &self.joint_states_topic)?;
+        if let Some(topic) = &self.safety.emergency_stop_topic {
+            topic_name("safety.emergency_stop_topic", topic)?;
+        }
+        if let Some(change) = self.safety.max_change_per_period {
+            positive("safety.max_change_per_period", change)?;
+        }
+        if let Some(timeout) = self.safety.joint_state_timeout_s {
+            positive("safety.joint_state_timeout_s", timeout)?;
+        }
+        match &self.reset {
+            ResetMethod::Trigger(service) => topic_name("reset.trigger", service)?,
+            ResetMethod::SwitchController(switch) => {
+                topic_name("reset.switch_controller.service", &switch.service)?;
+                if switch.activate.is_empty() && switch.deactivate.is_empty() {
+                    return Err(("reset.switch_controller", "activates and deactivates nothing".into()));
+                }
+            }
+            ResetMethod::Manual => {}
+        }
+        Ok(())
+    }
+}
+
+fn no_repeats(field: &'static str, names: &[String]) -> Result<(), (&'static str, String)> {
+    let mut seen = BTreeSet::new();
+    match names.iter().find(|n| !seen.insert(n.as_str())) {
+        Some(name) => Err((field, format!("names joint '{name}' twice"))),
+        None => Ok(()),
+    }
+}
+
+fn topic_name(field: &'static str, name: &str) -> Result<(), (&'static str, String)> {
+    let ok = name.starts_with('/')
+        && name.len() > 1
+        && !name.ends_with('/')
+        && name[1..].split('/').all(|part| {
+            !part.is_empty()
+                && !part.starts_with(|c: char| c.is_ascii_digit())
+                && part.chars().all(|c| c.is_ascii_alphanumeric() || c == '_')
+        });
+    if ok {
+        Ok(())
+    } else {
+        Err((field, format!("'{name}' is not an absolute ROS name such as /robot/reset")))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const HOPPER: &str = "
+task: Hopper-v5
+control_rate_hz: 125
+max_episode_steps: 1000
+observation:
+  positions: [rootz, rooty, thigh_joint, leg_joint, foot_joint]
+  velocities: [rootx, rootz, rooty, thigh_joint, leg_joint, foot_joint]
+  velocity_limit: 10
+x_position_joint: rootx
+action:
+  joints: [thigh_joint, leg_joint, foot_joint]
+  low: [-1, -1, -1]
+  high: [1, 1, 1]
+  command_topic: /effort_controller/commands
+  interface: effort
+reset:
+  trigger: /stand_in/reset
+";
+
+    #[test]
+    fn a_description_loads_with_its_defaults() {
+        let d = RobotDescription::from_yaml(HOPPER, "hopper.yaml").unwrap();
+        assert_eq!(d.reset, ResetMethod::Trigger("/stand_in/reset".into()));
+        assert_eq!(d.joint_states_topic, "/joint_states");
+        assert_eq!(d.max_change_per_period(), [0.5; 3]);
+        assert!((d.joint_state_timeout_s() - 0.04).abs() < 1e-12);
+        assert_eq!(d.safety.safe_command, SafeCommand::Hold);
+        assert_eq!(d.required_joints().len(), 6);
+        let manual = HOPPER.replace("reset:\n  trigger: /stand_in/reset", "reset: manual");
+        assert_eq!(RobotDescription::from_yaml(&manual, "m.yaml").unwrap().reset, ResetMethod::Manual);
+    }
+
+    #[test]
+    fn a_bad_description_names_the_file_the_field_and_the_problem() {
+        let cases = [
+            (HOPPER.replace("low: [-1, -1, -1]", "low: [-1, -1]"), "hopper.yaml: action.low: 2 values for 3 joints"),
+            (HOPPER.replace("high: [1, 1, 1]", "high: [1, -1, 1]"), "leg_joint: low -1 is not below high -1"),
+            (HOPPER.replace("/effort_controller/commands", "effort_controller/commands"), "action.command_topic"),
+            (HOPPER.replace("control_rate_hz: 125", "control_rate_hz: 0"), "control_rate_hz: 0 must be a positive"),
+            (HOPPER.replace("[rootz, rooty,", "[rootz, rootz,"), "observation.positions: names joint 'rootz' twice"),
+            (HOPPER.replace("interface: effort", "interface: torque"), "hopper.yaml: not a robot description"),
+            (HOPPER.replace("max_episode_steps", "max_episode_step"), "not a robot description"),
+        ];
+        for (text, expected) in cases {
+            let error = RobotDescription::from_yaml(&text, "hopper.yaml").unwrap_err().to_string();
+            assert!(error.contains(expected), "{error}");
+        }
+        let missing = RobotDescription::load(Path::new("/nonexistent/robot.yaml")).unwrap_err().to_string();
+        assert!(missing.starts_with("robot description /nonexistent/robot.yaml: "), "{missing}");
+    }
+}

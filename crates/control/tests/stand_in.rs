@@ -1,0 +1,157 @@
+//! The bridge against a MuJoCo robot stand-in, without DDS: with the shipped description of a
+//! task, the bridge's observations are the task's own at every step, and its step records pair
+//! the same observations with the same actions as the task's own steps.
+
+use std::path::Path;
+
+use wgail_control::bridge::{Bridge, Output};
+use wgail_control::description::RobotDescription;
+use wgail_envs::{Env, Task};
+use wgail_msgs::builtin_interfaces::Time;
+use wgail_msgs::sensor_msgs::JointState;
+use wgail_msgs::std_msgs::Header;
+use wgail_msgs::StepRecord;
+
+fn description(file: &str) -> RobotDescription {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../configs/robots").join(file);
+    RobotDescription::load(&path).unwrap()
+}
+
+/// What the stand-in publishes: its hinge and slide joints, in reverse model order so that
+/// nothing depends on the order.
+fn joint_state(robot: &Env, stamp_nanos: u64) -> JointState {
+    let joints: Vec<_> = robot.spec().joints.iter().rev().collect();
+    JointState {
+        header: Header { stamp: Time::from_nanos(stamp_nanos), frame_id: String::new() },
+        name: joints.iter().map(|j| j.name.clone()).collect(),
+        position: joints.iter().map(|j| robot.qpos()[j.qpos_index]).collect(),
+        velocity: joints.iter().map(|j| robot.qvel()[j.qvel_index]).collect(),
+        effort: Vec::new(),
+    }
+}
+
+/// A person's command at step `k`: smooth, and out of bounds now and then.
+fn person(k: usize, dim: usize) -> Vec<f64> {
+    (0..dim).map(|j| 1.3 * ((k as f64) * 0.21 + j as f64).sin()).collect()
+}
+
+fn records(outputs: Vec<Output>) -> Vec<StepRecord> {
+    outputs
+        .into_iter()
+        .filter_map(|o| match o {
+            Output::Record(r) => Some(r),
+            Output::Observation(_) => None,
+        })
+        .collect()
+}
+
+#[test]
+fn the_bridge_sees_each_planar_task_as_the_task_sees_itself() {
+    for (file, task) in
+        [("hopper.yaml", Task::Hopper), ("walker2d.yaml", Task::Walker2d), ("halfcheetah.yaml", Task::HalfCheetah)]
+    {
+        let description = description(file);
+        assert_eq!(description.task, task.id());
+        let (mut robot, mut sim) = (Env::new(task).unwrap(), Env::new(task).unwrap());
+        robot.reset(Some(11));
+        sim.reset(Some(11));
+        let mut bridge = Bridge::new(&description);
+        assert_eq!(bridge.layout().names(), sim.spec().observation_names, "{file}");
+        let names: Vec<String> = robot.spec().joints.iter().map(|j| j.name.clone()).collect();
+        bridge.layout().check_names(&names).unwrap();
+
+        // Wall time in the test's own units: a joint state written at 10k+1, a command at 10k+5.
+        let mut clock = 1_000;
+        bridge.joint_state(&joint_state(&robot, 1), clock, 0.0).unwrap();
+        let first = bridge.begin("person-0001".into(), clock, clock + 1, 0.0).unwrap();
+        let mut sim_observation = vec![0.0; sim.spec().observation_dim()];
+        sim.observe(&mut sim_observation).unwrap();
+        assert_eq!(first.values, sim_observation);
+
+        let (mut taken, mut x) = (0, 0.0);
+        for k in 0..200 {
+            let command = person(k, sim.spec().action_dim());
+            bridge.heard_on_robot_topic(&command, clock + 5);
+            let applied: Vec<f64> = command
+                .iter()
+                .zip(&description.action.low)
+                .zip(&description.action.high)
+                .map(|((c, l), h)| c.clamp(*l, *h))
+                .collect();
+            let before = sim_observation.clone();
+            let info = sim.step(&applied, &mut sim_observation).unwrap();
+            robot.step_physics(&applied).unwrap();
+            clock += 10;
+            let outputs = bridge.joint_state(&joint_state(&robot, 2 + k as u64), clock + 1, 0.0).unwrap();
+            let record = records(outputs).pop().expect("every period closes a step");
+            assert_eq!((record.step, record.demo_id.as_str()), (k as u64, "person-0001"));
+            let worst = record.observation.iter().zip(&before).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+            assert!(worst <= 1e-12, "{file} step {k}: the bridge's observation is {worst} off the task's");
+            assert_eq!(
+                (record.action_commanded.as_slice(), record.action_applied.as_slice()),
+                (&command[..], &applied[..])
+            );
+            assert_eq!(record.x_position, info.x_position);
+            (taken, x) = (k + 1, info.x_position);
+            if info.done() {
+                break;
+            }
+        }
+        assert!(taken >= 15 && x != 0.0, "{file}: {taken} steps to x {x}");
+    }
+}
+
+#[test]
+fn a_late_command_is_not_step_0s_and_a_repeated_stamp_is_no_new_period() {
+    let description = description("hopper.yaml");
+    let robot = Env::new(Task::Hopper).unwrap();
+    let mut bridge = Bridge::new(&description);
+    bridge.joint_state(&joint_state(&robot, 1), 100, 0.0).unwrap();
+    bridge.heard_on_robot_topic(&[0.3, 0.3, 0.3], 150);
+    bridge.begin("op-1".into(), 100, 200, 0.0).unwrap();
+    assert_eq!(bridge.command(&[0.1, 0.1, 0.1], Some(199), 0.0).unwrap(), None, "written before the episode began");
+    assert_eq!(bridge.status.commands_late, 1);
+    let waiting = bridge.joint_state(&joint_state(&robot, 2), 300, 0.0).unwrap();
+    assert!(records(waiting).is_empty(), "the command in effect is the last episode's: step 0 waits");
+    let forward = bridge.command(&[0.2, 0.2, 0.2], Some(310), 0.0).unwrap().expect("forwarded");
+    bridge.sent(forward, 320);
+    assert!(bridge.joint_state(&joint_state(&robot, 2), 330, 0.0).unwrap().is_empty(), "same stamp");
+    let record = records(bridge.joint_state(&joint_state(&robot, 3), 340, 0.0).unwrap()).pop().unwrap();
+    assert_eq!((record.step, record.action_applied.as_slice()), (0, &[0.2, 0.2, 0.2][..]));
+}
+
+#[test]
+fn the_watchdog_the_emergency_stop_and_the_timeouts_send_the_safe_command_and_count_it() {
+    let description = description("hopper.yaml"); // safe command zero, joint states stale after 0.25 s
+    let robot = Env::new(Task::Hopper).unwrap();
+    let mut bridge = Bridge::new(&description);
+    assert_eq!(bridge.tick(0.0), None, "no joint state yet: nothing to guard");
+    bridge.joint_state(&joint_state(&robot, 1), 100, 0.0).unwrap();
+    bridge.begin("op-1".into(), 100, 200, 0.0).unwrap();
+    assert_eq!(bridge.tick(0.1), None);
+    bridge.joint_state(&joint_state(&robot, 1), 150, 0.55).unwrap();
+    let timeout = bridge.tick(0.6).expect("step 0 timed out");
+    assert_eq!((timeout.applied.as_slice(), bridge.status.command_timeouts), (&[0.0; 3][..], 1));
+    bridge.sent(timeout, 250);
+
+    bridge.joint_state(&joint_state(&robot, 2), 300, 0.7).unwrap();
+    let forward = bridge.command(&[0.9, -0.9, 0.0], Some(310), 0.7).unwrap().unwrap();
+    assert_eq!(forward.applied, [0.5, -0.5, 0.0], "held to a quarter of the range per period");
+    assert_eq!(bridge.status.commands_rate_limited, 1);
+    bridge.sent(forward, 320);
+    assert!(bridge.tick(0.8).is_none());
+    assert!(bridge.tick(1.0).is_some(), "stale joint states");
+    assert!(bridge.stale() && bridge.status.watchdog_trips == 1);
+
+    bridge.joint_state(&joint_state(&robot, 3), 400, 1.0).unwrap();
+    assert!(bridge.emergency_stop(true).is_some());
+    assert!(bridge.emergency_stop(false).is_none(), "a published false does not clear it");
+    assert_eq!(bridge.command(&[0.1, 0.1, 0.1], Some(410), 1.0).unwrap(), None, "nothing passes a latched stop");
+    assert_eq!(bridge.tick(1.01).unwrap().applied, [0.0; 3], "the safe command, every period");
+    assert!(bridge.clear_emergency_stop());
+    assert!(bridge.command(&[0.1, 0.1, 0.1], Some(420), 1.02).unwrap().is_some());
+    assert_eq!((bridge.status.emergency_stops, bridge.status.emergency_stop_latched), (1, false));
+    bridge.joint_state(&joint_state(&robot, 4), 500, 1.55).unwrap();
+    assert!(bridge.tick(1.6).is_some(), "quiet for longer than the command timeout");
+    assert_eq!(bridge.status.command_timeouts, 2);
+}
