@@ -1,7 +1,7 @@
 # Walker2d-v5's MuJoCo model as a ros2_control robot: the sim node's stand-in mode
 # (`wgail-sim --mode ros2-control --task Walker2d-v5`) publishes /joint_states, takes effort commands
 # on /effort_controller/commands and serves a std_srvs/Trigger reset. With this description the
-# bridge's observation is the task's own (`crates/control/tests/stand_in.rs`).
+# bridge's observations and step records are the task's own (`crates/control/tests/stand_in.rs`).
 task: Walker2d-v5
 control_rate_hz: 125          # the task's control period, 0.008 s
 max_episode_steps: 1000      # Gymnasium's time limit
@@ -17,6 +17,7 @@ action:
   high: [1, 1, 1, 1, 1, 1]
   command_topic: /effort_controller/commands
   interface: effort
+  applied_from: effort_state   # the stand-in reports the effort it applied, in command units
 reset:
   trigger: /stand_in/reset
 command_timeout_s: 0.5

@@ -111,7 +111,8 @@ pub async fn takes_commands_and_counts_bad_ones(subject: &Subject) {
 }
 
 /// A bounded flood of bad commands (2,000 NaN commands, sent as fast as DDS takes them, for 10 s
-/// at most) does not slow the subject: it keeps its real-time factor and counts what it rejects.
+/// at most) does not slow the subject: it keeps 70% of the real-time factor it had just before,
+/// on the same machine under the same load, and counts what it rejects.
 pub async fn a_flood_of_bad_commands_does_not_stall_it(subject: &Subject) {
     let (_context, mut node) = subject.client();
     let status =
@@ -124,6 +125,18 @@ pub async fn a_flood_of_bad_commands_does_not_stall_it(subject: &Subject) {
         wgail_ros::matched_within(LIMIT, || commands.wait_for_subscription(&node)).await,
         "nothing subscribed to the commands"
     );
+    let mut stream = Box::pin(status.async_stream());
+    let mut next_status =
+        async || tokio::time::timeout(LIMIT, stream.next()).await.expect("no status").unwrap().unwrap().0;
+    // The rate before: the second status that measured one (the first may span the start).
+    let mut measured = 0;
+    let before = loop {
+        let s = next_status().await;
+        measured += u32::from(s.real_time_factor > 0.0);
+        if measured == 2 {
+            break s;
+        }
+    };
     let flood_started = Instant::now();
     for _ in 0..2000 {
         let _ = commands.async_publish(Float64MultiArray::from_vec(vec![f64::NAN; subject.action_dim])).await;
@@ -132,19 +145,14 @@ pub async fn a_flood_of_bad_commands_does_not_stall_it(subject: &Subject) {
         }
     }
     // The first status published wholly after the flood shows the rate kept meanwhile.
-    let mut stream = Box::pin(status.async_stream());
-    let mut reports = Vec::new();
-    while reports.len() < 3 {
-        let (s, _) = tokio::time::timeout(LIMIT, stream.next()).await.expect("no status").unwrap().unwrap();
-        reports.push(s);
-    }
-    let during = &reports[1];
-    println!("after the flood: {during:?}");
+    next_status().await;
+    let during = next_status().await;
+    println!("before the flood: {before:?}\nafter the flood: {during:?}");
     assert!(during.commands_rejected > 0 && during.commands_rejected == during.commands_received, "{during:?}");
-    let least = 0.7 * subject.real_time_factor;
     assert!(
-        during.real_time_factor > least,
-        "slowed to {}x under the flood (asked {}x)",
+        during.real_time_factor > 0.7 * before.real_time_factor,
+        "slowed from {}x to {}x under the flood (asked {}x)",
+        before.real_time_factor,
         during.real_time_factor,
         subject.real_time_factor
     );

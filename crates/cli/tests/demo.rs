@@ -6,8 +6,8 @@
 //! reported. It needs the workspace's binaries beside `wgail`
 //! (`cargo test --workspace` builds them).
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Stdio};
+use std::path::Path;
+use std::process::Command;
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
@@ -17,18 +17,11 @@ use wgail_msgs::DemoWeights;
 use wgail_policy_node::{EpisodeEnd, Evaluation};
 use wgail_ros::{qos, topics, DdsConfig};
 
+mod support;
+
+use support::{one_stack_at_a_time, repo_root, Launcher, TextOutput};
+
 const DOMAIN: u16 = 171;
-
-/// One whole stack at a time: each is about nine processes, and two cores.
-static ONE_STACK_AT_A_TIME: Mutex<()> = Mutex::new(());
-
-fn one_stack_at_a_time() -> std::sync::MutexGuard<'static, ()> {
-    ONE_STACK_AT_A_TIME.lock().unwrap_or_else(|poisoned| poisoned.into_inner())
-}
-
-fn repo_root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..")
-}
 
 /// Every `/wgail/demo_weights` message on the domain, gathered on a thread of its own.
 fn gather_weights(domain: u16) -> Arc<Mutex<Vec<DemoWeights>>> {
@@ -208,57 +201,5 @@ fn a_node_that_dies_is_reported_and_the_rest_stop_cleanly() {
             stdout.lines().any(|l| l.starts_with(node) && l.contains(state)),
             "{node} should be {state}:\n{stdout}"
         );
-    }
-}
-
-struct TextOutput {
-    status: std::process::ExitStatus,
-    stdout: String,
-}
-
-/// A running `wgail launch` whose output is gathered as it comes.
-struct Launcher {
-    child: std::process::Child,
-    reader: std::thread::JoinHandle<String>,
-}
-
-impl Launcher {
-    fn spawn(mut command: Command) -> Launcher {
-        let mut child = command.stdout(Stdio::piped()).stderr(Stdio::null()).spawn().expect("run wgail launch");
-        let mut stdout = child.stdout.take().unwrap();
-        let reader = std::thread::spawn(move || {
-            let mut text = String::new();
-            let _ = std::io::Read::read_to_string(&mut stdout, &mut text);
-            text
-        });
-        Launcher { child, reader }
-    }
-
-    fn has_exited(&mut self) -> bool {
-        self.child.try_wait().unwrap().is_some()
-    }
-
-    fn interrupt(&self) {
-        // SAFETY: kill(2) on the launcher's own pid, which this test spawned and has not reaped.
-        assert_eq!(unsafe { libc::kill(self.child.id() as i32, libc::SIGINT) }, 0);
-    }
-
-    /// The exit and the output, after at most `limit` (then the launcher is interrupted twice,
-    /// which kills what still runs, and the output tells where it stood).
-    fn finish(mut self, limit: Duration) -> TextOutput {
-        let started = Instant::now();
-        let status = loop {
-            if let Some(status) = self.child.try_wait().unwrap() {
-                break status;
-            }
-            if started.elapsed() > limit {
-                self.interrupt();
-                std::thread::sleep(Duration::from_millis(200));
-                self.interrupt();
-                break self.child.wait().unwrap();
-            }
-            std::thread::sleep(Duration::from_millis(50));
-        };
-        TextOutput { status, stdout: self.reader.join().unwrap() }
     }
 }

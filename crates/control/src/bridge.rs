@@ -8,6 +8,10 @@
 //! teleoperation device writes there count the same as those the bridge forwards, so a person's
 //! demonstrations pair exactly like a policy's.
 //!
+//! With `applied_from: effort_state` the record's applied action is instead the action joints'
+//! measured efforts at the next period: what the robot did, even when a command reached it after
+//! its step (the command in effect is then still the record's commanded action).
+//!
 //! **Step 0** follows the streaming interface's rule: it is taken with the first command written
 //! after the episode's first observation went out, or with the safe command once the command
 //! timeout has passed. A command on `<ns>/command` written before that is a late answer to the
@@ -21,7 +25,7 @@ use wgail_msgs::std_msgs::Header;
 use wgail_msgs::{Observation, SimStatus, StepRecord};
 
 use crate::command::{Rejection, WallNanos};
-use crate::description::RobotDescription;
+use crate::description::{AppliedFrom, RobotDescription};
 use crate::joints::{JointStateError, ObservationLayout, Reading};
 use crate::safety::Safety;
 
@@ -65,6 +69,7 @@ const HEARD_KEPT: usize = 64;
 pub struct Bridge {
     layout: ObservationLayout,
     safety: Safety,
+    applied_from: AppliedFrom,
     max_episode_steps: u32,
     command_timeout_s: f64,
     joint_state_timeout_s: f64,
@@ -82,6 +87,7 @@ impl Bridge {
         Bridge {
             layout: ObservationLayout::new(description),
             safety: Safety::new(description),
+            applied_from: description.action.applied_from,
             max_episode_steps: description.max_episode_steps,
             command_timeout_s: description.command_timeout_s,
             joint_state_timeout_s: description.joint_state_timeout_s(),
@@ -120,7 +126,11 @@ impl Bridge {
         written_at: WallNanos,
         now: f64,
     ) -> Result<Vec<Output>, JointStateError> {
-        let reading = self.layout.read(state).inspect_err(|_| self.status.joint_states_rejected += 1)?;
+        let reading = self.layout.read(state).and_then(|reading| match self.applied_from {
+            AppliedFrom::EffortState if reading.action_joint_efforts.is_empty() => Err(JointStateError::NoEffort),
+            _ => Ok(reading),
+        });
+        let reading = reading.inspect_err(|_| self.status.joint_states_rejected += 1)?;
         let stamp = state.header.stamp;
         let new_period = self.latest.as_ref().is_none_or(|l| stamp > l.stamp);
         self.latest = Some(Latest { reading, stamp, written_at, received_at: now });
@@ -131,9 +141,9 @@ impl Bridge {
         let in_effect = self.in_effect_at(written_at).cloned();
         let reading = &self.latest.as_ref().expect("just set").reading;
         let header = Header { stamp, frame_id: String::new() };
+        // An ended episode waits for a reset, as a streaming sim's does, with nothing to publish.
         let Some(episode) = self.episode.as_mut().filter(|e| !e.over) else {
-            let observation = Observation { header, values: reading.observation.clone(), ..Default::default() };
-            return Ok(vec![Output::Observation(observation)]);
+            return Ok(Vec::new());
         };
         let step_taken = match &in_effect {
             Some(command) => episode.step > 0 || command.written_at >= episode.began_at,
@@ -150,7 +160,10 @@ impl Bridge {
                 step: episode.step,
                 observation: std::mem::replace(&mut episode.observation, reading.observation.clone()),
                 action_commanded: command.commanded,
-                action_applied: command.applied,
+                action_applied: match self.applied_from {
+                    AppliedFrom::Command => command.applied,
+                    AppliedFrom::EffortState => reading.action_joint_efforts.clone(),
+                },
                 reward: 0.0,
                 reward_terms: Vec::new(),
                 x_position: reading.x_position,
@@ -296,6 +309,15 @@ impl Bridge {
         self.commanded_at = None;
         self.status.episodes += 1;
         Ok(Observation { header, env_index: 0, demo_id, step: 0, values: observation, terminal: false })
+    }
+
+    /// Ends the episode where it stands, before the robot's reset moves it: the open step,
+    /// whose outcome will not be seen, is dropped, as a streaming sim drops a command that a
+    /// reset overtakes.
+    pub fn end_episode(&mut self) {
+        if let Some(episode) = &mut self.episode {
+            episode.over = true;
+        }
     }
 
     /// The emergency-stop topic said `stop`. `true` latches the safe command, returned to send;

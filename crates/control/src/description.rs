@@ -17,6 +17,21 @@ pub enum CommandInterface {
     Effort,
 }
 
+/// Where a step record's applied action comes from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum AppliedFrom {
+    /// The command in effect on the robot's topic, clipped to the bounds.
+    Command,
+    /// The action joints' measured efforts in the joint states (an effort interface whose state
+    /// and command share units): what the robot applied, even when a command reached it late.
+    EffortState,
+}
+
+fn default_applied_from() -> AppliedFrom {
+    AppliedFrom::Command
+}
+
 /// The command sent when the joint states go stale or the emergency stop latches.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -79,6 +94,8 @@ pub struct ActionPart {
     /// A forward controller's `std_msgs/msg/Float64MultiArray` topic.
     pub command_topic: String,
     pub interface: CommandInterface,
+    #[serde(default = "default_applied_from")]
+    pub applied_from: AppliedFrom,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -253,6 +270,9 @@ impl RobotDescription {
             ));
         }
         topic_name("action.command_topic", &action.command_topic)?;
+        if action.applied_from == AppliedFrom::EffortState && action.interface != CommandInterface::Effort {
+            return Err(("action.applied_from", "effort_state needs an effort command interface".into()));
+        }
         topic_name("joint_states_topic", &self.joint_states_topic)?;
         if let Some(topic) = &self.safety.emergency_stop_topic {
             topic_name("safety.emergency_stop_topic", topic)?;
@@ -347,6 +367,10 @@ reset:
             (HOPPER.replace("[rootz, rooty,", "[rootz, rootz,"), "observation.positions: names joint 'rootz' twice"),
             (HOPPER.replace("interface: effort", "interface: torque"), "hopper.yaml: not a robot description"),
             (HOPPER.replace("max_episode_steps", "max_episode_step"), "not a robot description"),
+            (
+                HOPPER.replace("interface: effort", "interface: position\n  applied_from: effort_state"),
+                "action.applied_from: effort_state needs an effort command interface",
+            ),
         ];
         for (text, expected) in cases {
             let error = RobotDescription::from_yaml(&text, "hopper.yaml").unwrap_err().to_string();

@@ -13,6 +13,8 @@ pub enum JointStateError {
     Repeated(String),
     #[error("the joint states carry {values} {field} values for {names} names")]
     Length { field: &'static str, values: usize, names: usize },
+    #[error("the joint states carry no efforts, which the description's action.applied_from: effort_state reads")]
+    NoEffort,
     #[error("joint '{joint}': {field} {value} is not a finite number")]
     NotFinite { joint: String, field: &'static str, value: f64 },
 }
@@ -33,6 +35,8 @@ pub struct Reading {
     pub x_position: f64,
     /// The action joints' positions, for holding a position-controlled robot.
     pub action_joint_positions: Vec<f64>,
+    /// The action joints' measured efforts; empty when the message carries none.
+    pub action_joint_efforts: Vec<f64>,
 }
 
 /// How the observation is made of joint states.
@@ -128,7 +132,12 @@ impl ObservationLayout {
         } else {
             Vec::new()
         };
-        Ok(Reading { observation, x_position, action_joint_positions })
+        let action_joint_efforts = if state.effort.len() == names.len() {
+            self.action_joints.iter().map(|j| value(j, "effort", &state.effort)).collect::<Result<_, _>>()?
+        } else {
+            Vec::new()
+        };
+        Ok(Reading { observation, x_position, action_joint_positions, action_joint_efforts })
     }
 }
 
@@ -167,6 +176,9 @@ reset: manual
         assert_eq!(forward, backward);
         assert_eq!(forward.observation, [2.0, 0.5, 1.0], "velocities clipped to the limit");
         assert_eq!((forward.x_position, forward.action_joint_positions.as_slice()), (1.0, &[2.0][..]));
+        assert!(forward.action_joint_efforts.is_empty(), "no efforts in the message");
+        let with_effort = JointState { effort: vec![0.0, -0.5], ..state(&["a", "b"], &[1.0, 2.0], &[0.5, 3.0]) };
+        assert_eq!(layout.read(&with_effort).unwrap().action_joint_efforts, [-0.5]);
     }
 
     #[test]

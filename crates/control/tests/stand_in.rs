@@ -18,16 +18,22 @@ fn description(file: &str) -> RobotDescription {
 }
 
 /// What the stand-in publishes: its hinge and slide joints, in reverse model order so that
-/// nothing depends on the order.
-fn joint_state(robot: &Env, stamp_nanos: u64) -> JointState {
+/// nothing depends on the order, with `applied` as the actuated joints' efforts.
+fn joint_state_applied(robot: &Env, stamp_nanos: u64, applied: &[f64]) -> JointState {
     let joints: Vec<_> = robot.spec().joints.iter().rev().collect();
+    let actuated = &robot.spec().actuated_joints;
     JointState {
         header: Header { stamp: Time::from_nanos(stamp_nanos), frame_id: String::new() },
         name: joints.iter().map(|j| j.name.clone()).collect(),
         position: joints.iter().map(|j| robot.qpos()[j.qpos_index]).collect(),
         velocity: joints.iter().map(|j| robot.qvel()[j.qvel_index]).collect(),
-        effort: Vec::new(),
+        effort: joints.iter().map(|j| actuated.iter().position(|a| *a == j.name).map_or(0.0, |k| applied[k])).collect(),
     }
+}
+
+/// The joint states of a robot that has applied nothing yet.
+fn joint_state(robot: &Env, stamp_nanos: u64) -> JointState {
+    joint_state_applied(robot, stamp_nanos, &vec![0.0; robot.spec().action_dim()])
 }
 
 /// A person's command at step `k`: smooth, and out of bounds now and then.
@@ -82,7 +88,8 @@ fn the_bridge_sees_each_planar_task_as_the_task_sees_itself() {
             let info = sim.step(&applied, &mut sim_observation).unwrap();
             robot.step_physics(&applied).unwrap();
             clock += 10;
-            let outputs = bridge.joint_state(&joint_state(&robot, 2 + k as u64), clock + 1, 0.0).unwrap();
+            let outputs =
+                bridge.joint_state(&joint_state_applied(&robot, 2 + k as u64, &applied), clock + 1, 0.0).unwrap();
             let record = records(outputs).pop().expect("every period closes a step");
             assert_eq!((record.step, record.demo_id.as_str()), (k as u64, "person-0001"));
             let worst = record.observation.iter().zip(&before).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
@@ -116,8 +123,30 @@ fn a_late_command_is_not_step_0s_and_a_repeated_stamp_is_no_new_period() {
     let forward = bridge.command(&[0.2, 0.2, 0.2], Some(310), 0.0).unwrap().expect("forwarded");
     bridge.sent(forward, 320);
     assert!(bridge.joint_state(&joint_state(&robot, 2), 330, 0.0).unwrap().is_empty(), "same stamp");
-    let record = records(bridge.joint_state(&joint_state(&robot, 3), 340, 0.0).unwrap()).pop().unwrap();
+    let stepped = joint_state_applied(&robot, 3, &[0.2, 0.2, 0.2]);
+    let record = records(bridge.joint_state(&stepped, 340, 0.0).unwrap()).pop().unwrap();
     assert_eq!((record.step, record.action_applied.as_slice()), (0, &[0.2, 0.2, 0.2][..]));
+}
+
+#[test]
+fn a_command_that_reaches_the_robot_after_its_step_is_recorded_as_what_the_robot_applied() {
+    let description = description("hopper.yaml"); // applied_from: effort_state
+    let robot = Env::new(Task::Hopper).unwrap();
+    let mut bridge = Bridge::new(&description);
+    bridge.joint_state(&joint_state(&robot, 1), 100, 0.0).unwrap();
+    bridge.begin("op-1".into(), 100, 200, 0.0).unwrap();
+    bridge.heard_on_robot_topic(&[0.3, 0.3, 0.3], 210);
+    records(bridge.joint_state(&joint_state_applied(&robot, 2, &[0.3, 0.3, 0.3]), 220, 0.0).unwrap());
+    // Written before the next joint state, but the robot stepped on with the command it held.
+    bridge.heard_on_robot_topic(&[-0.6, 0.0, 0.6], 225);
+    let late = records(bridge.joint_state(&joint_state_applied(&robot, 3, &[0.3, 0.3, 0.3]), 230, 0.0).unwrap());
+    let record = late.last().unwrap();
+    assert_eq!(record.action_commanded, [-0.6, 0.0, 0.6], "the command in effect on the topic");
+    assert_eq!(record.action_applied, [0.3, 0.3, 0.3], "what the robot measured it applied");
+    let without_effort = JointState { effort: Vec::new(), ..joint_state(&robot, 4) };
+    let error = bridge.joint_state(&without_effort, 240, 0.0).unwrap_err();
+    assert!(error.to_string().contains("applied_from: effort_state"), "{error}");
+    assert_eq!(bridge.status.joint_states_rejected, 1);
 }
 
 #[test]
@@ -154,4 +183,24 @@ fn the_watchdog_the_emergency_stop_and_the_timeouts_send_the_safe_command_and_co
     bridge.joint_state(&joint_state(&robot, 4), 500, 1.55).unwrap();
     assert!(bridge.tick(1.6).is_some(), "quiet for longer than the command timeout");
     assert_eq!(bridge.status.command_timeouts, 2);
+}
+
+#[test]
+fn a_reset_ends_the_episode_where_it_stands() {
+    let description = description("hopper.yaml");
+    let mut robot = Env::new(Task::Hopper).unwrap();
+    robot.reset(Some(0));
+    let mut bridge = Bridge::new(&description);
+    bridge.joint_state(&joint_state(&robot, 1), 100, 0.0).unwrap();
+    bridge.begin("op-1".into(), 100, 200, 0.0).unwrap();
+    bridge.heard_on_robot_topic(&[0.1, 0.1, 0.1], 210);
+    robot.step_physics(&[0.1, 0.1, 0.1]).unwrap();
+    assert_eq!(records(bridge.joint_state(&joint_state(&robot, 2), 220, 0.0).unwrap()).len(), 1);
+    bridge.heard_on_robot_topic(&[0.2, 0.2, 0.2], 230);
+    bridge.end_episode();
+    robot.reset(None);
+    let outputs = bridge.joint_state(&joint_state(&robot, 3), 240, 0.0).unwrap();
+    assert!(records(outputs).is_empty(), "the open step's outcome is the reset's: it is not recorded");
+    let next = bridge.begin("op-2".into(), 240, 250, 0.0).unwrap();
+    assert_eq!((next.demo_id.as_str(), next.step), ("op-2", 0));
 }

@@ -24,6 +24,8 @@ pub struct EnvSpec {
     pub max_episode_steps: u32,
     /// Names of the hinge and slide joints, with their qpos and qvel addresses.
     pub joints: Vec<JointInfo>,
+    /// The joint each actuator drives, by the actuator's transmission (in action order).
+    pub actuated_joints: Vec<String>,
 }
 
 /// A one-dof joint (hinge or slide), for `sensor_msgs/JointState`.
@@ -77,6 +79,11 @@ impl EnvSpec {
         }
         let nu = raw.nu as usize;
         let action_names = (0..nu).map(|a| name(MjtObjBase::mjOBJ_ACTUATOR, a, "actuator")).collect();
+        let actuated_joints = model
+            .actuator_trnid()
+            .iter()
+            .map(|[joint, _]| name(MjtObjBase::mjOBJ_JOINT, *joint as usize, "joint"))
+            .collect();
         let ranges = model.actuator_ctrlrange();
         let frame_skip = tasks::frame_skip(task);
         EnvSpec {
@@ -90,6 +97,7 @@ impl EnvSpec {
             frame_skip,
             max_episode_steps: MAX_EPISODE_STEPS,
             joints,
+            actuated_joints,
         }
     }
 }

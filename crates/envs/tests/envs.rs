@@ -25,6 +25,8 @@ fn dimensions_and_timing_match_gymnasium() {
     assert_eq!(cheetah.spec().observation_names[0], "rootz:pos");
     assert_eq!(cheetah.spec().action_names[0], "bthigh");
     assert_eq!(cheetah.spec().joints.len(), 9);
+    let hopper = Env::new(Task::Hopper).unwrap();
+    assert_eq!(hopper.spec().actuated_joints, ["thigh_joint", "leg_joint", "foot_joint"], "unnamed motors, by joint");
 }
 
 /// Mean and standard deviation of the offsets from the initial state over many seeded resets.

@@ -58,11 +58,16 @@ impl RobotReset {
         })
     }
 
-    /// Runs the reset, waiting up to `wait` for the robot's answer.
-    async fn call(&self, wait: Duration) -> Result<(), String> {
+    /// Runs the reset, waiting up to `wait` for the robot's service to appear and answer: a
+    /// request sent before the service matched would be lost.
+    async fn call(&self, node: &Node, wait: Duration) -> Result<(), String> {
         let no_answer = |service: &str| format!("{service} did not answer within {:.1} s", wait.as_secs_f64());
+        let absent = |service: &str| format!("no {service} service appeared within {:.1} s", wait.as_secs_f64());
         match self {
             RobotReset::Trigger { service, client } => {
+                if !wgail_ros::matched_within(wait, || client.wait_for_service(node)).await {
+                    return Err(absent(service));
+                }
                 let response = timeout(wait, client.async_call_service(TriggerRequest::default()))
                     .await
                     .map_err(|_| no_answer(service))?
@@ -72,6 +77,9 @@ impl RobotReset {
                 }
             }
             RobotReset::Switch { service, request, client } => {
+                if !wgail_ros::matched_within(wait, || client.wait_for_service(node)).await {
+                    return Err(absent(service));
+                }
                 let response = timeout(wait, client.async_call_service(request.clone()))
                     .await
                     .map_err(|_| no_answer(service))?
@@ -331,7 +339,10 @@ pub async fn run(args: BridgeArgs, shutdown: impl Future<Output = ()>) -> Result
                     let wait = Duration::from_secs_f64(args.reset_timeout);
                     let started = match demo_id_of(&request) {
                         Ok(_) if pending.is_some() => Err("a reset is already under way".to_owned()),
-                        Ok(demo_id) => robot_reset.call(wait).await.map(|()| demo_id).map_err(|m| format!("the robot's reset failed: {m}")),
+                        Ok(demo_id) => {
+                            bridge.end_episode();
+                            robot_reset.call(&node, wait).await.map(|()| demo_id).map_err(|m| format!("the robot's reset failed: {m}"))
+                        }
                         Err(message) => Err(message),
                     };
                     match started {

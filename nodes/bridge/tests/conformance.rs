@@ -11,8 +11,10 @@
 //! | `cyclone_client::a_cyclone_client_steps_the_lockstep_sim_and_gets_the_in_process_trajectory` | does not apply: lockstep |
 //!
 //! The checks clip commands to the bounds and expect nothing else to change them, so the
-//! description here lifts the bridge's rate limit (the full range per period); the safety rules
-//! have their own tests (`over_dds.rs`).
+//! description here lifts the bridge's rate limit (the full range per period), and records the
+//! command in effect as applied rather than the stand-in's measured effort, which a command that
+//! reaches it after its step would leave at the previous one. The safety rules and the measured
+//! efforts have their own tests (`over_dds.rs`).
 
 use std::path::{Path, PathBuf};
 use std::time::Duration;

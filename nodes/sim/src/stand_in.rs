@@ -1,7 +1,9 @@
 //! The ros2_control stand-in, like `mujoco_ros2_control`: a MuJoCo model that speaks only a
 //! robot's side. It steps at the control rate with the held effort command, publishes
 //! `sensor_msgs/JointState`, and is reset by a `std_srvs/Trigger` service; physics goes on past
-//! where the task's episode would end, as a robot's does. Commands follow the streaming rules
+//! where the task's episode would end, as a robot's does. Its effort state is the effort it
+//! applied in the last step, in the command's units (a ros2_control state and command interface
+//! of one name share units), on the joint each actuator drives; the other joints show 0. Commands follow the streaming rules
 //! (`wgail_control::command`): step 0 after a reset waits for its command, and a command
 //! written before the reset is late.
 
@@ -25,6 +27,8 @@ pub struct StandIn {
     env: Env,
     commands: EpisodeCommands,
     sim_time_s: f64,
+    /// The action the last step applied; zero at the start and after a reset.
+    applied: Vec<f64>,
     /// Counted as the sim counts them, and logged: the stand-in publishes none of our messages.
     pub status: SimStatus,
 }
@@ -37,7 +41,8 @@ impl StandIn {
         let bounds = ActionBounds { low: spec.action_low.clone(), high: spec.action_high.clone() };
         let commands = EpisodeCommands::new(bounds, command_timeout_s, spec.control_period_s);
         let status = SimStatus { mode: "ros2_control".into(), episodes: 1, ..SimStatus::default() };
-        Ok(StandIn { env, commands, sim_time_s: 0.0, status })
+        let applied = vec![0.0; spec.action_dim()];
+        Ok(StandIn { env, commands, sim_time_s: 0.0, applied, status })
     }
 
     pub fn env(&self) -> &Env {
@@ -52,6 +57,7 @@ impl StandIn {
     /// wall time `now`.
     pub fn reset(&mut self, now: WallNanos) {
         self.env.reset(None);
+        self.applied.fill(0.0);
         self.commands.begin(now);
         self.status.episodes += 1;
     }
@@ -63,16 +69,23 @@ impl StandIn {
             return false;
         }
         let (_, applied) = self.commands.action_at(self.sim_time_s, &mut self.status);
-        let applied = applied.to_vec();
-        self.env.step_physics(&applied).expect("admitted actions have the right length and are finite");
+        self.applied.copy_from_slice(applied);
+        self.env.step_physics(&self.applied).expect("admitted actions have the right length and are finite");
         self.sim_time_s += self.env.spec().control_period_s;
         self.status.steps += 1;
         true
     }
 
-    /// The joint states now, stamped with sim time.
+    /// The joint states now, stamped with sim time, with the efforts last applied.
     pub fn joint_state(&self) -> JointState {
-        joint_state(&self.env, self.sim_time_s)
+        let mut state = joint_state(&self.env, self.sim_time_s);
+        let actuated = &self.env.spec().actuated_joints;
+        state.effort = state
+            .name
+            .iter()
+            .map(|joint| actuated.iter().position(|a| a == joint).map_or(0.0, |k| self.applied[k]))
+            .collect();
+        state
     }
 }
 
@@ -92,8 +105,12 @@ mod tests {
         robot.command(&[0.5, 0.5, 0.5], Some(999)).unwrap();
         assert!(!robot.tick(), "a command written before the reset is not step 0's");
         assert_eq!(robot.joint_state().header.stamp, stamp, "waiting: the same stamp again");
-        robot.command(&[0.5, 0.5, 0.5], Some(1_001)).unwrap();
+        assert_eq!(robot.joint_state().effort, [0.0; 6], "nothing applied since the reset");
+        robot.command(&[0.5, 2.0, 0.5], Some(1_001)).unwrap();
         assert!(robot.tick());
+        let state = robot.joint_state();
+        assert_eq!(state.name[3..], ["thigh_joint", "leg_joint", "foot_joint"]);
+        assert_eq!(state.effort, [0.0, 0.0, 0.0, 0.5, 1.0, 0.5], "the clipped command it applied");
         assert_eq!((robot.status.commands_late, robot.status.steps), (1, 2001));
     }
 }

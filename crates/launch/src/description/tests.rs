@@ -226,17 +226,21 @@ fn a_plain_program_gets_no_global_parameters() {
     );
 }
 
-/// The shipped launch descriptions load, and every checkpoint or skill they name exists.
+/// The shipped launch descriptions load, and every checkpoint, skill or robot description they
+/// name exists.
 #[test]
 fn the_shipped_launch_descriptions_load_and_name_existing_experts() {
     let configs = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../configs");
-    for file in ["demo.yaml", "record-halfcheetah.yaml"] {
+    for file in ["demo.yaml", "record-halfcheetah.yaml", "robot.yaml"] {
         let description = Description::load(&configs.join(file), Path::new("/run"), &[]).unwrap();
         assert!(description.nodes.iter().any(|node| node.name == "recorder"), "{file}");
         for node in &description.nodes {
             for pair in node.arguments.windows(2) {
                 if pair[0] == "--skill" || (pair[0] == "--checkpoint" && !pair[1].starts_with("/run")) {
                     assert!(Path::new(&pair[1]).join("state.json").exists(), "{file}: {}: no {}", node.name, pair[1]);
+                }
+                if pair[0] == "--robot" {
+                    assert!(Path::new(&pair[1]).is_file(), "{file}: {}: no {}", node.name, pair[1]);
                 }
             }
         }
