@@ -1,19 +1,42 @@
-//! `wgail doctor`: checks each native part the stack stands on, on this machine.
+//! `wgail doctor`: checks each native part the stack stands on, on this machine; with
+//! `--bridge`, a robot's topics and services against its description instead.
 
+use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
 use anyhow::{bail, Context as _, Result};
+use wgail_control::check::Finding;
+use wgail_control::description::{CommandInterface, ResetMethod, RobotDescription};
+use wgail_msgs::controller_manager_msgs::SwitchController;
+use wgail_msgs::sensor_msgs::JointState;
+use wgail_msgs::std_msgs::Float64MultiArray;
+use wgail_msgs::std_srvs::Trigger;
 use wgail_msgs::{std_msgs::Header, DemoWeight, DemoWeights};
-use wgail_ros::{qos, topics, DdsConfig};
+use wgail_ros::{qos, topics, DdsArgs, DdsConfig};
 
 #[derive(clap::Args)]
 pub struct Args {
-    /// DDS domain of the loopback round trip (kept on 127.0.0.1 whatever the network settings).
+    /// DDS domain of the loopback round trip (kept on 127.0.0.1 whatever the network settings),
+    /// or of the robot with --bridge.
     #[arg(long, env = "ROS_DOMAIN_ID", default_value_t = 0)]
     domain: u16,
+    /// Check a robot against its description (configs/robots/) instead: its joint states' rate,
+    /// names and values, a controller on its command topic, and its reset service.
+    #[arg(long, value_name = "ROBOT_YAML")]
+    bridge: Option<PathBuf>,
+    /// With --bridge: keep DDS on 127.0.0.1 (a robot, or the stand-in, on this machine).
+    #[arg(long, requires = "bridge")]
+    loopback: bool,
+    /// With --bridge: seconds to listen to the robot.
+    #[arg(long, default_value_t = 3.0, requires = "bridge")]
+    listen: f64,
 }
 
 pub fn run(args: Args) -> Result<()> {
+    if let Some(robot) = &args.bridge {
+        let dds = DdsArgs { domain: Some(args.domain), loopback: args.loopback };
+        return check_robot(robot, &dds, args.listen);
+    }
     type Check = Box<dyn Fn() -> Result<String>>;
     let checks: [(&str, Check); 3] = [
         ("libtorch", Box::new(check_torch)),
@@ -104,4 +127,82 @@ fn check_dds(domain: u16) -> Result<String> {
             started.elapsed().as_secs_f64() * 1e3
         ))
     })
+}
+
+/// Listens to a robot for `listen` seconds and prints what it shows against its description.
+fn check_robot(path: &Path, dds: &DdsArgs, listen: f64) -> Result<()> {
+    if !(listen.is_finite() && listen > 0.0) {
+        bail!("--listen {listen} must be a positive number of seconds");
+    }
+    let description = RobotDescription::load(path)?;
+    let action = &description.action;
+    let interface = match action.interface {
+        CommandInterface::Position => "position",
+        CommandInterface::Velocity => "velocity",
+        CommandInterface::Effort => "effort",
+    };
+    println!(
+        "robot {}: {} at {} Hz; joint states on {}; {interface} commands on {}",
+        path.display(),
+        description.task,
+        description.control_rate_hz,
+        description.joint_states_topic,
+        action.command_topic
+    );
+    let context = dds.config()?.context()?;
+    let runtime = tokio::runtime::Builder::new_multi_thread().worker_threads(2).enable_all().build()?;
+    let findings = runtime.block_on(async {
+        let mut node = wgail_ros::spinning_node(&context, "/wgail", &format!("doctor_{}", std::process::id()))?;
+        let joint_states = wgail_ros::subscription::<JointState>(
+            &mut node,
+            &description.joint_states_topic,
+            &qos::reliable_stream(100),
+        )?;
+        // Never written to: it only asks whether a controller reads the command topic.
+        let commands =
+            wgail_ros::publisher::<Float64MultiArray>(&mut node, &action.command_topic, &qos::reliable_stream(10))?;
+        let wait = Duration::from_secs_f64(listen);
+        let started = Instant::now();
+        let mut samples = Vec::new();
+        while let Some(left) = wait.checked_sub(started.elapsed()) {
+            match tokio::time::timeout(left, joint_states.async_take()).await {
+                Ok(Ok((state, _))) => samples.push(state),
+                Ok(Err(e)) => println!("FAIL  an undecodable message on {}: {e:?}", description.joint_states_topic),
+                Err(_) => break,
+            }
+        }
+        let mut findings = wgail_control::check::joint_states(&description, &samples, listen);
+        let topic = &action.command_topic;
+        findings.push(if wgail_ros::matched_within(wait, || commands.wait_for_subscription(&node)).await {
+            Finding { ok: true, what: format!("a controller subscribes to {topic}") }
+        } else {
+            Finding { ok: false, what: format!("nothing subscribes to {topic}: is the forward controller active?") }
+        });
+        let service = |name: &str, found: bool| Finding {
+            ok: found,
+            what: if found { format!("the reset service {name} is there") } else { format!("no reset service {name}") },
+        };
+        findings.push(match &description.reset {
+            ResetMethod::Trigger(name) => {
+                let client = wgail_ros::client::<Trigger>(&mut node, name)?;
+                service(name, wgail_ros::matched_within(wait, || client.wait_for_service(&node)).await)
+            }
+            ResetMethod::SwitchController(switch) => {
+                let client = wgail_ros::client::<SwitchController>(&mut node, &switch.service)?;
+                service(&switch.service, wgail_ros::matched_within(wait, || client.wait_for_service(&node)).await)
+            }
+            ResetMethod::Manual => {
+                Finding { ok: true, what: "reset: manual, the operator confirms the start pose".into() }
+            }
+        });
+        anyhow::Ok(findings)
+    })?;
+    let failed = findings.iter().filter(|f| !f.ok).count();
+    for finding in &findings {
+        println!("{}  {}", if finding.ok { "ok  " } else { "FAIL" }, finding.what);
+    }
+    if failed > 0 {
+        bail!("{failed} check(s) of the robot failed");
+    }
+    Ok(())
 }

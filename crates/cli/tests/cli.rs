@@ -21,6 +21,53 @@ fn doctor_passes_every_check_on_loopback() {
     assert!(text.contains("RustDDS on 127.0.0.1"), "{text}");
 }
 
+/// `wgail doctor --bridge` against the sim node's ros2_control stand-in, with the description
+/// of its task and with one of another task's.
+#[test]
+fn doctor_checks_a_robot_against_its_description() {
+    let domain = "148";
+    let mut robot = Command::new(env!("CARGO_BIN_EXE_wgail"))
+        .args([
+            "sim",
+            "--mode",
+            "ros2-control",
+            "--task",
+            "Hopper-v5",
+            "--namespace",
+            "/",
+            "--loopback",
+            "--domain",
+            domain,
+        ])
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .expect("start the stand-in");
+    // Past its first step's wait for a command, so that every joint state is a new period.
+    std::thread::sleep(std::time::Duration::from_secs(1));
+    let doctor = |description: &str| {
+        wgail(&["doctor", "--bridge", description, "--loopback", "--domain", domain, "--listen", "2"])
+    };
+    let matching = doctor(concat!(env!("CARGO_MANIFEST_DIR"), "/../../configs/robots/hopper.yaml"));
+    let other = doctor(concat!(env!("CARGO_MANIFEST_DIR"), "/../../configs/robots/halfcheetah.yaml"));
+    robot.kill().unwrap();
+    robot.wait().unwrap();
+    let text = stdout(&matching);
+    assert!(matching.status.success(), "{text}\n{}", String::from_utf8_lossy(&matching.stderr));
+    for line in [
+        "on /joint_states in 2.0 s",
+        "the robot has the 6 joints the description names",
+        "a controller subscribes to /effort_controller/commands",
+        "the reset service /stand_in/reset is there",
+    ] {
+        assert!(text.lines().any(|l| l.starts_with("ok ") && l.contains(line)), "{line}:\n{text}");
+    }
+    let text = stdout(&other);
+    assert!(!other.status.success(), "{text}");
+    assert!(text.contains("FAIL  the robot's joints do not match the description: missing [\"bfoot\""), "{text}");
+    assert!(String::from_utf8_lossy(&other.stderr).contains("check(s) of the robot failed"));
+}
+
 #[test]
 fn doctor_names_a_missing_model_directory() {
     let output = Command::new(env!("CARGO_BIN_EXE_wgail"))

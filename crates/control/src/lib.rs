@@ -8,9 +8,11 @@
 //!   them;
 //! - [`safety`]: the bridge's bounds, rate limit, watchdog and emergency stop;
 //! - [`bridge`]: the bridge's control loop, which pairs observations with the commands in effect
-//!   exactly as a streaming sim pairs them.
+//!   exactly as a streaming sim pairs them;
+//! - [`check`]: what a robot's joint states show against its description (`wgail doctor --bridge`).
 
 pub mod bridge;
+pub mod check;
 pub mod command;
 pub mod description;
 pub mod joints;
