@@ -30,11 +30,15 @@ use wgail_tests::{cyclone_peer, BoundedChild};
 
 type Running = (oneshot::Sender<()>, tokio::task::JoinHandle<anyhow::Result<()>>);
 
-/// HalfCheetah's shipped description, with the rate limit lifted, written under `dir`.
+/// HalfCheetah's shipped description, with the rate limit lifted and the applied action taken
+/// from the commands, written under `dir`.
 fn description(dir: &Path) -> PathBuf {
     let shipped = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../configs/robots/halfcheetah.yaml");
-    let text =
-        std::fs::read_to_string(shipped).unwrap().replace("safety:\n", "safety:\n  max_change_per_period: 2.0\n");
+    let text = std::fs::read_to_string(shipped)
+        .unwrap()
+        .replace("safety:\n", "safety:\n  max_change_per_period: 2.0\n")
+        .replace("applied_from: effort_state", "applied_from: command");
+    assert!(text.contains("max_change_per_period: 2.0") && text.contains("applied_from: command"), "{text}");
     let path = dir.join("halfcheetah.yaml");
     std::fs::write(&path, text).unwrap();
     path
