@@ -6,7 +6,7 @@
 use std::time::{Duration, Instant};
 
 use futures::StreamExt;
-use ros2_client::{Context, Node};
+use ros2_client::{Context, Node, Publisher, Subscription};
 use wgail_msgs::std_msgs::Float64MultiArray;
 use wgail_msgs::{EnvSpec, Reset, ResetRequest, SimStatus, StepRecord};
 use wgail_ros::topics::{self, sim as leaf};
@@ -37,6 +37,20 @@ impl Subject {
         let node = wgail_ros::spinning_node(&context, "/conformance", "client").unwrap();
         (context, node)
     }
+
+    /// A subscription to the subject's status, and a command publisher it has matched.
+    async fn status_and_commands(&self, node: &mut Node) -> (Subscription<SimStatus>, Publisher<Float64MultiArray>) {
+        let status =
+            wgail_ros::subscription::<SimStatus>(node, &self.name(leaf::STATUS), &qos::reliable_stream(10)).unwrap();
+        let commands =
+            wgail_ros::publisher::<Float64MultiArray>(node, &self.name(leaf::COMMAND), &qos::reliable_stream(10))
+                .unwrap();
+        assert!(
+            wgail_ros::matched_within(LIMIT, || commands.wait_for_subscription(node)).await,
+            "nothing subscribed to the commands"
+        );
+        (status, commands)
+    }
 }
 
 /// Its env spec; a reset with a seed and a demo id; a valid command, one of the wrong length,
@@ -47,12 +61,6 @@ pub async fn takes_commands_and_counts_bad_ones(subject: &Subject) {
     let spec = wgail_ros::subscription::<EnvSpec>(&mut node, &subject.name(leaf::ENV_SPEC), &qos::latched()).unwrap();
     let records =
         wgail_ros::subscription::<StepRecord>(&mut node, &subject.name(leaf::STEP_RECORD), &qos::reliable_stream(1000))
-            .unwrap();
-    let status =
-        wgail_ros::subscription::<SimStatus>(&mut node, &subject.name(leaf::STATUS), &qos::reliable_stream(10))
-            .unwrap();
-    let commands =
-        wgail_ros::publisher::<Float64MultiArray>(&mut node, &subject.name(leaf::COMMAND), &qos::reliable_stream(10))
             .unwrap();
     let reset = wgail_ros::client::<Reset>(&mut node, &subject.name(leaf::RESET)).unwrap();
 
@@ -69,10 +77,7 @@ pub async fn takes_commands_and_counts_bad_ones(subject: &Subject) {
     assert!(response.success, "{}", response.message);
     assert_eq!(response.observations.len(), subject.observation_dim);
 
-    assert!(
-        wgail_ros::matched_within(LIMIT, || commands.wait_for_subscription(&node)).await,
-        "nothing subscribed to the commands"
-    );
+    let (status, commands) = subject.status_and_commands(&mut node).await;
     let dim = subject.action_dim;
     let mut out_of_bounds = vec![0.0_f64; dim];
     (out_of_bounds[0], out_of_bounds[dim - 1]) = (2.0, -3.0);
@@ -115,16 +120,7 @@ pub async fn takes_commands_and_counts_bad_ones(subject: &Subject) {
 /// on the same machine under the same load, and counts what it rejects.
 pub async fn a_flood_of_bad_commands_does_not_stall_it(subject: &Subject) {
     let (_context, mut node) = subject.client();
-    let status =
-        wgail_ros::subscription::<SimStatus>(&mut node, &subject.name(leaf::STATUS), &qos::reliable_stream(10))
-            .unwrap();
-    let commands =
-        wgail_ros::publisher::<Float64MultiArray>(&mut node, &subject.name(leaf::COMMAND), &qos::reliable_stream(10))
-            .unwrap();
-    assert!(
-        wgail_ros::matched_within(LIMIT, || commands.wait_for_subscription(&node)).await,
-        "nothing subscribed to the commands"
-    );
+    let (status, commands) = subject.status_and_commands(&mut node).await;
     let mut stream = Box::pin(status.async_stream());
     let mut next_status =
         async || tokio::time::timeout(LIMIT, stream.next()).await.expect("no status").unwrap().unwrap().0;

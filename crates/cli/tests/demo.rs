@@ -19,7 +19,7 @@ use wgail_ros::{qos, topics, DdsConfig};
 
 mod support;
 
-use support::{one_stack_at_a_time, repo_root, Launcher, TextOutput};
+use support::{one_stack_at_a_time, repo_root, small_training, Launcher, TextOutput};
 
 const DOMAIN: u16 = 171;
 
@@ -48,21 +48,16 @@ fn gather_weights(domain: u16) -> Arc<Mutex<Vec<DemoWeights>>> {
 
 /// The small demo's parameters, on `domain`.
 fn small_demo(domain: u16) -> Vec<String> {
-    [
+    let mut params: Vec<String> = vec![
         format!("/**.domain={domain}"),
         "good_operator.demos=1".into(),
         "poor_operator.demos=1".into(),
         "good_operator.max_steps=400".into(),
         "poor_operator.max_steps=400".into(),
-        "trainer.steps=8192".into(),
-        "trainer.set.schedule.warmup_steps=2048".into(),
-        "trainer.set.schedule.interval_steps=2048".into(),
-        "trainer.set.schedule.stop_steps=8192".into(),
-        "trainer.set.checkpoint_interval_steps=4096".into(),
-        "trainer.publish_period=0.5".into(),
         "policy.episodes=1".into(),
-    ]
-    .into()
+    ];
+    params.extend(small_training());
+    params
 }
 
 fn launch_command(run_dir: &Path, params: &[String]) -> Command {

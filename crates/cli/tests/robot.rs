@@ -11,7 +11,7 @@ use std::path::Path;
 use std::process::Command;
 use std::time::Duration;
 
-use support::{one_stack_at_a_time, repo_root, Launcher};
+use support::{one_stack_at_a_time, repo_root, small_training, Launcher};
 use wgail_bag::{Dataset, ReadMode};
 use wgail_envs::{Env, Task};
 use wgail_policy_node::{EpisodeEnd, Evaluation};
@@ -30,19 +30,14 @@ fn short_episodes(dir: &Path) -> std::path::PathBuf {
 }
 
 fn small_robot_run(domain: u16, robot: &Path) -> Vec<String> {
-    [
+    let mut params = vec![
         format!("/**.domain={domain}"),
         format!("bridge.robot={}", robot.display()),
         "person.demos=2".into(),
         "person.max_steps=150".into(),
-        "trainer.steps=8192".into(),
-        "trainer.set.schedule.warmup_steps=2048".into(),
-        "trainer.set.schedule.interval_steps=2048".into(),
-        "trainer.set.schedule.stop_steps=8192".into(),
-        "trainer.set.checkpoint_interval_steps=4096".into(),
-        "trainer.publish_period=0.5".into(),
-    ]
-    .into()
+    ];
+    params.extend(small_training());
+    params
 }
 
 #[test]

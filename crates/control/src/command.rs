@@ -151,10 +151,6 @@ impl EpisodeCommands {
         }
     }
 
-    pub fn bounds(&self) -> &ActionBounds {
-        &self.hold.bounds
-    }
-
     /// A command written at `written_at` (its source timestamp, if known), received at time `now`
     /// (the clock the timeout is measured on).
     pub fn offer(
@@ -192,11 +188,6 @@ impl EpisodeCommands {
             self.step_0_waited = None;
         }
         true
-    }
-
-    /// Whether step 0 is still to be taken.
-    pub fn at_step_0(&self) -> bool {
-        self.step_0_waited.is_some()
     }
 
     /// The (commanded, applied) action at time `now`; see [`CommandHold::action_at`].

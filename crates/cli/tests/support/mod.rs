@@ -17,6 +17,20 @@ pub fn repo_root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..")
 }
 
+/// The trainer's part of a small launch: 8,192 steps, re-estimating the weights every 2,048.
+pub fn small_training() -> Vec<String> {
+    [
+        "trainer.steps=8192",
+        "trainer.set.schedule.warmup_steps=2048",
+        "trainer.set.schedule.interval_steps=2048",
+        "trainer.set.schedule.stop_steps=8192",
+        "trainer.set.checkpoint_interval_steps=4096",
+        "trainer.publish_period=0.5",
+    ]
+    .map(String::from)
+    .into()
+}
+
 pub struct TextOutput {
     pub status: std::process::ExitStatus,
     pub stdout: String,
