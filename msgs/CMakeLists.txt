@@ -15,6 +15,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/SimStatus.msg"
   "msg/StepRecord.msg"
   "msg/TrainerStatus.msg"
+  "srv/MarkDemo.srv"
   "srv/Reset.srv"
   "srv/Step.srv"
   DEPENDENCIES std_msgs

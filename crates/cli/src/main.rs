@@ -2,6 +2,7 @@
 
 mod bag;
 mod collect;
+mod demo;
 mod doctor;
 mod launch;
 mod msgs;
@@ -31,6 +32,10 @@ enum Command {
     /// Look into demonstration bags.
     #[command(subcommand)]
     Bag(bag::Command),
+    /// Start, end or abort a person's demonstration, through the recorder (`wgail demo start
+    /// --operator alice`, `wgail demo end`, `wgail demo abort --note "dropped the cup"`).
+    #[command(subcommand)]
+    Demo(demo::Command),
     /// Run the recorder node: record demonstrations into a rosbag2 MCAP bag.
     Record(wgail_recorder_node::RecorderArgs),
     /// Run the sim node: one MuJoCo environment over ROS 2, streaming or in lockstep.
@@ -85,6 +90,7 @@ fn main() -> std::process::ExitCode {
         Command::Doctor(args) => doctor::run(args),
         Command::Msgs(command) => msgs::run(command),
         Command::Bag(command) => bag::run(command),
+        Command::Demo(command) => demo::run(command),
         Command::Record(args) => run_node(async {
             let summary = wgail_recorder_node::run(args, wgail_ros::shutdown_signal()).await?;
             println!(

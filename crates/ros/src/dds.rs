@@ -31,6 +31,11 @@ pub enum DdsError {
     BadInterface(String),
     #[error("bad ROS name '{name}': {reason}")]
     BadName { name: String, reason: String },
+    #[error(
+        "node {0}: its context already spins a node, which would take some of this node's match events; \
+         give it a context of its own"
+    )]
+    SecondSpinner(String),
     #[error("could not create the {what}: {source}")]
     Create { what: String, source: Box<dyn std::error::Error + Send + Sync> },
 }

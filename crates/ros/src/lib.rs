@@ -63,9 +63,22 @@ pub fn ros_name(topic: &str) -> Result<Name, DdsError> {
 
 /// Creates the node `<namespace>/<name>` and spins it on the current tokio runtime, which
 /// discovery, services and graph events need.
+///
+/// One spinning node per context: a participant's match events are taken by whichever of its
+/// spinners reads them first, so a second spinner would leave the first node's match waits
+/// (`wait_for_service`, …) waiting for matches that were made. A part that needs its own node
+/// makes its own context.
 pub fn spinning_node(context: &ros2_client::Context, namespace: &str, name: &str) -> Result<Node, DdsError> {
+    use rustdds::RTPSEntity as _;
+    use std::collections::HashSet;
+    use std::sync::{Mutex, OnceLock};
+    static SPUN: OnceLock<Mutex<HashSet<rustdds::GUID>>> = OnceLock::new();
     let node_name = ros2_client::NodeName::new(namespace, name)
         .map_err(|e| DdsError::BadName { name: format!("{namespace}/{name}"), reason: format!("{e:?}") })?;
+    let participant = context.domain_participant().guid();
+    if !SPUN.get_or_init(Default::default).lock().unwrap_or_else(|e| e.into_inner()).insert(participant) {
+        return Err(DdsError::SecondSpinner(format!("{namespace}/{name}")));
+    }
     let mut node = context
         .new_node(node_name, ros2_client::NodeOptions::new())
         .map_err(|e| DdsError::create(format!("node {namespace}/{name}"), e))?;
@@ -97,6 +110,39 @@ pub async fn matched_within<Wait: std::future::Future<Output = ()>>(
             return true;
         }
     }
+}
+
+/// Waits up to `within` until this participant has discovered the reply reader of the client
+/// that sent `request` to `service`, and a moment more for the two to match: a reply written
+/// before they match is never delivered, which a client that has just started would otherwise
+/// risk. True if it was discovered.
+pub async fn requester_discovered(
+    context: &ros2_client::Context,
+    service: &str,
+    request: &ros2_client::RmwRequestId,
+    within: Duration,
+) -> bool {
+    const MATCH_GRACE: Duration = Duration::from_millis(100);
+    let reply_topic = format!("rr{service}Reply");
+    let prefix = &request.writer_gid.as_bytes()[..12];
+    let discovered = || {
+        context.domain_participant().discovered_readers().iter().any(|reader| {
+            reader.subscription_topic_data.topic_name == reply_topic
+                && reader.reader_proxy.remote_reader_guid.prefix.as_ref() == prefix
+        })
+    };
+    if discovered() {
+        return true;
+    }
+    let deadline = tokio::time::Instant::now() + within;
+    while tokio::time::Instant::now() < deadline {
+        tokio::time::sleep(Duration::from_millis(20)).await;
+        if discovered() {
+            tokio::time::sleep(MATCH_GRACE).await;
+            return true;
+        }
+    }
+    false
 }
 
 /// The ROS 2 type name of a message type, as ros2-client wants it.
@@ -181,6 +227,19 @@ mod tests {
         let started = tokio::time::Instant::now();
         assert!(!matched_within(Duration::from_millis(600), std::future::pending::<()>).await);
         assert!(started.elapsed() >= Duration::from_millis(600));
+    }
+
+    #[tokio::test]
+    async fn a_context_spins_one_node() {
+        let context = DdsConfig::loopback(150).context().unwrap();
+        let _first = spinning_node(&context, "/one_spinner", "first").unwrap();
+        let Err(second) = spinning_node(&context, "/one_spinner", "second") else { panic!("a second spinner") };
+        assert!(
+            second.to_string().starts_with("node /one_spinner/second: its context already spins a node"),
+            "{second}"
+        );
+        let elsewhere = DdsConfig::loopback(150).context().unwrap();
+        spinning_node(&elsewhere, "/one_spinner", "second").unwrap();
     }
 
     #[test]

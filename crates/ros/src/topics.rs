@@ -31,6 +31,8 @@ pub mod sim {
     pub const JOINT_STATES: &str = "joint_states";
     pub const STATUS: &str = "status";
     pub const RESET: &str = "reset";
+    /// A person's start, end and abort of a demonstration, served by the recorder.
+    pub const MARK_DEMO: &str = "mark_demo";
     pub const STEP: &str = "step";
 }
 

@@ -43,6 +43,7 @@ pub const INTERFACE_FILES: &[InterfaceFile] = &[
     interface_file!("wgail_msgs", Msg, "SimStatus", "msg/SimStatus.msg"),
     interface_file!("wgail_msgs", Msg, "TrainerStatus", "msg/TrainerStatus.msg"),
     interface_file!("wgail_msgs", Msg, "StepRecord", "msg/StepRecord.msg"),
+    interface_file!("wgail_msgs", Srv, "MarkDemo", "srv/MarkDemo.srv"),
     interface_file!("wgail_msgs", Srv, "Reset", "srv/Reset.srv"),
     interface_file!("wgail_msgs", Srv, "Step", "srv/Step.srv"),
     interface_file!("builtin_interfaces", Msg, "Time", "rust/upstream/builtin_interfaces/msg/Time.msg"),

@@ -183,6 +183,35 @@ ros_service!(
     Reset, ResetRequest, ResetResponse, "wgail_msgs", "Reset"
 );
 
+/// `wgail_msgs/srv/MarkDemo` request.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct MarkDemoRequest {
+    pub kind: u8,
+    pub operator_name: String,
+    pub has_confidence: bool,
+    pub confidence: f64,
+    pub note: String,
+}
+
+impl MarkDemoRequest {
+    pub const START: u8 = 0;
+    pub const END: u8 = 1;
+    pub const ABORT: u8 = 2;
+}
+
+/// `wgail_msgs/srv/MarkDemo` response.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct MarkDemoResponse {
+    pub success: bool,
+    pub message: String,
+    pub demo_id: String,
+}
+
+ros_service!(
+    /// `wgail_msgs/srv/MarkDemo`: a person starts, ends or aborts a demonstration.
+    MarkDemo, MarkDemoRequest, MarkDemoResponse, "wgail_msgs", "MarkDemo"
+);
+
 /// `wgail_msgs/srv/Step` request.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct StepRequest {

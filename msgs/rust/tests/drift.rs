@@ -93,6 +93,7 @@ fn every_rust_type_matches_its_definition_and_every_definition_has_a_type() {
     check_message::<TrainerStatus>(&mut checked);
     check_message::<RecorderStatus>(&mut checked);
     check_message::<StepRecord>(&mut checked);
+    check_service::<MarkDemo>(&mut checked);
     check_service::<Reset>(&mut checked);
     check_service::<Step>(&mut checked);
     check_message::<builtin_interfaces::Time>(&mut checked);
@@ -133,6 +134,12 @@ fn constants_match_their_definitions() {
     ];
     let rust: Vec<(&str, &str)> = rust.iter().map(|(n, v)| (*n, v.as_str())).collect();
     assert_eq!(constants, rust);
+
+    let file = INTERFACE_FILES.iter().find(|f| f.name == "MarkDemo").unwrap();
+    let (request, _) = idl::parse_service(file.package, file.name, file.text).unwrap();
+    let marks: Vec<(&str, &str)> = request.constants.iter().map(|c| (c.name.as_str(), c.value.as_str())).collect();
+    assert_eq!(constants, marks, "MarkDemo's kinds are EpisodeEvent's");
+    assert_eq!([MarkDemoRequest::START, MarkDemoRequest::END, MarkDemoRequest::ABORT], [0, 1, 2]);
 }
 
 /// The comparison itself must catch drift, or the test above proves nothing.

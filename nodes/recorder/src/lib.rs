@@ -9,11 +9,15 @@
 //! - Files split by size or duration; every file repeats the env spec and the open
 //!   demonstration's start event, so each stands on its own.
 //! - On SIGINT or SIGTERM it finishes the file, writes `metadata.yaml`, and exits 0.
+//! - It serves `<ns>/mark_demo` (`wgail_msgs/srv/MarkDemo`), so that a person starts, ends and
+//!   aborts demonstrations (`wgail demo`): START resets the environment into a new
+//!   demonstration, END and ABORT park it, and each answer comes once the event is in the bag.
 
 pub mod args;
+pub mod marks;
 mod node;
 pub mod recording;
 
 pub use args::RecorderArgs;
-pub use node::run;
+pub use node::{mark_demo, run};
 pub use recording::RecordingSummary;

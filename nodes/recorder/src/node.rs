@@ -11,7 +11,13 @@ use wgail_bag::qos::{self as bag_qos};
 use wgail_bag::{BagWriter, SplitPolicy, Stamps};
 use wgail_ros::raw;
 
+use rand::RngExt;
+use wgail_msgs::{cdr, EpisodeEvent, MarkDemo, MarkDemoRequest, MarkDemoResponse, Reset, ResetRequest, RosMessage};
+use wgail_ros::topics::{self, sim as leaf};
+use wgail_ros::DdsArgs;
+
 use crate::args::RecorderArgs;
+use crate::marks::Marks;
 use crate::recording::{self, Recorder, RecordingSummary};
 
 /// Subscribes as rosbag2 does: reliable only if every publisher offers it (a reliable reader
@@ -113,6 +119,147 @@ async fn publish_status(context: &Context, recorder: Recorder, bag: String, topi
     }
 }
 
+/// How long a mark waits for the environment's reset, and for the event to reach the disk.
+const MARK_WAIT: Duration = Duration::from_secs(30);
+
+/// Serves `<ns>/mark_demo`: a person's START, END and ABORT, each answered once its event is in
+/// the bag (topic `events_index` of the recording).
+/// It has a participant of its own: the status node spins the recorder's.
+async fn serve_marks(dds: DdsArgs, namespace: String, events_index: usize, recorder: Recorder) {
+    let name = |l: &str| topics::under(&namespace, l);
+    let served = (|| {
+        let context = dds.config()?.context()?;
+        let mut node = wgail_ros::spinning_node(&context, &namespace, "recorder_marks")?;
+        let server = wgail_ros::server::<MarkDemo>(&mut node, &name(leaf::MARK_DEMO))?;
+        let reset = wgail_ros::client::<Reset>(&mut node, &name(leaf::RESET))?;
+        anyhow::Ok((context, node, server, reset))
+    })();
+    let (context, node, server, reset) = match served {
+        Ok(served) => served,
+        Err(e) => return tracing::warn!("{}: not served: {e:#}", name(leaf::MARK_DEMO)),
+    };
+    let events_topic = (
+        name(leaf::EPISODE_EVENTS),
+        EpisodeEvent::type_name().to_owned(),
+        bag_qos::QosProfile::new(
+            bag_qos::Reliability::Reliable,
+            bag_qos::Durability::Volatile,
+            bag_qos::History::KeepLast,
+            100,
+        ),
+    );
+    let call_reset = async |request: ResetRequest| -> Result<(), String> {
+        let service = name(leaf::RESET);
+        if !wgail_ros::matched_within(MARK_WAIT, || reset.wait_for_service(&node)).await {
+            return Err(format!("no environment serves {service}"));
+        }
+        let response = tokio::time::timeout(MARK_WAIT, reset.async_call_service(request))
+            .await
+            .map_err(|_| format!("{service} did not answer within {MARK_WAIT:?}"))?
+            .map_err(|e| format!("{service}: {e:?}"))?;
+        if response.success {
+            Ok(())
+        } else {
+            Err(format!("{service} refused: {}", response.message))
+        }
+    };
+    let write = async |event: &EpisodeEvent| -> Result<(), String> {
+        let payload = cdr::encode(event).map_err(|e| e.to_string())?;
+        let now = raw::wall_nanos() as u64;
+        let written =
+            recorder.mark(events_index, events_topic.clone(), Stamps { log_time: now, publish_time: now }, payload);
+        tokio::task::spawn_blocking(move || written.recv_timeout(MARK_WAIT))
+            .await
+            .map_err(|e| e.to_string())?
+            .map_err(|_| "the bag writer did not write the event in time".to_owned())?
+            .map_err(|e| format!("writing the event: {e}"))
+    };
+    let mut marks = Marks::default();
+    let mut requests = Box::pin(server.receive_request_stream());
+    while let Some(request) = requests.next().await {
+        let Ok((id, request)) =
+            request.inspect_err(|e| tracing::warn!("an undecodable request to {}: {e:?}", name(leaf::MARK_DEMO)))
+        else {
+            continue;
+        };
+        let tag: u32 = rand::rng().random();
+        let outcome = match request.kind {
+            MarkDemoRequest::START => match marks.check_start(&request, tag) {
+                Ok(demo_id) => {
+                    match call_reset(ResetRequest { demo_ids: vec![demo_id.clone()], ..Default::default() }).await {
+                        Ok(()) => {
+                            let event = marks.started(&request, demo_id.clone());
+                            let written = write(&event).await;
+                            if written.is_err() {
+                                marks.abandon();
+                            }
+                            written.map(|()| demo_id)
+                        }
+                        Err(problem) => Err(format!("could not start {demo_id}: {problem}")),
+                    }
+                }
+                Err(problem) => Err(problem),
+            },
+            MarkDemoRequest::END | MarkDemoRequest::ABORT => match marks.close(&request) {
+                Ok(event) => {
+                    // Parked first, so that no step after the mark is stamped with its id.
+                    if let Err(problem) = call_reset(ResetRequest::default()).await {
+                        tracing::warn!("could not park the environment after {}: {problem}", event.demo_id);
+                    }
+                    write(&event).await.map(|()| event.demo_id)
+                }
+                Err(problem) => Err(problem),
+            },
+            other => Err(format!("kind {other}: a mark is START (0), END (1) or ABORT (2)")),
+        };
+        let response = match outcome {
+            Ok(demo_id) => {
+                tracing::info!("{} {demo_id}", ["started", "ended", "aborted"][usize::from(request.kind)]);
+                MarkDemoResponse { success: true, message: String::new(), demo_id }
+            }
+            Err(message) => {
+                tracing::warn!("refused a mark: {message}");
+                let open = marks.open().map(|o| o.demo_id.clone()).unwrap_or_default();
+                MarkDemoResponse { success: false, message, demo_id: open }
+            }
+        };
+        // `wgail demo` is a process that has just started: the reply waits until it is heard.
+        if !wgail_ros::requester_discovered(&context, &name(leaf::MARK_DEMO), &id, Duration::from_secs(5)).await {
+            tracing::warn!("the client of a mark went away before its answer: {}", response.message);
+        }
+        let _ = server.async_send_response(id, response).await;
+    }
+}
+
+/// Calls a recorder's `<ns>/mark_demo` once, as `wgail demo` does: waits up to `wait` for a
+/// recorder to serve it, and fails with the recorder's reason when it refuses.
+pub async fn mark_demo(
+    dds: &DdsArgs,
+    namespace: &str,
+    request: MarkDemoRequest,
+    wait: Duration,
+) -> Result<MarkDemoResponse> {
+    let context = dds.config()?.context()?;
+    let mut node = wgail_ros::spinning_node(&context, "/wgail", &format!("demo_{}", std::process::id()))?;
+    let service = topics::under(namespace, leaf::MARK_DEMO);
+    let client = wgail_ros::client::<MarkDemo>(&mut node, &service)?;
+    if !wgail_ros::matched_within(wait, || client.wait_for_service(&node)).await {
+        anyhow::bail!(
+            "no recorder answers {service} within {:.0} s: is `wgail record --namespace {namespace}` running?",
+            wait.as_secs_f64()
+        );
+    }
+    // The recorder answers once the environment has reset and the event is on disk.
+    let response = tokio::time::timeout(MARK_WAIT + MARK_WAIT, client.async_call_service(request))
+        .await
+        .map_err(|_| anyhow::anyhow!("{service} did not answer"))?
+        .map_err(|e| anyhow::anyhow!("{service}: {e:?}"))?;
+    if !response.success {
+        anyhow::bail!("{}", response.message);
+    }
+    Ok(response)
+}
+
 /// Records until `shutdown` completes, then finishes the bag and returns the summary.
 pub async fn run(args: RecorderArgs, shutdown: impl Future<Output = ()>) -> Result<RecordingSummary> {
     let topics = args.topic_list().map_err(anyhow::Error::msg)?;
@@ -124,6 +271,8 @@ pub async fn run(args: RecorderArgs, shutdown: impl Future<Output = ()>) -> Resu
     let context = args.dds.config()?.context()?;
     let writer = recording::start(bag, args.queue_capacity, Duration::from_secs_f64(args.flush_interval));
     let timeout = Duration::from_secs_f64(args.discovery_timeout);
+    let topic_names: Vec<String> = topics.iter().map(|(topic, _)| topic.clone()).collect();
+    let topics_count = topic_names.len();
     let tasks: Vec<_> = topics
         .into_iter()
         .enumerate()
@@ -131,6 +280,10 @@ pub async fn run(args: RecorderArgs, shutdown: impl Future<Output = ()>) -> Resu
             tokio::spawn(record_topic(context.clone(), index, topic, type_name, timeout, writer.recorder()))
         })
         .collect();
+    let events_index =
+        (0..topics_count).find(|&i| topic_names[i] == topics::under(&args.namespace, leaf::EPISODE_EVENTS));
+    let marks = events_index
+        .map(|index| tokio::spawn(serve_marks(args.dds.clone(), args.namespace.clone(), index, writer.recorder())));
     tracing::info!("recording into {}", args.output.display());
     let status = publish_status(&context, writer.recorder(), args.output.display().to_string(), tasks.len() as u32);
     tokio::pin!(status);
@@ -138,8 +291,11 @@ pub async fn run(args: RecorderArgs, shutdown: impl Future<Output = ()>) -> Resu
         _ = shutdown => {}
         _ = &mut status => {}
     }
-    for task in &tasks {
+    for task in tasks.iter().chain(&marks) {
         task.abort();
+    }
+    if let Some(marks) = marks {
+        let _ = marks.await;
     }
     for task in tasks {
         let _ = task.await;

@@ -15,8 +15,26 @@ use wgail_msgs::{cdr, EnvSpec, EpisodeEvent, RosMessage};
 
 /// What the writer thread is told.
 enum Event {
-    Topic { index: usize, name: String, type_name: String, qos: QosProfile },
-    Message { index: usize, stamps: Stamps, payload: Vec<u8> },
+    Topic {
+        index: usize,
+        name: String,
+        type_name: String,
+        qos: QosProfile,
+    },
+    Message {
+        index: usize,
+        stamps: Stamps,
+        payload: Vec<u8>,
+    },
+    /// A message that must be on disk before it is acknowledged (a person's episode event);
+    /// its topic is declared with `topic` if it is not yet.
+    Mark {
+        index: usize,
+        topic: (String, String, QosProfile),
+        stamps: Stamps,
+        payload: Vec<u8>,
+        written: SyncSender<Result<(), String>>,
+    },
     Finish,
 }
 
@@ -80,6 +98,26 @@ impl Recorder {
         }
     }
 
+    /// Hands over one message that must reach the disk: the returned receiver gets the outcome
+    /// once it is written and flushed. `topic` (name, type, QoS) declares topic `index` if its
+    /// subscription has not yet.
+    pub fn mark(
+        &self,
+        index: usize,
+        topic: (String, String, QosProfile),
+        stamps: Stamps,
+        payload: Vec<u8>,
+    ) -> Receiver<Result<(), String>> {
+        self.counts.received.fetch_add(1, Ordering::Relaxed);
+        let (written, outcome) = sync_channel(1);
+        if let Err(e) = self.queue.send(Event::Mark { index, topic, stamps, payload, written }) {
+            if let Event::Mark { written, .. } = e.0 {
+                let _ = written.send(Err("the recording has finished".into()));
+            }
+        }
+        outcome
+    }
+
     pub fn counts(&self) -> &Counts {
         &self.counts
     }
@@ -119,12 +157,21 @@ fn write_loop(
             Err(std::sync::mpsc::RecvTimeoutError::Disconnected) => Some(Event::Finish),
         };
         match event {
-            Some(Event::Topic { index, name, type_name, qos }) => {
-                let id = bag.add_topic_named(&name, &type_name, &[qos])?;
-                if topics.len() <= index {
-                    topics.resize(index + 1, None);
+            // A mark may have declared the topic first; the subscription's declaration then stands.
+            Some(Event::Topic { index, name, type_name, qos }) if topics.get(index).is_none_or(Option::is_none) => {
+                declare(&mut bag, &mut topics, index, &name, type_name, qos)?;
+            }
+            Some(Event::Topic { .. }) => {}
+            Some(Event::Mark { index, topic: (name, type_name, qos), stamps, payload, written }) => {
+                if topics.get(index).is_none_or(Option::is_none) {
+                    declare(&mut bag, &mut topics, index, &name, type_name, qos)?;
                 }
-                topics[index] = Some((id, type_name));
+                let (id, type_name) = topics[index].clone().expect("declared above");
+                let outcome = bag.write_serialized(id, stamps, &payload).and_then(|()| bag.flush());
+                let _ = written.send(outcome.as_ref().map(|_| ()).map_err(ToString::to_string));
+                outcome?;
+                counts.written.fetch_add(1, Ordering::Relaxed);
+                carry_for_split(&mut bag, id, &type_name, stamps, payload);
             }
             Some(Event::Message { index, stamps, payload }) => {
                 // A topic's declaration always precedes its messages on the queue.
@@ -146,6 +193,22 @@ fn write_loop(
     Ok(info.relative_file_paths.len())
 }
 
+fn declare(
+    bag: &mut BagWriter,
+    topics: &mut Vec<Option<(TopicId, String)>>,
+    index: usize,
+    name: &str,
+    type_name: String,
+    qos: QosProfile,
+) -> Result<(), BagError> {
+    let id = bag.add_topic_named(name, &type_name, &[qos])?;
+    if topics.len() <= index {
+        topics.resize(index + 1, None);
+    }
+    topics[index] = Some((id, type_name));
+    Ok(())
+}
+
 /// Keeps what every new file must repeat: the latest env spec, and the open demonstration's start.
 fn carry_for_split(bag: &mut BagWriter, id: TopicId, type_name: &str, stamps: Stamps, payload: Vec<u8>) {
     if type_name == EnvSpec::type_name() {
@@ -165,6 +228,30 @@ mod tests {
     use wgail_bag::qos::{Durability, History, Reliability};
     use wgail_bag::{Bag, ReadMode};
     use wgail_msgs::StepRecord;
+
+    /// A mark is acknowledged once written, declares its topic when no subscription has, and a
+    /// later declaration of that topic does not make a second one.
+    #[test]
+    fn a_mark_is_acknowledged_once_written() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("marks");
+        let writer = start(BagWriter::create(&path, SplitPolicy::default()).unwrap(), 100, Duration::from_secs(60));
+        let recorder = writer.recorder();
+        let qos = QosProfile::new(Reliability::Reliable, Durability::Volatile, History::KeepLast, 100);
+        let topic = ("/r0/episode_events".to_owned(), EpisodeEvent::type_name().to_owned(), qos);
+        let event = EpisodeEvent { kind: EpisodeEvent::START, demo_id: "alice-00000001".into(), ..Default::default() };
+        let stamps = Stamps { log_time: 5, publish_time: 5 };
+        let written = recorder.mark(3, topic.clone(), stamps, cdr::encode(&event).unwrap());
+        assert_eq!(written.recv_timeout(Duration::from_secs(10)).unwrap(), Ok(()));
+        assert_eq!(recorder.counts().written.load(Ordering::Relaxed), 1, "written before the acknowledgment");
+        recorder.add_topic(3, &topic.0, &topic.1, qos);
+        let summary = writer.finish().unwrap();
+        assert_eq!(summary.written, 1);
+        let bag = Bag::open(&path).unwrap();
+        let messages = bag.read_messages(ReadMode::Strict, &mut Vec::new()).unwrap();
+        assert_eq!(messages.len(), 1);
+        assert_eq!(cdr::decode::<EpisodeEvent>(&messages[0].data).unwrap(), event);
+    }
 
     /// Every file of a split recording opens with the env spec and the open demonstration's start.
     #[test]

@@ -78,7 +78,7 @@ pub async fn run(
         streaming_counters = Some(env.counters.clone());
         Some(Box::new(env))
     } else {
-        Some(Box::new(LockstepEnv::connect(&context, &args.sims, config.ppo.task, discovery).await?))
+        Some(Box::new(LockstepEnv::connect(&dds.context()?, &args.sims, config.ppo.task, discovery).await?))
     };
     if let Some(env) = &env {
         config.ppo.num_envs = env.num_envs();
