@@ -76,7 +76,7 @@ pub fn run(command: Command) -> Result<()> {
     let kind = request.kind;
     let runtime = tokio::runtime::Builder::new_multi_thread().worker_threads(2).enable_all().build()?;
     let wait = Duration::from_secs_f64(target.wait);
-    let response = runtime.block_on(wgail_recorder_node::mark_demo(&target.dds, &target.namespace, request, wait))?;
+    let response = runtime.block_on(wgail_streaming::mark_demo(&target.dds, &target.namespace, request, wait))?;
     let done = ["started", "ended", "aborted"][usize::from(kind)];
     println!("{done} {}", response.demo_id);
     Ok(())

@@ -43,6 +43,9 @@ enum Command {
     /// Run the bridge node: serve a ros2_control robot (configs/robots/) as the streaming
     /// interface, with bounds, a rate limit, a watchdog and an emergency stop.
     Bridge(wgail_bridge_node::BridgeArgs),
+    /// Run the teleop node: a person's gamepad (sensor_msgs/Joy) marks demonstrations on the
+    /// recorder and, with axes in its map (configs/teleop/), commands the robot.
+    Teleop(wgail_teleop_node::TeleopArgs),
     /// Run the operator node: drive a streaming sim with a PPO checkpoint, imperfectly, like a teleoperator.
     Operate(wgail_operator_node::OperatorArgs),
     /// Record the paper's Stage 1, 2 and 3 demonstration bags from three checkpoints of a task.
@@ -101,6 +104,7 @@ fn main() -> std::process::ExitCode {
         }),
         Command::Sim(args) => run_node(wgail_sim_node::run(args, wgail_ros::shutdown_signal())),
         Command::Bridge(args) => run_node(wgail_bridge_node::run(args, wgail_ros::shutdown_signal())),
+        Command::Teleop(args) => run_node(wgail_teleop_node::run(args, wgail_ros::shutdown_signal())),
         Command::Operate(args) => run_node(async {
             let summary = wgail_operator_node::run(args, wgail_ros::shutdown_signal()).await?;
             println!("{summary}");

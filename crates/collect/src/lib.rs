@@ -18,7 +18,7 @@ use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
 use anyhow::{bail, ensure, Context as _, Result};
-use tokio::sync::{oneshot, watch};
+use tokio::sync::watch;
 use wgail_bag::{compose_stage, Dataset, Demonstration, ReadMode, StageBag, StageMember};
 use wgail_envs::Task;
 use wgail_operator_node::{DemoOutcome, ImperfectionArgs, OperatorArgs, OperatorSummary, Progress};
@@ -233,13 +233,6 @@ fn prepare(args: &CollectArgs, on_event: &mut (dyn FnMut(Event<'_>) + Send)) -> 
         .collect())
 }
 
-fn stopper() -> (oneshot::Sender<()>, impl Future<Output = ()>) {
-    let (stop, stopped) = oneshot::channel::<()>();
-    (stop, async move {
-        let _ = stopped.await;
-    })
-}
-
 /// Records every checkpoint in turn; `shutdown` stops after the bag being written.
 async fn record_all(
     args: &CollectArgs,
@@ -334,9 +327,9 @@ async fn record_one(
         wait_for_recorder: true,
         dds: args.dds.clone(),
     };
-    let (stop_sim, sim_stopped) = stopper();
+    let (stop_sim, sim_stopped) = wgail_ros::shutdown_trigger();
     let sim_task = tokio::spawn(wgail_sim_node::run(sim, sim_stopped));
-    let (stop_recorder, recorder_stopped) = stopper();
+    let (stop_recorder, recorder_stopped) = wgail_ros::shutdown_trigger();
     let recorder_task = tokio::spawn(wgail_recorder_node::run(recorder, recorder_stopped));
 
     let mut interrupted = interrupted;

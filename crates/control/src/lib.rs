@@ -10,6 +10,7 @@
 //! - [`bridge`]: the bridge's control loop, which pairs observations with the commands in effect
 //!   exactly as a streaming sim pairs them;
 //! - [`check`]: what a robot's joint states show against its description (`wgail doctor --bridge`).
+//! - [`teleop`]: a gamepad's buttons and axes as a person's marks and action.
 
 pub mod bridge;
 pub mod check;
@@ -17,5 +18,6 @@ pub mod command;
 pub mod description;
 pub mod joints;
 pub mod safety;
+pub mod teleop;
 
 pub use command::{ActionBounds, CommandHold, EpisodeCommands, Rejection, WallNanos};

@@ -50,6 +50,23 @@ pub async fn shutdown_signal() {
     }
 }
 
+/// A shutdown to hand a node's `run` (in place of [`shutdown_signal`]), and the sender that
+/// sets it off: how a test or a launcher stops a node it runs in-process.
+pub fn shutdown_trigger() -> (tokio::sync::oneshot::Sender<()>, impl std::future::Future<Output = ()>) {
+    let (stop, stopped) = tokio::sync::oneshot::channel::<()>();
+    (stop, async move {
+        let _ = stopped.await;
+    })
+}
+
+/// A node's options from command-line words, with its binary's defaults for the rest.
+pub fn parse_args<A: clap::Args + clap::FromArgMatches>(
+    words: impl IntoIterator<Item = impl Into<std::ffi::OsString> + Clone>,
+) -> Result<A, clap::Error> {
+    let command = A::augment_args(clap::Command::new("node").no_binary_name(true));
+    A::from_arg_matches(&command.try_get_matches_from(words)?)
+}
+
 /// Splits a topic name such as `/wgail/demo_weights` or `sim0/step_record` into a ROS [`Name`].
 pub fn ros_name(topic: &str) -> Result<Name, DdsError> {
     let bad = |reason: &str| DdsError::BadName { name: topic.to_owned(), reason: reason.to_owned() };
@@ -240,6 +257,14 @@ mod tests {
         );
         let elsewhere = DdsConfig::loopback(150).context().unwrap();
         spinning_node(&elsewhere, "/one_spinner", "second").unwrap();
+    }
+
+    #[test]
+    fn options_parse_with_the_defaults() {
+        let dds: DdsArgs = parse_args(["--domain", "7", "--loopback"]).unwrap();
+        assert!(dds.loopback && dds.domain == Some(7));
+        assert!(parse_args::<DdsArgs>([""; 0]).unwrap().domain.is_none());
+        assert!(parse_args::<DdsArgs>(["--domian", "7"]).unwrap_err().to_string().contains("--domian"));
     }
 
     #[test]

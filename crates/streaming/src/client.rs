@@ -28,6 +28,14 @@ pub enum ClientError {
     Call { service: String, message: String },
     #[error("{service} refused the reset: {message}")]
     Refused { service: String, message: String },
+    #[error(
+        "no recorder answers {service} within {:.0} s: is `wgail record --namespace {namespace}` running?",
+        wait.as_secs_f64()
+    )]
+    NoRecorder { service: String, namespace: String, wait: Duration },
+    /// The recorder's reason for refusing a mark, as it gave it.
+    #[error("{0}")]
+    MarkRefused(String),
     #[error("publishing on {topic}: {message}")]
     Publish { topic: String, message: String },
 }

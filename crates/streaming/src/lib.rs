@@ -4,10 +4,13 @@
 //!
 //! - [`StreamingClient`]: a node's subscriptions, command publisher and reset client on one
 //!   namespace, and the screening of observations as they come off the wire;
-//! - [`LateSteps`]: which steps applied something else than the driver's answer.
+//! - [`LateSteps`]: which steps applied something else than the driver's answer;
+//! - [`MarkClient`]: a person's START, END and ABORT on a recorder's `<ns>/mark_demo`.
 
 mod client;
 mod late;
+mod marks;
 
 pub use client::{observation_problem, screen_sample, ClientError, StreamingClient};
 pub use late::LateSteps;
+pub use marks::{mark_demo, MarkClient};

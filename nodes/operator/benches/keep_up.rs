@@ -8,7 +8,6 @@ use std::path::Path;
 use std::time::{Duration, Instant};
 
 use futures::StreamExt;
-use tokio::sync::oneshot;
 use wgail_envs::Task;
 use wgail_msgs::SimStatus;
 use wgail_operator_node::{ImperfectionArgs, MistakeKind, OperatorArgs};
@@ -21,13 +20,6 @@ use wgail_ros::{qos, DdsArgs, DdsConfig};
 use wgail_sim_node::{Mode, SimArgs};
 
 const DOMAIN: u16 = 104;
-
-fn stopper() -> (oneshot::Sender<()>, impl std::future::Future<Output = ()>) {
-    let (stop, stopped) = oneshot::channel::<()>();
-    (stop, async move {
-        let _ = stopped.await;
-    })
-}
 
 async fn status_where(status: &ros2_client::Subscription<SimStatus>, until: impl Fn(&SimStatus) -> bool) -> SimStatus {
     let mut stream = Box::pin(status.async_stream());
@@ -59,7 +51,7 @@ async fn one_factor(checkpoint: &Path, bags: &Path, real_time_factor: f64, demos
         seed: 0,
         dds: dds.clone(),
     };
-    let (stop_sim, sim_stopped) = stopper();
+    let (stop_sim, sim_stopped) = wgail_ros::shutdown_trigger();
     let sim_task = tokio::spawn(wgail_sim_node::run(sim, sim_stopped));
     let recorder = RecorderArgs {
         output: bags.join(&namespace[1..]),
@@ -72,7 +64,7 @@ async fn one_factor(checkpoint: &Path, bags: &Path, real_time_factor: f64, demos
         queue_capacity: 100_000,
         dds: dds.clone(),
     };
-    let (stop_recorder, recorder_stopped) = stopper();
+    let (stop_recorder, recorder_stopped) = wgail_ros::shutdown_trigger();
     let recorder_task = tokio::spawn(wgail_recorder_node::run(recorder, recorder_stopped));
     let context = DdsConfig::loopback(DOMAIN).context().unwrap();
     let mut node = wgail_ros::spinning_node(&context, "/keep_up_bench", "watch").unwrap();

@@ -6,7 +6,6 @@ use std::path::{Path, PathBuf};
 use std::time::Duration;
 
 use futures::StreamExt;
-use tokio::sync::oneshot;
 use wgail_bag::{Bag, Dataset, ReadMode};
 use wgail_envs::{Env, Task};
 use wgail_msgs::{cdr, EpisodeEvent, Observation, RosMessage, SimStatus, StepRecord};
@@ -25,13 +24,6 @@ use wgail_ros::{qos, DdsArgs, DdsConfig};
 use wgail_sim_node::{Mode, SimArgs};
 
 const LIMIT: Duration = Duration::from_secs(60);
-
-fn stopper() -> (oneshot::Sender<()>, impl std::future::Future<Output = ()>) {
-    let (stop, stopped) = oneshot::channel::<()>();
-    (stop, async move {
-        let _ = stopped.await;
-    })
-}
 
 /// An untrained policy as the skill, its output layer scaled up: as initialized (std 0.01) its
 /// mean actions barely change from one observation to the next, so an answer to the wrong
@@ -209,7 +201,7 @@ async fn recorded_demonstrations_follow_the_skill_and_the_imperfection_model() {
     let skill = Skill::load(&checkpoint).unwrap();
     let bag = dir.path().join("bag");
 
-    let (stop_sim, sim_stopped) = stopper();
+    let (stop_sim, sim_stopped) = wgail_ros::shutdown_trigger();
     // 5x real time: a 10 ms budget per answer, which a loaded 2-core machine mostly holds (at
     // 10x, stalls while other tests ran made a step limit overrun; the bench `keep_up` measures
     // faster factors).
@@ -225,7 +217,7 @@ async fn recorded_demonstrations_follow_the_skill_and_the_imperfection_model() {
         queue_capacity: 100_000,
         dds: dds(domain),
     };
-    let (stop_recorder, recorder_stopped) = stopper();
+    let (stop_recorder, recorder_stopped) = wgail_ros::shutdown_trigger();
     let recorder_task = tokio::spawn(wgail_recorder_node::run(recorder, recorder_stopped));
 
     let context = DdsConfig::loopback(domain).context().unwrap();
@@ -388,7 +380,7 @@ async fn a_checkpoint_for_another_task_is_refused_before_anything_is_sent() {
     let ns = "/op_wrong";
     let dir = tempfile::tempdir().unwrap();
     let cheetah = untrained_checkpoint(Task::HalfCheetah, 1, dir.path());
-    let (stop_sim, sim_stopped) = stopper();
+    let (stop_sim, sim_stopped) = wgail_ros::shutdown_trigger();
     let sim_task = tokio::spawn(wgail_sim_node::run(sim_args(Task::InvertedPendulum, ns, domain, 20.0), sim_stopped));
     let context = DdsConfig::loopback(domain).context().unwrap();
     let mut node = wgail_ros::spinning_node(&context, "/op_wrong_client", "client").unwrap();
@@ -418,13 +410,13 @@ async fn a_shutdown_or_a_silent_sim_aborts_the_demonstration_with_a_note() {
     let ns = "/op_abort";
     let dir = tempfile::tempdir().unwrap();
     let checkpoint = untrained_checkpoint(Task::HalfCheetah, 2, dir.path());
-    let (stop_sim, sim_stopped) = stopper();
+    let (stop_sim, sim_stopped) = wgail_ros::shutdown_trigger();
     let sim_task = tokio::spawn(wgail_sim_node::run(sim_args(Task::HalfCheetah, ns, domain, 20.0), sim_stopped));
     // Read on all along: the first operator leaves before the test reads its events.
     let mut recorder = StandInRecorder::new(ns, domain);
 
     // Shut down after 50 steps, through the shutdown future.
-    let (stop_operator, operator_stopped) = stopper();
+    let (stop_operator, operator_stopped) = wgail_ros::shutdown_trigger();
     let mut stop_operator = Some(stop_operator);
     let mut args = operator_args(&checkpoint, ns, domain, "quitter");
     (args.demos, args.wait_for_recorder) = (3, true);
@@ -478,7 +470,7 @@ async fn an_operator_stops_when_the_recorder_it_waited_for_goes_away() {
     let ns = "/op_orphan";
     let dir = tempfile::tempdir().unwrap();
     let checkpoint = untrained_checkpoint(Task::HalfCheetah, 3, dir.path());
-    let (stop_sim, sim_stopped) = stopper();
+    let (stop_sim, sim_stopped) = wgail_ros::shutdown_trigger();
     let sim_task = tokio::spawn(wgail_sim_node::run(sim_args(Task::HalfCheetah, ns, domain, 20.0), sim_stopped));
 
     let mut recorder = StandInRecorder::new(ns, domain);

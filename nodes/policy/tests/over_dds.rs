@@ -6,7 +6,6 @@ use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
 use futures::StreamExt;
-use tokio::sync::oneshot;
 use wgail_envs::{Env, Task};
 use wgail_msgs::std_msgs::Float64MultiArray;
 use wgail_msgs::{EnvSpec, Observation, Reset, ResetResponse};
@@ -23,13 +22,6 @@ fn expert(task: &str, checkpoint: &str) -> PathBuf {
 
 fn dds(domain: u16) -> DdsArgs {
     DdsArgs { domain: Some(domain), loopback: true }
-}
-
-fn stopper() -> (oneshot::Sender<()>, impl std::future::Future<Output = ()>) {
-    let (stop, stopped) = oneshot::channel::<()>();
-    (stop, async move {
-        let _ = stopped.await;
-    })
 }
 
 fn streaming_sim(task: Task, namespace: &str, domain: u16) -> SimArgs {
@@ -66,7 +58,7 @@ fn policy_args(checkpoint: PathBuf, namespace: &str, domain: u16) -> PolicyArgs 
 async fn evaluates_an_expert_on_a_streaming_sim_node() {
     let (domain, ns) = (160, "/policy_eval");
     let dir = tempfile::tempdir().unwrap();
-    let (stop_sim, sim_stopped) = stopper();
+    let (stop_sim, sim_stopped) = wgail_ros::shutdown_trigger();
     // Hopper's control step is 8 ms at real time. Not HalfCheetah's expert: its mean action has a
     // standing fixed point, and after a late first command or two most episodes stand (README).
     let sim_args = SimArgs { real_time_factor: 1.0, ..streaming_sim(Task::Hopper, ns, domain) };
@@ -111,7 +103,7 @@ async fn evaluates_an_expert_on_a_streaming_sim_node() {
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn refuses_a_checkpoint_of_another_task() {
     let (domain, ns) = (161, "/policy_refuse");
-    let (stop_sim, sim_stopped) = stopper();
+    let (stop_sim, sim_stopped) = wgail_ros::shutdown_trigger();
     let sim = tokio::spawn(wgail_sim_node::run(streaming_sim(Task::HalfCheetah, ns, domain), sim_stopped));
     let args = policy_args(expert("Hopper-v5", "ckpt3"), ns, domain);
     let err =
@@ -156,7 +148,7 @@ async fn stops_commanding_on_stale_observations_and_skips_bad_ones() {
     });
     spec_publisher.async_publish(wgail_sim_node::env_spec_message(spec, Mode::Streaming, 1)).await.unwrap();
 
-    let (stop_policy, policy_stopped) = stopper();
+    let (stop_policy, policy_stopped) = wgail_ros::shutdown_trigger();
     let args = PolicyArgs { stale_timeout: 0.3, ..policy_args(expert("HalfCheetah-v5", "ckpt3"), ns, domain) };
     let policy = tokio::spawn(wgail_policy_node::run(args, policy_stopped));
     let started = Instant::now();
@@ -224,11 +216,11 @@ async fn without_resets_of_its_own_it_follows_the_episodes_the_sim_runs() {
     )
     .unwrap();
     wgail_rl::checkpoint::save(&ppo, &checkpoint, &wgail_rl::checkpoint::Provenance::default(), false).unwrap();
-    let (stop_sim, sim_stopped) = stopper();
+    let (stop_sim, sim_stopped) = wgail_ros::shutdown_trigger();
     let sim_args = SimArgs { auto_reset: true, ..streaming_sim(Task::InvertedPendulum, ns, domain) };
     let sim = tokio::spawn(wgail_sim_node::run(sim_args, sim_stopped));
 
-    let (stop_policy, policy_stopped) = stopper();
+    let (stop_policy, policy_stopped) = wgail_ros::shutdown_trigger();
     let policy = tokio::spawn(wgail_policy_node::run(policy_args(checkpoint, ns, domain), policy_stopped));
     tokio::time::sleep(Duration::from_secs(4)).await;
     let _ = stop_policy.send(());

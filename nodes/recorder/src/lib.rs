@@ -19,5 +19,5 @@ mod node;
 pub mod recording;
 
 pub use args::RecorderArgs;
-pub use node::{mark_demo, run};
+pub use node::run;
 pub use recording::RecordingSummary;

@@ -231,35 +231,6 @@ async fn serve_marks(dds: DdsArgs, namespace: String, events_index: usize, recor
     }
 }
 
-/// Calls a recorder's `<ns>/mark_demo` once, as `wgail demo` does: waits up to `wait` for a
-/// recorder to serve it, and fails with the recorder's reason when it refuses.
-pub async fn mark_demo(
-    dds: &DdsArgs,
-    namespace: &str,
-    request: MarkDemoRequest,
-    wait: Duration,
-) -> Result<MarkDemoResponse> {
-    let context = dds.config()?.context()?;
-    let mut node = wgail_ros::spinning_node(&context, "/wgail", &format!("demo_{}", std::process::id()))?;
-    let service = topics::under(namespace, leaf::MARK_DEMO);
-    let client = wgail_ros::client::<MarkDemo>(&mut node, &service)?;
-    if !wgail_ros::matched_within(wait, || client.wait_for_service(&node)).await {
-        anyhow::bail!(
-            "no recorder answers {service} within {:.0} s: is `wgail record --namespace {namespace}` running?",
-            wait.as_secs_f64()
-        );
-    }
-    // The recorder answers once the environment has reset and the event is on disk.
-    let response = tokio::time::timeout(MARK_WAIT + MARK_WAIT, client.async_call_service(request))
-        .await
-        .map_err(|_| anyhow::anyhow!("{service} did not answer"))?
-        .map_err(|e| anyhow::anyhow!("{service}: {e:?}"))?;
-    if !response.success {
-        anyhow::bail!("{}", response.message);
-    }
-    Ok(response)
-}
-
 /// Records until `shutdown` completes, then finishes the bag and returns the summary.
 pub async fn run(args: RecorderArgs, shutdown: impl Future<Output = ()>) -> Result<RecordingSummary> {
     let topics = args.topic_list().map_err(anyhow::Error::msg)?;

@@ -4,26 +4,18 @@
 
 use std::time::Duration;
 
-use tokio::sync::oneshot;
 use wgail_bag::{Dataset, ReadMode};
-use wgail_envs::Task;
 use wgail_msgs::std_msgs::Float64MultiArray;
 use wgail_msgs::MarkDemoRequest;
-use wgail_recorder_node::{mark_demo, RecorderArgs};
+use wgail_recorder_node::RecorderArgs;
 use wgail_ros::topics::{self, sim as leaf};
 use wgail_ros::{qos, DdsArgs, DdsConfig};
-use wgail_sim_node::{Mode, SimArgs};
+use wgail_sim_node::SimArgs;
+use wgail_streaming::mark_demo;
 
 const DOMAIN: u16 = 153;
 const NS: &str = "/marks";
 const WAIT: Duration = Duration::from_secs(10);
-
-fn stopper() -> (oneshot::Sender<()>, impl std::future::Future<Output = ()>) {
-    let (stop, stopped) = oneshot::channel::<()>();
-    (stop, async move {
-        let _ = stopped.await;
-    })
-}
 
 fn mark(kind: u8, operator: &str, note: &str) -> MarkDemoRequest {
     MarkDemoRequest {
@@ -39,21 +31,13 @@ fn mark(kind: u8, operator: &str, note: &str) -> MarkDemoRequest {
 async fn a_persons_marks_become_demonstrations_in_the_bag() {
     let dir = tempfile::tempdir().unwrap();
     let bag_dir = dir.path().join("person");
-    let dds = DdsArgs { domain: Some(DOMAIN), loopback: true };
-    let sim = SimArgs {
-        task: Task::Hopper,
-        mode: Mode::Streaming,
-        namespace: NS.into(),
-        num_envs: 1,
-        threads: None,
-        real_time_factor: 2.0,
-        command_timeout: 0.5,
-        auto_reset: false,
-        controller: "effort_controller".into(),
-        seed: 0,
-        dds: dds.clone(),
-    };
-    let (stop_sim, sim_stopped) = stopper();
+    let domain = DOMAIN.to_string();
+    let dds_words = ["--domain", domain.as_str(), "--loopback"];
+    let dds: DdsArgs = wgail_ros::parse_args(dds_words).unwrap();
+    let words = |node: &[&str]| -> Vec<String> { node.iter().chain(&dds_words).map(|w| w.to_string()).collect() };
+    let sim: SimArgs =
+        wgail_ros::parse_args(words(&["--task", "Hopper-v5", "--namespace", NS, "--real-time-factor", "2"])).unwrap();
+    let (stop_sim, sim_stopped) = wgail_ros::shutdown_trigger();
     let sim_task = tokio::spawn(wgail_sim_node::run(sim, sim_stopped));
 
     // Nobody records yet: the mark is refused, plainly.
@@ -61,18 +45,9 @@ async fn a_persons_marks_become_demonstrations_in_the_bag() {
     let nobody = nobody.unwrap_err().to_string();
     assert!(nobody.starts_with("no recorder answers /marks/mark_demo within 1 s"), "{nobody}");
 
-    let recorder = RecorderArgs {
-        output: bag_dir.clone(),
-        namespace: NS.into(),
-        topics: vec![],
-        max_bag_size: None,
-        max_bag_duration: None,
-        flush_interval: 0.2,
-        discovery_timeout: 2.0,
-        queue_capacity: 10_000,
-        dds: dds.clone(),
-    };
-    let (stop_recorder, recorder_stopped) = stopper();
+    let bag_words = ["--output", bag_dir.to_str().unwrap(), "--namespace", NS, "--flush-interval", "0.2"];
+    let recorder: RecorderArgs = wgail_ros::parse_args(words(&bag_words)).unwrap();
+    let (stop_recorder, recorder_stopped) = wgail_ros::shutdown_trigger();
     let recorder_task = tokio::spawn(wgail_recorder_node::run(recorder, recorder_stopped));
 
     // The person's hands: a small command every 10 ms.

@@ -4,7 +4,6 @@
 use std::time::Duration;
 
 use serde_json::Value;
-use tokio::sync::oneshot;
 use wgail_bag::{Dataset, ReadMode};
 use wgail_envs::Task;
 use wgail_msgs::std_msgs::Float64MultiArray;
@@ -18,13 +17,6 @@ use wgail_tests::python_peer;
 const DOMAIN: u16 = 76;
 const NS: &str = "/rec_sim";
 const LIMIT: Duration = Duration::from_secs(30);
-
-fn stopper() -> (oneshot::Sender<()>, impl std::future::Future<Output = ()>) {
-    let (stop, stopped) = oneshot::channel::<()>();
-    (stop, async move {
-        let _ = stopped.await;
-    })
-}
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_recorded_demonstration_reads_back_and_rosbags_reads_the_bag() {
@@ -44,7 +36,7 @@ async fn a_recorded_demonstration_reads_back_and_rosbags_reads_the_bag() {
         seed: 0,
         dds: dds.clone(),
     };
-    let (stop_sim, sim_stopped) = stopper();
+    let (stop_sim, sim_stopped) = wgail_ros::shutdown_trigger();
     let sim_task = tokio::spawn(wgail_sim_node::run(sim, sim_stopped));
 
     let context = DdsConfig::loopback(DOMAIN).context().unwrap();
@@ -77,7 +69,7 @@ async fn a_recorded_demonstration_reads_back_and_rosbags_reads_the_bag() {
         queue_capacity: 10_000,
         dds,
     };
-    let (stop_recorder, recorder_stopped) = stopper();
+    let (stop_recorder, recorder_stopped) = wgail_ros::shutdown_trigger();
     let recorder_task = tokio::spawn(wgail_recorder_node::run(recorder, recorder_stopped));
     // Let the recorder discover the publishers and match their QoS.
     tokio::time::sleep(Duration::from_secs(4)).await;

@@ -1,0 +1,3 @@
+fn main() {
+    wgail_build::emit_runtime_rpaths()
+}
