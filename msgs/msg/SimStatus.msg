@@ -12,8 +12,10 @@ uint64 commands_late         # written before the episode's first observation we
 uint64 requests_rejected     # reset or step requests answered with success false
 float64 real_time_factor     # sim time over wall time in the last period (streaming)
 # A robot bridge's safety interventions (a sim leaves them at zero):
-uint64 joint_states_rejected # malformed, or missing a described joint: ignored
+uint64 joint_states_rejected # malformed, missing a described joint, or no fresh sample of a described
+                             # sensor; and malformed odometry or IMU samples: ignored
 uint64 commands_rate_limited # commands held to the rate limit on the action change per period
-uint64 watchdog_trips        # periods the joint states were stale, so the safe command was sent
+uint64 watchdog_trips        # periods the joint states (or a described sensor) were stale, so the
+                             # safe command was sent
 uint64 emergency_stops       # times the emergency stop latched
 bool emergency_stop_latched  # the safe command is latched until the clear service is called

@@ -10,7 +10,10 @@ use serde_json::{json, Value};
 use wgail_bag::qos::{Durability, History, Reliability};
 use wgail_bag::{BagWriter, QosProfile, Ros2McapWriter, SplitPolicy, Stamps};
 use wgail_msgs::builtin_interfaces::Time;
-use wgail_msgs::geometry_msgs::{Quaternion, Vector3};
+use wgail_msgs::geometry_msgs::{
+    Covariance6, Point, Pose, PoseWithCovariance, Quaternion, Twist, TwistWithCovariance, Vector3,
+};
+use wgail_msgs::nav_msgs::Odometry;
 use wgail_msgs::rosgraph_msgs::Clock;
 use wgail_msgs::sensor_msgs::{Imu, JointState, Joy};
 use wgail_msgs::std_msgs::{Bool, Float64MultiArray, Header, MultiArrayDimension, MultiArrayLayout};
@@ -127,6 +130,24 @@ fn mcap_ros2_and_rosbags_decode_every_message_type_the_stack_records() {
             angular_velocity_covariance: [0.5; 9],
             linear_acceleration: Vector3 { x: 0.0, y: 0.0, z: 9.8125 },
             linear_acceleration_covariance: [0.0; 9],
+        }),
+        case(Odometry {
+            header: header(17),
+            child_frame_id: "base_link".into(),
+            pose: PoseWithCovariance {
+                pose: Pose {
+                    position: Point { x: 1.5, y: -2.0, z: 0.75 },
+                    orientation: Quaternion { x: 0.0, y: 0.0, z: 0.5, w: 0.875 },
+                },
+                covariance: Covariance6(std::array::from_fn(|k| k as f64 * 0.5)),
+            },
+            twist: TwistWithCovariance {
+                twist: Twist {
+                    linear: Vector3 { x: 0.5, y: 0.0, z: -0.25 },
+                    angular: Vector3 { x: 0.0, y: 1.0, z: 0.0 },
+                },
+                covariance: Covariance6::default(),
+            },
         }),
     ];
     let (inputs, expected): (Vec<Value>, Vec<Value>) = cases.into_iter().unzip();

@@ -28,6 +28,9 @@ use crate::command::{Rejection, WallNanos};
 use crate::description::{AppliedFrom, RobotDescription};
 use crate::joints::{JointStateError, ObservationLayout, Reading};
 use crate::safety::Safety;
+use crate::sensors::{SensorError, Sensors};
+use wgail_msgs::nav_msgs::Odometry;
+use wgail_msgs::sensor_msgs::Imu;
 
 /// What the bridge asks its adapter to send.
 #[derive(Debug, Clone, PartialEq)]
@@ -68,6 +71,7 @@ const HEARD_KEPT: usize = 64;
 
 pub struct Bridge {
     layout: ObservationLayout,
+    sensors: Sensors,
     safety: Safety,
     applied_from: AppliedFrom,
     max_episode_steps: u32,
@@ -86,6 +90,7 @@ impl Bridge {
     pub fn new(description: &RobotDescription) -> Self {
         Bridge {
             layout: ObservationLayout::new(description),
+            sensors: Sensors::new(description.observation.odometry.as_ref(), description.observation.imu.as_ref()),
             safety: Safety::new(description),
             applied_from: description.action.applied_from,
             max_episode_steps: description.max_episode_steps,
@@ -102,6 +107,21 @@ impl Bridge {
 
     pub fn layout(&self) -> &ObservationLayout {
         &self.layout
+    }
+
+    /// One label per observation value: the joints', then the sensors'.
+    pub fn observation_names(&self) -> Vec<String> {
+        [self.layout.names(), self.sensors.names()].concat()
+    }
+
+    /// An odometry sample, received at `now`; a bad one is counted and changes nothing.
+    pub fn odometry(&mut self, message: &Odometry, now: f64) -> Result<(), SensorError> {
+        self.sensors.odometry(message, now).inspect_err(|_| self.status.joint_states_rejected += 1)
+    }
+
+    /// An IMU sample, received at `now`; a bad one is counted and changes nothing.
+    pub fn imu(&mut self, message: &Imu, now: f64) -> Result<(), SensorError> {
+        self.sensors.imu(message, now).inspect_err(|_| self.status.joint_states_rejected += 1)
     }
 
     pub fn safety(&self) -> &Safety {
@@ -126,9 +146,12 @@ impl Bridge {
         written_at: WallNanos,
         now: f64,
     ) -> Result<Vec<Output>, JointStateError> {
-        let reading = self.layout.read(state).and_then(|reading| match self.applied_from {
+        let reading = self.layout.read(state).and_then(|mut reading| match self.applied_from {
             AppliedFrom::EffortState if reading.action_joint_efforts.is_empty() => Err(JointStateError::NoEffort),
-            _ => Ok(reading),
+            _ => {
+                reading.observation.extend(self.sensors.values(now, self.joint_state_timeout_s)?);
+                Ok(reading)
+            }
         });
         let reading = reading.inspect_err(|_| self.status.joint_states_rejected += 1)?;
         let stamp = state.header.stamp;
@@ -253,7 +276,8 @@ impl Bridge {
     /// Once per control period at `now` (the adapter's clock): the watchdog, the latched emergency
     /// stop, step 0's timeout and the command timeout. Returns the safe command to send, if any.
     pub fn tick(&mut self, now: f64) -> Option<Forward> {
-        let stale = self.latest.as_ref().is_none_or(|l| now - l.received_at > self.joint_state_timeout_s);
+        let stale = self.latest.as_ref().is_none_or(|l| now - l.received_at > self.joint_state_timeout_s)
+            || self.sensors.values(now, self.joint_state_timeout_s).is_err();
         if stale && self.latest.is_some() {
             self.stale = true;
             self.status.watchdog_trips += 1;

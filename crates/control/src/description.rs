@@ -8,6 +8,8 @@ use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
+use crate::sensors::{ImuField, OdometryField, SensorPart};
+
 /// What a robot's command topic carries, which decides what holding the robot means.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -82,6 +84,12 @@ pub struct ObservationParts {
     /// Velocities are clipped to [−limit, limit] (Gymnasium's Hopper and Walker2d use 10).
     #[serde(default)]
     pub velocity_limit: Option<f64>,
+    /// A `nav_msgs/msg/Odometry` topic's fields, after the joints' (`crate::sensors`).
+    #[serde(default)]
+    pub odometry: Option<SensorPart<OdometryField>>,
+    /// A `sensor_msgs/msg/Imu` topic's fields, after the odometry's.
+    #[serde(default)]
+    pub imu: Option<SensorPart<ImuField>>,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -250,6 +258,8 @@ impl RobotDescription {
         if let Some(limit) = parts.velocity_limit {
             positive("observation.velocity_limit", limit)?;
         }
+        sensor_part("observation.odometry", parts.odometry.as_ref())?;
+        sensor_part("observation.imu", parts.imu.as_ref())?;
         let action = &self.action;
         if action.joints.is_empty() {
             return Err(("action.joints", "names no joint".into()));
@@ -294,6 +304,21 @@ impl RobotDescription {
             ResetMethod::Manual => {}
         }
         Ok(())
+    }
+}
+
+fn sensor_part<Field: PartialEq + std::fmt::Debug>(
+    field: &'static str,
+    part: Option<&SensorPart<Field>>,
+) -> Result<(), (&'static str, String)> {
+    let Some(part) = part else { return Ok(()) };
+    topic_name(field, &part.topic)?;
+    if part.fields.is_empty() {
+        return Err((field, "lists no fields".into()));
+    }
+    match part.fields.iter().enumerate().find(|(k, f)| part.fields[..*k].contains(f)) {
+        Some((_, repeated)) => Err((field, format!("lists {repeated:?} twice"))),
+        None => Ok(()),
     }
 }
 
@@ -371,6 +396,19 @@ reset:
                 HOPPER.replace("interface: effort", "interface: position\n  applied_from: effort_state"),
                 "action.applied_from: effort_state needs an effort command interface",
             ),
+            (
+                HOPPER.replace("velocity_limit: 10", "odometry: {topic: odom, fields: [z]}"),
+                "observation.odometry: 'odom' is not an absolute ROS name",
+            ),
+            (
+                HOPPER.replace("velocity_limit: 10", "imu: {topic: /imu, fields: [orientation, orientation]}"),
+                "observation.imu: lists Orientation twice",
+            ),
+            (
+                HOPPER.replace("velocity_limit: 10", "imu: {topic: /imu, fields: []}"),
+                "observation.imu: lists no fields",
+            ),
+            (HOPPER.replace("velocity_limit: 10", "imu: {topic: /imu, fields: [heading]}"), "not a robot description"),
         ];
         for (text, expected) in cases {
             let error = RobotDescription::from_yaml(&text, "hopper.yaml").unwrap_err().to_string();

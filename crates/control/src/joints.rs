@@ -17,6 +17,9 @@ pub enum JointStateError {
     NoEffort,
     #[error("joint '{joint}': {field} {value} is not a finite number")]
     NotFinite { joint: String, field: &'static str, value: f64 },
+    /// A described sensor has no fresh sample, so the period has no whole observation.
+    #[error(transparent)]
+    Sensor(#[from] crate::sensors::SensorError),
 }
 
 /// The robot's joints do not match its description: the bridge refuses to start.

@@ -6,6 +6,7 @@
 //! - [`description`]: a robot described in YAML (`configs/robots/`);
 //! - [`joints`]: joint states matched to the description by name, and the observation made of
 //!   them;
+//! - [`sensors`]: observation parts from an odometry or IMU topic;
 //! - [`safety`]: the bridge's bounds, rate limit, watchdog and emergency stop;
 //! - [`bridge`]: the bridge's control loop, which pairs observations with the commands in effect
 //!   exactly as a streaming sim pairs them;
@@ -18,6 +19,7 @@ pub mod command;
 pub mod description;
 pub mod joints;
 pub mod safety;
+pub mod sensors;
 pub mod teleop;
 
 pub use command::{ActionBounds, CommandHold, EpisodeCommands, Rejection, WallNanos};

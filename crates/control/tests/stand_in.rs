@@ -204,3 +204,50 @@ fn a_reset_ends_the_episode_where_it_stands() {
     let next = bridge.begin("op-2".into(), 240, 250, 0.0).unwrap();
     assert_eq!((next.demo_id.as_str(), next.step), ("op-2", 0));
 }
+
+/// A robot whose description adds an odometry pose and an IMU: their fields follow the joints'
+/// in the observation and the env spec's names, and a sensor gone quiet stops the periods and
+/// trips the watchdog, as stale joint states do.
+#[test]
+fn sensor_fields_follow_the_joints_and_a_quiet_sensor_trips_the_watchdog() {
+    use wgail_msgs::geometry_msgs::Vector3;
+    use wgail_msgs::nav_msgs::Odometry;
+    use wgail_msgs::sensor_msgs::Imu;
+    let mut description = description("hopper.yaml");
+    let text = "odometry: {topic: /odom, fields: [z, linear_velocity]}\nimu: {topic: /imu, fields: [angular_velocity]}";
+    let sensors: wgail_control::description::ObservationParts =
+        serde_saphyr::from_str(&format!("positions: [rootz]\n{text}")).unwrap();
+    description.observation.odometry = sensors.odometry;
+    description.observation.imu = sensors.imu;
+    let robot = Env::new(Task::Hopper).unwrap();
+    let mut bridge = Bridge::new(&description);
+    let joints = bridge.layout().names();
+    let names = bridge.observation_names();
+    assert_eq!(&names[..joints.len()], &joints[..]);
+    assert_eq!(&names[joints.len()..], ["odom:z", "odom:vx", "odom:vy", "odom:vz", "imu:wx", "imu:wy", "imu:wz"]);
+
+    let timeout = description.joint_state_timeout_s();
+    let err = bridge.joint_state(&joint_state(&robot, 1), 100, 0.0).unwrap_err();
+    assert_eq!(err.to_string(), format!("no sample on /odom within {timeout} s"));
+    let mut odometry = Odometry::default();
+    odometry.pose.pose.position.z = 1.25;
+    odometry.twist.twist.linear = Vector3 { x: 0.5, y: -0.5, z: 0.25 };
+    bridge.odometry(&odometry, 0.0).unwrap();
+    bridge.imu(&Imu { angular_velocity: Vector3 { x: 1.0, y: 2.0, z: 3.0 }, ..Default::default() }, 0.0).unwrap();
+    bridge.joint_state(&joint_state(&robot, 2), 200, 0.0).unwrap();
+    let observation = bridge.begin("op-1".into(), 100, 300, 0.0).unwrap().values;
+    assert_eq!(observation.len(), names.len());
+    assert_eq!(&observation[joints.len()..], [1.25, 0.5, -0.5, 0.25, 1.0, 2.0, 3.0]);
+    assert!(bridge.tick(timeout * 0.5).is_none());
+
+    // The joint states keep coming, the odometry does not.
+    let later = timeout * 1.5;
+    bridge.imu(&Imu::default(), later).unwrap();
+    assert!(bridge.joint_state(&joint_state(&robot, 3), 400, later).is_err());
+    assert!(bridge.tick(later).is_some(), "the safe command");
+    assert_eq!(bridge.status.watchdog_trips, 1);
+    let rejected = bridge.status.joint_states_rejected;
+    odometry.pose.pose.position.z = f64::INFINITY;
+    assert!(bridge.odometry(&odometry, later).is_err());
+    assert_eq!(bridge.status.joint_states_rejected, rejected + 1, "a broken sample is counted");
+}

@@ -50,6 +50,22 @@ pub const INTERFACE_FILES: &[InterfaceFile] = &[
     interface_file!("builtin_interfaces", Msg, "Duration", "rust/upstream/builtin_interfaces/msg/Duration.msg"),
     interface_file!("geometry_msgs", Msg, "Quaternion", "rust/upstream/geometry_msgs/msg/Quaternion.msg"),
     interface_file!("geometry_msgs", Msg, "Vector3", "rust/upstream/geometry_msgs/msg/Vector3.msg"),
+    interface_file!("geometry_msgs", Msg, "Point", "rust/upstream/geometry_msgs/msg/Point.msg"),
+    interface_file!("geometry_msgs", Msg, "Pose", "rust/upstream/geometry_msgs/msg/Pose.msg"),
+    interface_file!("geometry_msgs", Msg, "Twist", "rust/upstream/geometry_msgs/msg/Twist.msg"),
+    interface_file!(
+        "geometry_msgs",
+        Msg,
+        "PoseWithCovariance",
+        "rust/upstream/geometry_msgs/msg/PoseWithCovariance.msg"
+    ),
+    interface_file!(
+        "geometry_msgs",
+        Msg,
+        "TwistWithCovariance",
+        "rust/upstream/geometry_msgs/msg/TwistWithCovariance.msg"
+    ),
+    interface_file!("nav_msgs", Msg, "Odometry", "rust/upstream/nav_msgs/msg/Odometry.msg"),
     interface_file!("std_msgs", Msg, "Header", "rust/upstream/std_msgs/msg/Header.msg"),
     interface_file!("std_msgs", Msg, "Bool", "rust/upstream/std_msgs/msg/Bool.msg"),
     interface_file!("std_msgs", Msg, "Float64MultiArray", "rust/upstream/std_msgs/msg/Float64MultiArray.msg"),
@@ -171,8 +187,8 @@ mod tests {
     #[test]
     fn unknown_and_malformed_names_are_named_in_the_error() {
         assert_eq!(
-            schema_text("nav_msgs/msg/Odometry").unwrap_err().to_string(),
-            "no definition of message type `nav_msgs/msg/Odometry` is known to wgail-msgs"
+            schema_text("geometry_msgs/msg/Wrench").unwrap_err().to_string(),
+            "no definition of message type `geometry_msgs/msg/Wrench` is known to wgail-msgs"
         );
         assert!(matches!(schema_text("DemoWeights"), Err(DefinitionError::BadName(_))));
     }

@@ -11,7 +11,8 @@ mod standard;
 mod wgail;
 
 pub use standard::{
-    builtin_interfaces, controller_manager_msgs, geometry_msgs, rosgraph_msgs, sensor_msgs, std_msgs, std_srvs,
+    builtin_interfaces, controller_manager_msgs, geometry_msgs, nav_msgs, rosgraph_msgs, sensor_msgs, std_msgs,
+    std_srvs,
 };
 pub use wgail::*;
 

@@ -64,6 +64,89 @@ pub mod geometry_msgs {
         pub z: f64,
     }
     crate::ros_message!(Vector3, "geometry_msgs", "Vector3");
+
+    /// `geometry_msgs/msg/Point`.
+    #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+    pub struct Point {
+        pub x: f64,
+        pub y: f64,
+        pub z: f64,
+    }
+    crate::ros_message!(Point, "geometry_msgs", "Point");
+
+    /// `geometry_msgs/msg/Pose`.
+    #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+    pub struct Pose {
+        pub position: Point,
+        pub orientation: Quaternion,
+    }
+    crate::ros_message!(Pose, "geometry_msgs", "Pose");
+
+    /// `geometry_msgs/msg/Twist`.
+    #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+    pub struct Twist {
+        pub linear: Vector3,
+        pub angular: Vector3,
+    }
+    crate::ros_message!(Twist, "geometry_msgs", "Twist");
+
+    /// A `float64[36]` covariance, row-major over (x, y, z, rotation about x, y, z). Serde derives
+    /// arrays up to 32 long only, so this one is (de)serialized by hand, as the same fixed array.
+    #[derive(Debug, Clone, Copy, PartialEq)]
+    pub struct Covariance6(pub [f64; 36]);
+
+    impl Default for Covariance6 {
+        fn default() -> Self {
+            Covariance6([0.0; 36])
+        }
+    }
+
+    impl Serialize for Covariance6 {
+        fn serialize<S: serde::Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
+            use serde::ser::SerializeTuple;
+            let mut tuple = serializer.serialize_tuple(36)?;
+            for value in &self.0 {
+                tuple.serialize_element(value)?;
+            }
+            tuple.end()
+        }
+    }
+
+    impl<'de> Deserialize<'de> for Covariance6 {
+        fn deserialize<D: serde::Deserializer<'de>>(deserializer: D) -> Result<Self, D::Error> {
+            struct Values;
+            impl<'de> serde::de::Visitor<'de> for Values {
+                type Value = Covariance6;
+                fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+                    f.write_str("36 float64 values")
+                }
+                fn visit_seq<A: serde::de::SeqAccess<'de>>(self, mut seq: A) -> Result<Covariance6, A::Error> {
+                    let mut values = [0.0; 36];
+                    for (k, value) in values.iter_mut().enumerate() {
+                        *value = seq.next_element()?.ok_or_else(|| serde::de::Error::invalid_length(k, &self))?;
+                    }
+                    Ok(Covariance6(values))
+                }
+            }
+            deserializer.deserialize_tuple(36, Values)
+        }
+    }
+
+    /// `geometry_msgs/msg/PoseWithCovariance`.
+    #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+    pub struct PoseWithCovariance {
+        pub pose: Pose,
+        pub covariance: Covariance6,
+    }
+    crate::ros_message!(PoseWithCovariance, "geometry_msgs", "PoseWithCovariance");
+
+    /// `geometry_msgs/msg/TwistWithCovariance`.
+    #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+    pub struct TwistWithCovariance {
+        pub twist: Twist,
+        pub covariance: Covariance6,
+    }
+    crate::ros_message!(TwistWithCovariance, "geometry_msgs", "TwistWithCovariance");
 }
 
 pub mod std_msgs {
@@ -155,6 +238,22 @@ pub mod sensor_msgs {
         pub linear_acceleration_covariance: [f64; 9],
     }
     crate::ros_message!(Imu, "sensor_msgs", "Imu");
+}
+
+pub mod nav_msgs {
+    use super::geometry_msgs::{PoseWithCovariance, TwistWithCovariance};
+    use super::std_msgs::Header;
+    use serde::{Deserialize, Serialize};
+
+    /// `nav_msgs/msg/Odometry`: the pose in `header.frame_id`, the twist in `child_frame_id`.
+    #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+    pub struct Odometry {
+        pub header: Header,
+        pub child_frame_id: String,
+        pub pose: PoseWithCovariance,
+        pub twist: TwistWithCovariance,
+    }
+    crate::ros_message!(Odometry, "nav_msgs", "Odometry");
 }
 
 pub mod rosgraph_msgs {

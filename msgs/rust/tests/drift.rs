@@ -100,6 +100,12 @@ fn every_rust_type_matches_its_definition_and_every_definition_has_a_type() {
     check_message::<builtin_interfaces::Duration>(&mut checked);
     check_message::<geometry_msgs::Quaternion>(&mut checked);
     check_message::<geometry_msgs::Vector3>(&mut checked);
+    check_message::<geometry_msgs::Point>(&mut checked);
+    check_message::<geometry_msgs::Pose>(&mut checked);
+    check_message::<geometry_msgs::Twist>(&mut checked);
+    check_message::<geometry_msgs::PoseWithCovariance>(&mut checked);
+    check_message::<geometry_msgs::TwistWithCovariance>(&mut checked);
+    check_message::<nav_msgs::Odometry>(&mut checked);
     check_message::<std_msgs::Header>(&mut checked);
     check_message::<std_msgs::Bool>(&mut checked);
     check_message::<std_msgs::Float64MultiArray>(&mut checked);

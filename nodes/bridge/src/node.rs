@@ -12,7 +12,8 @@ use wgail_control::description::{ResetMethod, RobotDescription};
 use wgail_control::WallNanos;
 use wgail_msgs::builtin_interfaces::{Duration as RosDuration, Time};
 use wgail_msgs::controller_manager_msgs::{SwitchController, SwitchControllerRequest, SwitchControllerResponse};
-use wgail_msgs::sensor_msgs::JointState;
+use wgail_msgs::nav_msgs::Odometry;
+use wgail_msgs::sensor_msgs::{Imu, JointState};
 use wgail_msgs::std_msgs::{Bool, Float64MultiArray, Header};
 use wgail_msgs::std_srvs::{Trigger, TriggerRequest, TriggerResponse};
 use wgail_msgs::{EnvSpec, Observation, Reset, ResetRequest, ResetResponse, SimStatus, StepRecord};
@@ -154,7 +155,7 @@ fn env_spec(description: &RobotDescription, bridge: &Bridge) -> EnvSpec {
         task: description.task.clone(),
         mode: "streaming".into(),
         num_envs: 1,
-        observation_names: bridge.layout().names(),
+        observation_names: bridge.observation_names(),
         action_names: description.action.joints.clone(),
         action_low: description.action.low.clone(),
         action_high: description.action.high.clone(),
@@ -179,6 +180,20 @@ fn refused(message: String) -> ResetResponse {
     ResetResponse { success: false, message, ..Default::default() }
 }
 
+/// The first message on a described sensor's topic, within `wait`.
+async fn first_sample<T: serde::de::DeserializeOwned + 'static>(
+    subscription: &ros2_client::Subscription<T>,
+    topic: &str,
+    wait: Duration,
+) -> Result<(T, ros2_client::MessageInfo)> {
+    timeout(wait, subscription.async_take())
+        .await
+        .map_err(|_| {
+            anyhow::anyhow!("no samples on {topic} within {:.0} s: the description reads it", wait.as_secs_f64())
+        })?
+        .map_err(|e| anyhow::anyhow!("an undecodable sample on {topic}: {e:?}"))
+}
+
 /// Runs the bridge until `shutdown` completes.
 pub async fn run(args: BridgeArgs, shutdown: impl Future<Output = ()>) -> Result<()> {
     args.validate().map_err(anyhow::Error::msg)?;
@@ -195,6 +210,17 @@ pub async fn run(args: BridgeArgs, shutdown: impl Future<Output = ()>) -> Result
     let commands =
         wgail_ros::subscription::<Float64MultiArray>(&mut node, &name(streaming::COMMAND), &qos::reliable_stream(10))?;
     let estop = wgail_ros::subscription::<Bool>(&mut node, &estop_topic, &qos::reliable_stream(10))?;
+    let parts = &description.observation;
+    let odometry = parts
+        .odometry
+        .as_ref()
+        .map(|p| wgail_ros::subscription::<Odometry>(&mut node, &p.topic, &qos::sensor_data()))
+        .transpose()?;
+    let imu = parts
+        .imu
+        .as_ref()
+        .map(|p| wgail_ros::subscription::<Imu>(&mut node, &p.topic, &qos::sensor_data()))
+        .transpose()?;
     let clear = wgail_ros::server::<Trigger>(&mut node, &name(leaf::CLEAR_EMERGENCY_STOP))?;
     let resets = wgail_ros::server::<Reset>(&mut node, &name(streaming::RESET))?;
     let outputs = Outputs {
@@ -222,6 +248,15 @@ pub async fn run(args: BridgeArgs, shutdown: impl Future<Output = ()>) -> Result
         .layout()
         .check_names(&first.name)
         .with_context(|| format!("{} against the joint states on {joint_topic}", args.robot.display()))?;
+    // The first observation needs a sample of every described sensor.
+    if let (Some(odometry), Some(part)) = (&odometry, &parts.odometry) {
+        let (first, _) = first_sample(odometry, &part.topic, wait).await?;
+        bridge.odometry(&first, 0.0)?;
+    }
+    if let (Some(imu), Some(part)) = (&imu, &parts.imu) {
+        let (first, _) = first_sample(imu, &part.topic, wait).await?;
+        bridge.imu(&first, 0.0)?;
+    }
     let clock = Instant::now();
     // Like a sim, the bridge starts in an unnamed episode from the robot's pose now, and no
     // command is late before the first reset.
@@ -241,6 +276,9 @@ pub async fn run(args: BridgeArgs, shutdown: impl Future<Output = ()>) -> Result
     let mut pending: Option<PendingReset> = None;
     let (mut joint_stream, mut heard_stream) = (Box::pin(joint_states.async_stream()), Box::pin(heard.async_stream()));
     let (mut command_stream, mut estop_stream) = (Box::pin(commands.async_stream()), Box::pin(estop.async_stream()));
+    let mut odometry_stream =
+        odometry.as_ref().map_or_else(|| futures::stream::pending().boxed(), |s| s.async_stream().boxed());
+    let mut imu_stream = imu.as_ref().map_or_else(|| futures::stream::pending().boxed(), |s| s.async_stream().boxed());
     let (mut reset_stream, mut clear_stream) =
         (Box::pin(resets.receive_request_stream()), Box::pin(clear.receive_request_stream()));
     tokio::pin!(shutdown);
@@ -286,6 +324,26 @@ pub async fn run(args: BridgeArgs, shutdown: impl Future<Output = ()>) -> Result
                         Err(message) => refused(message),
                     };
                     let _ = resets.async_send_response(p.id, response).await;
+                }
+            }
+            Some(sample) = odometry_stream.next() => {
+                let topic = parts.odometry.as_ref().map_or("", |p| p.topic.as_str());
+                let taken = match sample {
+                    Ok((message, _)) => bridge.odometry(&message, clock.elapsed().as_secs_f64()).map_err(|e| e.to_string()),
+                    Err(e) => Err(format!("undecodable: {e:?}")),
+                };
+                if let Err(problem) = taken {
+                    bad_input.warn(|| format!("ignored an odometry sample on {topic}: {problem}"));
+                }
+            }
+            Some(sample) = imu_stream.next() => {
+                let topic = parts.imu.as_ref().map_or("", |p| p.topic.as_str());
+                let taken = match sample {
+                    Ok((message, _)) => bridge.imu(&message, clock.elapsed().as_secs_f64()).map_err(|e| e.to_string()),
+                    Err(e) => Err(format!("undecodable: {e:?}")),
+                };
+                if let Err(problem) = taken {
+                    bad_input.warn(|| format!("ignored an IMU sample on {topic}: {problem}"));
                 }
             }
             Some(sample) = heard_stream.next() => {

@@ -265,3 +265,57 @@ async fn a_robot_whose_joints_do_not_match_the_description_is_refused() {
     assert!(error.contains(r#"missing ["foot_joint", "leg_joint", "thigh_joint"]"#), "{error}");
     stop(robot).await;
 }
+
+/// A robot with an IMU beside its joint states: its angular velocity follows the joints' values
+/// in every observation, a bad sample is counted, and when the IMU goes quiet while the joint
+/// states keep coming, the watchdog sends the safe command.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn an_imu_beside_the_joint_states_enters_the_observation_and_its_silence_trips_the_watchdog() {
+    use wgail_msgs::geometry_msgs::Vector3;
+    use wgail_msgs::sensor_msgs::Imu;
+    let domain = 149;
+    let dir = tempfile::tempdir().unwrap();
+    let description = dir.path().join("hopper_imu.yaml");
+    let text = std::fs::read_to_string(hopper_description()).unwrap();
+    let with_imu =
+        text.replace("  velocity_limit: 10", "  velocity_limit: 10\n  imu: {topic: /imu, fields: [angular_velocity]}");
+    assert_ne!(with_imu, text);
+    std::fs::write(&description, with_imu).unwrap();
+    let (_context, mut node) = client(domain);
+    let imu = wgail_ros::publisher::<Imu>(&mut node, "/imu", &qos::reliable_stream(10)).unwrap();
+    let status =
+        wgail_ros::subscription::<SimStatus>(&mut node, &name(leaf::STATUS), &qos::reliable_stream(10)).unwrap();
+    let observations =
+        wgail_ros::subscription::<Observation>(&mut node, &name(leaf::OBSERVATION), &qos::reliable_stream(10)).unwrap();
+    let sample = |k: u32| Imu { angular_velocity: Vector3 { x: f64::from(k), y: 0.5, z: -0.5 }, ..Default::default() };
+    // The IMU publishes at 200 Hz from the start: the bridge waits for its first sample.
+    let publishing = tokio::spawn(async move {
+        for k in 0..400 {
+            let broken = Imu { angular_velocity: Vector3 { x: f64::NAN, ..Default::default() }, ..Default::default() };
+            let message = if k == 200 { broken } else { sample(k) };
+            let _ = imu.async_publish(message).await;
+            tokio::time::sleep(Duration::from_millis(5)).await;
+        }
+    });
+    let robot = start_stand_in(stand_in(Task::Hopper, domain));
+    let bridge = start_bridge(BridgeArgs { robot: description, ..bridge(domain) });
+
+    let spec = wgail_ros::subscription::<EnvSpec>(&mut node, &name(leaf::ENV_SPEC), &qos::latched()).unwrap();
+    let (spec, _) = tokio::time::timeout(LIMIT, spec.async_take()).await.expect("an env spec").unwrap();
+    let names = spec.observation_names;
+    assert_eq!(names.len(), 14);
+    assert_eq!(&names[11..], ["imu:wx", "imu:wy", "imu:wz"]);
+    let mut seen = 0;
+    while seen < 20 {
+        let (observation, _) =
+            tokio::time::timeout(LIMIT, observations.async_take()).await.expect("an observation").unwrap();
+        let tail = &observation.values[11..];
+        assert!(tail[0].fract() == 0.0 && tail[1..] == [0.5, -0.5], "the IMU's values: {tail:?}");
+        seen += 1;
+    }
+    publishing.await.unwrap();
+    let tripped = wait_for_status(&status, |s| s.watchdog_trips > 0).await;
+    assert!(tripped.joint_states_rejected >= 1, "the broken sample, and the periods without a fresh one: {tripped:?}");
+    stop(bridge).await;
+    stop(robot).await;
+}

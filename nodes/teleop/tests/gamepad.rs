@@ -90,7 +90,10 @@ async fn a_gamepad_marks_demonstrations_and_drives_them() {
     let dataset = Dataset::read(&[bag_dir], ReadMode::Strict).unwrap();
     let demos = &dataset.demonstrations;
     assert_eq!(demos.len(), 2, "{:?}", demos.iter().map(|d| &d.demo_id).collect::<Vec<_>>());
-    assert!(demos[0].is_complete() && demos[1].aborted, "the first ended, the second aborted");
+    // The dataset orders demonstrations by id: one ended, one aborted.
+    let ended = demos.iter().filter(|d| d.is_complete()).count();
+    let aborted = demos.iter().filter(|d| d.aborted).count();
+    assert_eq!((ended, aborted), (1, 1), "one ended and one aborted");
     for demo in demos {
         assert!(demo.demo_id.starts_with("alice-") && demo.operator_name == "alice" && demo.confidence == Some(0.7));
         assert!(demo.len() > 10, "{}: {} pairs", demo.demo_id, demo.len());
