@@ -181,3 +181,23 @@ fn bag_info_shows_topics_and_demonstrations_per_operator() {
         String::from_utf8_lossy(&output.stderr)
     );
 }
+
+/// `wgail demo` with no recorder on the domain, and `wgail teleop` with a map that is not there:
+/// each fails plainly, naming what is missing.
+#[test]
+fn a_mark_with_no_recorder_and_a_missing_pad_map_are_refused_plainly() {
+    let output = wgail(&["demo", "end", "--namespace", "/nobody", "--wait", "1", "--loopback", "--domain", "157"]);
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert!(!output.status.success());
+    assert!(
+        stderr.contains(
+            "wgail: error: no recorder answers /nobody/mark_demo within 1 s: is `wgail record --namespace /nobody` running?"
+        ),
+        "{stderr}"
+    );
+    let output =
+        wgail(&["teleop", "--map", "/nonexistent/pad.yaml", "--operator", "alice", "--loopback", "--domain", "157"]);
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert!(!output.status.success());
+    assert!(stderr.contains("wgail: error: teleop map /nonexistent/pad.yaml: "), "{stderr}");
+}

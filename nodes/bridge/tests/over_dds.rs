@@ -319,3 +319,57 @@ async fn an_imu_beside_the_joint_states_enters_the_observation_and_its_silence_t
     stop(bridge).await;
     stop(robot).await;
 }
+
+/// A robot reset through `controller_manager/srv/SwitchController`: the bridge asks for the
+/// described switch, strictly, and a refusal comes back as the reset's, with the reason.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_switch_controller_reset_asks_for_the_described_switch_and_passes_on_a_refusal() {
+    use wgail_msgs::controller_manager_msgs::{SwitchController, SwitchControllerRequest, SwitchControllerResponse};
+    let domain = 140;
+    let dir = tempfile::tempdir().unwrap();
+    let description = dir.path().join("hopper_switch.yaml");
+    let text = std::fs::read_to_string(hopper_description()).unwrap();
+    let switch = "reset:\n  switch_controller: {activate: [effort_controller], deactivate: [hold_controller]}";
+    let with_switch = text.replace("reset:\n  trigger: /stand_in/reset", switch);
+    assert_ne!(with_switch, text);
+    std::fs::write(&description, with_switch).unwrap();
+    let (_context, mut node) = client(domain);
+    let manager = wgail_ros::server::<SwitchController>(&mut node, "/controller_manager/switch_controller").unwrap();
+    let reset = wgail_ros::client::<Reset>(&mut node, &name(leaf::RESET)).unwrap();
+    // The controller manager refuses once, then switches.
+    let (asked, mut requests) = tokio::sync::mpsc::unbounded_channel::<SwitchControllerRequest>();
+    let serving = tokio::spawn(async move {
+        let mut stream = Box::pin(manager.receive_request_stream());
+        for answer in [false, true] {
+            let (id, request) = stream.next().await.unwrap().unwrap();
+            let _ = asked.send(request);
+            let message = if answer { String::new() } else { "hold_controller is busy".to_owned() };
+            manager.async_send_response(id, SwitchControllerResponse { ok: answer, message }).await.unwrap();
+        }
+    });
+    let robot = start_stand_in(stand_in(Task::Hopper, domain));
+    let bridge = start_bridge(BridgeArgs { robot: description, ..bridge(domain) });
+    assert!(wgail_ros::matched_within(LIMIT, || reset.wait_for_service(&node)).await, "no reset service");
+
+    let request = ResetRequest { demo_ids: vec!["alice-0001".into()], ..Default::default() };
+    let refused = tokio::time::timeout(LIMIT, reset.async_call_service(request.clone())).await.unwrap().unwrap();
+    assert!(!refused.success);
+    assert!(
+        refused.message.ends_with("/controller_manager/switch_controller refused: hold_controller is busy"),
+        "{}",
+        refused.message
+    );
+    let done = tokio::time::timeout(LIMIT, reset.async_call_service(request)).await.unwrap().unwrap();
+    assert!(done.success, "{}", done.message);
+    for _ in 0..2 {
+        let asked = requests.recv().await.unwrap();
+        assert_eq!(
+            (asked.activate_controllers, asked.deactivate_controllers),
+            (vec!["effort_controller".to_owned()], vec!["hold_controller".to_owned()])
+        );
+        assert_eq!(asked.strictness, SwitchControllerRequest::STRICT);
+    }
+    serving.await.unwrap();
+    stop(bridge).await;
+    stop(robot).await;
+}

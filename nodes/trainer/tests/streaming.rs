@@ -107,3 +107,71 @@ async fn a_copy_left_alone_is_cut_and_reset_and_training_runs_to_its_budget() {
     let operators: Vec<&String> = summary.operators.keys().collect();
     assert_eq!(operators, ["good", "poor"]);
 }
+
+/// The trainer through a robot bridge: the sim node's ros2_control stand-in plays the robot,
+/// the bridge serves it, and training on the Hopper bag runs to its budget, with the trainer's
+/// commands what the robot mostly applies.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn training_through_a_robot_bridge_runs_to_its_budget() {
+    let domain = 158.to_string();
+    let dds_words = ["--domain", domain.as_str(), "--loopback"];
+    let words = |node: &[&str]| -> Vec<String> { node.iter().chain(&dds_words).map(|w| w.to_string()).collect() };
+    let robot = ["--mode", "ros2-control", "--task", "Hopper-v5", "--namespace", "/", "--command-timeout", "2"];
+    // At real time, 8 ms a period: at twice that a loaded machine made a third of the steps late.
+    let robot: wgail_sim_node::SimArgs =
+        wgail_ros::parse_args(words(&[&robot[..], &["--real-time-factor", "1"]].concat())).unwrap();
+    let description = support::repo_root().join("configs/robots/hopper.yaml");
+    let bridge = ["--robot", description.to_str().unwrap(), "--namespace", "/robot_train"];
+    let bridge: wgail_bridge_node::BridgeArgs = wgail_ros::parse_args(words(&bridge)).unwrap();
+    let (stop_robot, stopped) = wgail_ros::shutdown_trigger();
+    let robot = tokio::spawn(wgail_sim_node::run(robot, stopped));
+    let (stop_bridge, stopped) = wgail_ros::shutdown_trigger();
+    let bridge = tokio::spawn(wgail_bridge_node::run(bridge, stopped));
+
+    let dds = DdsConfig::loopback(158);
+    let namespaces = ["/robot_train".to_owned()];
+    let env = StreamingEnv::connect(&dds, &namespaces, Task::Hopper, Duration::from_secs(30)).await.unwrap();
+    let counters = env.counters.clone();
+    let config = TrainerConfig {
+        method: Method::Wgail,
+        schedule: WeightSchedule { warmup_steps: 256, interval_steps: 256, stop_steps: 512 },
+        ppo: PpoConfig {
+            task: Task::Hopper,
+            seed: 3,
+            total_steps: 512,
+            num_envs: 1,
+            steps_per_env: 256,
+            minibatch_size: 64,
+            epochs: 2,
+            eval_interval_steps: 100_000,
+            eval_episodes: 1,
+            ..PpoConfig::default()
+        },
+        discriminator: wgail_rl::gail::DiscriminatorConfig { batch_size: 64, ..Default::default() },
+        checkpoint_interval_steps: 100_000,
+        ..TrainerConfig::default()
+    };
+    let dir = tempfile::tempdir().unwrap();
+    let run_dir = dir.path().join("run");
+    let bag = support::repo_root().join("bags/hopper-good-poor");
+    let summary = tokio::time::timeout(
+        Duration::from_secs(120),
+        tokio::task::spawn_blocking(move || {
+            let mut trainer = Trainer::new(config, &[bag], &run_dir, Some(Box::new(env))).unwrap();
+            trainer.run(Arc::new(AtomicBool::new(false)), |_| {}).unwrap()
+        }),
+    )
+    .await
+    .expect("training through the bridge stalled")
+    .unwrap();
+    let _ = stop_bridge.send(());
+    bridge.await.unwrap().unwrap();
+    let _ = stop_robot.send(());
+    robot.await.unwrap().unwrap();
+
+    assert_eq!(summary.env_steps, 512);
+    let (steps, late) = (counters.steps.load(Ordering::Relaxed), counters.late.load(Ordering::Relaxed));
+    assert_eq!(steps, 512);
+    eprintln!("rollouts through the bridge: {steps} steps, {late} late");
+    assert!(late < steps / 2, "{late} of {steps} transitions applied something else than the trainer's command");
+}
