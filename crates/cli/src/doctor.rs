@@ -7,8 +7,10 @@ use std::time::{Duration, Instant};
 use anyhow::{bail, Context as _, Result};
 use wgail_control::check::Finding;
 use wgail_control::description::{CommandInterface, ResetMethod, RobotDescription};
+use wgail_control::sensors::Sensors;
 use wgail_msgs::controller_manager_msgs::SwitchController;
-use wgail_msgs::sensor_msgs::JointState;
+use wgail_msgs::nav_msgs::Odometry;
+use wgail_msgs::sensor_msgs::{Imu, JointState};
 use wgail_msgs::std_msgs::Float64MultiArray;
 use wgail_msgs::std_srvs::Trigger;
 use wgail_msgs::{std_msgs::Header, DemoWeight, DemoWeights};
@@ -129,6 +131,24 @@ fn check_dds(domain: u16) -> Result<String> {
     })
 }
 
+/// The messages on a subscription until `wait` after `started`; undecodable ones are printed.
+async fn listen_to<T: serde::de::DeserializeOwned + 'static>(
+    subscription: &ros2_client::Subscription<T>,
+    topic: &str,
+    started: Instant,
+    wait: Duration,
+) -> Vec<T> {
+    let mut samples = Vec::new();
+    while let Some(left) = wait.checked_sub(started.elapsed()) {
+        match tokio::time::timeout(left, subscription.async_take()).await {
+            Ok(Ok((message, _))) => samples.push(message),
+            Ok(Err(e)) => println!("FAIL  an undecodable message on {topic}: {e:?}"),
+            Err(_) => break,
+        }
+    }
+    samples
+}
+
 /// Listens to a robot for `listen` seconds and prints what it shows against its description.
 fn check_robot(path: &Path, dds: &DdsArgs, listen: f64) -> Result<()> {
     if !(listen.is_finite() && listen > 0.0) {
@@ -161,17 +181,46 @@ fn check_robot(path: &Path, dds: &DdsArgs, listen: f64) -> Result<()> {
         // Never written to: it only asks whether a controller reads the command topic.
         let commands =
             wgail_ros::publisher::<Float64MultiArray>(&mut node, &action.command_topic, &qos::reliable_stream(10))?;
+        let parts = &description.observation;
+        let odometry = parts
+            .odometry
+            .as_ref()
+            .map(|p| wgail_ros::subscription::<Odometry>(&mut node, &p.topic, &qos::sensor_data()))
+            .transpose()?;
+        let imu = parts
+            .imu
+            .as_ref()
+            .map(|p| wgail_ros::subscription::<Imu>(&mut node, &p.topic, &qos::sensor_data()))
+            .transpose()?;
         let wait = Duration::from_secs_f64(listen);
         let started = Instant::now();
-        let mut samples = Vec::new();
-        while let Some(left) = wait.checked_sub(started.elapsed()) {
-            match tokio::time::timeout(left, joint_states.async_take()).await {
-                Ok(Ok((state, _))) => samples.push(state),
-                Ok(Err(e)) => println!("FAIL  an undecodable message on {}: {e:?}", description.joint_states_topic),
-                Err(_) => break,
-            }
-        }
+        let (samples, odometry_samples, imu_samples) = tokio::join!(
+            listen_to(&joint_states, &description.joint_states_topic, started, wait),
+            async {
+                match &odometry {
+                    Some(s) => listen_to(s, "odometry", started, wait).await,
+                    None => Vec::new(),
+                }
+            },
+            async {
+                match &imu {
+                    Some(s) => listen_to(s, "imu", started, wait).await,
+                    None => Vec::new(),
+                }
+            },
+        );
         let mut findings = wgail_control::check::joint_states(&description, &samples, listen);
+        let timeout_s = description.joint_state_timeout_s();
+        if let Some(part) = &parts.odometry {
+            let mut sensors = Sensors::new(Some(part), None);
+            let bad = odometry_samples.iter().find_map(|m| sensors.odometry(m, 0.0).err()).map(|e| e.to_string());
+            findings.push(wgail_control::check::sensor(&part.topic, odometry_samples.len(), bad, listen, timeout_s));
+        }
+        if let Some(part) = &parts.imu {
+            let mut sensors = Sensors::new(None, Some(part));
+            let bad = imu_samples.iter().find_map(|m| sensors.imu(m, 0.0).err()).map(|e| e.to_string());
+            findings.push(wgail_control::check::sensor(&part.topic, imu_samples.len(), bad, listen, timeout_s));
+        }
         let topic = &action.command_topic;
         findings.push(if wgail_ros::matched_within(wait, || commands.wait_for_subscription(&node)).await {
             Finding { ok: true, what: format!("a controller subscribes to {topic}") }

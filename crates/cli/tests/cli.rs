@@ -48,8 +48,16 @@ fn doctor_checks_a_robot_against_its_description() {
     let doctor = |description: &str| {
         wgail(&["doctor", "--bridge", description, "--loopback", "--domain", domain, "--listen", "2"])
     };
-    let matching = doctor(concat!(env!("CARGO_MANIFEST_DIR"), "/../../configs/robots/hopper.yaml"));
+    let hopper = concat!(env!("CARGO_MANIFEST_DIR"), "/../../configs/robots/hopper.yaml");
+    let matching = doctor(hopper);
     let other = doctor(concat!(env!("CARGO_MANIFEST_DIR"), "/../../configs/robots/halfcheetah.yaml"));
+    // The same robot described with an IMU it does not have.
+    let dir = tempfile::tempdir().unwrap();
+    let with_imu = dir.path().join("hopper_imu.yaml");
+    let text = std::fs::read_to_string(hopper).unwrap();
+    let imu = "  velocity_limit: 10\n  imu: {topic: /imu, fields: [angular_velocity]}";
+    std::fs::write(&with_imu, text.replace("  velocity_limit: 10", imu)).unwrap();
+    let no_imu = doctor(with_imu.to_str().unwrap());
     robot.kill().unwrap();
     robot.wait().unwrap();
     let text = stdout(&matching);
@@ -66,6 +74,9 @@ fn doctor_checks_a_robot_against_its_description() {
     assert!(!other.status.success(), "{text}");
     assert!(text.contains("FAIL  the robot's joints do not match the description: missing [\"bfoot\""), "{text}");
     assert!(String::from_utf8_lossy(&other.stderr).contains("check(s) of the robot failed"));
+    let text = stdout(&no_imu);
+    assert!(!no_imu.status.success(), "{text}");
+    assert!(text.contains("FAIL  0 samples on /imu in 2.0 s: 0.0 Hz, and a period needs one every 0.25 s"), "{text}");
 }
 
 #[test]

@@ -1,5 +1,5 @@
 //! What a robot's joint states show against its description, for `wgail doctor --bridge`:
-//! the rate, the joint names, and the values the bridge will read.
+//! the rate, the joint names, and the values the bridge will read; and its sensors' rates.
 
 use wgail_msgs::sensor_msgs::JointState;
 
@@ -77,6 +77,22 @@ pub fn joint_states(description: &RobotDescription, samples: &[JointState], seco
     findings
 }
 
+/// Judges a described sensor's samples, `received` over `seconds`, of which the first bad one
+/// is `bad`: every period takes a sample come within the joint-state timeout, so the sensor must
+/// publish at least that often.
+pub fn sensor(topic: &str, received: usize, bad: Option<String>, seconds: f64, timeout_s: f64) -> Finding {
+    let rate = received as f64 / seconds;
+    let needed = 1.0 / timeout_s;
+    let line = format!(
+        "{received} samples on {topic} in {seconds:.1} s: {rate:.1} Hz, and a period needs one every {timeout_s} s"
+    );
+    match bad {
+        Some(problem) => Finding::problem(format!("{topic}: a sample does not read: {problem}")),
+        None if rate >= needed => Finding::ok(line),
+        None => Finding::problem(line),
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -120,6 +136,10 @@ reset: manual
         assert!(findings.iter().all(|f| !f.ok), "{findings:?}");
         assert!(findings[1].what.contains("missing [\"a\"]"), "{}", findings[1].what);
         let none = joint_states(&description(), &[], 2.0);
+        assert!(sensor("/imu", 200, None, 2.0, 0.05).ok);
+        let slow = sensor("/imu", 20, None, 2.0, 0.05);
+        assert!(!slow.ok && slow.what.starts_with("20 samples on /imu in 2.0 s: 10.0 Hz"), "{}", slow.what);
+        assert!(!sensor("/imu", 200, Some("NaN".into()), 2.0, 0.05).ok);
         assert!(none[0].what.starts_with("no joint states on /joint_states in 2.0 s"), "{}", none[0].what);
     }
 }
