@@ -10,6 +10,7 @@
 //!   description names another topic), cleared only by the `<ns>/clear_emergency_stop` service
 //!   (`std_srvs/Trigger`).
 //!
+//! With an odometry or IMU topic in the description, it reads that too (`wgail_control::sensors`).
 //! It refuses to start when the robot's joint names do not match the description.
 
 mod args;

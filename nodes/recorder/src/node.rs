@@ -225,7 +225,7 @@ async fn serve_marks(dds: DdsArgs, namespace: String, events_index: usize, recor
         };
         // `wgail demo` is a process that has just started: the reply waits until it is heard.
         if !wgail_ros::requester_discovered(&context, &name(leaf::MARK_DEMO), &id, Duration::from_secs(5)).await {
-            tracing::warn!("the client of a mark went away before its answer: {}", response.message);
+            tracing::warn!("the client of a mark went away before its answer (demonstration '{}')", response.demo_id);
         }
         let _ = server.async_send_response(id, response).await;
     }
