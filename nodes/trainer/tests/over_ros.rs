@@ -12,8 +12,6 @@ use tokio::sync::oneshot;
 use wgail_envs::Task;
 use wgail_experiment::config::{Method, TrainerConfig};
 use wgail_experiment::run::Trainer;
-use wgail_rl::config::PpoConfig;
-use wgail_rl::gail::WeightSchedule;
 use wgail_ros::{DdsArgs, DdsConfig};
 use wgail_sim_node::Mode;
 use wgail_trainer_node::args::TrainerArgs;
@@ -38,25 +36,7 @@ fn demo_bag(dir: &std::path::Path) -> std::path::PathBuf {
 }
 
 fn config(num_envs: usize) -> TrainerConfig {
-    TrainerConfig {
-        method: Method::Wgail,
-        schedule: WeightSchedule { warmup_steps: 256, interval_steps: 256, stop_steps: 1024 },
-        ppo: PpoConfig {
-            task: Task::HalfCheetah,
-            seed: 9,
-            total_steps: 1024,
-            num_envs,
-            steps_per_env: 64,
-            minibatch_size: 64,
-            epochs: 2,
-            eval_interval_steps: 100_000,
-            eval_episodes: 1,
-            ..PpoConfig::default()
-        },
-        discriminator: wgail_rl::gail::DiscriminatorConfig { batch_size: 64, ..Default::default() },
-        checkpoint_interval_steps: 100_000,
-        ..TrainerConfig::default()
-    }
+    support::small_wgail(Task::HalfCheetah, 9, 1024, num_envs, 64)
 }
 
 /// The trainer node's arguments for a run in process on loopback `domain`, with no flag set.

@@ -10,10 +10,7 @@ use std::sync::Arc;
 use std::time::Duration;
 
 use wgail_envs::Task;
-use wgail_experiment::config::{Method, TrainerConfig};
 use wgail_experiment::run::Trainer;
-use wgail_rl::config::PpoConfig;
-use wgail_rl::gail::WeightSchedule;
 use wgail_rl::vector_env::VectorEnv;
 use wgail_ros::DdsConfig;
 use wgail_sim_node::Mode;
@@ -59,25 +56,7 @@ async fn a_copy_left_alone_is_cut_and_reset_and_training_runs_to_its_budget() {
     // Training on them, to the budget.
     let env = StreamingEnv::connect(&dds, &namespaces, Task::HalfCheetah, Duration::from_secs(30)).await.unwrap();
     let counters = env.counters.clone();
-    let config = TrainerConfig {
-        method: Method::Wgail,
-        schedule: WeightSchedule { warmup_steps: 256, interval_steps: 256, stop_steps: 1024 },
-        ppo: PpoConfig {
-            task: Task::HalfCheetah,
-            seed: 3,
-            total_steps: 1024,
-            num_envs: 2,
-            steps_per_env: 256,
-            minibatch_size: 64,
-            epochs: 2,
-            eval_interval_steps: 100_000,
-            eval_episodes: 1,
-            ..PpoConfig::default()
-        },
-        discriminator: wgail_rl::gail::DiscriminatorConfig { batch_size: 64, ..Default::default() },
-        checkpoint_interval_steps: 100_000,
-        ..TrainerConfig::default()
-    };
+    let config = support::small_wgail(Task::HalfCheetah, 3, 1024, 2, 256);
     let run_dir = dir.path().join("run");
     let summary = tokio::time::timeout(
         Duration::from_secs(120),
@@ -132,25 +111,7 @@ async fn training_through_a_robot_bridge_runs_to_its_budget() {
     let namespaces = ["/robot_train".to_owned()];
     let env = StreamingEnv::connect(&dds, &namespaces, Task::Hopper, Duration::from_secs(30)).await.unwrap();
     let counters = env.counters.clone();
-    let config = TrainerConfig {
-        method: Method::Wgail,
-        schedule: WeightSchedule { warmup_steps: 256, interval_steps: 256, stop_steps: 512 },
-        ppo: PpoConfig {
-            task: Task::Hopper,
-            seed: 3,
-            total_steps: 512,
-            num_envs: 1,
-            steps_per_env: 256,
-            minibatch_size: 64,
-            epochs: 2,
-            eval_interval_steps: 100_000,
-            eval_episodes: 1,
-            ..PpoConfig::default()
-        },
-        discriminator: wgail_rl::gail::DiscriminatorConfig { batch_size: 64, ..Default::default() },
-        checkpoint_interval_steps: 100_000,
-        ..TrainerConfig::default()
-    };
+    let config = support::small_wgail(Task::Hopper, 3, 512, 1, 256);
     let dir = tempfile::tempdir().unwrap();
     let run_dir = dir.path().join("run");
     let bag = support::repo_root().join("bags/hopper-good-poor");

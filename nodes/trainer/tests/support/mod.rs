@@ -38,3 +38,34 @@ pub fn sim_node(
         })),
     )
 }
+
+/// A small WGAIL run on `task`: a weight every 256 steps, two PPO epochs of minibatches of 64, and
+/// no evaluation or checkpoint before `total_steps`.
+pub fn small_wgail(
+    task: Task,
+    seed: u64,
+    total_steps: u64,
+    num_envs: usize,
+    steps_per_env: usize,
+) -> wgail_experiment::config::TrainerConfig {
+    use wgail_experiment::config::{Method, TrainerConfig};
+    TrainerConfig {
+        method: Method::Wgail,
+        schedule: wgail_rl::gail::WeightSchedule { warmup_steps: 256, interval_steps: 256, stop_steps: total_steps },
+        ppo: wgail_rl::config::PpoConfig {
+            task,
+            seed,
+            total_steps,
+            num_envs,
+            steps_per_env,
+            minibatch_size: 64,
+            epochs: 2,
+            eval_interval_steps: 100_000,
+            eval_episodes: 1,
+            ..Default::default()
+        },
+        discriminator: wgail_rl::gail::DiscriminatorConfig { batch_size: 64, ..Default::default() },
+        checkpoint_interval_steps: 100_000,
+        ..TrainerConfig::default()
+    }
+}
