@@ -29,6 +29,7 @@ pub enum Command {
         /// How good the operator is, in [0, 1] (the confidence baseline reads it).
         #[arg(long)]
         confidence: Option<f64>,
+        /// Free text, kept with the demonstration's START event.
         #[arg(long, default_value = "")]
         note: String,
         #[command(flatten)]
@@ -36,6 +37,7 @@ pub enum Command {
     },
     /// End the open demonstration: it counts as a whole one.
     End {
+        /// Free text, kept with the END event.
         #[arg(long, default_value = "")]
         note: String,
         #[command(flatten)]
