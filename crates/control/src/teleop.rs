@@ -206,6 +206,13 @@ deadzone: 0.1
     }
 
     #[test]
+    fn the_shipped_gamepad_map_loads() {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../configs/teleop/gamepad.yaml");
+        let map = TeleopMap::load(&path).unwrap();
+        assert_eq!((map.axes.len(), map.command_topic.as_deref()), (3, Some("/robot0/command")));
+    }
+
+    #[test]
     fn a_bad_map_names_the_field() {
         let err = |text: &str| TeleopMap::from_yaml(text, "pad.yaml").unwrap_err().to_string();
         assert_eq!(
