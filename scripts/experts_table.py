@@ -22,7 +22,8 @@ for path in sys.argv[1:]:
     picks = json.load(open(path))
     if "picked_by" not in picks:
         continue
-    family = "shipped" if os.path.normpath(path).startswith("experts" + os.sep) else "candidate"
+    shipped = os.path.normpath(path).startswith("experts" + os.sep)
+    family = "shipped" if shipped else f"candidate {os.path.basename(os.path.dirname(path))}"
     for skill in picks["skills"]:
         xs, rs = skill["final_x"], skill["returns"]
         best = skill["name"] == "ckpt3"
