@@ -93,7 +93,14 @@ pub async fn run(args: TeleopArgs, shutdown: impl Future<Output = ()>) -> Result
     let reading = async {
         let mut stream = Box::pin(joy.async_stream());
         while let Some(message) = stream.next().await {
-            let Ok((message, _)) = message else { continue };
+            let message = match message {
+                Ok((message, _)) => message,
+                Err(e) => {
+                    let topic = &teleop.map().joy_topic;
+                    malformed.warn(|| format!("{topic}: an undecodable Joy message: {e:?}"));
+                    continue;
+                }
+            };
             match teleop.on_joy(&message.axes, &message.buttons) {
                 Ok(input) => {
                     for mark in input.marks {
