@@ -108,10 +108,10 @@ impl Dataset {
         let mut checked = BTreeSet::new();
         for (index, message) in messages.iter().enumerate() {
             if definitions::message_file(&message.type_name).is_err() {
-                *unknown.entry((message.topic.clone(), message.type_name.clone())).or_default() += 1;
+                *unknown.entry((message.topic.to_string(), message.type_name.to_string())).or_default() += 1;
                 continue;
             }
-            if message.type_name == EpisodeEvent::type_name() {
+            if *message.type_name == *EpisodeEvent::type_name() {
                 let event: EpisodeEvent = decode(bag, message, index, &mut checked)?;
                 let entry = meta.entry(event.demo_id.clone()).or_insert(EventsOfDemo {
                     operator_name: event.operator_name.clone(),
@@ -120,19 +120,26 @@ impl Dataset {
                 });
                 entry.aborted |= event.kind == EpisodeEvent::ABORT;
                 entry.ended |= event.kind == EpisodeEvent::END || event.kind == EpisodeEvent::ABORT;
-            } else if message.type_name == StepRecord::type_name() {
+            } else if *message.type_name == *StepRecord::type_name() {
                 let record: StepRecord = decode(bag, message, index, &mut checked)?;
                 if record.demo_id.is_empty() {
                     unnamed += 1;
                 } else {
+                    if records.is_empty() {
+                        (observations, commands) = (Vec::new(), Vec::new());
+                    }
                     records.entry(record.demo_id.clone()).or_default().insert(record.step, record);
                 }
-            } else if message.type_name == EnvSpec::type_name() {
+            } else if *message.type_name == *EnvSpec::type_name() {
                 let spec: EnvSpec = decode(bag, message, index, &mut checked)?;
                 self.tasks.insert(spec.task);
-            } else if message.type_name == Observation::type_name() {
-                observations.push((decode_observation(bag, message, index, &mut checked)?, message.publish_time));
-            } else if message.type_name == Float64MultiArray::type_name() {
+            } else if *message.type_name == *Observation::type_name() {
+                // Observations and commands only serve the fallback pairing of a bag without
+                // step records: once one is seen, they are neither decoded nor kept.
+                if records.is_empty() {
+                    observations.push((decode_observation(bag, message, index, &mut checked)?, message.publish_time));
+                }
+            } else if *message.type_name == *Float64MultiArray::type_name() && records.is_empty() {
                 // Remember which observation was the latest when the command arrived.
                 let command: Float64MultiArray = decode(bag, message, index, &mut checked)?;
                 if let Some(latest) = observations.len().checked_sub(1) {
@@ -271,7 +278,7 @@ fn decode_observation(
     index: usize,
     checked: &mut BTreeSet<String>,
 ) -> Result<Observation, BagError> {
-    if checked.contains(&message.topic) {
+    if checked.contains(&*message.topic) {
         return decode(bag, message, index, checked);
     }
     let earlier_key = format!("{}\u{0}before terminal", message.topic);
@@ -287,8 +294,8 @@ fn decode_observation(
     }
     let old: ObservationBeforeTerminal = cdr::decode(&message.data).map_err(|e| BagError::BadMessage {
         path: bag.path.clone(),
-        topic: message.topic.clone(),
-        type_name: message.type_name.clone(),
+        topic: message.topic.to_string(),
+        type_name: message.type_name.to_string(),
         index,
         message: e.to_string(),
     })?;
@@ -303,20 +310,20 @@ fn decode<T: RosMessage>(
     index: usize,
     checked: &mut BTreeSet<String>,
 ) -> Result<T, BagError> {
-    if !checked.contains(&message.topic) {
+    if !checked.contains(&*message.topic) {
         if message.schema_text.trim_end() != definitions::schema_text(&T::type_name())? {
             return Err(BagError::SchemaMismatch {
                 path: bag.path.clone(),
-                topic: message.topic.clone(),
-                type_name: message.type_name.clone(),
+                topic: message.topic.to_string(),
+                type_name: message.type_name.to_string(),
             });
         }
-        checked.insert(message.topic.clone());
+        checked.insert(message.topic.to_string());
     }
     cdr::decode(&message.data).map_err(|e| BagError::BadMessage {
         path: bag.path.clone(),
-        topic: message.topic.clone(),
-        type_name: message.type_name.clone(),
+        topic: message.topic.to_string(),
+        type_name: message.type_name.to_string(),
         index,
         message: e.to_string(),
     })

@@ -1,6 +1,8 @@
 //! Reading bags: a rosbag2 directory through its `metadata.yaml`, or a single `.mcap` file.
 
+use std::collections::HashMap;
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 
 use mcap::read::Options as McapOptions;
 
@@ -21,11 +23,13 @@ pub enum ReadMode {
 /// One message as stored: its topic, type, stamps and CDR payload.
 #[derive(Debug, Clone, PartialEq)]
 pub struct BagMessage {
-    pub topic: String,
-    pub type_name: String,
-    pub schema_text: String,
+    /// The channel's fields are shared by all its messages: a bag of a million pairs would
+    /// otherwise hold a million copies of each schema.
+    pub topic: Arc<str>,
+    pub type_name: Arc<str>,
+    pub schema_text: Arc<str>,
     /// The channel's `offered_qos_profiles` (YAML), empty when it has none.
-    pub offered_qos: String,
+    pub offered_qos: Arc<str>,
     pub log_time: u64,
     pub publish_time: u64,
     pub data: Vec<u8>,
@@ -108,18 +112,27 @@ pub(crate) fn read_file(
     };
     let stream = mcap::MessageStream::new_with_options(&bytes, options).map_err(corrupt)?;
     let before = out.len();
+    let mut channels: HashMap<u16, [Arc<str>; 4]> = HashMap::new();
     for message in stream {
         match message {
             Ok(message) => {
-                let (type_name, schema_text) = match &message.channel.schema {
-                    Some(schema) => (schema.name.clone(), String::from_utf8_lossy(&schema.data).into_owned()),
-                    None => (String::new(), String::new()),
-                };
+                let channel = &message.channel;
+                let [topic, type_name, schema_text, offered_qos] = channels
+                    .entry(channel.id)
+                    .or_insert_with(|| {
+                        let (type_name, schema_text) = match &channel.schema {
+                            Some(schema) => (schema.name.clone(), String::from_utf8_lossy(&schema.data).into_owned()),
+                            None => (String::new(), String::new()),
+                        };
+                        let qos = channel.metadata.get("offered_qos_profiles").cloned().unwrap_or_default();
+                        [channel.topic.as_str().into(), type_name.into(), schema_text.into(), qos.into()]
+                    })
+                    .clone();
                 out.push(BagMessage {
-                    topic: message.channel.topic.clone(),
+                    topic,
                     type_name,
                     schema_text,
-                    offered_qos: message.channel.metadata.get("offered_qos_profiles").cloned().unwrap_or_default(),
+                    offered_qos,
                     log_time: message.log_time,
                     publish_time: message.publish_time,
                     data: message.data.into_owned(),

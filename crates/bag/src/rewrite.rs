@@ -18,7 +18,7 @@ pub(crate) fn write_bag(messages: &[BagMessage], output: &Path, warnings: &mut V
     let mut bag = BagWriter::create(output, SplitPolicy::default())?;
     let mut topics: Vec<(String, String, TopicId)> = Vec::new();
     for message in messages {
-        let id = match topics.iter().find(|(t, ty, _)| *t == message.topic && *ty == message.type_name) {
+        let id = match topics.iter().find(|(t, ty, _)| **t == *message.topic && **ty == *message.type_name) {
             Some((_, _, id)) => *id,
             None => {
                 let qos: Vec<QosProfile> = if message.offered_qos.is_empty() {
@@ -30,7 +30,7 @@ pub(crate) fn write_bag(messages: &[BagMessage], output: &Path, warnings: &mut V
                     })
                 };
                 let id = bag.add_topic_named(&message.topic, &message.type_name, &qos)?;
-                topics.push((message.topic.clone(), message.type_name.clone(), id));
+                topics.push((message.topic.to_string(), message.type_name.to_string(), id));
                 id
             }
         };
@@ -67,7 +67,7 @@ fn demo_of(message: &BagMessage) -> Option<String> {
             None
         }
     };
-    decoded(message.type_name.clone()).filter(|id| !id.is_empty())
+    decoded(message.type_name.to_string()).filter(|id| !id.is_empty())
 }
 
 /// Which demonstrations `filter` keeps.

@@ -46,7 +46,7 @@ impl BagSummary {
         let messages = bag.read_messages(mode, &mut warnings)?;
         let mut topics: BTreeMap<(String, String), u64> = BTreeMap::new();
         for message in &messages {
-            *topics.entry((message.topic.clone(), message.type_name.clone())).or_default() += 1;
+            *topics.entry((message.topic.to_string(), message.type_name.to_string())).or_default() += 1;
         }
         let duration_s = match (messages.first(), messages.last()) {
             (Some(first), Some(last)) => (last.log_time - first.log_time) as f64 * 1e-9,

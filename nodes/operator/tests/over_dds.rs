@@ -113,7 +113,7 @@ fn step_records(bag: &Path) -> Vec<StepRecord> {
     let messages = Bag::open(bag).unwrap().read_messages(ReadMode::Strict, &mut Vec::new()).unwrap();
     messages
         .iter()
-        .filter(|m| m.type_name == StepRecord::type_name())
+        .filter(|m| *m.type_name == *StepRecord::type_name())
         .map(|m| cdr::decode::<StepRecord>(&m.data).unwrap())
         .collect()
 }
@@ -122,7 +122,7 @@ fn events(bag: &Path) -> Vec<EpisodeEvent> {
     let messages = Bag::open(bag).unwrap().read_messages(ReadMode::Strict, &mut Vec::new()).unwrap();
     messages
         .iter()
-        .filter(|m| m.type_name == EpisodeEvent::type_name())
+        .filter(|m| *m.type_name == *EpisodeEvent::type_name())
         .map(|m| cdr::decode::<EpisodeEvent>(&m.data).unwrap())
         .collect()
 }

@@ -280,7 +280,7 @@ mod tests {
         assert_eq!(summary.dropped, 0);
         for file in Bag::open(&path).unwrap().files {
             let messages = Bag::open(&file).unwrap().read_messages(ReadMode::Strict, &mut Vec::new()).unwrap();
-            let types: Vec<&str> = messages.iter().take(2).map(|m| m.type_name.as_str()).collect();
+            let types: Vec<&str> = messages.iter().take(2).map(|m| &*m.type_name).collect();
             assert_eq!(types, ["wgail_msgs/msg/EnvSpec", "wgail_msgs/msg/EpisodeEvent"], "{}", file.display());
         }
     }
