@@ -151,15 +151,16 @@ pub struct Sensors {
 
 impl Sensors {
     pub fn new(odometry: Option<&SensorPart<OdometryField>>, imu: Option<&SensorPart<ImuField>>) -> Self {
+        fn described<Field: Copy>(
+            part: &SensorPart<Field>,
+            labels: impl Fn(Field) -> Vec<String>,
+        ) -> (Vec<Field>, Sensor) {
+            let labels = part.fields.iter().flat_map(|&f| labels(f)).collect();
+            (part.fields.clone(), Sensor::new(&part.topic, labels))
+        }
         Sensors {
-            odometry: odometry.map(|part| {
-                let labels = part.fields.iter().flat_map(|f| f.labels()).collect();
-                (part.fields.clone(), Sensor::new(&part.topic, labels))
-            }),
-            imu: imu.map(|part| {
-                let labels = part.fields.iter().flat_map(|f| f.labels()).collect();
-                (part.fields.clone(), Sensor::new(&part.topic, labels))
-            }),
+            odometry: odometry.map(|part| described(part, OdometryField::labels)),
+            imu: imu.map(|part| described(part, ImuField::labels)),
         }
     }
 

@@ -58,16 +58,7 @@ async fn a_copy_left_alone_is_cut_and_reset_and_training_runs_to_its_budget() {
     let counters = env.counters.clone();
     let config = support::small_wgail(Task::HalfCheetah, 3, 1024, 2, 256);
     let run_dir = dir.path().join("run");
-    let summary = tokio::time::timeout(
-        Duration::from_secs(120),
-        tokio::task::spawn_blocking(move || {
-            let mut trainer = Trainer::new(config, &[bag], &run_dir, Some(Box::new(env))).unwrap();
-            trainer.run(Arc::new(AtomicBool::new(false)), |_| {}).unwrap()
-        }),
-    )
-    .await
-    .expect("training on streaming sims stalled")
-    .unwrap();
+    let summary = train_to_budget(config, bag, run_dir, env, "on streaming sims").await;
     for (stop, task) in sims {
         let _ = stop.send(());
         task.await.unwrap().unwrap();
@@ -85,6 +76,26 @@ async fn a_copy_left_alone_is_cut_and_reset_and_training_runs_to_its_budget() {
     assert!(late < steps / 2, "{late} of {steps} transitions applied something else than the trainer's command");
     let operators: Vec<&String> = summary.operators.keys().collect();
     assert_eq!(operators, ["good", "poor"]);
+}
+
+/// Trains on `bag` with `env` to the budget, within two minutes.
+async fn train_to_budget(
+    config: wgail_experiment::config::TrainerConfig,
+    bag: std::path::PathBuf,
+    run_dir: std::path::PathBuf,
+    env: StreamingEnv,
+    what: &str,
+) -> wgail_experiment::summary::Summary {
+    tokio::time::timeout(
+        Duration::from_secs(120),
+        tokio::task::spawn_blocking(move || {
+            let mut trainer = Trainer::new(config, &[bag], &run_dir, Some(Box::new(env))).unwrap();
+            trainer.run(Arc::new(AtomicBool::new(false)), |_| {}).unwrap()
+        }),
+    )
+    .await
+    .unwrap_or_else(|_| panic!("training {what} stalled"))
+    .unwrap()
 }
 
 /// The trainer through a robot bridge: the sim node's ros2_control stand-in plays the robot,
@@ -115,16 +126,7 @@ async fn training_through_a_robot_bridge_runs_to_its_budget() {
     let dir = tempfile::tempdir().unwrap();
     let run_dir = dir.path().join("run");
     let bag = support::repo_root().join("bags/hopper-good-poor");
-    let summary = tokio::time::timeout(
-        Duration::from_secs(120),
-        tokio::task::spawn_blocking(move || {
-            let mut trainer = Trainer::new(config, &[bag], &run_dir, Some(Box::new(env))).unwrap();
-            trainer.run(Arc::new(AtomicBool::new(false)), |_| {}).unwrap()
-        }),
-    )
-    .await
-    .expect("training through the bridge stalled")
-    .unwrap();
+    let summary = train_to_budget(config, bag, run_dir, env, "through the bridge").await;
     let _ = stop_bridge.send(());
     bridge.await.unwrap().unwrap();
     let _ = stop_robot.send(());
