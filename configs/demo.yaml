@@ -11,6 +11,10 @@
 # A node starts when those in its start_after have exited cleanly, and gets SIGINT once those
 # in its stop_after have exited. Ctrl-C stops them all in reverse order: the bag is finished,
 # the trainer writes a checkpoint. Override a parameter with -p NODE.KEY=VALUE.
+#
+# Each node's `enclave` is its SROS2 identity, used only when ROS_SECURITY_ENABLE=true (with
+# ROS_SECURITY_KEYSTORE and ROS_SECURITY_STRATEGY, set here under `env:` or in the shell); the
+# enclaves and what each may do are in configs/security/demo-policy.xml (README, "Security").
 
 /**:
   ros__parameters:
@@ -21,6 +25,7 @@ sim:                       # the streaming sim the operators and the policy driv
   executable: wgail-sim
   stop_after: [policy]
   ros__parameters:
+    enclave: /wgail/sim
     task: Hopper-v5
     mode: streaming
     namespace: /sim0
@@ -30,12 +35,14 @@ recorder:
   executable: wgail-recorder
   stop_after: [poor_operator]
   ros__parameters:
+    enclave: /wgail/recorder
     output: ${run_dir}/bag
     namespace: /sim0
 
 good_operator:             # the best shipped expert, sampling its own Gaussian
   executable: wgail-operator
   ros__parameters:
+    enclave: /wgail/operator
     checkpoint: ${config_dir}/../experts/Hopper-v5/ckpt3
     namespace: /sim0
     operator_name: good
@@ -48,6 +55,7 @@ poor_operator:             # the weakest shipped expert, at about a fifth of the
   executable: wgail-operator
   start_after: [good_operator]
   ros__parameters:
+    enclave: /wgail/operator
     checkpoint: ${config_dir}/../experts/Hopper-v5/ckpt1
     namespace: /sim0
     operator_name: poor
@@ -60,6 +68,7 @@ train_sim:                 # the trainer's rollouts: 8 copies stepped in lockste
   executable: wgail-sim
   stop_after: [trainer]
   ros__parameters:
+    enclave: /wgail/train_sim
     task: Hopper-v5
     mode: lockstep
     namespace: /train0
@@ -69,6 +78,7 @@ trainer:                   # WGAIL on the bag, rolling out on /train0
   executable: wgail-trainer
   start_after: [recorder]
   ros__parameters:
+    enclave: /wgail/trainer
     bag: ${run_dir}/bag
     out: ${run_dir}/train
     sim: /train0
@@ -86,12 +96,14 @@ weights:                   # the live weights table, as `wgail weights` prints i
   start_after: [recorder]
   stop_after: [trainer]
   ros__parameters:
+    enclave: /wgail/weights
     timeout: 120.0
 
 policy:                    # the trained policy, evaluated over ROS 2 on the streaming sim
   executable: wgail-policy
   start_after: [trainer]
   ros__parameters:
+    enclave: /wgail/policy
     checkpoint: ${run_dir}/train
     namespace: /sim0
     episodes: 3

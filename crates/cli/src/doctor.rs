@@ -32,11 +32,14 @@ pub struct Args {
     /// With --bridge: seconds to listen to the robot.
     #[arg(long, default_value_t = 3.0, requires = "bridge")]
     listen: f64,
+    /// With --bridge: the SROS2 enclave to listen as, when ROS_SECURITY_ENABLE=true.
+    #[arg(long, value_name = "PATH", requires = "bridge")]
+    enclave: Option<String>,
 }
 
 pub fn run(args: Args) -> Result<()> {
     if let Some(robot) = &args.bridge {
-        let dds = DdsArgs { domain: Some(args.domain), loopback: args.loopback };
+        let dds = DdsArgs { domain: Some(args.domain), loopback: args.loopback, enclave: args.enclave.clone() };
         return check_robot(robot, &dds, args.listen);
     }
     type Check = Box<dyn Fn() -> Result<String>>;

@@ -7,6 +7,7 @@ mod doctor;
 mod launch;
 mod msgs;
 mod ppo;
+mod security;
 mod train;
 
 use clap::{Parser, Subcommand};
@@ -36,6 +37,9 @@ enum Command {
     /// --operator alice`, `wgail demo end`, `wgail demo abort --note "dropped the cup"`).
     #[command(subcommand)]
     Demo(demo::Command),
+    /// SROS2: make a keystore and enclaves from a policy, and check an enclave's credentials.
+    #[command(subcommand)]
+    Security(security::Command),
     /// Run the recorder node: record demonstrations into a rosbag2 MCAP bag.
     Record(wgail_recorder_node::RecorderArgs),
     /// Run the sim node: one MuJoCo environment over ROS 2, streaming or in lockstep.
@@ -94,6 +98,7 @@ fn main() -> std::process::ExitCode {
         Command::Msgs(command) => msgs::run(command),
         Command::Bag(command) => bag::run(command),
         Command::Demo(command) => demo::run(command),
+        Command::Security(command) => security::run(command),
         Command::Record(args) => run_node(async {
             let summary = wgail_recorder_node::run(args, wgail_ros::shutdown_signal()).await?;
             println!(

@@ -31,6 +31,9 @@ pub struct Node {
     pub start_after: Vec<String>,
     /// Send SIGINT once all of these have exited.
     pub stop_after: Vec<String>,
+    /// Environment variables set for its process (`/**`'s, then its own), such as
+    /// `ROS_SECURITY_KEYSTORE`.
+    pub env: Vec<(String, String)>,
 }
 
 /// What is wrong with a launch file, and which file.
@@ -54,11 +57,13 @@ pub enum Problem {
     NoNodes,
     #[error("node name {0:?} is invalid: use only letters, digits and '_'")]
     BadNodeName(String),
-    #[error("node {0}: must be a map of executable, arguments, ros__parameters, start_after, stop_after, ros_node")]
+    #[error(
+        "node {0}: must be a map of executable, arguments, ros__parameters, env, start_after, stop_after, ros_node"
+    )]
     NodeNotAMap(String),
-    #[error("node {node}: unknown key {key:?} (allowed: executable, arguments, ros__parameters, start_after, stop_after, ros_node)")]
+    #[error("node {node}: unknown key {key:?} (allowed: executable, arguments, ros__parameters, env, start_after, stop_after, ros_node)")]
     UnknownKey { node: String, key: String },
-    #[error("/**: only ros__parameters is allowed, not {key:?}")]
+    #[error("/**: only ros__parameters and env are allowed, not {key:?}")]
     GlobalKey { key: String },
     #[error("node {node}: the required key executable is missing")]
     MissingExecutable { node: String },
@@ -93,6 +98,7 @@ struct WrittenNode {
     parameters: Parameters,
     start_after: Vec<String>,
     stop_after: Vec<String>,
+    env: Vec<(String, String)>,
     /// `ros_node: false` marks a plain program (a report, a script): `/**` does not reach it.
     ros_node: bool,
 }
@@ -139,10 +145,11 @@ fn parse_text(text: &str, substitutions: &Substitutions, override_texts: &[Strin
         _ => return Err(Problem::NotAMap),
     };
     let mut global = Parameters::new();
+    let mut global_env = Vec::new();
     let mut nodes = Vec::new();
     for (name, value) in entries {
         if name == GLOBAL_NODE {
-            global = global_parameters(value)?;
+            (global, global_env) = global_entries(value)?;
         } else {
             nodes.push(written_node(name, value)?);
         }
@@ -164,30 +171,50 @@ fn parse_text(text: &str, substitutions: &Substitutions, override_texts: &[Strin
         .map(|node| {
             let mut parameters =
                 if node.ros_node { merged(&global, node.parameters.clone()) } else { node.parameters.clone() };
+            let env = if node.ros_node { merged(&global_env, node.env.clone()) } else { node.env.clone() };
             for item in overrides.iter().filter(|item| item.node == node.name) {
                 item.apply(&mut parameters)?;
             }
-            translate(node, &parameters, substitutions)
+            translate(WrittenNode { env, ..node }, &parameters, substitutions)
         })
         .collect::<Result<_, _>>()?;
     Ok(Description { nodes })
 }
 
-/// `/**` may only carry parameters: anything else would be ambiguous for every node.
-fn global_parameters(value: Yaml) -> Result<Parameters, Problem> {
+/// `/**` may only carry parameters and environment: anything else would be ambiguous for every node.
+fn global_entries(value: Yaml) -> Result<(Parameters, Vec<(String, String)>), Problem> {
     let entries = match value {
         Yaml::Mapping(entries) => entries,
-        Yaml::Null => return Ok(Parameters::new()),
+        Yaml::Null => return Ok(Default::default()),
         _ => return Err(Problem::NodeNotAMap(GLOBAL_NODE.into())),
     };
-    let mut parameters = Parameters::new();
+    let (mut parameters, mut env) = Default::default();
     for (key, value) in entries {
-        if key != "ros__parameters" {
-            return Err(Problem::GlobalKey { key });
+        match key.as_str() {
+            "ros__parameters" => parameters = parameter_map(GLOBAL_NODE, value)?,
+            "env" => env = env_map(GLOBAL_NODE, value)?,
+            _ => return Err(Problem::GlobalKey { key }),
         }
-        parameters = parameter_map(GLOBAL_NODE, value)?;
     }
-    Ok(parameters)
+    Ok((parameters, env))
+}
+
+/// `env:` is a map of variable names to scalars.
+fn env_map(node: &str, value: Yaml) -> Result<Vec<(String, String)>, Problem> {
+    let expected = "a map of variable names to strings";
+    let entries = match value {
+        Yaml::Mapping(entries) => entries,
+        Yaml::Null => return Ok(Vec::new()),
+        _ => return Err(wrong_type(node, "env", expected)),
+    };
+    entries
+        .into_iter()
+        .map(|(name, value)| match value {
+            Yaml::String(text) | Yaml::Number(text) => Ok((name, text)),
+            Yaml::Bool(value) => Ok((name, value.to_string())),
+            _ => Err(wrong_type(node, "env", expected)),
+        })
+        .collect()
 }
 
 fn written_node(name: String, value: Yaml) -> Result<WrittenNode, Problem> {
@@ -205,6 +232,7 @@ fn written_node(name: String, value: Yaml) -> Result<WrittenNode, Problem> {
         parameters: Parameters::new(),
         start_after: Vec::new(),
         stop_after: Vec::new(),
+        env: Vec::new(),
         ros_node: true,
     };
     for (key, value) in entries {
@@ -212,6 +240,7 @@ fn written_node(name: String, value: Yaml) -> Result<WrittenNode, Problem> {
             "executable" => executable = Some(string_value(&node.name, &key, value)?),
             "arguments" => node.arguments = scalar_list(&node.name, &key, value)?,
             "ros__parameters" => node.parameters = parameter_map(&node.name, value)?,
+            "env" => node.env = env_map(&node.name, value)?,
             "start_after" => node.start_after = name_list(&node.name, &key, value)?,
             "stop_after" => node.stop_after = name_list(&node.name, &key, value)?,
             "ros_node" => match value {
@@ -342,12 +371,12 @@ fn check_override_nodes(overrides: &[Override], nodes: &[WrittenNode]) -> Result
     Ok(())
 }
 
-/// Global parameters the node does not set itself, in their order, then the node's own.
-fn merged(global: &Parameters, own: Parameters) -> Parameters {
-    let mut parameters: Parameters =
+/// Global entries the node does not set itself, in their order, then the node's own.
+fn merged<V: Clone>(global: &[(String, V)], own: Vec<(String, V)>) -> Vec<(String, V)> {
+    let mut entries: Vec<(String, V)> =
         global.iter().filter(|(key, _)| !own.iter().any(|(own_key, _)| own_key == key)).cloned().collect();
-    parameters.extend(own);
-    parameters
+    entries.extend(own);
+    entries
 }
 
 fn translate(node: WrittenNode, parameters: &Parameters, substitutions: &Substitutions) -> Result<Node, Problem> {
@@ -358,7 +387,12 @@ fn translate(node: WrittenNode, parameters: &Parameters, substitutions: &Substit
     for (key, value) in parameters {
         arguments.extend(options(&name, key, value, substitutions)?);
     }
-    Ok(Node { name, executable, arguments, start_after: node.start_after, stop_after: node.stop_after })
+    let env = node
+        .env
+        .iter()
+        .map(|(key, value)| Ok((key.clone(), substitutions.apply(&name, value)?)))
+        .collect::<Result<Vec<_>, Problem>>()?;
+    Ok(Node { name, executable, arguments, start_after: node.start_after, stop_after: node.stop_after, env })
 }
 
 /// One parameter as command-line options: `real_time_factor: 20.0` → `--real-time-factor 20.0`.

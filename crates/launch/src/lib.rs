@@ -46,11 +46,12 @@
 //!
 //! - Each top-level key is a node name, `[A-Za-z0-9_]+`. The file order matters: shutdown
 //!   stops nodes in reverse file order, so declare consumers after what they consume.
-//! - The special key `/**` holds only `ros__parameters`, merged under every node's own
-//!   parameters; a node's own parameter of the same key replaces it whole.
+//! - The special key `/**` holds only `ros__parameters` and `env`, merged under every node's
+//!   own; a node's own parameter (or variable) of the same key replaces it whole.
 //! - Per node: `executable` (required; a program name, looked up in the caller's search
 //!   directories then PATH, or a path if it has a '/'), `arguments` (optional list of strings
-//!   put first, e.g. a subcommand), `ros__parameters` (optional map), `start_after` (optional
+//!   put first, e.g. a subcommand), `ros__parameters` (optional map), `env` (optional map of
+//!   environment variables for its process, e.g. `ROS_SECURITY_KEYSTORE`), `start_after` (optional
 //!   node names: start once all of them have exited with status 0), `stop_after` (optional
 //!   node names: send this node SIGINT once all of them have exited, with any status). Any
 //!   other key is an error; so are unknown names, a node naming itself, and start_after cycles.

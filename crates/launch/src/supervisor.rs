@@ -488,6 +488,7 @@ impl Supervisor<'_, '_> {
         let mut command = Command::new(&slot.program);
         command
             .args(&slot.node.arguments)
+            .envs(slot.node.env.iter().map(|(key, value)| (key, value)))
             .stdin(Stdio::null())
             .stdout(Stdio::piped())
             .stderr(Stdio::piped())

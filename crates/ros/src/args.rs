@@ -11,17 +11,27 @@ pub struct DdsArgs {
     /// Keep all DDS traffic on 127.0.0.1 (as ROS_LOCALHOST_ONLY=1 does).
     #[arg(long)]
     pub loopback: bool,
+    /// SROS2 enclave to authenticate as, e.g. /wgail/trainer; used when ROS_SECURITY_ENABLE=true
+    /// (with ROS_SECURITY_KEYSTORE and ROS_SECURITY_STRATEGY).
+    #[arg(long, value_name = "PATH")]
+    pub enclave: Option<String>,
 }
 
 impl DdsArgs {
+    /// `--domain DOMAIN --loopback`, unsecured unless the environment asks: what tests and benches run.
+    pub fn loopback(domain: u16) -> Self {
+        DdsArgs { domain: Some(domain), loopback: true, enclave: None }
+    }
+
     /// The DDS configuration: the environment's (ROS_DOMAIN_ID, ROS_LOCALHOST_ONLY,
-    /// WGAIL_DDS_INTERFACES), overridden by the flags.
+    /// WGAIL_DDS_INTERFACES, ROS_SECURITY_*), overridden by the flags.
     pub fn config(&self) -> Result<DdsConfig, DdsError> {
-        let from_env = DdsConfig::from_env()?;
+        let from_env = DdsConfig::from_env(self.enclave.as_deref())?;
         let domain_id = self.domain.unwrap_or(from_env.domain_id);
         if domain_id > DdsConfig::MAX_DOMAIN_ID {
             return Err(DdsError::BadDomainArg(domain_id));
         }
-        Ok(if self.loopback { DdsConfig::loopback(domain_id) } else { DdsConfig { domain_id, ..from_env } })
+        let network = if self.loopback { DdsConfig::loopback(domain_id).network } else { from_env.network };
+        Ok(DdsConfig { domain_id, network, enclave: from_env.enclave })
     }
 }

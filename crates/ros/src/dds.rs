@@ -1,9 +1,12 @@
 //! Building the DDS participant: a stock ROS 2 node by default, loopback-only when asked.
 
 use std::net::{IpAddr, Ipv4Addr};
+use std::path::PathBuf;
 
 use ros2_client::Context;
-use rustdds::DomainParticipantBuilder;
+use rustdds::{DomainParticipantBuilder, DomainParticipantSecurityConfigFiles};
+
+use crate::security::SecurityEnv;
 
 /// Which network interfaces the participant uses for discovery and data.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -14,11 +17,13 @@ pub enum Network {
     Only(Vec<IpAddr>),
 }
 
-/// How to join the ROS 2 graph: the domain and the network interfaces.
+/// How to join the ROS 2 graph: the domain, the network interfaces, and the SROS2 enclave to
+/// authenticate with (`None`: unsecured).
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct DdsConfig {
     pub domain_id: u16,
     pub network: Network,
+    pub enclave: Option<PathBuf>,
 }
 
 #[derive(Debug, thiserror::Error)]
@@ -36,6 +41,18 @@ pub enum DdsError {
          give it a context of its own"
     )]
     SecondSpinner(String),
+    #[error("ROS_SECURITY_STRATEGY='{0}' is neither Enforce nor Permissive")]
+    BadStrategy(String),
+    #[error("ROS_SECURITY_ENABLE=true, but ROS_SECURITY_KEYSTORE is not set")]
+    NoKeystore,
+    #[error(
+        "ROS_SECURITY_ENABLE=true, but no enclave: pass --enclave /wgail/<node> (or set ROS_SECURITY_ENCLAVE_OVERRIDE)"
+    )]
+    NoEnclave,
+    #[error("enclave {enclave} in keystore {}: {source}", keystore.display())]
+    Credentials { keystore: PathBuf, enclave: String, source: Box<wgail_security::SecurityError> },
+    #[error("enclave {}: {source}", dir.display())]
+    EnclaveDir { dir: PathBuf, source: Box<wgail_security::SecurityError> },
     #[error("could not create the {what}: {source}")]
     Create { what: String, source: Box<dyn std::error::Error + Send + Sync> },
 }
@@ -52,20 +69,26 @@ impl DdsConfig {
 
     /// Loopback only: nothing leaves this host. Used by every test and by the demo.
     pub fn loopback(domain_id: u16) -> Self {
-        DdsConfig { domain_id, network: Network::Only(vec![IpAddr::V4(Ipv4Addr::LOCALHOST)]) }
+        DdsConfig { domain_id, network: Network::Only(vec![IpAddr::V4(Ipv4Addr::LOCALHOST)]), enclave: None }
+    }
+
+    /// This configuration, authenticating with the enclave in `dir` (checked when the context is made).
+    pub fn secured(self, dir: impl Into<PathBuf>) -> Self {
+        DdsConfig { enclave: Some(dir.into()), ..self }
     }
 
     /// The configuration a stock ROS 2 node would take from its environment:
     /// - `ROS_DOMAIN_ID` (default 0);
     /// - `ROS_LOCALHOST_ONLY=1` or `ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`: loopback only;
     /// - `WGAIL_DDS_INTERFACES=10.0.0.5,192.168.1.7`: only those interfaces;
-    /// - otherwise all interfaces.
-    pub fn from_env() -> Result<Self, DdsError> {
-        Self::from_vars(|name| std::env::var(name).ok())
+    /// - otherwise all interfaces;
+    /// - `ROS_SECURITY_ENABLE=true`: SROS2, with the enclave `enclave` (see [`SecurityEnv`]).
+    pub fn from_env(enclave: Option<&str>) -> Result<Self, DdsError> {
+        Self::from_vars(|name| std::env::var(name).ok(), enclave)
     }
 
     /// [`DdsConfig::from_env`] over any variable lookup, so it can be tested without the process env.
-    pub fn from_vars(var: impl Fn(&str) -> Option<String>) -> Result<Self, DdsError> {
+    pub fn from_vars(var: impl Fn(&str) -> Option<String>, enclave: Option<&str>) -> Result<Self, DdsError> {
         let domain_id = match var("ROS_DOMAIN_ID").map(|v| v.trim().to_owned()).filter(|v| !v.is_empty()) {
             None => 0,
             Some(text) => {
@@ -87,7 +110,11 @@ impl DdsConfig {
         } else {
             Network::AllInterfaces
         };
-        Ok(DdsConfig { domain_id, network })
+        let enclave = match SecurityEnv::from_vars(&var)? {
+            Some(security) => security.enclave_dir(enclave)?,
+            None => None,
+        };
+        Ok(DdsConfig { domain_id, network, enclave })
     }
 
     /// Whether every interface used is a loopback address.
@@ -100,6 +127,13 @@ impl DdsConfig {
         let mut builder = DomainParticipantBuilder::new(self.domain_id);
         if let Network::Only(addrs) = &self.network {
             builder = builder.with_only_networks(addrs.iter().copied());
+        }
+        if let Some(dir) = &self.enclave {
+            // RustDDS checks no expiry and names no file in its errors: check first.
+            wgail_security::check_enclave(dir)
+                .map_err(|source| DdsError::EnclaveDir { dir: dir.clone(), source: Box::new(source) })?;
+            builder = builder
+                .builtin_security(DomainParticipantSecurityConfigFiles::with_ros_default_names(dir, String::new()));
         }
         let participant = builder
             .build()
@@ -115,12 +149,12 @@ mod tests {
 
     fn config(vars: &[(&str, &str)]) -> Result<DdsConfig, DdsError> {
         let vars: HashMap<String, String> = vars.iter().map(|(k, v)| (k.to_string(), v.to_string())).collect();
-        DdsConfig::from_vars(|name| vars.get(name).cloned())
+        DdsConfig::from_vars(|name| vars.get(name).cloned(), None)
     }
 
     #[test]
     fn defaults_behave_like_stock_ros2() {
-        assert_eq!(config(&[]).unwrap(), DdsConfig { domain_id: 0, network: Network::AllInterfaces });
+        assert_eq!(config(&[]).unwrap(), DdsConfig { domain_id: 0, network: Network::AllInterfaces, enclave: None });
         assert!(!config(&[]).unwrap().is_loopback_only());
     }
 

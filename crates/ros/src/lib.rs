@@ -8,11 +8,13 @@ mod args;
 mod dds;
 pub mod qos;
 pub mod raw;
+mod security;
 pub mod topics;
 mod warn;
 
 pub use args::DdsArgs;
 pub use dds::{DdsConfig, DdsError, Network};
+pub use security::{SecurityEnv, Strategy};
 pub use warn::RateLimitedWarning;
 
 use ros2_client::{

@@ -46,7 +46,7 @@ fn description(dir: &Path) -> PathBuf {
 
 /// The stand-in at `real_time_factor` and the bridge in front of it, on `namespace`.
 fn start(dir: &Path, domain: u16, namespace: &str, real_time_factor: f64) -> (Running, Running) {
-    let dds = DdsArgs { domain: Some(domain), loopback: true };
+    let dds = DdsArgs::loopback(domain);
     let robot = SimArgs {
         task: Task::HalfCheetah,
         mode: Mode::Ros2Control,

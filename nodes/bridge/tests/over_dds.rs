@@ -41,7 +41,7 @@ fn stand_in(task: Task, domain: u16) -> SimArgs {
         controller: "effort_controller".into(),
         auto_reset: false,
         seed: 0,
-        dds: DdsArgs { domain: Some(domain), loopback: true },
+        dds: DdsArgs::loopback(domain),
     }
 }
 
@@ -51,7 +51,7 @@ fn bridge(domain: u16) -> BridgeArgs {
         namespace: NS.into(),
         wait_for_robot: 20.0,
         reset_timeout: 10.0,
-        dds: DdsArgs { domain: Some(domain), loopback: true },
+        dds: DdsArgs::loopback(domain),
     }
 }
 

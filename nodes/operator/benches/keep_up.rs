@@ -37,7 +37,7 @@ async fn status_where(status: &ros2_client::Subscription<SimStatus>, until: impl
 
 async fn one_factor(checkpoint: &Path, bags: &Path, real_time_factor: f64, demos: usize) {
     let namespace = format!("/keep_up_{}", (real_time_factor * 10.0) as u64);
-    let dds = DdsArgs { domain: Some(DOMAIN), loopback: true };
+    let dds = DdsArgs::loopback(DOMAIN);
     let sim = SimArgs {
         task: Task::HalfCheetah,
         mode: Mode::Streaming,

@@ -65,7 +65,7 @@ fn late_steps(records: &[&StepRecord], answers: &[Vec<f64>]) -> Vec<u64> {
 }
 
 fn dds(domain: u16) -> DdsArgs {
-    DdsArgs { domain: Some(domain), loopback: true }
+    DdsArgs::loopback(domain)
 }
 
 fn sim_args(task: Task, namespace: &str, domain: u16, real_time_factor: f64) -> SimArgs {

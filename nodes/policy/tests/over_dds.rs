@@ -21,7 +21,7 @@ fn expert(task: &str, checkpoint: &str) -> PathBuf {
 }
 
 fn dds(domain: u16) -> DdsArgs {
-    DdsArgs { domain: Some(domain), loopback: true }
+    DdsArgs::loopback(domain)
 }
 
 fn streaming_sim(task: Task, namespace: &str, domain: u16) -> SimArgs {

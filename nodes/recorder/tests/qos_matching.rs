@@ -34,7 +34,7 @@ async fn best_effort_and_transient_local_publishers_are_matched_and_recorded() {
         flush_interval: 0.2,
         discovery_timeout: 3.0,
         queue_capacity: 1000,
-        dds: DdsArgs { domain: Some(domain), loopback: true },
+        dds: DdsArgs::loopback(domain),
     };
     let recorder = tokio::spawn(wgail_recorder_node::run(args, async move {
         let _ = stopped.await;

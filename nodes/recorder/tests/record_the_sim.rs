@@ -22,7 +22,7 @@ const LIMIT: Duration = Duration::from_secs(30);
 async fn a_recorded_demonstration_reads_back_and_rosbags_reads_the_bag() {
     let dir = tempfile::tempdir().unwrap();
     let bag_dir = dir.path().join("demo");
-    let dds = DdsArgs { domain: Some(DOMAIN), loopback: true };
+    let dds = DdsArgs::loopback(DOMAIN);
     let sim = SimArgs {
         task: Task::InvertedPendulum,
         mode: Mode::Streaming,

@@ -27,7 +27,7 @@ async fn over_ros(task: Task, copies: u32, threads: usize, seconds: f64) -> (f64
         auto_reset: false,
         controller: "effort_controller".into(),
         seed: 0,
-        dds: DdsArgs { domain: Some(DOMAIN), loopback: true },
+        dds: DdsArgs::loopback(DOMAIN),
     };
     let namespace = args.namespace.clone();
     let (stop, stopped) = oneshot::channel::<()>();

@@ -22,7 +22,7 @@ fn args(mode: Mode, domain: u16) -> SimArgs {
         auto_reset: false,
         controller: "effort_controller".into(),
         seed: 0,
-        dds: DdsArgs { domain: Some(domain), loopback: true },
+        dds: DdsArgs::loopback(domain),
     }
 }
 

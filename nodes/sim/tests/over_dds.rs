@@ -26,7 +26,7 @@ fn sim_args(mode: Mode, task: Task, domain: u16, num_envs: u32) -> SimArgs {
         auto_reset: false,
         controller: "effort_controller".into(),
         seed: 0,
-        dds: DdsArgs { domain: Some(domain), loopback: true },
+        dds: DdsArgs::loopback(domain),
     }
 }
 

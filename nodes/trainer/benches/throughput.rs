@@ -63,7 +63,7 @@ fn sim(namespace: &str, copies: u32) -> tokio::sync::oneshot::Sender<()> {
         auto_reset: false,
         controller: "effort_controller".into(),
         seed: 0,
-        dds: DdsArgs { domain: Some(DOMAIN), loopback: true },
+        dds: DdsArgs::loopback(DOMAIN),
     };
     let (stop, stopped) = tokio::sync::oneshot::channel::<()>();
     tokio::spawn(wgail_sim_node::run(args, async move {

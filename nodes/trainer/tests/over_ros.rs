@@ -57,7 +57,7 @@ fn node_args(bag: std::path::PathBuf, run_dir: std::path::PathBuf, domain: u16) 
         publish_period: None,
         overrides: vec![],
         quiet: true,
-        dds: DdsArgs { domain: Some(domain), loopback: true },
+        dds: DdsArgs::loopback(domain),
     }
 }
 

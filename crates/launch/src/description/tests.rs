@@ -162,7 +162,10 @@ fn structural_errors_name_node_and_key() {
         ("n:\n  arguments: [a]\n", "node n: the required key executable is missing"),
         ("n:\n  executable: x\n  start_after: [m]\n", "node n: start_after names unknown node \"m\""),
         ("n:\n  executable: x\n  stop_after: [n]\n", "node n: stop_after names the node itself"),
-        ("/**:\n  executable: x\nn:\n  executable: x\n", "/**: only ros__parameters is allowed, not \"executable\""),
+        (
+            "/**:\n  executable: x\nn:\n  executable: x\n",
+            "/**: only ros__parameters and env are allowed, not \"executable\"",
+        ),
         ("n:\n  executable: [x]\n", "node n: executable must be a non-empty string"),
         ("n:\n  executable: x\n  start_after: m\n", "node n: start_after must be a list of node names"),
         ("n:\n  executable: x\n  arguments: [[a]]\n", "node n: arguments must be a list of strings"),
@@ -245,4 +248,23 @@ fn the_shipped_launch_descriptions_load_and_name_existing_experts() {
             }
         }
     }
+}
+
+#[test]
+fn env_reaches_ros_nodes_from_the_global_entry_and_their_own() {
+    let text = "/**:\n  env:\n    ROS_SECURITY_ENABLE: true\n    ROS_SECURITY_KEYSTORE: ${run_dir}/keys\n\
+                sim:\n  executable: wgail-sim\n  env:\n    ROS_SECURITY_KEYSTORE: /elsewhere\n    WGAIL_X: 3\n\
+                report:\n  executable: wgail\n  ros_node: false\n";
+    let description = parse(text, &[]).unwrap();
+    let env = |name: &str| description.nodes.iter().find(|n| n.name == name).unwrap().env.clone();
+    let pairs = |list: &[(&str, &str)]| list.iter().map(|(k, v)| (k.to_string(), v.to_string())).collect::<Vec<_>>();
+    assert_eq!(
+        env("sim"),
+        pairs(&[("ROS_SECURITY_ENABLE", "true"), ("ROS_SECURITY_KEYSTORE", "/elsewhere"), ("WGAIL_X", "3")])
+    );
+    assert_eq!(env("report"), pairs(&[]));
+    let err = message("sim:\n  executable: wgail-sim\n  env: [a]\n", &[]);
+    assert!(err.ends_with("node sim: env must be a map of variable names to strings"), "{err}");
+    let err = message("/**:\n  executable: x\nsim:\n  executable: wgail-sim\n", &[]);
+    assert!(err.ends_with("/**: only ros__parameters and env are allowed, not \"executable\""), "{err}");
 }

@@ -28,7 +28,7 @@ pub fn sim_node(
         auto_reset: false,
         controller: "effort_controller".into(),
         seed: 0,
-        dds: wgail_ros::DdsArgs { domain: Some(domain), loopback: true },
+        dds: wgail_ros::DdsArgs::loopback(domain),
     };
     let (stop, stopped) = tokio::sync::oneshot::channel::<()>();
     (

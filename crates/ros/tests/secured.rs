@@ -1,0 +1,90 @@
+//! SROS2 over real RustDDS participants on loopback: secured nodes talk, an unsecured one hears
+//! nothing. Keystores come from `wgail-security`, as `wgail security` makes them.
+
+use std::path::{Path, PathBuf};
+use std::time::Duration;
+
+use wgail_msgs::std_msgs::Header;
+use wgail_msgs::DemoWeights;
+use wgail_ros::{qos, topics, DdsConfig};
+use wgail_security::{allow_all, Keystore, Validity};
+
+const SECURED_PAIR_DOMAIN: u16 = 190;
+
+fn keystore(dir: &Path, domain: u16, enclaves: &[&str]) -> Vec<PathBuf> {
+    let keystore = Keystore::create(dir, domain).unwrap();
+    enclaves
+        .iter()
+        .map(|e| keystore.create_enclave(&allow_all(e), domain, &Validity::days_from_now(1)).unwrap())
+        .collect()
+}
+
+fn weights(iteration: u64) -> DemoWeights {
+    DemoWeights { header: Header::default(), iteration, env_steps: 7, beta: 1.0, demos: vec![] }
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn secured_participants_talk_and_an_unsecured_one_hears_nothing() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dirs = keystore(tmp.path(), SECURED_PAIR_DOMAIN, &["/wgail/trainer", "/wgail/listener"]);
+    let config = DdsConfig::loopback(SECURED_PAIR_DOMAIN);
+
+    let trainer_context = config.clone().secured(&dirs[0]).context().unwrap();
+    let mut trainer = wgail_ros::spinning_node(&trainer_context, "/", "trainer").unwrap();
+    let publisher =
+        wgail_ros::publisher::<DemoWeights>(&mut trainer, topics::DEMO_WEIGHTS, &qos::demo_weights()).unwrap();
+
+    let listener_context = config.clone().secured(&dirs[1]).context().unwrap();
+    let mut listener = wgail_ros::spinning_node(&listener_context, "/", "listener").unwrap();
+    let secured_sub =
+        wgail_ros::subscription::<DemoWeights>(&mut listener, topics::DEMO_WEIGHTS, &qos::demo_weights()).unwrap();
+
+    let intruder_context = config.context().unwrap();
+    let mut intruder = wgail_ros::spinning_node(&intruder_context, "/", "intruder").unwrap();
+    let intruder_sub =
+        wgail_ros::subscription::<DemoWeights>(&mut intruder, topics::DEMO_WEIGHTS, &qos::demo_weights()).unwrap();
+
+    let deadline = tokio::time::Instant::now() + Duration::from_secs(30);
+    let mut got = None;
+    let mut iteration = 0;
+    while got.is_none() && tokio::time::Instant::now() < deadline {
+        iteration += 1;
+        publisher.async_publish(weights(iteration)).await.unwrap();
+        got = tokio::time::timeout(Duration::from_millis(500), secured_sub.async_take()).await.ok();
+    }
+    let (received, _) = got.expect("the secured listener got no weights within 30 s").unwrap();
+    assert!(received.iteration >= 1);
+    let heard = tokio::time::timeout(Duration::from_secs(3), intruder_sub.async_take()).await;
+    assert!(heard.is_err(), "an unsecured participant read the weights: {heard:?}");
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_secured_service_call_is_answered() {
+    use wgail_msgs::{Reset, ResetRequest, ResetResponse};
+    let domain = 192;
+    let tmp = tempfile::tempdir().unwrap();
+    let dirs = keystore(tmp.path(), domain, &["/wgail/sim", "/wgail/operator"]);
+    let config = DdsConfig::loopback(domain);
+    let sim_context = config.clone().secured(&dirs[0]).context().unwrap();
+    let mut sim = wgail_ros::spinning_node(&sim_context, "/sim0", "sim").unwrap();
+    let server = wgail_ros::server::<Reset>(&mut sim, "/sim0/reset").unwrap();
+    tokio::spawn(async move {
+        loop {
+            let Ok((id, request)) = server.async_receive_request().await else { continue };
+            let response = ResetResponse {
+                success: true,
+                message: format!("{} seeds", request.seeds.len()),
+                ..Default::default()
+            };
+            let _ = server.async_send_response(id, response).await;
+        }
+    });
+    let operator_context = config.secured(&dirs[1]).context().unwrap();
+    let mut operator = wgail_ros::spinning_node(&operator_context, "/sim0", "operator").unwrap();
+    let client = wgail_ros::client::<Reset>(&mut operator, "/sim0/reset").unwrap();
+    assert!(wgail_ros::matched_within(Duration::from_secs(20), || client.wait_for_service(&operator)).await);
+    let request = ResetRequest { env_indices: vec![0], seeds: vec![1, 2], demo_ids: vec!["d".into()] };
+    let response = tokio::time::timeout(Duration::from_secs(20), client.async_call_service(request)).await;
+    let response = response.expect("no answer within 20 s").unwrap();
+    assert_eq!(response.message, "2 seeds");
+}
