@@ -7,65 +7,20 @@
 //! (`cargo test --workspace` builds them).
 
 use std::path::Path;
-use std::process::Command;
-use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
-use futures::StreamExt;
 use wgail_bag::{Dataset, ReadMode};
-use wgail_msgs::DemoWeights;
 use wgail_policy_node::{EpisodeEnd, Evaluation};
-use wgail_ros::{qos, topics, DdsConfig};
+use wgail_ros::DdsConfig;
 
 mod support;
 
-use support::{one_stack_at_a_time, repo_root, small_training, Launcher, TextOutput};
+use support::{
+    assert_demo_nodes_ended_cleanly, gather_weights, launch_command, one_stack_at_a_time, small_demo, Launcher,
+    TextOutput,
+};
 
 const DOMAIN: u16 = 171;
-
-/// Every `/wgail/demo_weights` message on the domain, gathered on a thread of its own.
-fn gather_weights(domain: u16) -> Arc<Mutex<Vec<DemoWeights>>> {
-    let gathered = Arc::new(Mutex::new(Vec::new()));
-    let sink = gathered.clone();
-    std::thread::spawn(move || {
-        let runtime = tokio::runtime::Builder::new_multi_thread().worker_threads(1).enable_all().build().unwrap();
-        runtime.block_on(async move {
-            let context = DdsConfig::loopback(domain).context().unwrap();
-            let mut node = wgail_ros::spinning_node(&context, "/demo_test", "weights_listener").unwrap();
-            let subscription =
-                wgail_ros::subscription::<DemoWeights>(&mut node, topics::DEMO_WEIGHTS, &qos::demo_weights()).unwrap();
-            let mut stream = Box::pin(subscription.async_stream());
-            // Bounded: the launch below is over well within this.
-            while let Ok(Some(sample)) = tokio::time::timeout(Duration::from_secs(300), stream.next()).await {
-                if let Ok((message, _)) = sample {
-                    sink.lock().unwrap().push(message);
-                }
-            }
-        });
-    });
-    gathered
-}
-
-/// The small demo's parameters, on `domain`.
-fn small_demo(domain: u16) -> Vec<String> {
-    let mut params: Vec<String> = vec![
-        format!("/**.domain={domain}"),
-        "good_operator.demos=1".into(),
-        "poor_operator.demos=1".into(),
-        "good_operator.max_steps=400".into(),
-        "poor_operator.max_steps=400".into(),
-        "policy.episodes=1".into(),
-    ];
-    params.extend(small_training());
-    params
-}
-
-fn launch_command(run_dir: &Path, params: &[String]) -> Command {
-    let mut command = Command::new(env!("CARGO_BIN_EXE_wgail"));
-    command.current_dir(repo_root()).args(["launch", "configs/demo.yaml", "--run-dir"]).arg(run_dir);
-    command.args(params.iter().flat_map(|p| ["-p", p.as_str()]));
-    command
-}
 
 /// Runs a launch to its end, bounded: past `limit` it is interrupted and killed.
 fn launch(run_dir: &Path, params: &[String], limit: Duration) -> TextOutput {
@@ -77,7 +32,7 @@ fn the_demo_records_trains_publishes_weights_and_evaluates_through_the_real_node
     let _stack = one_stack_at_a_time();
     let dir = tempfile::tempdir().unwrap();
     let run_dir = dir.path().join("demo");
-    let weights = gather_weights(DOMAIN);
+    let weights = gather_weights(DdsConfig::loopback(DOMAIN));
     let output = launch(&run_dir, &small_demo(DOMAIN), Duration::from_secs(300));
     let stdout = &output.stdout;
     // 8,192 steps cannot learn the task: the summary says so in plain words, and the launch
@@ -114,14 +69,7 @@ fn the_demo_records_trains_publishes_weights_and_evaluates_through_the_real_node
     assert!(evaluation.checkpoint.ends_with("checkpoints/step-000008192"), "{}", evaluation.checkpoint.display());
 
     // What the user reads: every node's ending, and the summary with its table and paths.
-    for node in ["sim", "recorder", "good_operator", "poor_operator", "train_sim", "trainer", "weights", "policy"] {
-        assert!(
-            stdout.lines().any(|l| l.starts_with(&format!("{node} "))
-                && (l.contains("finished") || l.contains("stopped"))
-                && l.trim_end().ends_with(" 0")),
-            "{node} did not end cleanly:\n{stdout}"
-        );
-    }
+    assert_demo_nodes_ended_cleanly(stdout);
     assert!(stdout.lines().any(|l| l.starts_with("summary ") && l.trim_end().ends_with(" 1")), "{stdout}");
     assert!(stdout.contains("[summary] good "), "{stdout}");
     assert!(stdout.contains("[summary] policy node: "), "{stdout}");
@@ -134,7 +82,7 @@ fn sigint_brings_the_stack_down_with_the_bag_finished_and_a_checkpoint_written()
     let domain = 173;
     let dir = tempfile::tempdir().unwrap();
     let run_dir = dir.path().join("demo");
-    let weights = gather_weights(domain);
+    let weights = gather_weights(DdsConfig::loopback(domain));
     let mut params = small_demo(domain);
     params.push("trainer.steps=10000000".into()); // far more than it gets before the SIGINT
     let mut launcher = Launcher::spawn(launch_command(&run_dir, &params));
