@@ -4,6 +4,7 @@
 
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
+use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 use futures::StreamExt;
@@ -262,4 +263,120 @@ fn bad_credentials_are_refused_at_start_each_with_a_clear_error() {
     let (status, stderr) = start_sim(&keystore, "/wgail/nobody", "Permissive");
     assert_eq!(status, None, "Permissive kept running (killed after 5 s): {stderr}");
     assert!(stderr.contains("running unsecured, as ROS_SECURITY_STRATEGY is not Enforce"), "{stderr}");
+}
+
+/// A string no DDS header or certificate holds: found on the wire, it was sent in clear.
+const WIRE_MARKER: &str = "wgail-wire-marker-5f3a9c";
+const WIRE_DOMAIN: u16 = 199;
+
+/// Everything on `lo` while `traffic` runs, read from a raw packet socket (this must run in a
+/// network namespace of its own, where `lo` carries nothing else).
+fn capture_loopback(traffic: impl FnOnce()) -> Vec<u8> {
+    // SAFETY: plain socket calls on a descriptor this function owns and closes.
+    let socket = unsafe { libc::socket(libc::AF_PACKET, libc::SOCK_RAW, (libc::ETH_P_ALL as u16).to_be() as i32) };
+    assert!(socket >= 0, "no packet socket: {}", std::io::Error::last_os_error());
+    let timeout = libc::timeval { tv_sec: 0, tv_usec: 100_000 };
+    // SAFETY: `timeout` outlives the call, and its size is passed.
+    unsafe {
+        libc::setsockopt(
+            socket,
+            libc::SOL_SOCKET,
+            libc::SO_RCVTIMEO,
+            &timeout as *const _ as *const libc::c_void,
+            std::mem::size_of::<libc::timeval>() as u32,
+        )
+    };
+    let done = Arc::new(std::sync::atomic::AtomicBool::new(false));
+    let stop = done.clone();
+    let reader = std::thread::spawn(move || {
+        let (mut captured, mut buffer) = (Vec::new(), vec![0u8; 65_536]);
+        while !stop.load(std::sync::atomic::Ordering::Relaxed) {
+            // SAFETY: `buffer` is valid for its whole length.
+            let n = unsafe { libc::recv(socket, buffer.as_mut_ptr() as *mut libc::c_void, buffer.len(), 0) };
+            if n > 0 {
+                captured.extend_from_slice(&buffer[..n as usize]);
+            }
+        }
+        // SAFETY: closes the descriptor opened above, once.
+        unsafe { libc::close(socket) };
+        captured
+    });
+    traffic();
+    done.store(true, std::sync::atomic::Ordering::Relaxed);
+    reader.join().unwrap()
+}
+
+/// Inside `unshare -n`, run by `payloads_are_encrypted_on_the_wire`: weights with the marker
+/// go from a publisher to a subscriber, secured with WGAIL_WIRE_KEYSTORE if it is set, and the
+/// captured traffic is checked for the marker.
+#[test]
+#[ignore = "run inside a network namespace by payloads_are_encrypted_on_the_wire"]
+fn wire_capture_in_a_namespace() {
+    let status = Command::new("ip").args(["link", "set", "lo", "up"]).status().unwrap();
+    assert!(status.success(), "ip link set lo up");
+    let keystore = std::env::var_os("WGAIL_WIRE_KEYSTORE").map(PathBuf::from);
+    let dds = |name: &str| {
+        let loopback = DdsConfig::loopback(WIRE_DOMAIN);
+        match &keystore {
+            Some(keystore) => loopback.secured(enclave(keystore, name)),
+            None => loopback,
+        }
+    };
+    let mut received = 0;
+    let captured = capture_loopback(|| {
+        let runtime = tokio::runtime::Builder::new_multi_thread().worker_threads(2).enable_all().build().unwrap();
+        received = runtime.block_on(async {
+            let weights = gather::<DemoWeights>(
+                dds("/wgail/weights"),
+                ("/wgail", "weights_watch"),
+                topics::DEMO_WEIGHTS,
+                qos::demo_weights(),
+                Duration::from_secs(30),
+            );
+            let context = dds("/wgail/trainer").context().unwrap();
+            let mut node = wgail_ros::spinning_node(&context, "/wgail", "trainer").unwrap();
+            let publisher =
+                wgail_ros::publisher::<DemoWeights>(&mut node, topics::DEMO_WEIGHTS, &qos::demo_weights()).unwrap();
+            let demo = wgail_msgs::DemoWeight { demo_id: WIRE_MARKER.into(), ..Default::default() };
+            let message = DemoWeights { demos: vec![demo], ..Default::default() };
+            let deadline = Instant::now() + Duration::from_secs(20);
+            while weights.lock().unwrap().len() < 5 && Instant::now() < deadline {
+                publisher.async_publish(message.clone()).await.unwrap();
+                tokio::time::sleep(Duration::from_millis(100)).await;
+            }
+            let received = weights.lock().unwrap().len();
+            received
+        });
+    });
+    let marker = WIRE_MARKER.as_bytes();
+    let in_clear = captured.windows(marker.len()).filter(|w| *w == marker).count();
+    println!("received {received}, captured {} bytes, marker in clear {in_clear} times", captured.len());
+    assert!(received >= 5, "the subscriber got {received} of the messages");
+    assert!(captured.len() > 10_000, "the capture saw the traffic ({} bytes)", captured.len());
+    if keystore.is_some() {
+        assert_eq!(in_clear, 0, "a secured payload crossed the wire in clear");
+    } else {
+        assert!(in_clear > 0, "the unsecured payload is in clear on the wire (the capture's control)");
+    }
+}
+
+#[test]
+fn payloads_are_encrypted_on_the_wire() {
+    let dir = tempfile::tempdir().unwrap();
+    let keystore = demo_keystore(dir.path(), WIRE_DOMAIN);
+    let run = |secured: bool| {
+        let mut command = Command::new("unshare");
+        command.arg("-n").arg(std::env::current_exe().unwrap());
+        command.args(["--ignored", "--exact", "wire_capture_in_a_namespace", "--nocapture"]);
+        if secured {
+            command.env("WGAIL_WIRE_KEYSTORE", &keystore);
+        }
+        let output = command.output().expect("run unshare -n (network namespaces need root)");
+        let text = format!("{}{}", String::from_utf8_lossy(&output.stdout), String::from_utf8_lossy(&output.stderr));
+        assert!(output.status.success() && text.contains("1 passed"), "secured={secured}:\n{text}");
+        text.lines().find(|l| l.starts_with("received ")).unwrap_or_default().to_owned()
+    };
+    let plain = run(false);
+    let secured = run(true);
+    println!("unsecured: {plain}\nsecured:   {secured}");
 }
