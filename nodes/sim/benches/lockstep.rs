@@ -1,9 +1,11 @@
 //! Lockstep over ROS 2: env steps/s and round-trip latency, one copy per request and batched,
 //! with the sim node stepping a request's copies on one thread and on two, beside the in-process
-//! env in the same run. Node and client share this machine, on loopback.
+//! env in the same run, then the same unsecured and under SROS2 (governance as `wgail security`
+//! writes it). Node and client share this machine, on loopback.
 //!
 //!   cargo bench -p wgail-sim-node --bench lockstep -- [--seconds S]
 
+use std::path::Path;
 use std::time::{Duration, Instant};
 
 use tokio::sync::oneshot;
@@ -15,8 +17,12 @@ use wgail_sim_node::{Mode, SimArgs};
 
 const DOMAIN: u16 = 90;
 
-async fn over_ros(task: Task, copies: u32, threads: usize, seconds: f64) -> (f64, f64) {
-    let args = SimArgs {
+/// The enclave both sides use under SROS2: all allowed, as `create-enclave` without a policy.
+const ENCLAVE: &str = "/wgail/bench";
+
+/// Steps/s and round trip; with `keystore`, the node and the client authenticate with it.
+async fn over_ros(task: Task, copies: u32, threads: usize, seconds: f64, keystore: Option<&Path>) -> (f64, f64) {
+    let mut args = SimArgs {
         task,
         mode: Mode::Lockstep,
         namespace: format!("/bench{copies}x{threads}"),
@@ -29,12 +35,18 @@ async fn over_ros(task: Task, copies: u32, threads: usize, seconds: f64) -> (f64
         seed: 0,
         dds: DdsArgs::loopback(DOMAIN),
     };
+    let mut client_dds = DdsConfig::loopback(DOMAIN);
+    if let Some(keystore) = keystore {
+        args.dds.enclave = Some(ENCLAVE.into());
+        args.namespace.push_str("_sros2");
+        client_dds = client_dds.secured(keystore.join("enclaves").join(&ENCLAVE[1..]));
+    }
     let namespace = args.namespace.clone();
     let (stop, stopped) = oneshot::channel::<()>();
     let node_task = tokio::spawn(wgail_sim_node::run(args, async move {
         let _ = stopped.await;
     }));
-    let context = DdsConfig::loopback(DOMAIN).context().unwrap();
+    let context = client_dds.context().unwrap();
     let mut node = wgail_ros::spinning_node(&context, "/bench", &format!("client{copies}x{threads}")).unwrap();
     let reset = wgail_ros::client::<Reset>(&mut node, &topics::under(&namespace, leaf::RESET)).unwrap();
     let step = wgail_ros::client::<Step>(&mut node, &topics::under(&namespace, leaf::STEP)).unwrap();
@@ -82,11 +94,31 @@ async fn main() {
     println!("| in-process VecEnv, 8 copies, 1 thread | {:.0} | - |", in_process(task, 8, 1, seconds));
     println!("| in-process VecEnv, 8 copies, 2 threads | {:.0} | - |", in_process(task, 8, 2, seconds));
     for (copies, threads) in [(1, 1), (8, 1), (8, 2), (32, 1), (32, 2)] {
-        let (steps_per_s, round_trip_us) = over_ros(task, copies, threads, seconds).await;
+        let (steps_per_s, round_trip_us) = over_ros(task, copies, threads, seconds, None).await;
         println!(
             "| lockstep over ROS 2, {copies} {} per request, {threads} {} | {steps_per_s:.0} | {round_trip_us:.0} |",
             if copies == 1 { "copy" } else { "copies" },
             if threads == 1 { "sim thread" } else { "sim threads" }
         );
+    }
+
+    // SROS2: the sim node reads its security settings from the environment, as every node does.
+    let keystore_dir = tempfile::tempdir().unwrap();
+    let keystore = wgail_security::Keystore::create(keystore_dir.path(), DOMAIN).unwrap();
+    let validity = wgail_security::Validity::days_from_now(1);
+    keystore.create_enclave(&wgail_security::allow_all(ENCLAVE), DOMAIN, &validity).unwrap();
+    std::env::set_var("ROS_SECURITY_STRATEGY", "Enforce");
+    std::env::set_var("ROS_SECURITY_KEYSTORE", keystore_dir.path());
+    for copies in [1, 8] {
+        for secured in [false, true] {
+            std::env::set_var("ROS_SECURITY_ENABLE", secured.to_string());
+            let keystore = secured.then_some(keystore_dir.path());
+            let (steps_per_s, round_trip_us) = over_ros(task, copies, 1, seconds, keystore).await;
+            println!(
+                "| lockstep over ROS 2, {copies} {} per request, 1 sim thread, {} | {steps_per_s:.0} | {round_trip_us:.0} |",
+                if copies == 1 { "copy" } else { "copies" },
+                if secured { "SROS2" } else { "unsecured" }
+            );
+        }
     }
 }

@@ -7,7 +7,8 @@
 //!
 //! In process, it runs the trainer's settings with the fused CPU update (the PPO update and D's
 //! steps off libtorch: `ppo.fused_cpu_update` and `discriminator.fused_cpu_update`) on 2 and on
-//! 1 env thread, the same on libtorch, and without D's gradient penalty; over ROS 2, fused. Each row gives
+//! 1 env thread, the same on libtorch, and without D's gradient penalty; over ROS 2, fused, on one
+//! and two sim nodes and on one under SROS2 (authenticated, signed, encrypted). Each row gives
 //! the seconds of each phase, summed over the run, from the run's metrics.
 
 use std::path::PathBuf;
@@ -51,8 +52,17 @@ fn libtorch(mut config: TrainerConfig) -> TrainerConfig {
     config
 }
 
+/// The enclave of the SROS2 row's sim node and trainer: all allowed.
+const ENCLAVE: &str = "/wgail/bench";
+
 fn sim(namespace: &str, copies: u32) -> tokio::sync::oneshot::Sender<()> {
-    let args = SimArgs {
+    sim_as(namespace, copies, None)
+}
+
+/// A lockstep sim node, authenticating as `enclave` when one is given (the environment's
+/// ROS_SECURITY_* then switch SROS2 on, as for every node).
+fn sim_as(namespace: &str, copies: u32, enclave: Option<&str>) -> tokio::sync::oneshot::Sender<()> {
+    let mut args = SimArgs {
         task: Task::HalfCheetah,
         mode: Mode::Lockstep,
         namespace: namespace.into(),
@@ -65,6 +75,7 @@ fn sim(namespace: &str, copies: u32) -> tokio::sync::oneshot::Sender<()> {
         seed: 0,
         dds: DdsArgs::loopback(DOMAIN),
     };
+    args.dds.enclave = enclave.map(String::from);
     let (stop, stopped) = tokio::sync::oneshot::channel::<()>();
     tokio::spawn(wgail_sim_node::run(args, async move {
         let _ = stopped.await;
@@ -132,6 +143,8 @@ async fn main() {
         LockstepEnv::connect(&context, &["/bench_a".into()], Task::HalfCheetah, Duration::from_secs(30)).await.unwrap();
     measure("over ROS 2, one sim node with 8 copies", bag.clone(), steps, config(steps, 1), Some(env)).await;
     stops.extend([sim("/bench_b", 4), sim("/bench_c", 4)]);
+    // One spinning node per participant: the second trainer gets a participant of its own.
+    let context = DdsConfig::loopback(DOMAIN).context().unwrap();
     let env = LockstepEnv::connect(
         &context,
         &["/bench_b".into(), "/bench_c".into()],
@@ -140,7 +153,23 @@ async fn main() {
     )
     .await
     .unwrap();
-    measure("over ROS 2, two sim nodes with 4 copies each", bag, steps, config(steps, 1), Some(env)).await;
+    measure("over ROS 2, two sim nodes with 4 copies each", bag.clone(), steps, config(steps, 1), Some(env)).await;
+
+    // SROS2, with the governance `wgail security` writes: sim node and trainer authenticated,
+    // messages signed, submessages encrypted.
+    let keystore_dir = tempfile::tempdir().unwrap();
+    let keystore = wgail_security::Keystore::create(keystore_dir.path(), DOMAIN).unwrap();
+    let validity = wgail_security::Validity::days_from_now(1);
+    let enclave = keystore.create_enclave(&wgail_security::allow_all(ENCLAVE), DOMAIN, &validity).unwrap();
+    std::env::set_var("ROS_SECURITY_ENABLE", "true");
+    std::env::set_var("ROS_SECURITY_STRATEGY", "Enforce");
+    std::env::set_var("ROS_SECURITY_KEYSTORE", keystore_dir.path());
+    stops.push(sim_as("/bench_sros2", 8, Some(ENCLAVE)));
+    let secured = DdsConfig::loopback(DOMAIN).secured(enclave).context().unwrap();
+    let env = LockstepEnv::connect(&secured, &["/bench_sros2".into()], Task::HalfCheetah, Duration::from_secs(30))
+        .await
+        .unwrap();
+    measure("over ROS 2, one sim node with 8 copies, SROS2", bag, steps, config(steps, 1), Some(env)).await;
     for stop in stops {
         let _ = stop.send(());
     }
