@@ -71,8 +71,11 @@ pub fn run(command: Command) -> anyhow::Result<()> {
         }
         Command::Check { dir, enclave } => {
             let enclave_dir = Keystore::open(&dir)?.enclave_dir(&enclave)?;
-            wgail_security::check_enclave(&enclave_dir).with_context(|| format!("enclave {enclave}"))?;
+            let warnings = wgail_security::check_enclave(&enclave_dir).with_context(|| format!("enclave {enclave}"))?;
             println!("enclave {enclave}: credentials valid");
+            for warning in warnings {
+                println!("warning: {warning}");
+            }
         }
     }
     Ok(())

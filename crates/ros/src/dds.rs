@@ -130,8 +130,11 @@ impl DdsConfig {
         }
         if let Some(dir) = &self.enclave {
             // RustDDS checks no expiry and names no file in its errors: check first.
-            wgail_security::check_enclave(dir)
+            let warnings = wgail_security::check_enclave(dir)
                 .map_err(|source| DdsError::EnclaveDir { dir: dir.clone(), source: Box::new(source) })?;
+            for warning in warnings {
+                tracing::warn!("{warning}");
+            }
             builder = builder
                 .builtin_security(DomainParticipantSecurityConfigFiles::with_ros_default_names(dir, String::new()));
         }

@@ -17,7 +17,7 @@ pub const ENCLAVE_FILES: [&str; 6] =
     ["identity_ca.cert.pem", "cert.pem", "key.pem", "permissions_ca.cert.pem", "governance.p7s", "permissions.p7s"];
 
 /// Checks the enclave in `dir` now; see [`check_enclave_at`].
-pub fn check_enclave(dir: &Path) -> Result<(), SecurityError> {
+pub fn check_enclave(dir: &Path) -> Result<Vec<String>, SecurityError> {
     check_enclave_at(dir, unix_now())
 }
 
@@ -27,7 +27,9 @@ pub fn check_enclave(dir: &Path) -> Result<(), SecurityError> {
 /// - the key is unencrypted (RustDDS reads no other) and belongs to the identity;
 /// - governance and permissions are signed by the permissions CA, untouched since;
 /// - the permissions grant the identity's subject, valid at `now`.
-pub fn check_enclave_at(dir: &Path, now: i64) -> Result<(), SecurityError> {
+///
+/// Returns warnings about what will not work though the credentials are valid.
+pub fn check_enclave_at(dir: &Path, now: i64) -> Result<Vec<String>, SecurityError> {
     if let Some(file) = ENCLAVE_FILES.iter().find(|f| !dir.join(f).is_file()) {
         return Err(SecurityError::MissingFile { enclave: dir.to_owned(), file });
     }
@@ -63,10 +65,29 @@ pub fn check_enclave_at(dir: &Path, now: i64) -> Result<(), SecurityError> {
     let permissions_ca_path = dir.join("permissions_ca.cert.pem");
     let permissions_ca = read_cert(&permissions_ca_path)?;
     check_validity(&permissions_ca, &permissions_ca_path, now)?;
-    verified_document(&dir.join("governance.p7s"), &permissions_ca, &permissions_ca_path)?;
+    let governance = verified_document(&dir.join("governance.p7s"), &permissions_ca, &permissions_ca_path)?;
     let permissions_path = dir.join("permissions.p7s");
     let permissions = verified_document(&permissions_path, &permissions_ca, &permissions_ca_path)?;
-    check_grant(&permissions, &permissions_path, cert.subject_name(), now)
+    check_grant(&permissions, &permissions_path, cert.subject_name(), now)?;
+    Ok(governance_warnings(&governance, &dir.join("governance.p7s")))
+}
+
+/// What RustDDS 0.15.1 cannot do under a valid governance: decrypt service requests whose
+/// payloads are encrypted on their own (BENCHMARKS.md, "Security").
+fn governance_warnings(governance: &str, path: &Path) -> Vec<String> {
+    let encrypts_payloads = roxmltree::Document::parse(governance).is_ok_and(|doc| {
+        doc.descendants().any(|n| n.has_tag_name("data_protection_kind") && n.text().map(str::trim) == Some("ENCRYPT"))
+    });
+    if encrypts_payloads {
+        vec![format!(
+            "{}: data_protection_kind ENCRYPT: RustDDS 0.15.1 cannot decrypt service requests so protected, and \
+             their calls go unanswered; use data_protection_kind NONE with metadata_protection_kind ENCRYPT, \
+             which encrypts payloads too (as `wgail security create-keystore` writes it)",
+            path.display()
+        )]
+    } else {
+        Vec::new()
+    }
 }
 
 fn check_validity(cert: &X509, path: &Path, now: i64) -> Result<(), SecurityError> {

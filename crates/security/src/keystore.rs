@@ -158,6 +158,11 @@ impl Keystore {
         PKey::private_key_from_pem(&bytes).map_err(|e| SecurityError::crypto(format!("read {}", path.display()), e))
     }
 
+    #[cfg(test)]
+    pub(crate) fn sign_for_tests(&self, document: &[u8]) -> Vec<u8> {
+        self.sign(document).unwrap()
+    }
+
     /// S/MIME, detached and as text, signed by the permissions CA: what DDS Security reads.
     fn sign(&self, document: &[u8]) -> Result<Vec<u8>, SecurityError> {
         let cert = read_cert(&self.root.join("public/permissions_ca.cert.pem"))?;

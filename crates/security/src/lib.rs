@@ -69,7 +69,7 @@ mod tests {
         let tmp = tempfile::tempdir().unwrap();
         let (keystore, dir) = keystore_with(tmp.path(), "/wgail/trainer", &Validity::days_from_now(30));
         assert_eq!(dir, tmp.path().join("enclaves/wgail/trainer"));
-        check_enclave(&dir).unwrap();
+        assert_eq!(check_enclave(&dir).unwrap(), Vec::<String>::new());
         for link in ["identity_ca.cert.pem", "permissions_ca.cert.pem", "governance.p7s"] {
             assert!(dir.join(link).symlink_metadata().unwrap().file_type().is_symlink(), "{link}");
         }
@@ -144,5 +144,19 @@ mod tests {
             let err = validate_enclave_name(bad).unwrap_err().to_string();
             assert!(err.contains(reason), "{bad}: {err}");
         }
+    }
+
+    #[test]
+    fn a_governance_that_encrypts_payloads_alone_is_warned_about() {
+        let tmp = tempfile::tempdir().unwrap();
+        let (keystore, dir) = keystore_with(tmp.path(), "/wgail/echo", &Validity::days_from_now(1));
+        let path = keystore.root().join("enclaves/governance.xml");
+        let governance = std::fs::read_to_string(&path).unwrap();
+        let stock = governance.replace("<data_protection_kind>NONE<", "<data_protection_kind>ENCRYPT<");
+        std::fs::write(keystore.root().join("enclaves/governance.p7s"), keystore.sign_for_tests(stock.as_bytes()))
+            .unwrap();
+        let warnings = check_enclave(&dir).unwrap();
+        assert_eq!(warnings.len(), 1);
+        assert!(warnings[0].contains("governance.p7s: data_protection_kind ENCRYPT: RustDDS 0.15.1"), "{warnings:?}");
     }
 }
