@@ -105,6 +105,7 @@ fn the_demo_runs_secured_and_an_unauthenticated_listener_reads_nothing() {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn an_unauthenticated_participant_can_neither_command_nor_step_nor_forge() {
+    let _stack = one_stack_at_a_time(); // two sim nodes and four participants: not beside a demo
     let dir = tempfile::tempdir().unwrap();
     let keystore = demo_keystore(dir.path(), INTRUDER_DOMAIN);
     let _sim = sim_node(&keystore, INTRUDER_DOMAIN, "/wgail/sim", "streaming", "/sim0");

@@ -51,6 +51,22 @@ where
     }
 }
 
+/// Whether `request`, sent again every two seconds, is answered within `within`.
+async fn answered_within<Q, R>(client: &Client<Q, R>, request: Q, within: Duration) -> bool
+where
+    Q: ros2_client::Message + Clone + 'static,
+    R: ros2_client::Message + 'static,
+{
+    let deadline = tokio::time::Instant::now() + within;
+    while tokio::time::Instant::now() < deadline {
+        let attempt = tokio::time::timeout(Duration::from_secs(2), client.async_call_service(request.clone()));
+        if let Ok(Ok(_)) = attempt.await {
+            return true;
+        }
+    }
+    false
+}
+
 impl LockstepEnv {
     /// Finds each namespace's sim by its latched `<ns>/env_spec` (waiting up to `discovery`),
     /// checks they all run `task` in lockstep mode, and connects to their services.
@@ -89,6 +105,17 @@ impl LockstepEnv {
             }
             if !wgail_ros::matched_within(discovery, || step.wait_for_service(&node)).await {
                 bail!(missing("step"));
+            }
+            // A new client's first replies can be lost while its endpoints are still being matched
+            // (under SROS2 each pair also exchanges keys), so each service is asked, with requests
+            // the sim refuses without acting (an env index it does not have), until it answers.
+            let no_copy = vec![u32::MAX];
+            let reset_probe = ResetRequest { env_indices: no_copy.clone(), seeds: vec![], demo_ids: vec![] };
+            if !answered_within(&reset, reset_probe, discovery).await {
+                bail!("sim {namespace}: its reset service never answered within {} s", discovery.as_secs());
+            }
+            if !answered_within(&step, StepRequest { env_indices: no_copy, actions: vec![] }, discovery).await {
+                bail!("sim {namespace}: its step service never answered within {} s", discovery.as_secs());
             }
             sims.push(Sim { namespace: namespace.clone(), copies: spec.num_envs as usize, reset, step });
         }
