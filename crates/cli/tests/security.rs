@@ -103,9 +103,14 @@ fn the_demo_runs_secured_and_an_unauthenticated_listener_reads_nothing() {
     assert_eq!(stolen_records.lock().unwrap().len(), 0, "an unauthenticated participant read the step records");
 }
 
-#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
-async fn an_unauthenticated_participant_can_neither_command_nor_step_nor_forge() {
+#[test]
+fn an_unauthenticated_participant_can_neither_command_nor_step_nor_forge() {
     let _stack = one_stack_at_a_time(); // two sim nodes and four participants: not beside a demo
+    let runtime = tokio::runtime::Builder::new_multi_thread().worker_threads(2).enable_all().build().unwrap();
+    runtime.block_on(intruder_against_secured_sims());
+}
+
+async fn intruder_against_secured_sims() {
     let dir = tempfile::tempdir().unwrap();
     let keystore = demo_keystore(dir.path(), INTRUDER_DOMAIN);
     let _sim = sim_node(&keystore, INTRUDER_DOMAIN, "/wgail/sim", "streaming", "/sim0");
