@@ -285,3 +285,13 @@ fn a_launcher_that_inherited_sigint_ignored_still_stops_its_nodes_cleanly() {
     assert_eq!(run.outcome.state("server"), Some(NodeState::Stopped(Exit::Code(0))), "{}", run.outcome);
     assert!(run.position("server", "got INT") < run.position("launch", "server stopped"));
 }
+
+#[test]
+fn a_nodes_env_reaches_its_process() {
+    let dir = tempfile::tempdir().unwrap();
+    let nodes =
+        [("a", "echo \"keystore=$ROS_SECURITY_KEYSTORE\"", "env: {ROS_SECURITY_KEYSTORE: \"${run_dir}/keys\"}")];
+    let run = run(&description(&nodes, dir.path()), &options(Duration::from_secs(2)), None);
+    assert_eq!(run.lines_of("a"), [format!("keystore={}/keys", dir.path().display())]);
+    assert_eq!(run.outcome.exit_code(), 0);
+}
