@@ -32,16 +32,25 @@ pub enum Command {
     },
     /// Make every enclave of a policy file at once.
     CreateEnclaves {
+        /// The keystore directory.
         dir: PathBuf,
+        /// The SROS2 policy file, e.g. configs/security/demo-policy.xml.
         #[arg(long, value_name = "FILE")]
         policy: PathBuf,
+        /// The DDS domain the permissions cover; defaults to ROS_DOMAIN_ID, else 0.
         #[arg(long, value_name = "ID", env = "ROS_DOMAIN_ID", default_value_t = 0)]
         domain: u16,
+        /// How many days each new identity certificate lasts.
         #[arg(long, value_name = "N", default_value_t = wgail_security::DEFAULT_VALID_DAYS)]
         days: u32,
     },
     /// Check an enclave's credentials as a node does before it starts.
-    Check { dir: PathBuf, enclave: String },
+    Check {
+        /// The keystore directory.
+        dir: PathBuf,
+        /// The enclave's name, e.g. /wgail/trainer.
+        enclave: String,
+    },
 }
 
 pub fn run(command: Command) -> anyhow::Result<()> {
