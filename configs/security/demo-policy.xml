@@ -113,5 +113,18 @@
         </profile>
       </profiles>
     </enclave>
+    <!-- a person's `wgail demo start|end|abort` on /sim0: the recorder's mark service only
+         (the command's node is /wgail/marks_<pid>, hence the patterns) -->
+    <enclave path="/wgail/marks">
+      <profiles>
+        <profile ns="/wgail" node="marks">
+          <!-- every node: logging, parameter events, sim time and its parameter services -->
+          <topics publish="ALLOW"><topic>/rosout</topic><topic>/parameter_events</topic></topics>
+          <topics subscribe="ALLOW"><topic>/clock</topic></topics>
+          <services reply="ALLOW"><service>/wgail/marks_*/describe_parameters</service><service>/wgail/marks_*/get_parameter_types</service><service>/wgail/marks_*/get_parameters</service><service>/wgail/marks_*/list_parameters</service><service>/wgail/marks_*/set_parameters</service><service>/wgail/marks_*/set_parameters_atomically</service></services>
+          <services request="ALLOW"><service>/sim0/mark_demo</service></services>
+        </profile>
+      </profiles>
+    </enclave>
   </enclaves>
 </policy>

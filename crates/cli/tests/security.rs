@@ -386,3 +386,42 @@ fn payloads_are_encrypted_on_the_wire() {
     let secured = run(true);
     println!("unsecured: {plain}\nsecured:   {secured}");
 }
+
+const MARKS_DOMAIN: u16 = 189;
+
+#[test]
+fn a_person_marks_demonstrations_under_sros2_and_an_unsecured_mark_is_not_heard() {
+    let _stack = one_stack_at_a_time();
+    let dir = tempfile::tempdir().unwrap();
+    let keystore = demo_keystore(dir.path(), MARKS_DOMAIN);
+    let _sim = sim_node(&keystore, MARKS_DOMAIN, "/wgail/sim", "streaming", "/sim0");
+    let mut recorder = Command::new(repo_root().join("target/release/wgail-recorder"));
+    recorder.args(["--domain", &MARKS_DOMAIN.to_string(), "--loopback", "--enclave", "/wgail/recorder"]);
+    recorder.arg("--output").arg(dir.path().join("bag")).args(["--namespace", "/sim0"]);
+    enforced(recorder.stdout(Stdio::null()).stderr(Stdio::null()), &keystore);
+    let _recorder = Node(recorder.spawn().unwrap());
+
+    let domain = MARKS_DOMAIN.to_string();
+    let mark = |what: &[&str], secured: bool| {
+        let mut command = Command::new(env!("CARGO_BIN_EXE_wgail"));
+        command.args(["demo"]).args(what).args(["--namespace", "/sim0", "--domain", &domain, "--loopback"]);
+        // Long enough for the secure handshake; the unsecured one is never heard at all.
+        command.args(["--wait", if secured { "15" } else { "3" }]);
+        if secured {
+            enforced(command.args(["--enclave", "/wgail/marks"]), &keystore);
+        }
+        command.output().unwrap()
+    };
+    let started = mark(&["start", "--operator", "alice"], true);
+    let said = String::from_utf8_lossy(&started.stdout);
+    assert!(
+        started.status.success() && said.starts_with("started alice-"),
+        "{said}{}",
+        String::from_utf8_lossy(&started.stderr)
+    );
+    let unheard = mark(&["end"], false);
+    assert!(!unheard.status.success(), "an unsecured `wgail demo end` reached the recorder");
+    assert!(String::from_utf8_lossy(&unheard.stderr).contains("no recorder answers /sim0/mark_demo"), "{unheard:?}");
+    let ended = mark(&["end"], true);
+    assert!(ended.status.success(), "{}", String::from_utf8_lossy(&ended.stderr));
+}
