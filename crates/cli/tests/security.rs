@@ -52,6 +52,11 @@ fn enclave(keystore: &Path, name: &str) -> PathBuf {
     keystore.join("enclaves").join(name.trim_start_matches('/'))
 }
 
+/// A node's binary, beside `wgail` (`cargo test --workspace` builds them all).
+fn beside_wgail(binary: &str) -> PathBuf {
+    Path::new(env!("CARGO_BIN_EXE_wgail")).with_file_name(binary)
+}
+
 /// A node binary that is killed when the test ends, however it ends.
 struct Node(Child);
 
@@ -63,7 +68,7 @@ impl Drop for Node {
 }
 
 fn sim_node(keystore: &Path, domain: u16, enclave: &str, mode: &str, namespace: &str) -> Node {
-    let mut command = Command::new(repo_root().join("target/release/wgail-sim"));
+    let mut command = Command::new(beside_wgail("wgail-sim"));
     command.args(["--domain", &domain.to_string(), "--loopback", "--enclave", enclave, "--task", "Hopper-v5"]);
     command.args(["--mode", mode, "--namespace", namespace]).stdout(Stdio::null()).stderr(Stdio::null());
     enforced(&mut command, keystore);
@@ -208,7 +213,7 @@ async fn an_operator_may_not_publish_the_weights() {
 
 /// `wgail-sim` under Enforce with `keystore`, its exit status and stderr (it must exit at start).
 fn start_sim(keystore: &Path, enclave: &str, strategy: &str) -> (Option<i32>, String) {
-    let mut command = Command::new(repo_root().join("target/release/wgail-sim"));
+    let mut command = Command::new(beside_wgail("wgail-sim"));
     command.args([
         "--domain",
         &CREDENTIALS_DOMAIN.to_string(),
@@ -395,7 +400,7 @@ fn a_person_marks_demonstrations_under_sros2_and_an_unsecured_mark_is_not_heard(
     let dir = tempfile::tempdir().unwrap();
     let keystore = demo_keystore(dir.path(), MARKS_DOMAIN);
     let _sim = sim_node(&keystore, MARKS_DOMAIN, "/wgail/sim", "streaming", "/sim0");
-    let mut recorder = Command::new(repo_root().join("target/release/wgail-recorder"));
+    let mut recorder = Command::new(beside_wgail("wgail-recorder"));
     recorder.args(["--domain", &MARKS_DOMAIN.to_string(), "--loopback", "--enclave", "/wgail/recorder"]);
     recorder.arg("--output").arg(dir.path().join("bag")).args(["--namespace", "/sim0"]);
     enforced(recorder.stdout(Stdio::null()).stderr(Stdio::null()), &keystore);
