@@ -49,7 +49,7 @@ fn enforced(command: &mut Command, keystore: &Path) {
 }
 
 fn enclave(keystore: &Path, name: &str) -> PathBuf {
-    keystore.join("enclaves").join(name.trim_start_matches('/'))
+    wgail_security::enclave_dir(keystore, name).unwrap()
 }
 
 /// A node's binary, beside `wgail` (`cargo test --workspace` builds them all).

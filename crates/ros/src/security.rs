@@ -62,8 +62,7 @@ impl SecurityEnv {
             enclave: enclave.to_owned(),
             source: Box::new(source),
         };
-        wgail_security::validate_enclave_name(enclave).map_err(failed)?;
-        let dir = keystore.join("enclaves").join(enclave.trim_start_matches('/'));
+        let dir = wgail_security::enclave_dir(keystore, enclave).map_err(failed)?;
         wgail_security::check_enclave(&dir).map_err(failed)?;
         Ok(dir)
     }

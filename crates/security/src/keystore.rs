@@ -112,10 +112,9 @@ impl Keystore {
         .find(|p| !p.is_file())
     }
 
-    /// Where an enclave's files live: `enclaves/<path>`, for a valid enclave name.
+    /// Where an enclave's files live; see [`enclave_dir`].
     pub fn enclave_dir(&self, enclave: &str) -> Result<PathBuf, SecurityError> {
-        validate_enclave_name(enclave)?;
-        Ok(self.root.join("enclaves").join(enclave.trim_start_matches('/')))
+        enclave_dir(&self.root, enclave)
     }
 
     /// Makes (or remakes) an enclave: its identity, issued by the identity CA, unless it has one,
@@ -174,6 +173,13 @@ impl Keystore {
             .map_err(|e| SecurityError::crypto("sign a document", e))?;
         Ok(signed)
     }
+}
+
+/// Where an enclave's files live in the keystore at `root` (`enclaves/<path>`), for a valid
+/// enclave name. A node needs only this part of a keystore, not its CA keys.
+pub fn enclave_dir(root: &Path, enclave: &str) -> Result<PathBuf, SecurityError> {
+    validate_enclave_name(enclave)?;
+    Ok(root.join("enclaves").join(enclave.trim_start_matches('/')))
 }
 
 /// An enclave name is a ROS namespace below the root: `/wgail/trainer`.

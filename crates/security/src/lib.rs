@@ -12,7 +12,7 @@ pub mod keystore;
 pub mod policy;
 
 pub use credentials::{check_enclave, check_enclave_at, ENCLAVE_FILES};
-pub use keystore::{validate_enclave_name, Keystore, Validity, DEFAULT_VALID_DAYS};
+pub use keystore::{enclave_dir, validate_enclave_name, Keystore, Validity, DEFAULT_VALID_DAYS};
 pub use policy::{allow_all, EnclavePolicy, Policy, PolicyError};
 
 use std::path::PathBuf;

@@ -39,7 +39,7 @@ async fn over_ros(task: Task, copies: u32, threads: usize, seconds: f64, keystor
     if let Some(keystore) = keystore {
         args.dds.enclave = Some(ENCLAVE.into());
         args.namespace.push_str("_sros2");
-        client_dds = client_dds.secured(keystore.join("enclaves").join(&ENCLAVE[1..]));
+        client_dds = client_dds.secured(wgail_security::enclave_dir(keystore, ENCLAVE).unwrap());
     }
     let namespace = args.namespace.clone();
     let (stop, stopped) = oneshot::channel::<()>();
