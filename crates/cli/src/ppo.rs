@@ -112,6 +112,9 @@ pub struct PickArgs {
     /// Episodes each skill is judged on (sampled action, fixed seeds).
     #[arg(long, default_value_t = wgail_rl::eval::SKILL_EVAL_EPISODES)]
     episodes: usize,
+    /// Checkpoints judged in full for ckpt1 and for ckpt2, the nearest to their share after screening.
+    #[arg(long, default_value_t = wgail_experiment::experts::CANDIDATES)]
+    candidates: usize,
 }
 
 #[derive(clap::Args)]
@@ -274,11 +277,17 @@ fn export(args: ExportArgs) -> Result<()> {
 fn pick_experts(args: PickArgs) -> Result<()> {
     let bar = ProgressBar::new(0);
     bar.set_style(ProgressStyle::with_template("{msg:>24} [{elapsed_precise}] {wide_bar} {pos}/{len} checkpoints")?);
-    let picks = wgail_experiment::experts::pick_experts(&args.runs, args.episodes, &args.out, &mut |progress| {
-        bar.set_length(progress.total as u64);
-        bar.set_position(progress.done as u64);
-        bar.set_message(format!("judging {}", progress.phase));
-    });
+    let picks = wgail_experiment::experts::pick_experts(
+        &args.runs,
+        args.episodes,
+        args.candidates,
+        &args.out,
+        &mut |progress| {
+            bar.set_length(progress.total as u64);
+            bar.set_position(progress.done as u64);
+            bar.set_message(format!("judging {}", progress.phase));
+        },
+    );
     bar.finish_and_clear();
     let picks = picks?;
     for pick in &picks.skills {

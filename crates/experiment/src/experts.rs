@@ -26,7 +26,7 @@ pub const SHARE_TOLERANCE: f64 = 0.1;
 pub const UNIMODAL_FLOOR: f64 = 0.5;
 /// Episodes of the cheap first look at every checkpoint, before the nearest are judged in full.
 pub const SCREEN_EPISODES: usize = 5;
-/// Checkpoints judged in full for each graded skill, nearest to its target first.
+/// Checkpoints judged in full for each graded skill, nearest to its target first, by default.
 pub const CANDIDATES: usize = 16;
 /// Each run's last checkpoints, judged in full as candidates for ckpt3.
 pub const BEST_CANDIDATES: usize = 8;
@@ -102,6 +102,8 @@ pub struct Pick {
 pub struct Picks {
     pub task: Task,
     pub episodes: usize,
+    /// Checkpoints judged in full for each graded skill.
+    pub candidates: usize,
     pub runs: Vec<RunFinal>,
     /// ckpt1, ckpt2, ckpt3.
     pub skills: Vec<Pick>,
@@ -176,15 +178,20 @@ pub struct PickProgress {
     pub total: usize,
 }
 
-/// Picks the skills from `runs` (one task), judging each on `episodes` episodes, and exports
-/// them with `experts.json` into `out`. A pick that breaks a rule is still exported, and named
+/// Picks the skills from `runs` (one task), judging each on `episodes` episodes and the
+/// `candidates` nearest screened checkpoints for ckpt1 and ckpt2, and exports them with
+/// `experts.json` into `out`. A pick that breaks a rule is still exported, and named
 /// in [`Picks::violations`]. `progress` hears of every checkpoint judged.
 pub fn pick_experts(
     runs: &[PathBuf],
     episodes: usize,
+    candidates: usize,
     out: &Path,
     progress: &mut dyn FnMut(PickProgress),
 ) -> Result<Picks> {
+    if candidates == 0 || episodes == 0 {
+        return Err(ExperimentError::Refused("pick-experts needs at least one candidate and one episode".into()));
+    }
     let finals = runs.iter().map(|run| run_final(run)).collect::<Result<Vec<_>>>()?;
     let Some(first) = finals.first() else { return Err(ExperimentError::Refused("no runs to pick from".into())) };
     let task = first.policy.task;
@@ -229,13 +236,13 @@ pub fn pick_experts(
     for (name, share) in EXPERT_TARGETS {
         let target = share * best_x;
         screened.sort_by(|a, b| (a.1 - target).abs().total_cmp(&(b.1 - target).abs()));
-        let mut candidates = vec![];
-        let total = screened.len().min(CANDIDATES);
-        for (done, (dir, screen_mean_x)) in screened.iter().take(CANDIDATES).enumerate() {
+        let mut judged = vec![];
+        let total = screened.len().min(candidates);
+        for (done, (dir, screen_mean_x)) in screened.iter().take(candidates).enumerate() {
             progress(PickProgress { phase: name, done, total });
             let evaluation = judge(&mut env, dir, episodes)?;
             let violations = skill_violations(&evaluation.final_x, episodes, Some(share), best_x);
-            candidates.push(Candidate {
+            judged.push(Candidate {
                 checkpoint: dir.clone(),
                 screen_mean_x: Some(*screen_mean_x),
                 evaluation,
@@ -243,10 +250,10 @@ pub fn pick_experts(
             });
         }
         let distance = |c: &Candidate| (c.evaluation.mean_final_x() - target).abs();
-        skills.push(pick(name, candidates, best_x, |a, b| distance(a).total_cmp(&distance(b))));
+        skills.push(pick(name, judged, best_x, |a, b| distance(a).total_cmp(&distance(b))));
     }
     skills.push(best);
-    let picks = Picks { task, episodes, runs: finals, skills };
+    let picks = Picks { task, episodes, candidates, runs: finals, skills };
     export(&picks, out)?;
     Ok(picks)
 }
@@ -299,7 +306,7 @@ fn export(picks: &Picks, out: &Path) -> Result<()> {
         })
         .collect();
     let (mean_return, mean_x) = picks.seed_means();
-    let episodes = picks.episodes;
+    let (episodes, candidates) = (picks.episodes, picks.candidates);
     let protocol = format!(
         "skills: sampled action (the skill's Gaussian, clipped, as operators act), {episodes} episodes from seeds \
          {EVAL_SEED_BASE}..; seeds' final figures: mean action, mean of the last {FINAL_EVALUATIONS} training evaluations"
@@ -308,7 +315,7 @@ fn export(picks: &Picks, out: &Path) -> Result<()> {
         "ckpt3: among each run's last {BEST_CANDIDATES} checkpoints with every episode at {floor:.0}% of its mean \
          or more, the one whose lowest episode goes furthest. ckpt1, ckpt2: every checkpoint of the runs (in ckpt3's \
          run, those before it) screened on \
-         {SCREEN_EPISODES} episodes; the {CANDIDATES} nearest to 20% and 50% of ckpt3's mean final x judged on \
+         {SCREEN_EPISODES} episodes; the {candidates} nearest to 20% and 50% of ckpt3's mean final x judged on \
          {episodes}; the nearest that meets the rules (every episode at {floor:.0}% of the skill's mean or more, \
          within {tol:.0} points of its share)",
         floor = 100.0 * UNIMODAL_FLOOR,
