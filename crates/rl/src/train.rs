@@ -28,6 +28,10 @@ pub enum TrainError {
     Env(#[from] wgail_envs::EnvError),
     #[error(transparent)]
     Step(#[from] crate::vector_env::StepError),
+    /// A remote env failed mid-rollout (a sim host gone, say), after the last complete
+    /// iteration was saved.
+    #[error("training stopped, and its last complete iteration ({env_steps} env steps) is saved in {} (--resume continues from it)", checkpoint.display())]
+    RolloutFailed { source: crate::vector_env::StepError, env_steps: u64, checkpoint: PathBuf },
     #[error("{path}")] // the source follows in the error chain
     Io { path: PathBuf, source: std::io::Error },
 }
@@ -212,7 +216,17 @@ pub fn train<R: RewardSource>(
     while !learner.is_done() {
         let mut lap = Lap(Instant::now());
         let before = learner.counters.env_steps;
-        let rollout = learner.collect_rollout()?;
+        let rollout = match learner.collect_rollout() {
+            Ok(rollout) => rollout,
+            Err(source @ crate::vector_env::StepError::Remote(_)) => {
+                let checkpoint = checkpoint_dir(run, before);
+                if !checkpoint.join("state.json").exists() {
+                    checkpoint::save_with(learner, &checkpoint, provenance, true, |staging| reward.save(staging))?;
+                }
+                return Err(TrainError::RolloutFailed { source, env_steps: before, checkpoint });
+            }
+            Err(e) => return Err(e.into()),
+        };
         let rollout_s = lap.next();
         reward.fit(&rollout);
         let discriminator_s = lap.next();

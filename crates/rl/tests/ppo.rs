@@ -304,3 +304,62 @@ fn the_policy_starts_with_the_configured_log_std_and_a_checkpoint_keeps_it() {
     .unwrap();
     assert!(default.net.log_std().abs().max().double_value(&[]) == 0.0, "CleanRL's 0 by default");
 }
+
+/// Copies in process that stop answering after `steps_left` vector steps, as a sim whose host
+/// vanished would.
+struct VanishingEnv {
+    inner: wgail_envs::VecEnv,
+    steps_left: usize,
+}
+
+impl wgail_rl::vector_env::VectorEnv for VanishingEnv {
+    fn spec(&self) -> &wgail_envs::EnvSpec {
+        self.inner.spec()
+    }
+    fn num_envs(&self) -> usize {
+        self.inner.num_envs()
+    }
+    fn reset(&mut self, seed: Option<u64>) -> Result<&[f64], wgail_rl::vector_env::StepError> {
+        Ok(self.inner.reset(seed))
+    }
+    fn observations(&self) -> &[f64] {
+        self.inner.observations()
+    }
+    fn step(&mut self, actions: &[f64]) -> Result<&wgail_envs::VecStep, wgail_rl::vector_env::StepError> {
+        if self.steps_left == 0 {
+            return Err(wgail_rl::vector_env::StepError::Remote("sim /gone: no reply to step within 6.0 s".into()));
+        }
+        self.steps_left -= 1;
+        Ok(self.inner.step(actions)?)
+    }
+    fn snapshot(&self) -> Option<wgail_envs::VecEnvSnapshot> {
+        None
+    }
+    fn restore(&mut self, _: &wgail_envs::VecEnvSnapshot) -> Result<(), wgail_rl::vector_env::StepError> {
+        Err(wgail_rl::vector_env::StepError::Remote("cannot restore".into()))
+    }
+}
+
+#[test]
+fn a_remote_env_that_fails_mid_rollout_stops_training_with_a_checkpoint_of_the_last_iteration() {
+    let config = small(Task::Hopper, 5, 1024);
+    // Two complete iterations of 64 vector steps, then the host vanishes 10 steps into the third.
+    let env = VanishingEnv { inner: wgail_envs::VecEnv::new(Task::Hopper, 2, 1).unwrap(), steps_left: 138 };
+    let mut ppo = OnPolicyLearner::with_env(config, Box::new(env), Device::Cpu).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    // Checkpoints every 1024 steps: only the failure writes one before the end.
+    let error =
+        train::train(&mut ppo, &mut EnvReward, dir.path(), &Provenance::default(), &TrainOptions::new(1024), |_, _| {})
+            .unwrap_err();
+    let message = error.to_string();
+    assert!(message.starts_with("training stopped, and its last complete iteration (256 env steps)"), "{message}");
+    let cause = std::error::Error::source(&error).map(ToString::to_string);
+    assert_eq!(cause.as_deref(), Some("sim /gone: no reply to step within 6.0 s"));
+    let saved = train::checkpoint_dir(dir.path(), 256);
+    assert!(message.contains(&saved.display().to_string()), "{message}");
+    assert_eq!(train::checkpoints(dir.path()).unwrap(), vec![saved.clone()]);
+    let (resumed, _) = checkpoint::resume(&saved, Device::Cpu, None).unwrap();
+    assert_eq!(resumed.counters.env_steps, 256);
+    assert_eq!(resumed.net.params_to_vec(), ppo.net.params_to_vec(), "the saved policy is the last update's");
+    assert_eq!(read_metrics(&dir.path().join(train::METRICS_FILE)).unwrap().len(), 2);
+}

@@ -35,3 +35,24 @@ impl DdsArgs {
         Ok(DdsConfig { domain_id, network, enclave: from_env.enclave })
     }
 }
+
+/// A command-line duration in seconds: a finite number, at least 0 (`value_parser` of the nodes'
+/// timeouts, which would otherwise panic on a negative one).
+pub fn seconds(text: &str) -> Result<f64, String> {
+    match text.trim().parse::<f64>() {
+        Ok(value) if value.is_finite() && value >= 0.0 => Ok(value),
+        _ => Err(format!("{text:?} is not a number of seconds (a finite number, 0 or more)")),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn seconds_refuse_negative_and_non_finite_values() {
+        assert_eq!(super::seconds("2.5"), Ok(2.5));
+        assert_eq!(super::seconds("0"), Ok(0.0));
+        for bad in ["-1", "nan", "inf", "soon", ""] {
+            assert!(super::seconds(bad).unwrap_err().contains("not a number of seconds"), "{bad}");
+        }
+    }
+}

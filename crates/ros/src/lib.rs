@@ -12,7 +12,7 @@ mod security;
 pub mod topics;
 mod warn;
 
-pub use args::DdsArgs;
+pub use args::{seconds, DdsArgs};
 pub use dds::{DdsConfig, DdsError, Network};
 pub use security::{SecurityEnv, Strategy};
 pub use warn::RateLimitedWarning;

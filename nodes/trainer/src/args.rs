@@ -48,8 +48,12 @@ pub struct TrainerArgs {
     #[arg(long, requires = "sims")]
     pub streaming: bool,
     /// Seconds to wait for each sim node's env spec and services.
-    #[arg(long, default_value_t = 30.0)]
+    #[arg(long, default_value_t = 30.0, value_parser = wgail_ros::seconds)]
     pub discovery_timeout: f64,
+    /// Seconds a lockstep sim may take to answer a step or reset; after that (its host gone, or
+    /// its link down) training stops with a checkpoint of its last complete iteration.
+    #[arg(long, default_value_t = crate::lockstep::DEFAULT_REPLY_TIMEOUT.as_secs_f64(), value_parser = wgail_ros::seconds)]
+    pub reply_timeout: f64,
     /// Seconds between periodic publications of /wgail/demo_weights.
     #[arg(long)]
     pub publish_period: Option<f64>,

@@ -19,8 +19,9 @@ use wgail_ros::{qos, topics};
 
 use crate::sims::{check_action_count, check_spec, remote};
 
-/// How long a sim may take to answer one request before the step fails.
-const REPLY_TIMEOUT: Duration = Duration::from_secs(20);
+/// How long a sim may take to answer one request before the step fails, by default: a vanished
+/// sim host (killed, or its link down) is noticed this soon.
+pub const DEFAULT_REPLY_TIMEOUT: Duration = Duration::from_secs(6);
 
 struct Sim {
     namespace: String,
@@ -36,16 +37,26 @@ pub struct LockstepEnv {
     last: VecStep,
     /// Service round trips so far (step and reset requests), for the throughput report.
     pub round_trips: Arc<AtomicU64>,
+    reply_timeout: Duration,
     _node: Node,
 }
 
-async fn call<Q, R>(client: &Client<Q, R>, namespace: &str, what: &str, request: Q) -> Result<R, StepError>
+async fn call<Q, R>(
+    client: &Client<Q, R>,
+    namespace: &str,
+    what: &str,
+    request: Q,
+    timeout: Duration,
+) -> Result<R, StepError>
 where
     Q: ros2_client::Message + 'static,
     R: ros2_client::Message + 'static,
 {
-    match tokio::time::timeout(REPLY_TIMEOUT, client.async_call_service(request)).await {
-        Err(_) => Err(remote(namespace, format!("no reply to {what} within {} s", REPLY_TIMEOUT.as_secs()))),
+    match tokio::time::timeout(timeout, client.async_call_service(request)).await {
+        Err(_) => Err(remote(
+            namespace,
+            format!("no reply to {what} within {:.1} s (has its host gone, or its link?)", timeout.as_secs_f64()),
+        )),
         Ok(Err(e)) => Err(remote(namespace, format!("{what} failed: {e:?}"))),
         Ok(Ok(response)) => Ok(response),
     }
@@ -131,8 +142,14 @@ impl LockstepEnv {
                 infos: vec![StepInfo::default(); copies],
             },
             round_trips: Arc::default(),
+            reply_timeout: DEFAULT_REPLY_TIMEOUT,
             _node: node,
         })
+    }
+
+    /// Fails a step or reset that a sim has not answered within `timeout`.
+    pub fn with_reply_timeout(self, timeout: Duration) -> Self {
+        LockstepEnv { reply_timeout: timeout, ..self }
     }
 
     fn offsets(&self) -> Vec<usize> {
@@ -155,8 +172,9 @@ impl LockstepEnv {
                 let seeds =
                     seeds.map_or(vec![], |seed| local.iter().map(|&i| seed + offset as u64 + i as u64).collect());
                 let request = ResetRequest { env_indices: local.clone(), seeds, demo_ids: vec![] };
+                let timeout = self.reply_timeout;
                 async move {
-                    let response = call(&sim.reset, &sim.namespace, "reset", request).await?;
+                    let response = call(&sim.reset, &sim.namespace, "reset", request, timeout).await?;
                     if !response.success || response.observations.len() != local.len() * od {
                         return Err(remote(&sim.namespace, format!("reset refused: {}", response.message)));
                     }
@@ -202,8 +220,9 @@ impl VectorEnv for LockstepEnv {
         let requests = self.sims.iter().zip(&offsets).map(|(sim, &offset)| {
             let request =
                 StepRequest { env_indices: vec![], actions: actions[offset * ad..(offset + sim.copies) * ad].to_vec() };
+            let timeout = self.reply_timeout;
             async move {
-                let response = call(&sim.step, &sim.namespace, "step", request).await?;
+                let response = call(&sim.step, &sim.namespace, "step", request, timeout).await?;
                 let rows = sim.copies;
                 if !response.success
                     || response.observations.len() != rows * od

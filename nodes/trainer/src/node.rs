@@ -78,7 +78,8 @@ pub async fn run(
         streaming_counters = Some(env.counters.clone());
         Some(Box::new(env))
     } else {
-        Some(Box::new(LockstepEnv::connect(&dds.context()?, &args.sims, config.ppo.task, discovery).await?))
+        let env = LockstepEnv::connect(&dds.context()?, &args.sims, config.ppo.task, discovery).await?;
+        Some(Box::new(env.with_reply_timeout(Duration::from_secs_f64(args.reply_timeout))))
     };
     if let Some(env) = &env {
         config.ppo.num_envs = env.num_envs();

@@ -54,6 +54,7 @@ fn node_args(bag: std::path::PathBuf, run_dir: std::path::PathBuf, domain: u16) 
         sims: vec![],
         streaming: false,
         discovery_timeout: 30.0,
+        reply_timeout: 6.0,
         publish_period: None,
         overrides: vec![],
         quiet: true,
