@@ -100,10 +100,14 @@ impl Drop for Lan {
     }
 }
 
+fn demo_bag() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../../bags/hopper-good-poor")
+}
+
 /// The trainer's run on the demo's bag, with 4 copies in all: `steps` env steps, the weights
 /// re-estimated every 1,024.
 fn training(out: &Path, steps: u64) -> Vec<String> {
-    let bag = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../bags/hopper-good-poor");
+    let bag = demo_bag();
     let mut args: Vec<String> =
         ["--bag", bag.to_str().unwrap(), "--out", out.to_str().unwrap(), "--quiet"].map(String::from).into();
     args.extend(["--steps".into(), steps.to_string(), "--seed".into(), "3".into()]);
@@ -230,7 +234,17 @@ fn training_over_sims_on_other_hosts_equals_in_process_and_stops_cleanly_when_a_
     let (output, exited) = train_through_a_fault(&mut lan, &killed, |lan| lan.stop(sim_b));
     assert_stopped_with_a_checkpoint(&output, exited, &killed, "SIGKILL");
 
+    // With sim b back, the run resumes from that checkpoint, on new episodes.
     lan.start_sim("b", "/sim_b", 1);
+    let checkpoint = last_checkpoint(&killed);
+    let bag = demo_bag();
+    let resume =
+        ["--resume", checkpoint.to_str().unwrap(), "--bag", bag.to_str().unwrap(), "--steps", "1536", "--quiet"];
+    let output =
+        lan.command("t", "wgail-trainer", &resume).args(["--sim", "/sim_a", "--sim", "/sim_b"]).output().unwrap();
+    assert!(output.status.success(), "resuming after the fault:\n{}", text(&output));
+    assert_eq!(last_checkpoint(&killed).file_name().unwrap(), "step-000001536");
+
     let unplugged = dir.path().join("unplugged");
     let switch = lan.namespace("sw");
     let (output, exited) = train_through_a_fault(&mut lan, &unplugged, |_| {
