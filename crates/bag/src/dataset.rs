@@ -81,14 +81,72 @@ pub struct Dataset {
     pub warnings: Vec<String>,
 }
 
+/// One demonstration's pairs as they are read: flat rows in arrival order, put in step order
+/// when the bag is done. Nothing else of a step record is kept, so a bag of a million pairs
+/// needs little more memory than its arrays.
+#[derive(Debug, Default)]
+struct ArrivingPairs {
+    steps: Vec<u64>,
+    stamps: Vec<i64>,
+    observations: Vec<f64>,
+    actions: Vec<f64>,
+}
+
+impl ArrivingPairs {
+    fn push(&mut self, step: u64, stamp: i64, observation: &[f64], action: &[f64]) {
+        self.steps.push(step);
+        self.stamps.push(stamp);
+        self.observations.extend_from_slice(observation);
+        self.actions.extend_from_slice(action);
+    }
+
+    /// The arrival indices in step order; of two pairs with one step, the later one.
+    fn in_step_order(&self) -> Vec<usize> {
+        let mut order: Vec<usize> = (0..self.steps.len()).collect();
+        order.sort_by_key(|&i| (self.steps[i], i));
+        let mut kept: Vec<usize> = Vec::with_capacity(order.len());
+        for i in order {
+            match kept.last_mut() {
+                Some(last) if self.steps[*last] == self.steps[i] => *last = i,
+                _ => kept.push(i),
+            }
+        }
+        kept
+    }
+}
+
+/// A fallback message: an observation (with its publish time) or a command.
+enum Fallback {
+    Observation(Observation, u64),
+    Command(Vec<f64>, u64),
+}
+
+/// What one bag's messages have given so far.
+#[derive(Default)]
+struct BagReading {
+    meta: BTreeMap<String, EventsOfDemo>,
+    pairs: BTreeMap<String, ArrivingPairs>,
+    unnamed: usize,
+    /// Observations and commands by log time, for a bag without step records.
+    fallback: Vec<(u64, usize, Fallback)>,
+    unknown: BTreeMap<(String, String), usize>,
+    checked: BTreeSet<String>,
+    index: usize,
+}
+
 impl Dataset {
-    /// Reads the demonstrations of every bag (a directory or a single `.mcap`).
+    /// Reads the demonstrations of every bag (a directory or a single `.mcap`), one message at
+    /// a time.
     pub fn read(bags: &[PathBuf], mode: ReadMode) -> Result<Dataset, BagError> {
         let mut dataset = Dataset::default();
         for path in bags {
             let bag = Bag::open(path)?;
-            let messages = bag.read_messages(mode, &mut dataset.warnings)?;
-            dataset.add_bag(&bag, &messages, mode)?;
+            let mut reading = BagReading::default();
+            let mut warnings = std::mem::take(&mut dataset.warnings);
+            let read = bag.for_each_message(mode, &mut warnings, |message| dataset.take(&bag, &mut reading, message));
+            dataset.warnings = warnings;
+            read?;
+            dataset.add_bag(&bag, reading, mode)?;
         }
         Ok(dataset)
     }
@@ -97,72 +155,69 @@ impl Dataset {
         self.demonstrations.iter().map(Demonstration::len).sum()
     }
 
-    fn add_bag(&mut self, bag: &Bag, messages: &[BagMessage], mode: ReadMode) -> Result<(), BagError> {
-        let mut meta: BTreeMap<String, EventsOfDemo> = BTreeMap::new();
-        let mut records: BTreeMap<String, BTreeMap<u64, StepRecord>> = BTreeMap::new();
-        let mut unnamed = 0usize;
-        let mut observations: Vec<(Observation, u64)> = Vec::new();
-        let mut commands: Vec<(usize, Vec<f64>)> = Vec::new();
-        let mut unanswering = 0usize;
-        let mut unknown: BTreeMap<(String, String), usize> = BTreeMap::new();
-        let mut checked = BTreeSet::new();
-        for (index, message) in messages.iter().enumerate() {
-            if definitions::message_file(&message.type_name).is_err() {
-                *unknown.entry((message.topic.to_string(), message.type_name.to_string())).or_default() += 1;
-                continue;
+    /// Takes in one message of `bag`.
+    fn take(&mut self, bag: &Bag, reading: &mut BagReading, message: BagMessage) -> Result<(), BagError> {
+        let index = reading.index;
+        reading.index += 1;
+        let checked = &mut reading.checked;
+        if definitions::message_file(&message.type_name).is_err() {
+            *reading.unknown.entry((message.topic.to_string(), message.type_name.to_string())).or_default() += 1;
+        } else if *message.type_name == *EpisodeEvent::type_name() {
+            let event: EpisodeEvent = decode(bag, &message, index, checked)?;
+            let entry = reading.meta.entry(event.demo_id.clone()).or_insert(EventsOfDemo {
+                operator_name: event.operator_name.clone(),
+                confidence: event.confidence(),
+                ..EventsOfDemo::default()
+            });
+            entry.aborted |= event.kind == EpisodeEvent::ABORT;
+            entry.ended |= event.kind == EpisodeEvent::END || event.kind == EpisodeEvent::ABORT;
+        } else if *message.type_name == *StepRecord::type_name() {
+            let record: StepRecord = decode(bag, &message, index, checked)?;
+            if record.demo_id.is_empty() {
+                reading.unnamed += 1;
+            } else {
+                self.check_dim(bag, &record.demo_id, record.step, "observation", record.observation.len())?;
+                self.check_dim(bag, &record.demo_id, record.step, "action", record.action_applied.len())?;
+                reading.fallback = Vec::new();
+                let stamp = record.header.stamp.as_nanos();
+                let pairs = reading.pairs.entry(record.demo_id).or_default();
+                pairs.push(record.step, stamp, &record.observation, &record.action_applied);
             }
-            if *message.type_name == *EpisodeEvent::type_name() {
-                let event: EpisodeEvent = decode(bag, message, index, &mut checked)?;
-                let entry = meta.entry(event.demo_id.clone()).or_insert(EventsOfDemo {
-                    operator_name: event.operator_name.clone(),
-                    confidence: event.confidence(),
-                    ..EventsOfDemo::default()
-                });
-                entry.aborted |= event.kind == EpisodeEvent::ABORT;
-                entry.ended |= event.kind == EpisodeEvent::END || event.kind == EpisodeEvent::ABORT;
-            } else if *message.type_name == *StepRecord::type_name() {
-                let record: StepRecord = decode(bag, message, index, &mut checked)?;
-                if record.demo_id.is_empty() {
-                    unnamed += 1;
-                } else {
-                    if records.is_empty() {
-                        (observations, commands) = (Vec::new(), Vec::new());
-                    }
-                    records.entry(record.demo_id.clone()).or_default().insert(record.step, record);
-                }
-            } else if *message.type_name == *EnvSpec::type_name() {
-                let spec: EnvSpec = decode(bag, message, index, &mut checked)?;
-                self.tasks.insert(spec.task);
-            } else if *message.type_name == *Observation::type_name() {
-                // Observations and commands only serve the fallback pairing of a bag without
-                // step records: once one is seen, they are neither decoded nor kept.
-                if records.is_empty() {
-                    observations.push((decode_observation(bag, message, index, &mut checked)?, message.publish_time));
-                }
-            } else if *message.type_name == *Float64MultiArray::type_name() && records.is_empty() {
-                // Remember which observation was the latest when the command arrived.
-                let command: Float64MultiArray = decode(bag, message, index, &mut checked)?;
-                if let Some(latest) = observations.len().checked_sub(1) {
-                    let (observation, published) = &observations[latest];
-                    if observation.terminal || (observation.step == 0 && message.publish_time < *published) {
-                        unanswering += 1;
-                    } else {
-                        commands.push((latest, command.data));
-                    }
-                }
+        } else if *message.type_name == *EnvSpec::type_name() {
+            let spec: EnvSpec = decode(bag, &message, index, checked)?;
+            self.tasks.insert(spec.task);
+        } else if reading.pairs.is_empty() {
+            // Observations and commands only serve the fallback pairing of a bag without step
+            // records: once one is seen, they are neither decoded nor kept.
+            let at = (message.log_time, index);
+            if *message.type_name == *Observation::type_name() {
+                let observation = decode_observation(bag, &message, index, checked)?;
+                reading.fallback.push((at.0, at.1, Fallback::Observation(observation, message.publish_time)));
+            } else if *message.type_name == *Float64MultiArray::type_name() {
+                let command: Float64MultiArray = decode(bag, &message, index, checked)?;
+                reading.fallback.push((at.0, at.1, Fallback::Command(command.data, message.publish_time)));
             }
         }
-        if records.is_empty() && !commands.is_empty() {
-            let paired = pair_commands_with_observations(&observations, commands, &mut records);
-            self.warnings.push(format!(
-                "{}: no step records; paired {paired} commands with the latest observation before each (fallback pairing, by receive time)",
-                bag.path.display()
-            ));
-            if unanswering > 0 {
+        Ok(())
+    }
+
+    fn add_bag(&mut self, bag: &Bag, reading: BagReading, mode: ReadMode) -> Result<(), BagError> {
+        let BagReading { meta, mut pairs, unnamed, mut fallback, unknown, .. } = reading;
+        if pairs.is_empty() && !fallback.is_empty() {
+            fallback.sort_by_key(|(log_time, index, _)| (*log_time, *index));
+            let Pairing { answering, paired, unanswering } =
+                pair_commands_with_observations(fallback, &mut pairs, self, bag)?;
+            if answering > 0 {
                 self.warnings.push(format!(
-                    "{}: left out {unanswering} commands that answer no observation (after a terminal one, or written before an episode's first)",
+                    "{}: no step records; paired {paired} commands with the latest observation before each (fallback pairing, by receive time)",
                     bag.path.display()
                 ));
+                if unanswering > 0 {
+                    self.warnings.push(format!(
+                        "{}: left out {unanswering} commands that answer no observation (after a terminal one, or written before an episode's first)",
+                        bag.path.display()
+                    ));
+                }
             }
         }
         for ((topic, type_name), count) in unknown {
@@ -178,11 +233,11 @@ impl Dataset {
                 bag.path.display()
             ));
         }
-        if records.is_empty() && meta.is_empty() {
+        if pairs.is_empty() && meta.is_empty() {
             return Err(BagError::NoDemonstrations(bag.path.clone()));
         }
         for (demo_id, EventsOfDemo { operator_name: operator, .. }) in &meta {
-            if !records.contains_key(demo_id) {
+            if !pairs.contains_key(demo_id) {
                 let error = BagError::DemoWithoutActions { path: bag.path.clone(), demo_id: demo_id.clone() };
                 match mode {
                     ReadMode::Strict => return Err(error),
@@ -190,7 +245,9 @@ impl Dataset {
                 }
             }
         }
-        for (demo_id, steps) in records {
+        let (od, ad) = (self.observation_dim, self.action_dim);
+        for (demo_id, arriving) in pairs {
+            let order = arriving.in_step_order();
             let events = meta.get(&demo_id).cloned().unwrap_or_else(|| {
                 self.warnings.push(format!(
                     "{}: demonstration {demo_id} has no episode events; its operator is unknown",
@@ -202,34 +259,28 @@ impl Dataset {
                 self.warnings.push(format!(
                     "{}: demonstration {demo_id} ({} pairs) never ended: the recording stopped while it was open; marked incomplete",
                     bag.path.display(),
-                    steps.len()
+                    order.len()
                 ));
             }
+            let stamps = order.iter().map(|&i| arriving.stamps[i]);
+            let (first, last) = stamps.fold((i64::MAX, i64::MIN), |(lo, hi), t| (lo.min(t), hi.max(t)));
             let EventsOfDemo { operator_name, confidence, aborted, ended } = events;
-            let mut demo = Demonstration {
-                demo_id: demo_id.clone(),
+            self.demonstrations.push(Demonstration {
+                demo_id,
                 operator_name,
                 confidence,
                 aborted,
                 incomplete: !ended,
                 source_bag: bag.path.clone(),
-                duration_s: 0.0,
-                steps: Vec::with_capacity(steps.len()),
-                observations: Vec::new(),
-                actions: Vec::new(),
-            };
-            let stamps: Vec<i64> = steps.values().map(|r| r.header.stamp.as_nanos()).collect();
-            if let (Some(first), Some(last)) = (stamps.iter().min(), stamps.iter().max()) {
-                demo.duration_s = (last - first) as f64 * 1e-9;
-            }
-            for (step, record) in steps {
-                self.check_dim(bag, &demo_id, step, "observation", record.observation.len())?;
-                self.check_dim(bag, &demo_id, step, "action", record.action_applied.len())?;
-                demo.steps.push(step);
-                demo.observations.extend_from_slice(&record.observation);
-                demo.actions.extend_from_slice(&record.action_applied);
-            }
-            self.demonstrations.push(demo);
+                duration_s: if order.is_empty() { 0.0 } else { (last - first) as f64 * 1e-9 },
+                steps: order.iter().map(|&i| arriving.steps[i]).collect(),
+                observations: order
+                    .iter()
+                    .flat_map(|&i| &arriving.observations[i * od..(i + 1) * od])
+                    .copied()
+                    .collect(),
+                actions: order.iter().flat_map(|&i| &arriving.actions[i * ad..(i + 1) * ad]).copied().collect(),
+            });
         }
         Ok(())
     }
@@ -329,16 +380,35 @@ fn decode<T: RosMessage>(
     })
 }
 
-/// Fallback pairing: one pair per observation, whose action is the last command logged after it
-/// and before the next observation. Returns the number of pairs made.
+/// Fallback pairing, over the observations and commands in log-time order: one pair per
+/// observation, whose action is the last command logged after it and before the next
+/// observation. A command after a terminal observation, or written before a step 0 observation
+/// was published, answers none.
 fn pair_commands_with_observations(
-    observations: &[(Observation, u64)],
-    commands: Vec<(usize, Vec<f64>)>,
-    records: &mut BTreeMap<String, BTreeMap<u64, StepRecord>>,
-) -> usize {
+    fallback: Vec<(u64, usize, Fallback)>,
+    pairs: &mut BTreeMap<String, ArrivingPairs>,
+    dataset: &mut Dataset,
+    bag: &Bag,
+) -> Result<Pairing, BagError> {
+    let mut observations: Vec<(Observation, u64)> = Vec::new();
     let mut last_command: BTreeMap<usize, Vec<f64>> = BTreeMap::new();
-    for (observation, data) in commands {
-        last_command.insert(observation, data);
+    let (mut answering, mut unanswering) = (0, 0);
+    for (_, _, message) in fallback {
+        match message {
+            Fallback::Observation(observation, published) => observations.push((observation, published)),
+            Fallback::Command(data, written) => match observations.last() {
+                Some((observation, published))
+                    if observation.terminal || (observation.step == 0 && written < *published) =>
+                {
+                    unanswering += 1;
+                }
+                Some(_) => {
+                    answering += 1;
+                    last_command.insert(observations.len() - 1, data);
+                }
+                None => {}
+            },
+        }
     }
     let mut paired = 0;
     for (index, action) in last_command {
@@ -346,17 +416,25 @@ fn pair_commands_with_observations(
         if observation.demo_id.is_empty() {
             continue;
         }
-        let record = StepRecord {
-            header: observation.header.clone(),
-            demo_id: observation.demo_id.clone(),
-            step: observation.step,
-            observation: observation.values.clone(),
-            action_commanded: action.clone(),
-            action_applied: action,
-            ..Default::default()
-        };
-        records.entry(record.demo_id.clone()).or_default().insert(record.step, record);
+        dataset.check_dim(bag, &observation.demo_id, observation.step, "observation", observation.values.len())?;
+        dataset.check_dim(bag, &observation.demo_id, observation.step, "action", action.len())?;
+        let stamp = observation.header.stamp.as_nanos();
+        pairs.entry(observation.demo_id.clone()).or_default().push(
+            observation.step,
+            stamp,
+            &observation.values,
+            &action,
+        );
         paired += 1;
     }
-    paired
+    Ok(Pairing { answering, paired, unanswering })
+}
+
+/// What the fallback pairing did with a bag's commands.
+struct Pairing {
+    /// Commands that answer an observation, and the pairs they made (the last of each).
+    answering: usize,
+    paired: usize,
+    /// Commands after a terminal observation, or written before an episode's first.
+    unanswering: usize,
 }

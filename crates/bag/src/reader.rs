@@ -4,7 +4,9 @@ use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
-use mcap::read::Options as McapOptions;
+use std::io::Read;
+
+use mcap::sans_io::{LinearReaderOptions, MessageReadEvent, MessageReader};
 
 use crate::metadata::{BagInfo, MetadataFile};
 use crate::BagError;
@@ -79,11 +81,26 @@ impl Bag {
     /// Every message, in log-time order. In salvage mode, losses go to `warnings`.
     pub fn read_messages(&self, mode: ReadMode, warnings: &mut Vec<String>) -> Result<Vec<BagMessage>, BagError> {
         let mut messages = Vec::new();
-        for file in &self.files {
-            read_file(file, mode, &mut messages, warnings)?;
-        }
+        self.for_each_message(mode, warnings, |message| {
+            messages.push(message);
+            Ok(())
+        })?;
         messages.sort_by_key(|m| m.log_time);
         Ok(messages)
+    }
+
+    /// Hands every message to `visit` as it is read, file by file in the order they are stored,
+    /// holding no more of the bag than one chunk: for bags too large to hold whole.
+    pub fn for_each_message(
+        &self,
+        mode: ReadMode,
+        warnings: &mut Vec<String>,
+        mut visit: impl FnMut(BagMessage) -> Result<(), BagError>,
+    ) -> Result<(), BagError> {
+        for file in &self.files {
+            stream_file(file, mode, warnings, &mut visit)?;
+        }
+        Ok(())
     }
 }
 
@@ -98,24 +115,26 @@ pub(crate) fn mcap_files(dir: &Path) -> Result<Vec<PathBuf>, BagError> {
     Ok(files)
 }
 
-pub(crate) fn read_file(
+/// Reads one `.mcap` file a piece at a time (mcap's sans-io reader), handing on each message.
+pub(crate) fn stream_file(
     path: &Path,
     mode: ReadMode,
-    out: &mut Vec<BagMessage>,
     warnings: &mut Vec<String>,
+    visit: &mut impl FnMut(BagMessage) -> Result<(), BagError>,
 ) -> Result<(), BagError> {
-    let bytes = std::fs::read(path).map_err(BagError::io(path))?;
+    let mut file = std::fs::File::open(path).map_err(BagError::io(path))?;
     let corrupt = |e: mcap::McapError| BagError::Corrupt { path: path.to_path_buf(), message: e.to_string() };
-    let options = match mode {
-        ReadMode::Strict => enumset::EnumSet::empty(),
-        ReadMode::Salvage => enumset::EnumSet::only(McapOptions::IgnoreEndMagic),
-    };
-    let stream = mcap::MessageStream::new_with_options(&bytes, options).map_err(corrupt)?;
-    let before = out.len();
+    let options = LinearReaderOptions::default().with_skip_end_magic(mode == ReadMode::Salvage);
+    let mut reader = MessageReader::new_with_options(options);
     let mut channels: HashMap<u16, [Arc<str>; 4]> = HashMap::new();
-    for message in stream {
-        match message {
-            Ok(message) => {
+    let mut read = 0usize;
+    while let Some(event) = reader.next_event() {
+        match event {
+            Ok(MessageReadEvent::ReadRequest(wanted)) => {
+                let filled = file.read(reader.insert(wanted)).map_err(BagError::io(path))?;
+                reader.notify_read(filled);
+            }
+            Ok(MessageReadEvent::Message(message)) => {
                 let channel = &message.channel;
                 let [topic, type_name, schema_text, offered_qos] = channels
                     .entry(channel.id)
@@ -128,7 +147,8 @@ pub(crate) fn read_file(
                         [channel.topic.as_str().into(), type_name.into(), schema_text.into(), qos.into()]
                     })
                     .clone();
-                out.push(BagMessage {
+                read += 1;
+                visit(BagMessage {
                     topic,
                     type_name,
                     schema_text,
@@ -136,10 +156,10 @@ pub(crate) fn read_file(
                     log_time: message.log_time,
                     publish_time: message.publish_time,
                     data: message.data.into_owned(),
-                });
+                })?;
             }
             Err(e) if mode == ReadMode::Salvage => {
-                warnings.push(format!("{}: read {} messages, then stopped: {e}", path.display(), out.len() - before));
+                warnings.push(format!("{}: read {read} messages, then stopped: {e}", path.display()));
                 break;
             }
             Err(e) => return Err(corrupt(e)),

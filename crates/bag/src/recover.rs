@@ -6,7 +6,7 @@
 
 use std::path::{Path, PathBuf};
 
-use crate::reader::{read_file, BagMessage, ReadMode};
+use crate::reader::{stream_file, BagMessage, ReadMode};
 use crate::rewrite::write_bag;
 use crate::BagError;
 
@@ -38,7 +38,10 @@ pub fn recover(crashed: &Path, output: &Path) -> Result<RecoverSummary, BagError
     let mut warnings = Vec::new();
     let mut messages: Vec<BagMessage> = Vec::new();
     for file in &files {
-        read_file(file, ReadMode::Salvage, &mut messages, &mut warnings)?;
+        stream_file(file, ReadMode::Salvage, &mut warnings, &mut |message| {
+            messages.push(message);
+            Ok(())
+        })?;
     }
     messages.sort_by_key(|m| m.log_time);
     let messages_written = write_bag(&messages, output, &mut warnings)?;
