@@ -1,12 +1,15 @@
 # The trainer's defaults (wgail train --config configs/trainer.yaml), every field spelled out.
 # A test checks that this file equals TrainerConfig::default(); copy it to change a run.
-method: wgail              # wgail | gail | inverse_d | confidence | bc
+method: wgail              # wgail | gail | inverse_d | given_confidence | 2iwil | bc
 beta: 1.0                  # Eq. 19's β (the reference code's default)
 normalize_weights: true    # rescale the weights to mean 1 after each estimation
 schedule:                  # in env steps: w = 1 until warmup, then every interval, until stop
   warmup_steps: 100000
   interval_steps: 100000
   stop_steps: 1000000
+two_iwil:                  # 2IWIL (method 2iwil): confidences known for a share of the pairs
+  labelled_fraction: 0.2   # the reference code's --prior, which it reads but never defines
+  iterations: 25000        # the classifier's Adam steps (the reference code's)
 discriminator:             # D(s, a): tanh MLP on (s, a) scaled by the demonstrations' statistics
   hidden: [100, 100]
   learning_rate: 0.001

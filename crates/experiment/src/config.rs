@@ -5,6 +5,7 @@ use serde::{Deserialize, Serialize};
 use wgail_rl::bc::BcConfig;
 use wgail_rl::config::PpoConfig;
 use wgail_rl::gail::{DiscriminatorConfig, WeightSchedule, Weighting};
+use wgail_rl::two_iwil::TwoIwilConfig;
 
 /// The imitation method; all but `bc` train PPO on the discriminator's reward.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
@@ -16,8 +17,14 @@ pub enum Method {
     Gail,
     /// The paper's ablation: w = 1/D.
     InverseD,
-    /// 2IWIL-style: weights from the bag's per-demonstration confidence.
-    Confidence,
+    /// Weights from every demonstration's given confidence, w = c / mean(c).
+    #[serde(alias = "confidence")]
+    #[value(alias = "confidence")]
+    GivenConfidence,
+    /// 2IWIL: confidences given for a labelled fraction of the pairs, a classifier's for the rest.
+    #[serde(rename = "2iwil")]
+    #[value(name = "2iwil")]
+    TwoIwil,
     /// Behavior cloning: no environment, no discriminator.
     Bc,
 }
@@ -28,17 +35,22 @@ impl Method {
             Method::Wgail => "wgail",
             Method::Gail => "gail",
             Method::InverseD => "inverse_d",
-            Method::Confidence => "confidence",
+            Method::GivenConfidence => "given_confidence",
+            Method::TwoIwil => "2iwil",
             Method::Bc => "bc",
         }
     }
 
-    pub fn weighting(self, beta: f64) -> Option<Weighting> {
+    pub fn weighting(self, config: &TrainerConfig) -> Option<Weighting> {
         match self {
-            Method::Wgail => Some(Weighting::Wgail { beta }),
+            Method::Wgail => Some(Weighting::Wgail { beta: config.beta }),
             Method::Gail => Some(Weighting::Unit),
             Method::InverseD => Some(Weighting::InverseDiscriminator),
-            Method::Confidence => Some(Weighting::Confidence),
+            Method::GivenConfidence => Some(Weighting::GivenConfidence),
+            Method::TwoIwil => Some(Weighting::TwoIwil {
+                labelled_fraction: config.two_iwil.labelled_fraction,
+                iterations: config.two_iwil.iterations,
+            }),
             Method::Bc => None,
         }
     }
@@ -55,6 +67,8 @@ pub struct TrainerConfig {
     /// and the policy then loses its signal.
     pub normalize_weights: bool,
     pub schedule: WeightSchedule,
+    /// 2IWIL's labelled share of the pairs and its classifier's training.
+    pub two_iwil: TwoIwilConfig,
     pub discriminator: DiscriminatorConfig,
     pub ppo: PpoConfig,
     pub bc: BcConfig,
@@ -71,6 +85,7 @@ impl Default for TrainerConfig {
             beta: 1.0,
             normalize_weights: true,
             schedule: WeightSchedule { warmup_steps: 100_000, interval_steps: 100_000, stop_steps: 1_000_000 },
+            two_iwil: TwoIwilConfig::default(),
             discriminator: DiscriminatorConfig::default(),
             // The benchmark's shape: 8 envs × 256 steps per update, on both cores, off libtorch.
             ppo: PpoConfig {
@@ -97,6 +112,19 @@ mod tests {
         let text = std::fs::read_to_string(path).unwrap();
         let parsed: TrainerConfig = serde_saphyr::from_str(&text).unwrap();
         assert_eq!(parsed, TrainerConfig::default(), "configs/trainer.yaml drifted from TrainerConfig::default()");
+    }
+
+    #[test]
+    fn the_confidence_method_of_older_configs_and_checkpoints_reads_under_its_new_name() {
+        let config: TrainerConfig = serde_saphyr::from_str("method: confidence\n").unwrap();
+        assert_eq!(config.method, Method::GivenConfidence);
+        let weighting: Weighting = serde_json::from_str(r#"{"kind": "confidence"}"#).unwrap();
+        assert_eq!(weighting, Weighting::GivenConfidence);
+        let two_iwil: TrainerConfig = serde_saphyr::from_str("method: 2iwil\n").unwrap();
+        assert_eq!(
+            two_iwil.method.weighting(&two_iwil),
+            Some(Weighting::TwoIwil { labelled_fraction: 0.2, iterations: 25_000 })
+        );
     }
 
     #[test]

@@ -75,7 +75,7 @@ fn weights_update(
 }
 
 fn new_gail(config: &TrainerConfig, demos: &Demonstrations, device: wgail_rl::Device) -> Option<WeightedGail> {
-    config.method.weighting(config.beta).map(|weighting| {
+    config.method.weighting(config).map(|weighting| {
         let discriminator = config.discriminator.clone();
         WeightedGail::new(
             demos.clone(),

@@ -20,12 +20,12 @@ use wgail_rl::config::PpoConfig;
 use wgail_rl::gail::WeightSchedule;
 use wgail_rl::policy::PolicySnapshot;
 
-#[test]
-fn wgail_weighs_the_good_operators_demonstrations_above_the_poor_ones() {
+/// A bag of the shipped Walker2d ckpt3 (confidence 1) and ckpt1 (0.2), 4 demonstrations of
+/// up to 500 steps each, sampled as the operator node samples.
+fn walker_bag(dir: &std::path::Path) -> std::path::PathBuf {
     let experts = support::repo_root().join("experts/Walker2d-v5");
     let good = load_policy(&experts.join("ckpt3")).unwrap().policy;
     let poor = load_policy(&experts.join("ckpt1")).unwrap().policy;
-    let dir = tempfile::tempdir().unwrap();
     let rng = RefCell::new(ChaCha8Rng::seed_from_u64(5));
     let sample = |policy: &PolicySnapshot, obs: &[f64]| {
         let mut action = vec![0.0f32; policy.action_dim()];
@@ -48,8 +48,13 @@ fn wgail_weighs_the_good_operators_demonstrations_above_the_poor_ones() {
             act: Box::new(|obs: &[f64]| sample(&poor, obs)),
         },
     ];
-    let bag = support::write_bag(&dir.path().join("bag"), Task::Walker2d, &operators, 100);
+    support::write_bag(&dir.join("bag"), Task::Walker2d, &operators, 100)
+}
 
+#[test]
+fn wgail_weighs_the_good_operators_demonstrations_above_the_poor_ones() {
+    let dir = tempfile::tempdir().unwrap();
+    let bag = walker_bag(dir.path());
     let config = TrainerConfig {
         method: Method::Wgail,
         schedule: WeightSchedule { warmup_steps: 32_768, interval_steps: 16_384, stop_steps: 131_072 },
@@ -87,4 +92,39 @@ fn wgail_weighs_the_good_operators_demonstrations_above_the_poor_ones() {
     for plot in ["learning_curve.png", "weights_by_demo.png", "weights_by_operator.png", "final_weights.png"] {
         assert!(dir.path().join("run/report").join(plot).exists(), "{plot} missing");
     }
+}
+
+#[test]
+fn two_iwil_predicts_the_unlabelled_pairs_confidence_and_trains_end_to_end() {
+    let dir = tempfile::tempdir().unwrap();
+    let bag = walker_bag(dir.path());
+    let config = TrainerConfig {
+        method: Method::TwoIwil,
+        two_iwil: wgail_rl::two_iwil::TwoIwilConfig { labelled_fraction: 0.2, iterations: 3_000 },
+        ppo: PpoConfig {
+            task: Task::Walker2d,
+            seed: 1,
+            total_steps: 4_096,
+            num_envs: 8,
+            steps_per_env: 256,
+            eval_interval_steps: 4_096,
+            eval_episodes: 1,
+            ..PpoConfig::default()
+        },
+        checkpoint_interval_steps: 1 << 40,
+        ..TrainerConfig::default()
+    };
+    tch::set_num_threads(1);
+    let mut trainer = Trainer::new(config, std::slice::from_ref(&bag), &dir.path().join("run"), None).unwrap();
+    let summary = trainer.run(Arc::new(AtomicBool::new(false)), |_| {}).unwrap();
+    let (good, poor) = (summary.operators["ckpt3"].mean_weight, summary.operators["ckpt1"].mean_weight);
+    println!("2IWIL mean weight: ckpt3 {good:.3}, ckpt1 {poor:.3}");
+    // Given confidences alone would give exactly 1 / 0.6 and 0.2 / 0.6 here (equal pair counts
+    // aside); the classifier's predictions for the unlabelled 80% must keep that order.
+    assert!(good > 2.0 * poor, "ckpt3's pairs weigh {good:.3}, ckpt1's {poor:.3}");
+    let weights = &trainer.gail.as_ref().unwrap().weights;
+    let mut distinct: Vec<u64> = weights.iter().map(|w| w.to_bits()).collect();
+    distinct.sort();
+    distinct.dedup();
+    assert!(distinct.len() > weights.len() / 2, "the unlabelled pairs got no predicted confidences of their own");
 }

@@ -45,9 +45,12 @@ pub enum Weighting {
     Wgail { beta: f64 },
     /// The paper's ablation: w = 1/D, without the policy term.
     InverseDiscriminator,
-    /// 2IWIL-style: w = confidence / mean confidence, from the bag's per-demonstration
-    /// confidence (fixed; the only method here that reads it).
-    Confidence,
+    /// w = confidence / mean confidence, from every demonstration's given confidence (fixed).
+    #[serde(alias = "confidence")]
+    GivenConfidence,
+    /// 2IWIL: the given confidence of a labelled fraction of the pairs, a classifier's for the
+    /// rest ([`crate::two_iwil`]), then w = c / mean(c) (fixed).
+    TwoIwil { labelled_fraction: f64, iterations: u64 },
 }
 
 /// When the weights are re-estimated, in env steps.
@@ -420,17 +423,24 @@ impl WeightedGail {
             rng,
             device,
         };
-        if weighting == Weighting::Confidence {
-            gail.weights = gail.confidence_weights();
+        let confidence = match weighting {
+            Weighting::GivenConfidence => Some(gail.given_confidences()),
+            Weighting::TwoIwil { labelled_fraction, iterations } => {
+                let config = crate::two_iwil::TwoIwilConfig { labelled_fraction, iterations };
+                Some(crate::two_iwil::confidences(&gail.demos, config, &mut gail.rng))
+            }
+            _ => None,
+        };
+        if let Some(confidence) = confidence {
+            let mean = confidence.iter().sum::<f64>() / confidence.len().max(1) as f64;
+            gail.weights = confidence.iter().map(|c| if mean > 0.0 { c / mean } else { 1.0 }).collect();
         }
         gail
     }
 
-    fn confidence_weights(&self) -> Vec<f64> {
-        let confidence: Vec<f64> =
-            self.demos.demo_of_pair.iter().map(|&d| self.demos.demos[d as usize].confidence.unwrap_or(1.0)).collect();
-        let mean = confidence.iter().sum::<f64>() / confidence.len().max(1) as f64;
-        confidence.iter().map(|c| if mean > 0.0 { c / mean } else { 1.0 }).collect()
+    /// Each pair's demonstration's confidence (1 where the bag gives none).
+    fn given_confidences(&self) -> Vec<f64> {
+        self.demos.demo_of_pair.iter().map(|&d| self.demos.demos[d as usize].confidence.unwrap_or(1.0)).collect()
     }
 
     /// D's logit on every demonstrated pair.
@@ -450,7 +460,7 @@ impl WeightedGail {
     pub fn log_weights(&self, policy: &ActorCritic, normalizer: &ObservationNormalizer) -> Option<Vec<f64>> {
         let logits = self.demo_logits();
         let log_w = match self.weighting {
-            Weighting::Unit | Weighting::Confidence => return None,
+            Weighting::Unit | Weighting::GivenConfidence | Weighting::TwoIwil { .. } => return None,
             Weighting::InverseDiscriminator => (-&logits).softplus(),
             Weighting::Wgail { beta } => wgail_log_weights(&self.demo_log_probs(policy, normalizer), &logits, beta),
         };

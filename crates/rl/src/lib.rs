@@ -30,6 +30,7 @@ pub mod rollout;
 pub mod skill;
 pub mod train;
 pub mod trpo;
+pub mod two_iwil;
 pub mod update;
 pub mod vector_env;
 

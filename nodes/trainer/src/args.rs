@@ -18,7 +18,7 @@ pub struct TrainerArgs {
     pub out: Option<PathBuf>,
     /// Continue the run of this checkpoint (or of a run directory's latest one) on the same bags,
     /// with its own settings; --steps may raise its budget.
-    #[arg(long, conflicts_with_all = ["out", "config", "task", "method", "beta", "seed", "publish_period", "overrides"])]
+    #[arg(long, conflicts_with_all = ["out", "config", "task", "method", "beta", "labelled_fraction", "seed", "publish_period", "overrides"])]
     pub resume: Option<PathBuf>,
     /// A YAML trainer config (fields of `TrainerConfig`, see configs/); flags below override it.
     #[arg(long)]
@@ -32,6 +32,9 @@ pub struct TrainerArgs {
     /// Eq. 19's β.
     #[arg(long)]
     pub beta: Option<f64>,
+    /// 2IWIL's share of pairs whose confidence is given (0 to 1; the config's default is 0.2).
+    #[arg(long, value_parser = labelled_fraction)]
+    pub labelled_fraction: Option<f64>,
     /// Env steps of training (with --resume: the resumed run's new budget).
     #[arg(long)]
     pub steps: Option<u64>,
@@ -87,6 +90,9 @@ impl TrainerArgs {
         if let Some(beta) = self.beta {
             config.beta = beta;
         }
+        if let Some(fraction) = self.labelled_fraction {
+            config.two_iwil.labelled_fraction = fraction;
+        }
         if let Some(steps) = self.steps {
             config.ppo.total_steps = steps;
         }
@@ -134,6 +140,14 @@ fn with_field_set(config: &TrainerConfig, assignment: &str) -> anyhow::Result<Tr
     }
     *slot = value;
     serde_json::from_value(tree).with_context(|| format!("--set {assignment}: not a valid value for {path}"))
+}
+
+/// A share between 0 (exclusive) and 1 (inclusive).
+fn labelled_fraction(text: &str) -> Result<f64, String> {
+    match text.trim().parse::<f64>() {
+        Ok(value) if value > 0.0 && value <= 1.0 => Ok(value),
+        _ => Err(format!("{text:?} is not a share of the pairs (a number above 0, at most 1)")),
+    }
 }
 
 #[cfg(test)]

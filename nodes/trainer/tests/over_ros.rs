@@ -49,6 +49,7 @@ fn node_args(bag: std::path::PathBuf, run_dir: std::path::PathBuf, domain: u16) 
         task: None,
         method: None,
         beta: None,
+        labelled_fraction: None,
         steps: None,
         seed: None,
         sims: vec![],
