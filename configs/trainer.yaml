@@ -40,8 +40,9 @@ ppo:
   adam_epsilon: 0.00001
   env_threads: 2
   fused_cpu_update: true   # the PPO update without libtorch on the CPU (false: on libtorch; BENCHMARKS.md)
-  eval_interval_steps: 20480
-  eval_episodes: 5
+  eval_interval_steps: 5000 # the paper's evaluation: 3 episodes every 5,000 steps (at the first
+  eval_episodes: 3          # round past each multiple), the run's figure the mean of the last 50
+  final_evaluations: 50
 bc:                        # behavior cloning (method: bc)
   epochs: 50
   batch_size: 64

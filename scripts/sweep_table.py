@@ -1,23 +1,28 @@
 #!/usr/bin/env python3
 """Builds the sweep's tables from its runs' summary.json files (scripts/sweep writes them):
-final x-position and return per task, stage and method as mean ± std over seeds, and for the
-weighted methods the mean weight per source checkpoint and the ROC AUC of the weight for "from
-the best checkpoint in this stage"."""
+final x-position and return per task, stage and method as mean ± sample standard deviation
+over seeds with the 95% confidence interval's half-width; WGAIL against each other method by a
+paired t-test over the seeds both have; and for the weighted methods the mean weight per source
+checkpoint and the ROC AUC of the weight for "from the best checkpoint in this stage"."""
 
 import json
-import statistics
 import sys
 from collections import defaultdict
 from pathlib import Path
 
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from paired_stats import mean_sd_ci, paired_t  # noqa: E402
 
-def spread(values, digits=1):
+
+def spread(values, digits=1, interval=False):
     values = [v for v in values if v is not None]
     if not values:
         return "-"
-    mean = statistics.fmean(values)
-    std = statistics.stdev(values) if len(values) > 1 else 0.0
-    return f"{mean:,.{digits}f} ± {std:,.{digits}f} (n={len(values)})"
+    mean, sd, half_width = mean_sd_ci(values)
+    if len(values) < 2:
+        return f"{mean:,.{digits}f} (n=1)"
+    ci = f" [95% CI ± {half_width:,.{digits}f}]" if interval else ""
+    return f"{mean:,.{digits}f} ± {sd:,.{digits}f}{ci} (n={len(values)})"
 
 
 def main() -> None:
@@ -39,7 +44,21 @@ def main() -> None:
     for (task, stage, method), summaries in sorted(runs.items()):
         steps = max(s["env_steps"] for s in summaries)
         print(f"| {task} | {stage} | {method} | {len(summaries)} | {steps:,} | "
-              f"{spread([s['final_x'] for s in summaries])} | {spread([s['final_return'] for s in summaries])} |")
+              f"{spread([s['final_x'] for s in summaries], 2, True)} | {spread([s['final_return'] for s in summaries], 1, True)} |")
+    print("\nWGAIL against each method, paired by seed (two-sided paired t-test; a tie unless p < 0.05):\n")
+    print("| task | stage | method | seeds | final x: WGAIL − method | t | p | final return: WGAIL − method | t | p |")
+    print("|---|---|---|---:|---:|---:|---:|---:|---:|---:|")
+    for (task, stage, method), summaries in sorted(runs.items()):
+        wgail = {s["seed"]: s for s in runs.get((task, stage, "wgail"), [])}
+        if method == "wgail" or not wgail:
+            continue
+        other = {s["seed"]: s for s in summaries}
+        seeds = sorted(set(wgail) & set(other))
+        cells = []
+        for field in ("final_x", "final_return"):
+            diff, t, _, p = paired_t([wgail[k][field] for k in seeds], [other[k][field] for k in seeds])
+            cells.append(f"{diff:+,.2f} | {t:.2f} | {p:.3f}")
+        print(f"| {task} | {stage} | {method} | {len(seeds)} | {' | '.join(cells)} |")
     print("\n| task | stage | method | mean weight per checkpoint | ROC AUC (best checkpoint vs rest) |")
     print("|---|---|---|---|---|")
     for (task, stage, method), summaries in sorted(runs.items()):

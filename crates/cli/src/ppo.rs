@@ -12,7 +12,7 @@ use wgail_experiment::expert_run::ExpertRun;
 use wgail_experiment::layout::read_yaml;
 use wgail_rl::checkpoint;
 use wgail_rl::config::PpoConfig;
-use wgail_rl::eval::{evaluate_with, final_figures, EvalAction, FINAL_EVALUATIONS};
+use wgail_rl::eval::{evaluate_with, final_figures, EvalAction};
 use wgail_rl::train;
 
 #[derive(clap::Subcommand)]
@@ -203,10 +203,10 @@ fn drive(mut run: ExpertRun, common: &CommonArgs) -> Result<()> {
         );
     }
     plot_learning_curve(&dir)?;
-    if let Some((ret, x)) = final_figures(&learner.evaluations) {
+    if let Some((ret, x)) = final_figures(&learner.evaluations, learner.config.final_evaluations) {
         println!(
             "{task}: final return {ret:.1}, final x {x:.2} (mean of the last {} evaluations of {} episodes)",
-            FINAL_EVALUATIONS.min(learner.evaluations.len()),
+            learner.config.final_evaluations.min(learner.evaluations.len()),
             learner.config.eval_episodes
         );
     }

@@ -93,6 +93,10 @@ impl Default for TrainerConfig {
                 steps_per_env: 256,
                 env_threads: 2,
                 fused_cpu_update: true,
+                // The paper's evaluation: 3 episodes every 5,000 steps, the last 50 averaged.
+                eval_interval_steps: 5_000,
+                eval_episodes: 3,
+                final_evaluations: 50,
                 ..PpoConfig::default()
             },
             bc: BcConfig::default(),

@@ -135,7 +135,7 @@ fn run_final(run: &Path) -> Result<RunFinal> {
         .pop()
         .ok_or_else(|| ExperimentError::Refused(format!("{}: no checkpoints", run.display())))?;
     let policy = checkpoint::load_policy(&last)?;
-    let (final_return, final_x) = final_figures(&policy.evaluations)
+    let (final_return, final_x) = final_figures(&policy.evaluations, policy.config.final_evaluations)
         .ok_or_else(|| ExperimentError::Refused(format!("{}: no evaluations", last.display())))?;
     Ok(RunFinal { run: run.to_owned(), last_checkpoint: last, policy, final_return, final_x })
 }

@@ -289,7 +289,7 @@ impl Trainer {
         };
         file.write(&self.run_dir.join(layout::WEIGHTS_FILE))?;
 
-        let figures = final_figures(&self.learner.evaluations);
+        let figures = final_figures(&self.learner.evaluations, self.learner.config.final_evaluations);
         let summary = Summary {
             method: self.config.method,
             task: self.learner.config.task.to_string(),

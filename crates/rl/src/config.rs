@@ -55,6 +55,8 @@ pub struct PpoConfig {
     pub fused_cpu_update: bool,
     pub eval_interval_steps: u64,
     pub eval_episodes: usize,
+    /// A run's final figure is the mean of its last this many evaluations.
+    pub final_evaluations: usize,
 }
 
 impl Default for PpoConfig {
@@ -88,6 +90,7 @@ impl Default for PpoConfig {
             fused_cpu_update: false,
             eval_interval_steps: 20_480,
             eval_episodes: DEFAULT_EVAL_EPISODES,
+            final_evaluations: crate::eval::FINAL_EVALUATIONS,
         }
     }
 }

@@ -3,7 +3,8 @@
 //! root at the episode's last step). Training runs and the trainer evaluate the mean action; an
 //! operator's skill is judged on [`SKILL_EVAL_EPISODES`] episodes of the sampled action, which
 //! is how operators act. A run's "final" figure is the mean over its last
-//! [`FINAL_EVALUATIONS`] evaluations (the paper uses its last 50).
+//! `final_evaluations` evaluations: [`FINAL_EVALUATIONS`] for PPO runs; the trainer's default
+//! is the paper's protocol, 3 episodes every 5,000 steps and the last 50.
 
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -105,9 +106,10 @@ pub fn evaluate_with(
     Ok(evaluation)
 }
 
-/// Mean return and mean final x over the last [`FINAL_EVALUATIONS`] evaluations.
-pub fn final_figures(evaluations: &[Evaluation]) -> Option<(f64, f64)> {
-    let last = &evaluations[evaluations.len().saturating_sub(FINAL_EVALUATIONS)..];
+/// Mean return and mean final x over the last `count` evaluations (a config's
+/// `final_evaluations`; [`FINAL_EVALUATIONS`] by default).
+pub fn final_figures(evaluations: &[Evaluation], count: usize) -> Option<(f64, f64)> {
+    let last = &evaluations[evaluations.len().saturating_sub(count.max(1))..];
     (!last.is_empty()).then(|| {
         let returns: Vec<f64> = last.iter().map(Evaluation::mean_return).collect();
         let xs: Vec<f64> = last.iter().map(Evaluation::mean_final_x).collect();

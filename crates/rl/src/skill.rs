@@ -103,7 +103,7 @@ impl Skill {
     /// The skill's mean evaluation return: the checkpoint's final figure, or, when it holds no
     /// evaluation, a fresh one with the project's protocol (mean action, fixed seeds).
     pub fn evaluation_return(&self) -> Result<(f64, ReturnSource), EnvError> {
-        if let Some((mean_return, _)) = final_figures(&self.loaded.evaluations) {
+        if let Some((mean_return, _)) = final_figures(&self.loaded.evaluations, self.loaded.config.final_evaluations) {
             return Ok((mean_return, ReturnSource::CheckpointEvaluations));
         }
         let mut env = Env::new(self.task)?;
