@@ -7,6 +7,7 @@ schedule:                  # in env steps: w = 1 until warmup, then every interv
   warmup_steps: 100000
   interval_steps: 100000
   stop_steps: 1000000
+demo_pairs: null           # a number: train on a random subset of that many pairs (the reference code's 1000)
 two_iwil:                  # 2IWIL (method 2iwil): confidences known for a share of the pairs
   labelled_fraction: 0.2   # the reference code's --prior, which it reads but never defines
   iterations: 25000        # the classifier's Adam steps (the reference code's)

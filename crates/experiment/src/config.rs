@@ -69,6 +69,9 @@ pub struct TrainerConfig {
     pub schedule: WeightSchedule,
     /// 2IWIL's labelled share of the pairs and its classifier's training.
     pub two_iwil: TwoIwilConfig,
+    /// Train on a random subset of this many of the bags' pairs, seeded by the run's seed
+    /// (the reference code's 1,000); all of them when unset.
+    pub demo_pairs: Option<usize>,
     pub discriminator: DiscriminatorConfig,
     pub ppo: PpoConfig,
     pub bc: BcConfig,
@@ -86,6 +89,7 @@ impl Default for TrainerConfig {
             normalize_weights: true,
             schedule: WeightSchedule { warmup_steps: 100_000, interval_steps: 100_000, stop_steps: 1_000_000 },
             two_iwil: TwoIwilConfig::default(),
+            demo_pairs: None,
             discriminator: DiscriminatorConfig::default(),
             // The benchmark's shape: 8 envs × 256 steps per update, on both cores, off libtorch.
             ppo: PpoConfig {
@@ -129,6 +133,35 @@ mod tests {
             two_iwil.method.weighting(&two_iwil),
             Some(Weighting::TwoIwil { labelled_fraction: 0.2, iterations: 25_000 })
         );
+    }
+
+    #[test]
+    fn the_paper_faithful_config_is_the_reference_codes_wgail() {
+        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../configs/paper-faithful.yaml");
+        let config: TrainerConfig = serde_saphyr::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
+        let trpo: PpoConfig = serde_saphyr::from_str(
+            &std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../../configs/trpo.yaml")).unwrap(),
+        )
+        .unwrap();
+        assert_eq!((config.method, config.beta, config.normalize_weights), (Method::Wgail, 1.0, false));
+        assert_eq!(config.schedule, WeightSchedule::REFERENCE);
+        assert_eq!(config.demo_pairs, Some(1000));
+        let d = &config.discriminator;
+        assert_eq!((d.updates_per_round, d.batch_size, d.gradient_penalty), (1, 5000, 0.0));
+        // The learner is configs/trpo.yaml's, with the paper's evaluation and a 5M budget.
+        let ppo = PpoConfig {
+            total_steps: trpo.total_steps,
+            eval_interval_steps: trpo.eval_interval_steps,
+            eval_episodes: trpo.eval_episodes,
+            final_evaluations: trpo.final_evaluations,
+            ..config.ppo.clone()
+        };
+        assert_eq!(ppo, trpo);
+        assert_eq!(
+            (config.ppo.total_steps, config.ppo.eval_interval_steps, config.ppo.eval_episodes),
+            (5_000_000, 5_000, 3)
+        );
+        assert_eq!(config.ppo.final_evaluations, 50);
     }
 
     #[test]

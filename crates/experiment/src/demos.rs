@@ -4,6 +4,7 @@
 use std::collections::BTreeSet;
 use std::path::PathBuf;
 
+use rand::SeedableRng;
 use wgail_bag::weights::{bag_sha256, BagRef};
 use wgail_bag::{Dataset, ReadMode};
 use wgail_envs::Task;
@@ -94,9 +95,87 @@ pub fn load(bags: &[PathBuf]) -> Result<BagDemonstrations> {
     Ok(BagDemonstrations { demos, origin, bags, tasks: dataset.tasks, warnings })
 }
 
+impl BagDemonstrations {
+    /// A random `pairs` of the pairs (all of them when there are no more), the same for the same
+    /// `seed`, kept in their order; demonstrations left without a pair are dropped. The
+    /// reference code trains on a random 1,000 of a stage's pairs (its `--traj-size`).
+    pub fn subsample(self, pairs: usize, seed: u64) -> BagDemonstrations {
+        let n = self.demos.len();
+        if pairs >= n {
+            return self;
+        }
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed ^ 0x5ab5);
+        let mut kept = rand::seq::index::sample(&mut rng, n, pairs).into_vec();
+        kept.sort_unstable();
+        let (od, ad) = (self.demos.observation_dim, self.demos.action_dim);
+        let mut demos = Demonstrations {
+            observation_dim: od,
+            action_dim: ad,
+            observations: Vec::with_capacity(pairs * od),
+            actions: Vec::with_capacity(pairs * ad),
+            demo_of_pair: Vec::with_capacity(pairs),
+            demos: vec![],
+        };
+        let mut renumbered: Vec<Option<u32>> = vec![None; self.demos.demos.len()];
+        let mut origin = Vec::with_capacity(pairs);
+        for i in kept {
+            let old = self.demos.demo_of_pair[i] as usize;
+            let new = *renumbered[old].get_or_insert_with(|| {
+                demos.demos.push(self.demos.demos[old].clone());
+                demos.demos.len() as u32 - 1
+            });
+            demos.observations.extend_from_slice(&self.demos.observations[i * od..(i + 1) * od]);
+            demos.actions.extend_from_slice(&self.demos.actions[i * ad..(i + 1) * ad]);
+            demos.demo_of_pair.push(new);
+            origin.push(self.origin[i].clone());
+        }
+        let mut warnings = self.warnings;
+        warnings.push(format!("training on a random {pairs} of the bags' {n} pairs (demo_pairs)"));
+        BagDemonstrations { demos, origin, warnings, ..self }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    fn three_demos() -> BagDemonstrations {
+        let demo = |id: &str| DemoInfo { demo_id: id.into(), operator_name: id.into(), confidence: None };
+        BagDemonstrations {
+            demos: Demonstrations {
+                observation_dim: 2,
+                action_dim: 1,
+                observations: (0..20).map(|v| v as f32).collect(),
+                actions: (0..10).map(|v| v as f32).collect(),
+                demo_of_pair: vec![0, 0, 0, 0, 1, 2, 2, 2, 2, 2],
+                demos: vec![demo("a"), demo("b"), demo("c")],
+            },
+            origin: (0..10).map(|i| ("bag".to_string(), i)).collect(),
+            bags: vec![],
+            tasks: BTreeSet::new(),
+            warnings: vec![],
+        }
+    }
+
+    #[test]
+    fn a_pair_subset_is_seeded_ordered_and_keeps_each_pair_whole() {
+        let subset = three_demos().subsample(4, 7);
+        assert_eq!(subset.demos.len(), 4);
+        let steps: Vec<u64> = subset.origin.iter().map(|(_, step)| *step).collect();
+        assert!(steps.windows(2).all(|w| w[0] < w[1]), "{steps:?}");
+        for (k, &step) in steps.iter().enumerate() {
+            let i = step as usize;
+            assert_eq!(subset.demos.actions[k], i as f32);
+            assert_eq!(subset.demos.observations[2 * k..2 * k + 2], [2.0 * i as f32, 2.0 * i as f32 + 1.0]);
+            let name = &subset.demos.demos[subset.demos.demo_of_pair[k] as usize].demo_id;
+            assert_eq!(name, ["a", "a", "a", "a", "b", "c", "c", "c", "c", "c"][i]);
+        }
+        let used: BTreeSet<u32> = subset.demos.demo_of_pair.iter().copied().collect();
+        assert_eq!(used.len(), subset.demos.demos.len(), "a demonstration without pairs was kept");
+        assert_eq!(steps, three_demos().subsample(4, 7).origin.iter().map(|(_, s)| *s).collect::<Vec<_>>());
+        assert_ne!(steps, three_demos().subsample(4, 8).origin.iter().map(|(_, s)| *s).collect::<Vec<_>>());
+        assert_eq!(three_demos().subsample(10, 7).demos.len(), 10);
+    }
 
     fn tasks(ids: &[&str]) -> BTreeSet<String> {
         ids.iter().map(|id| id.to_string()).collect()

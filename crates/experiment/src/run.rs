@@ -113,6 +113,10 @@ impl Trainer {
         env: Option<Box<dyn VectorEnv>>,
     ) -> Result<Trainer> {
         layout::refuse_occupied(run_dir, RESUME)?;
+        let data = match config.demo_pairs {
+            Some(pairs) => data.subsample(pairs, config.ppo.seed),
+            None => data,
+        };
         let device = wgail_rl::training_device();
         let learner = match env {
             Some(env) => OnPolicyLearner::with_env(config.ppo.clone(), env, device)?,
@@ -156,6 +160,10 @@ impl Trainer {
         let run_dir = layout::run_dir_of(checkpoint_dir)?;
         let mut config = layout::saved_config(checkpoint_dir)?;
         let data = demos::load(bags)?;
+        let data = match config.demo_pairs {
+            Some(pairs) => data.subsample(pairs, config.ppo.seed),
+            None => data,
+        };
         let (learner, provenance) =
             checkpoint::resume_on(checkpoint_dir, wgail_rl::training_device(), total_steps, env)?;
         config.ppo.total_steps = learner.config.total_steps;
