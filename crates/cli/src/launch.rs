@@ -25,7 +25,7 @@ pub struct Args {
     #[arg(long = "param", short = 'p', value_name = "NODE.KEY=VALUE")]
     params: Vec<String>,
     /// Seconds a node gets to exit after SIGINT before it is killed.
-    #[arg(long, default_value_t = 30.0)]
+    #[arg(long, default_value_t = 30.0, value_parser = wgail_ros::seconds)]
     grace: f64,
 }
 

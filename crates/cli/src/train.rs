@@ -114,7 +114,7 @@ pub struct WeightsArgs {
     #[arg(long)]
     once: bool,
     /// Give up after this many seconds without a message.
-    #[arg(long, default_value_t = 30.0)]
+    #[arg(long, default_value_t = 30.0, value_parser = wgail_ros::seconds)]
     timeout: f64,
     /// Also list every demonstration, not only the operators.
     #[arg(long)]

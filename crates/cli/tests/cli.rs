@@ -212,3 +212,17 @@ fn a_mark_with_no_recorder_and_a_missing_pad_map_are_refused_plainly() {
     assert!(!output.status.success());
     assert!(stderr.contains("wgail: error: teleop map /nonexistent/pad.yaml: "), "{stderr}");
 }
+
+#[test]
+fn a_timeout_that_is_not_a_number_of_seconds_is_refused_by_name() {
+    for (args, option) in [
+        (&["launch", "--grace=-3"][..], "--grace"),
+        (&["train", "--bag", "bags/hopper-good-poor", "--reply-timeout=nan"][..], "--reply-timeout"),
+        (&["operate", "--checkpoint", "experts/Hopper-v5/ckpt1", "--stale-timeout=-1"][..], "--stale-timeout"),
+    ] {
+        let output = wgail(args);
+        let stderr = String::from_utf8_lossy(&output.stderr);
+        assert!(!output.status.success(), "{args:?} was accepted");
+        assert!(stderr.contains(option) && stderr.contains("is not a number of seconds"), "{args:?}: {stderr}");
+    }
+}

@@ -16,10 +16,10 @@ pub struct BridgeArgs {
     #[arg(long, default_value = "/robot0")]
     pub namespace: String,
     /// Seconds to wait for the robot's first joint states before giving up.
-    #[arg(long, default_value_t = 10.0)]
+    #[arg(long, default_value_t = 10.0, value_parser = wgail_ros::seconds)]
     pub wait_for_robot: f64,
     /// Seconds to wait for the robot's reset to answer and its joint states to follow.
-    #[arg(long, default_value_t = 10.0)]
+    #[arg(long, default_value_t = 10.0, value_parser = wgail_ros::seconds)]
     pub reset_timeout: f64,
     #[command(flatten)]
     pub dds: DdsArgs,

@@ -43,10 +43,10 @@ pub struct OperatorArgs {
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
     /// Wall seconds without an observation after which a demonstration is aborted.
-    #[arg(long, default_value_t = 5.0)]
+    #[arg(long, default_value_t = 5.0, value_parser = wgail_ros::seconds)]
     pub stale_timeout: f64,
     /// Wall seconds to wait for the sim's env spec, its reset service and answers to resets.
-    #[arg(long, default_value_t = 15.0)]
+    #[arg(long, default_value_t = 15.0, value_parser = wgail_ros::seconds)]
     pub discovery_timeout: f64,
     /// Before the first demonstration, wait until something subscribes to the episode events
     /// and step records (a recorder), so no demonstration goes unrecorded.

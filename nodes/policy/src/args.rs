@@ -28,10 +28,10 @@ pub struct PolicyArgs {
     pub max_steps: Option<u64>,
     /// Wall seconds without an observation after which the node stops commanding (and, with
     /// --episodes, gives the episode up).
-    #[arg(long, default_value_t = 1.0)]
+    #[arg(long, default_value_t = 1.0, value_parser = wgail_ros::seconds)]
     pub stale_timeout: f64,
     /// Wall seconds to wait for the sim's env spec, its reset service and answers to resets.
-    #[arg(long, default_value_t = 15.0)]
+    #[arg(long, default_value_t = 15.0, value_parser = wgail_ros::seconds)]
     pub discovery_timeout: f64,
     /// Write the evaluation (every episode's return, final x, late steps; the counters) here as JSON.
     #[arg(long, value_name = "FILE")]

@@ -24,11 +24,11 @@ pub struct RecorderArgs {
     #[arg(long, value_name = "SECONDS")]
     pub max_bag_duration: Option<f64>,
     /// Seconds between flushes of the open chunk: at most this much is lost in a crash.
-    #[arg(long, default_value_t = 1.0)]
+    #[arg(long, default_value_t = 1.0, value_parser = wgail_ros::seconds)]
     pub flush_interval: f64,
     /// Seconds to wait for a topic's first publisher, whose QoS the subscription then matches;
     /// after that it subscribes reliable and volatile and adapts to nothing.
-    #[arg(long, default_value_t = 5.0)]
+    #[arg(long, default_value_t = 5.0, value_parser = wgail_ros::seconds)]
     pub discovery_timeout: f64,
     /// Messages the queue to the writer holds; beyond it messages are dropped and counted.
     #[arg(long, default_value_t = 100_000)]

@@ -39,7 +39,7 @@ pub struct TeleopArgs {
     #[arg(long)]
     pub confidence: Option<f64>,
     /// Seconds a press waits for a recorder to serve <ns>/mark_demo.
-    #[arg(long, default_value_t = 5.0)]
+    #[arg(long, default_value_t = 5.0, value_parser = wgail_ros::seconds)]
     pub wait: f64,
     #[command(flatten)]
     pub dds: DdsArgs,
