@@ -23,6 +23,7 @@ normalize_rewards: true
 hidden: [64, 64]
 adam_epsilon: 0.00001
 env_threads: 2
+log_std_init: -2.0        # the shipped family (2026-12-21); at 0 and −1 its sampled episodes fell (BENCHMARKS.md)
 fused_cpu_update: true    # 10M steps in about an hour on 2 cores (BENCHMARKS.md)
 eval_interval_steps: 40960
 eval_episodes: 5

@@ -359,10 +359,6 @@ mod tests {
         assert_eq!(broken, vec!["judged on 3 episodes, not 4".to_string()]);
     }
 
-    /// Tasks whose shipped family predates the rules (picked by return, on 5 mean-action
-    /// episodes): the expert issue replaces them. Each must still be the old family.
-    const NOT_YET_REGRADED: [&str; 1] = ["Ant-v5"];
-
     /// The rules, on the figures each task's experts.json recorded for its shipped skills.
     #[test]
     fn every_shipped_skill_is_unimodal_and_graded() {
@@ -374,11 +370,6 @@ mod tests {
             let text = std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
             let picks: serde_json::Value = serde_json::from_str(&text).unwrap();
             tasks += 1;
-            let task = picks["task"].as_str().unwrap();
-            if NOT_YET_REGRADED.contains(&task) {
-                assert!(picks.get("picked_by").is_none(), "{task} has a regraded family: take it off NOT_YET_REGRADED");
-                continue;
-            }
             let final_x = |name: &str| -> Vec<f64> {
                 let skill = picks["skills"].as_array().unwrap().iter().find(|s| s["name"] == name);
                 let xs =
