@@ -74,19 +74,26 @@ fn weights_update(
     WeightsUpdate { iteration, env_steps, beta, estimation, demos: rows }
 }
 
-fn new_gail(config: &TrainerConfig, demos: &Demonstrations, device: wgail_rl::Device) -> Option<WeightedGail> {
-    config.method.weighting(config).map(|weighting| {
-        let discriminator = config.discriminator.clone();
-        WeightedGail::new(
-            demos.clone(),
-            weighting,
-            config.schedule,
-            config.normalize_weights,
-            discriminator,
-            config.ppo.seed,
-            device,
-        )
-    })
+/// The run's discriminator and weights: a fresh run's, or, for a resumed one, those of its
+/// `checkpoint` (without computing the fixed weightings' weights again).
+fn new_gail(
+    config: &TrainerConfig,
+    demos: &Demonstrations,
+    device: wgail_rl::Device,
+    checkpoint: Option<&Path>,
+) -> Result<Option<WeightedGail>> {
+    let Some(weighting) = config.method.weighting(config) else { return Ok(None) };
+    let (discriminator, seed) = (config.discriminator.clone(), config.ppo.seed);
+    let (schedule, normalize) = (config.schedule, config.normalize_weights);
+    let demos = demos.clone();
+    Ok(Some(match checkpoint {
+        None => WeightedGail::new(demos, weighting, schedule, normalize, discriminator, seed, device),
+        Some(checkpoint) => {
+            let mut gail = WeightedGail::unweighted(demos, weighting, schedule, normalize, discriminator, seed, device);
+            gail.load_state(checkpoint)?;
+            gail
+        }
+    }))
 }
 
 fn hashes(bags: &[BagRef]) -> Vec<&str> {
@@ -134,7 +141,7 @@ impl Trainer {
             )));
         }
         layout::create_run_dir(run_dir, &config, RESUME)?;
-        let gail = new_gail(&config, &data.demos, device);
+        let gail = new_gail(&config, &data.demos, device, None)?;
         let dataset = DatasetRef { bags: data.bags.clone(), run: run_dir.display().to_string() };
         let provenance =
             crate::provenance::provenance(Some(serde_json::to_value(dataset).expect("a dataset reference is JSON")));
@@ -174,10 +181,7 @@ impl Trainer {
                 "{path} was trained on other bags (their hashes differ); resume with the same bags"
             )));
         }
-        let mut gail = new_gail(&config, &data.demos, learner.device);
-        if let Some(gail) = &mut gail {
-            gail.load_state(checkpoint_dir)?;
-        }
+        let gail = new_gail(&config, &data.demos, learner.device, Some(checkpoint_dir))?;
         keep_rows_up_to(&run_dir.join(layout::WEIGHTS_HISTORY_FILE), learner.counters.env_steps)?;
         Ok(Trainer { config, run_dir, data, learner, gail, provenance })
     }

@@ -51,6 +51,35 @@ fn walker_bag(dir: &std::path::Path) -> std::path::PathBuf {
     support::write_bag(&dir.join("bag"), Task::Walker2d, &operators, 100)
 }
 
+/// Walker2d on 8 copies, one evaluation episode every `eval_interval_steps`, no checkpoint
+/// before the end.
+fn walker_config(total_steps: u64, eval_interval_steps: u64) -> TrainerConfig {
+    TrainerConfig {
+        ppo: PpoConfig {
+            task: Task::Walker2d,
+            seed: 1,
+            total_steps,
+            num_envs: 8,
+            steps_per_env: 256,
+            env_threads: 2,
+            eval_interval_steps,
+            eval_episodes: 1,
+            ..PpoConfig::default()
+        },
+        checkpoint_interval_steps: 1 << 40,
+        ..TrainerConfig::default()
+    }
+}
+
+/// Trains `config` on `bag` into `dir/run`: the trainer, and ckpt3's and ckpt1's mean weights.
+fn train(config: TrainerConfig, bag: &std::path::Path, dir: &std::path::Path) -> (Trainer, f64, f64) {
+    tch::set_num_threads(1);
+    let mut trainer = Trainer::new(config, &[bag.to_owned()], &dir.join("run"), None).unwrap();
+    let summary = trainer.run(Arc::new(AtomicBool::new(false)), |_| {}).unwrap();
+    let (good, poor) = (summary.operators["ckpt3"].mean_weight, summary.operators["ckpt1"].mean_weight);
+    (trainer, good, poor)
+}
+
 #[test]
 fn wgail_weighs_the_good_operators_demonstrations_above_the_poor_ones() {
     let dir = tempfile::tempdir().unwrap();
@@ -58,24 +87,9 @@ fn wgail_weighs_the_good_operators_demonstrations_above_the_poor_ones() {
     let config = TrainerConfig {
         method: Method::Wgail,
         schedule: WeightSchedule { warmup_steps: 32_768, interval_steps: 16_384, stop_steps: 131_072 },
-        ppo: PpoConfig {
-            task: Task::Walker2d,
-            seed: 1,
-            total_steps: 131_072,
-            num_envs: 8,
-            steps_per_env: 256,
-            env_threads: 2,
-            eval_interval_steps: 65_536,
-            eval_episodes: 1,
-            ..PpoConfig::default()
-        },
-        checkpoint_interval_steps: 1 << 40,
-        ..TrainerConfig::default()
+        ..walker_config(131_072, 65_536)
     };
-    tch::set_num_threads(1);
-    let mut trainer = Trainer::new(config, std::slice::from_ref(&bag), &dir.path().join("run"), None).unwrap();
-    let summary = trainer.run(Arc::new(AtomicBool::new(false)), |_| {}).unwrap();
-    let (good, poor) = (summary.operators["ckpt3"].mean_weight, summary.operators["ckpt1"].mean_weight);
+    let (trainer, good, poor) = train(config, &bag, dir.path());
     println!("mean weight: ckpt3 {good:.3}, ckpt1 {poor:.3}");
     assert_eq!(trainer.gail.as_ref().unwrap().estimations, 7);
     // Measured: 1.36 against 0.51 (seed 1, AMD EPYC).
@@ -101,23 +115,9 @@ fn two_iwil_predicts_the_unlabelled_pairs_confidence_and_trains_end_to_end() {
     let config = TrainerConfig {
         method: Method::TwoIwil,
         two_iwil: wgail_rl::two_iwil::TwoIwilConfig { labelled_fraction: 0.2, iterations: 3_000 },
-        ppo: PpoConfig {
-            task: Task::Walker2d,
-            seed: 1,
-            total_steps: 4_096,
-            num_envs: 8,
-            steps_per_env: 256,
-            eval_interval_steps: 4_096,
-            eval_episodes: 1,
-            ..PpoConfig::default()
-        },
-        checkpoint_interval_steps: 1 << 40,
-        ..TrainerConfig::default()
+        ..walker_config(4_096, 4_096)
     };
-    tch::set_num_threads(1);
-    let mut trainer = Trainer::new(config, std::slice::from_ref(&bag), &dir.path().join("run"), None).unwrap();
-    let summary = trainer.run(Arc::new(AtomicBool::new(false)), |_| {}).unwrap();
-    let (good, poor) = (summary.operators["ckpt3"].mean_weight, summary.operators["ckpt1"].mean_weight);
+    let (trainer, good, poor) = train(config, &bag, dir.path());
     println!("2IWIL mean weight: ckpt3 {good:.3}, ckpt1 {poor:.3}");
     // Given confidences alone would give exactly 1 / 0.6 and 0.2 / 0.6 here (equal pair counts
     // aside); the classifier's predictions for the unlabelled 80% must keep that order.

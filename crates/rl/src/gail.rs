@@ -398,6 +398,8 @@ pub struct WeightedGail {
 }
 
 impl WeightedGail {
+    /// A fresh run's: the fixed weightings' weights are computed here (2IWIL trains its
+    /// classifier), the others start at 1.
     pub fn new(
         demos: Demonstrations,
         weighting: Weighting,
@@ -407,22 +409,7 @@ impl WeightedGail {
         seed: u64,
         device: Device,
     ) -> WeightedGail {
-        let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0x6a11);
-        let discriminator = Discriminator::new(&demos, config, device, &mut rng);
-        let mut gail = WeightedGail {
-            demo_observations: demos.observation_tensor(device),
-            demo_actions: demos.action_tensor(device),
-            weights: vec![1.0; demos.len()],
-            discriminator,
-            demos,
-            weighting,
-            schedule,
-            normalize_weights,
-            estimations: 0,
-            last_stats: DiscriminatorStats::default(),
-            rng,
-            device,
-        };
+        let mut gail = WeightedGail::unweighted(demos, weighting, schedule, normalize_weights, config, seed, device);
         let confidence = match weighting {
             Weighting::GivenConfidence => Some(gail.given_confidences()),
             Weighting::TwoIwil { labelled_fraction, iterations } => {
@@ -436,6 +423,35 @@ impl WeightedGail {
             gail.weights = confidence.iter().map(|c| if mean > 0.0 { c / mean } else { 1.0 }).collect();
         }
         gail
+    }
+
+    /// Every weight at 1, whatever the weighting: for a resumed run, whose checkpoint holds the
+    /// weights ([`WeightedGail::load_state`]), so 2IWIL's classifier is not trained again.
+    pub fn unweighted(
+        demos: Demonstrations,
+        weighting: Weighting,
+        schedule: WeightSchedule,
+        normalize_weights: bool,
+        config: DiscriminatorConfig,
+        seed: u64,
+        device: Device,
+    ) -> WeightedGail {
+        let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0x6a11);
+        let discriminator = Discriminator::new(&demos, config, device, &mut rng);
+        WeightedGail {
+            demo_observations: demos.observation_tensor(device),
+            demo_actions: demos.action_tensor(device),
+            weights: vec![1.0; demos.len()],
+            discriminator,
+            demos,
+            weighting,
+            schedule,
+            normalize_weights,
+            estimations: 0,
+            last_stats: DiscriminatorStats::default(),
+            rng,
+            device,
+        }
     }
 
     /// Each pair's demonstration's confidence (1 where the bag gives none).
