@@ -55,6 +55,11 @@ pub enum DdsError {
     EnclaveDir { dir: PathBuf, source: Box<wgail_security::SecurityError> },
     #[error("could not create the {what}: {source}")]
     Create { what: String, source: Box<dyn std::error::Error + Send + Sync> },
+    #[error(
+        "the DDS participant in domain {domain_id} has stopped: RustDDS ends its threads when the \
+         process is stopped and continued (SIGSTOP or Ctrl-Z, then SIGCONT or fg); restart the node"
+    )]
+    ParticipantStopped { domain_id: u16 },
 }
 
 impl DdsError {
@@ -138,8 +143,7 @@ impl DdsConfig {
             builder = builder
                 .builtin_security(DomainParticipantSecurityConfigFiles::with_ros_default_names(dir, String::new()));
         }
-        let participant = builder
-            .build()
+        let participant = crate::watch::build_recorded(self.domain_id, || builder.build())
             .map_err(|e| DdsError::create(format!("DDS participant in domain {}", self.domain_id), e))?;
         Context::from_domain_participant(participant).map_err(|e| DdsError::create("ROS 2 context".to_owned(), e))
     }

@@ -11,11 +11,13 @@ pub mod raw;
 mod security;
 pub mod topics;
 mod warn;
+mod watch;
 
 pub use args::{seconds, DdsArgs};
 pub use dds::{DdsConfig, DdsError, Network};
 pub use security::{SecurityEnv, Strategy};
 pub use warn::RateLimitedWarning;
+pub use watch::ParticipantWatch;
 
 use ros2_client::{
     Client, MessageTypeName, Name, Node, Publisher, QosProfile, Server, ServiceMapping, ServiceTypeName, Subscription,

@@ -223,6 +223,8 @@ pub async fn run(args: BridgeArgs, shutdown: impl Future<Output = ()>) -> Result
     args.validate().map_err(anyhow::Error::msg)?;
     let description = RobotDescription::load(&args.robot)?;
     let context = args.dds.config()?.context()?;
+    let watch = wgail_ros::ParticipantWatch::new(&context);
+    let shutdown = watch.or_stopped(shutdown);
     let mut node = wgail_ros::spinning_node(&context, &args.namespace, "wgail_bridge")?;
     let name = |l: &str| topics::under(&args.namespace, l);
     let joint_topic = description.joint_states_topic.clone();
@@ -499,5 +501,6 @@ pub async fn run(args: BridgeArgs, shutdown: impl Future<Output = ()>) -> Result
         bridge.status.watchdog_trips,
         bridge.status.emergency_stops
     );
+    watch.check()?;
     Ok(())
 }

@@ -106,6 +106,8 @@ pub async fn run_with_progress(
     args.validate().map_err(anyhow::Error::msg)?;
     let skill = Skill::load(&args.checkpoint)?;
     let graph = Graph::new(&args)?;
+    let watch = wgail_ros::ParticipantWatch::new(&graph.sim.context);
+    let shutdown = watch.or_stopped(shutdown);
     let wait = Duration::from_secs_f64(args.discovery_timeout);
     let spec = graph.sim.find_sim(wait).await?;
     skill.check_against(&spec, &args.namespace)?;
@@ -320,6 +322,7 @@ pub async fn run_with_progress(
         bad_observations: state.bad_observations,
     };
     tracing::info!("{summary}");
+    watch.check()?;
     Ok(summary)
 }
 

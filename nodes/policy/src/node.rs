@@ -23,12 +23,14 @@ pub async fn run(args: PolicyArgs, shutdown: impl Future<Output = ()>) -> Result
     args.validate().map_err(anyhow::Error::msg)?;
     let skill = Skill::load_latest(&args.checkpoint)?;
     let client = StreamingClient::new(&args.dds, &args.namespace, "wgail_policy")?;
+    let watch = wgail_ros::ParticipantWatch::new(&client.context);
     let wait = Duration::from_secs_f64(args.discovery_timeout);
-    let shutdown = shutdown.fuse();
+    let shutdown = watch.or_stopped(shutdown).fuse();
     tokio::pin!(shutdown);
     let spec = tokio::select! {
         spec = client.find_sim(wait) => spec?,
         _ = &mut shutdown => {
+            watch.check()?;
             tracing::info!("shut down before the sim on {} was found", args.namespace);
             return Ok(Evaluation::empty(&skill.checkpoint, skill.task.id(), &args.namespace));
         }
@@ -48,6 +50,7 @@ pub async fn run(args: PolicyArgs, shutdown: impl Future<Output = ()>) -> Result
     if let Some(path) = &args.out {
         write_evaluation(path, &evaluation)?;
     }
+    watch.check()?;
     driven.map(|()| evaluation)
 }
 

@@ -3,7 +3,7 @@
 use std::future::Future;
 use std::time::{Duration, Instant};
 
-use anyhow::Result;
+use anyhow::{Context as _, Result};
 use futures::StreamExt;
 use ros2_client::qos::{Durability, History, Reliability, WhenFull};
 use ros2_client::{Context, QosProfile};
@@ -240,6 +240,7 @@ pub async fn run(args: RecorderArgs, shutdown: impl Future<Output = ()>) -> Resu
     };
     let bag = BagWriter::create(&args.output, split)?;
     let context = args.dds.config()?.context()?;
+    let watch = wgail_ros::ParticipantWatch::new(&context);
     let writer = recording::start(bag, args.queue_capacity, Duration::from_secs_f64(args.flush_interval));
     let timeout = Duration::from_secs_f64(args.discovery_timeout);
     let topic_names: Vec<String> = topics.iter().map(|(topic, _)| topic.clone()).collect();
@@ -259,7 +260,7 @@ pub async fn run(args: RecorderArgs, shutdown: impl Future<Output = ()>) -> Resu
     let status = publish_status(&context, writer.recorder(), args.output.display().to_string(), tasks.len() as u32);
     tokio::pin!(status);
     tokio::select! {
-        _ = shutdown => {}
+        _ = watch.or_stopped(shutdown) => {}
         _ = &mut status => {}
     }
     for task in tasks.iter().chain(&marks) {
@@ -272,5 +273,8 @@ pub async fn run(args: RecorderArgs, shutdown: impl Future<Output = ()>) -> Resu
         let _ = task.await;
     }
     let summary = tokio::task::spawn_blocking(move || writer.finish()).await??;
+    watch.check().with_context(|| {
+        format!("the bag {} was finished, with the {} messages written", args.output.display(), summary.written)
+    })?;
     Ok(summary)
 }

@@ -1,5 +1,6 @@
 //! The recorder binary under signals: SIGTERM finishes the bag and exits 0; after SIGKILL,
-//! `wgail bag recover` rewrites every flushed message into a bag that all three readers read.
+//! `wgail bag recover` rewrites every flushed message into a bag that all three readers read;
+//! after SIGSTOP and SIGCONT it finishes the bag and exits 1, saying why.
 
 use std::path::Path;
 use std::process::{Child, Command, Stdio};
@@ -12,7 +13,7 @@ use wgail_msgs::StepRecord;
 use wgail_ros::{qos, DdsConfig};
 use wgail_tests::python_peer;
 
-fn spawn_recorder(output: &Path, domain: u16, namespace: &str) -> Child {
+fn spawn_recorder(output: &Path, domain: u16, namespace: &str, stderr: Stdio) -> Child {
     Command::new(env!("CARGO_BIN_EXE_wgail-recorder"))
         .args([
             "--output",
@@ -25,7 +26,7 @@ fn spawn_recorder(output: &Path, domain: u16, namespace: &str) -> Child {
         ])
         .args(["--flush-interval", "0.2", "--discovery-timeout", "3"])
         .stdout(Stdio::piped())
-        .stderr(Stdio::null())
+        .stderr(stderr)
         .spawn()
         .expect("start wgail-recorder")
 }
@@ -63,36 +64,80 @@ fn wait_exit(child: &mut Child, limit: Duration) -> std::process::ExitStatus {
     }
 }
 
+/// A publisher of step records under `ns`, and a recorder into `bag_dir` that has subscribed
+/// to it.
+struct Recording {
+    _node: ros2_client::Node,
+    publisher: Publisher<StepRecord>,
+    recorder: Child,
+}
+
+async fn start_recording(bag_dir: &Path, domain: u16, ns: &str, stderr: Stdio) -> Recording {
+    let context = DdsConfig::loopback(domain).context().unwrap();
+    let mut node = wgail_ros::spinning_node(&context, &format!("{ns}_test"), "publisher").unwrap();
+    let publisher =
+        wgail_ros::publisher::<StepRecord>(&mut node, &format!("{ns}/step_record"), &qos::reliable_stream(1000))
+            .unwrap();
+    let recorder = spawn_recorder(bag_dir, domain, ns, stderr);
+    assert!(
+        wgail_ros::matched_within(Duration::from_secs(30), || publisher.wait_for_subscription(&node)).await,
+        "the recorder never subscribed"
+    );
+    Recording { _node: node, publisher, recorder }
+}
+
+fn signal(child: &Child, name: &str) {
+    assert!(Command::new("kill").args([name, &child.id().to_string()]).status().unwrap().success());
+}
+
+/// The finished bag at `bag_dir` holds the `sent` records, and they read as pairs.
+fn assert_bag_holds(bag_dir: &Path, sent: u64, recorder_said: &str) {
+    let bag = Bag::open(bag_dir).expect("metadata.yaml written");
+    assert_eq!(bag.info.unwrap().message_count, sent, "{recorder_said}");
+    let dataset = Dataset::read(&[bag_dir.to_path_buf()], ReadMode::Strict).unwrap();
+    assert_eq!(dataset.pairs() as u64, sent);
+}
+
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn sigterm_finishes_the_bag_and_exits_zero() {
     let (domain, ns) = (77, "/sigterm");
     let dir = tempfile::tempdir().unwrap();
     let bag_dir = dir.path().join("bag");
-    let context = DdsConfig::loopback(domain).context().unwrap();
-    let mut node = wgail_ros::spinning_node(&context, "/sigterm_test", "publisher").unwrap();
-    let publisher =
-        wgail_ros::publisher::<StepRecord>(&mut node, &format!("{ns}/step_record"), &qos::reliable_stream(1000))
-            .unwrap();
-    let mut recorder = spawn_recorder(&bag_dir, domain, ns);
-    assert!(
-        wgail_ros::matched_within(Duration::from_secs(30), || publisher.wait_for_subscription(&node)).await,
-        "the recorder never subscribed"
-    );
+    let Recording { _node, publisher, mut recorder } = start_recording(&bag_dir, domain, ns, Stdio::null()).await;
     let sent = publish_records(&publisher, 1.0).await;
     tokio::time::sleep(Duration::from_millis(500)).await;
 
-    let term = Command::new("kill").args(["-TERM", &recorder.id().to_string()]).status().unwrap();
-    assert!(term.success());
+    signal(&recorder, "-TERM");
     let status = wait_exit(&mut recorder, Duration::from_secs(20));
     assert!(status.success(), "exit status {status}");
     let summary = std::io::read_to_string(recorder.stdout.take().unwrap()).unwrap();
     assert!(summary.contains("0 dropped"), "{summary}");
 
-    let bag = Bag::open(&bag_dir).expect("metadata.yaml written");
-    let info = bag.info.unwrap();
-    assert_eq!(info.message_count, sent, "{summary}");
-    let dataset = Dataset::read(&[bag_dir], ReadMode::Strict).unwrap();
-    assert_eq!(dataset.pairs() as u64, sent);
+    assert_bag_holds(&bag_dir, sent, &summary);
+}
+
+/// Stopped and continued (Ctrl-Z, then fg), the recorder's DDS participant ends its threads
+/// (`wgail_ros::ParticipantWatch`): the recorder finishes the bag with every message it had and
+/// exits 1 with an error that says what happened.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn after_sigstop_and_sigcont_the_bag_is_finished_and_the_error_says_why() {
+    let (domain, ns) = (207, "/sigstop");
+    let dir = tempfile::tempdir().unwrap();
+    let bag_dir = dir.path().join("bag");
+    let Recording { _node, publisher, mut recorder } = start_recording(&bag_dir, domain, ns, Stdio::piped()).await;
+    let sent = publish_records(&publisher, 1.0).await;
+    tokio::time::sleep(Duration::from_millis(500)).await;
+
+    signal(&recorder, "-STOP");
+    tokio::time::sleep(Duration::from_millis(300)).await;
+    signal(&recorder, "-CONT");
+    let status = wait_exit(&mut recorder, Duration::from_secs(20));
+    assert_eq!(status.code(), Some(1), "exit status {status}");
+    let stderr = std::io::read_to_string(recorder.stderr.take().unwrap()).unwrap();
+    assert!(stderr.contains("has stopped") && stderr.contains("SIGSTOP"), "{stderr}");
+    assert!(stderr.contains("was finished"), "{stderr}");
+
+    assert_bag_holds(&bag_dir, sent, &stderr);
 }
 
 /// SIGKILL while messages are still arriving: every message delivered more than a flush interval
@@ -107,7 +152,7 @@ async fn after_sigkill_mid_recording_every_flushed_message_is_recovered() {
     let publisher =
         wgail_ros::publisher::<StepRecord>(&mut node, &format!("{ns}/step_record"), &qos::reliable_stream(1000))
             .unwrap();
-    let mut recorder = spawn_recorder(&crashed, domain, ns);
+    let mut recorder = spawn_recorder(&crashed, domain, ns, Stdio::null());
     assert!(
         wgail_ros::matched_within(Duration::from_secs(30), || publisher.wait_for_subscription(&node)).await,
         "the recorder never subscribed"

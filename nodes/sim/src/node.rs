@@ -4,7 +4,7 @@ use std::future::Future;
 use std::time::{Duration, Instant};
 
 use anyhow::Result;
-use ros2_client::{Node, Publisher};
+use ros2_client::{Context, Node, Publisher};
 use tokio::time::MissedTickBehavior;
 use wgail_msgs::builtin_interfaces::Time;
 use wgail_msgs::geometry_msgs::WrenchStamped;
@@ -68,7 +68,14 @@ pub fn env_spec_message(spec: &wgail_envs::EnvSpec, mode: Mode, num_envs: u32) -
 pub async fn run(args: SimArgs, shutdown: impl Future<Output = ()>) -> Result<()> {
     args.validate().map_err(anyhow::Error::msg)?;
     let context = args.dds.config()?.context()?;
-    let mut node = wgail_ros::spinning_node(&context, &args.namespace, "wgail_sim")?;
+    let watch = wgail_ros::ParticipantWatch::new(&context);
+    let served = serve(args, &context, watch.or_stopped(shutdown)).await;
+    watch.check()?;
+    served
+}
+
+async fn serve(args: SimArgs, context: &Context, shutdown: impl Future<Output = ()>) -> Result<()> {
+    let mut node = wgail_ros::spinning_node(context, &args.namespace, "wgail_sim")?;
     if args.mode == Mode::Ros2Control {
         let robot = StandIn::new(args.task, args.seed, args.command_timeout)?;
         tracing::info!(

@@ -55,6 +55,7 @@ pub async fn run(args: TeleopArgs, shutdown: impl Future<Output = ()>) -> Result
     }
     let map = TeleopMap::load(&args.map)?;
     let context = args.dds.config()?.context()?;
+    let watch = wgail_ros::ParticipantWatch::new(&context);
     let mut node = wgail_ros::spinning_node(&context, "/wgail", "teleop")?;
     let joy = wgail_ros::subscription::<Joy>(&mut node, &map.joy_topic, &qos::sensor_data())?;
     let commands = match &map.command_topic {
@@ -118,9 +119,10 @@ pub async fn run(args: TeleopArgs, shutdown: impl Future<Output = ()>) -> Result
         }
     };
     tokio::select! {
-        _ = shutdown => {}
+        _ = watch.or_stopped(shutdown) => {}
         _ = reading => {}
         _ = marking => {}
     }
+    watch.check()?;
     Ok(())
 }

@@ -46,6 +46,14 @@ pub async fn run(
 ) -> Result<(Summary, PathBuf)> {
     let dds = args.dds.config()?;
     let context = dds.context()?;
+    let watch = wgail_ros::ParticipantWatch::new(&context);
+    let shutdown = watch.or_stopped(shutdown);
+    // Made before the long set-up (bags, reward learning): a participant that stops meanwhile
+    // would deadlock RustDDS when asked for a new writer.
+    let mut node = wgail_ros::spinning_node(&context, "/wgail", "trainer")?;
+    let weights_publisher = wgail_ros::publisher::<DemoWeights>(&mut node, topics::DEMO_WEIGHTS, &qos::demo_weights())?;
+    let status_publisher =
+        wgail_ros::publisher::<TrainerStatus>(&mut node, topics::TRAINER_STATUS, &qos::reliable_stream(10))?;
     let checkpoint = args.resume.as_deref().map(wgail_rl::train::resolve_checkpoint).transpose()?;
     enum Start {
         Resume(PathBuf),
@@ -94,11 +102,6 @@ pub async fn run(
     .context("the trainer's set-up panicked")??;
     let run_dir = trainer.run_dir.clone();
     let publish_period = Duration::from_secs_f64(trainer.config.publish_period_s.max(0.1));
-
-    let mut node = wgail_ros::spinning_node(&context, "/wgail", "trainer")?;
-    let weights_publisher = wgail_ros::publisher::<DemoWeights>(&mut node, topics::DEMO_WEIGHTS, &qos::demo_weights())?;
-    let status_publisher =
-        wgail_ros::publisher::<TrainerStatus>(&mut node, topics::TRAINER_STATUS, &qos::reliable_stream(10))?;
 
     let (sender, mut receiver) = tokio::sync::mpsc::unbounded_channel();
     let stop = Arc::new(AtomicBool::new(false));
@@ -162,6 +165,9 @@ pub async fn run(
             load(&counters.resyncs)
         );
     }
+    watch.check().with_context(|| {
+        format!("training stopped with a checkpoint; go on with `wgail train --resume {}`", run_dir.display())
+    })?;
     Ok((summary, run_dir))
 }
 
