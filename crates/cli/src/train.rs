@@ -164,6 +164,7 @@ pub fn watch(args: WeightsArgs) -> Result<()> {
     let runtime = tokio::runtime::Builder::new_multi_thread().enable_all().build()?;
     runtime.block_on(async {
         let context = args.dds.config()?.context()?;
+        let participant = wgail_ros::ParticipantWatch::new(&context);
         let mut node = wgail_ros::spinning_node(&context, "/wgail", "weights_watch")?;
         let subscription =
             wgail_ros::subscription::<DemoWeights>(&mut node, topics::DEMO_WEIGHTS, &qos::demo_weights())?;
@@ -176,6 +177,7 @@ pub fn watch(args: WeightsArgs) -> Result<()> {
             let next = tokio::select! {
                 _ = &mut shutdown => return Ok(()),
                 next = tokio::time::timeout(Duration::from_secs_f64(args.timeout), stream.next()) => next,
+                stopped = participant.stopped() => return Err(stopped.into()),
             };
             match next {
                 Err(_) => anyhow::bail!(

@@ -84,12 +84,13 @@ impl ParticipantWatch {
         }
     }
 
-    /// Completes when the participant's threads have ended.
-    pub async fn stopped(&self) {
+    /// Completes, with the error that says so, when the participant's threads have ended.
+    pub async fn stopped(&self) -> DdsError {
         let mut ticks = tokio::time::interval(CHECK_PERIOD);
         while self.running() {
             ticks.tick().await;
         }
+        DdsError::ParticipantStopped { domain_id: self.domain_id }
     }
 
     /// Completes when `shutdown` does or when the participant stops, whichever is first; a node
