@@ -1,9 +1,9 @@
-//! WGAIL training throughput on HalfCheetah-v5: in process, and over ROS 2 on one and on two
-//! lockstep sim nodes (loopback DDS, all in this process), with the service round trips per
-//! iteration counted. Settings: 8 copies × 256 steps per update, batch 64, 10 epochs, demo
+//! WGAIL training throughput (HalfCheetah-v5 unless `--task` names another): in process, and
+//! over ROS 2 on one and on two lockstep sim nodes (loopback DDS, all in this process), with the
+//! service round trips per iteration counted. Settings: 8 copies × 256 steps per update, batch 64, 10 epochs, demo
 //! batch 1,024, 4 discriminator steps per round.
 //!
-//! `cargo bench -p wgail-trainer-node --bench throughput -- [--steps N] [--in-process-only] BAG`
+//! `cargo bench -p wgail-trainer-node --bench throughput -- [--steps N] [--task T] [--in-process-only] BAG`
 //!
 //! In process, it runs the trainer's settings with the fused CPU update (the PPO update and D's
 //! steps off libtorch: `ppo.fused_cpu_update` and `discriminator.fused_cpu_update`) on 2 and on
@@ -27,10 +27,10 @@ use wgail_trainer_node::lockstep::LockstepEnv;
 
 const DOMAIN: u16 = 126;
 
-fn config(steps: u64, env_threads: usize) -> TrainerConfig {
+fn config(task: Task, steps: u64, env_threads: usize) -> TrainerConfig {
     let mut config = TrainerConfig::default();
     config.ppo.env_threads = env_threads;
-    config.ppo.task = Task::HalfCheetah;
+    config.ppo.task = task;
     config.ppo.total_steps = steps;
     config.ppo.eval_interval_steps = u64::MAX;
     config.checkpoint_interval_steps = u64::MAX / 2;
@@ -55,15 +55,15 @@ fn libtorch(mut config: TrainerConfig) -> TrainerConfig {
 /// The enclave of the SROS2 row's sim node and trainer: all allowed.
 const ENCLAVE: &str = "/wgail/bench";
 
-fn sim(namespace: &str, copies: u32) -> tokio::sync::oneshot::Sender<()> {
-    sim_as(namespace, copies, None)
+fn sim(task: Task, namespace: &str, copies: u32) -> tokio::sync::oneshot::Sender<()> {
+    sim_as(task, namespace, copies, None)
 }
 
 /// A lockstep sim node, authenticating as `enclave` when one is given (the environment's
 /// ROS_SECURITY_* then switch SROS2 on, as for every node).
-fn sim_as(namespace: &str, copies: u32, enclave: Option<&str>) -> tokio::sync::oneshot::Sender<()> {
+fn sim_as(task: Task, namespace: &str, copies: u32, enclave: Option<&str>) -> tokio::sync::oneshot::Sender<()> {
     let mut args = SimArgs {
-        task: Task::HalfCheetah,
+        task,
         mode: Mode::Lockstep,
         namespace: namespace.into(),
         num_envs: copies,
@@ -117,19 +117,23 @@ async fn measure(label: &str, bag: PathBuf, steps: u64, config: TrainerConfig, e
 #[tokio::main(flavor = "multi_thread", worker_threads = 2)]
 async fn main() {
     let args: Vec<String> = std::env::args().collect();
-    let steps = args.iter().position(|a| a == "--steps").map_or(40_960, |i| args[i + 1].parse().unwrap());
-    let bag = PathBuf::from(
-        args.iter()
-            .rev()
-            .find(|a| !a.starts_with('-') && !a.ends_with("throughput") && a.parse::<u64>().is_err())
-            .expect("a demonstration bag"),
-    );
+    let value = |flag: &str| args.iter().position(|a| a == flag).map(|i| args[i + 1].clone());
+    let steps = value("--steps").map_or(40_960, |v| v.parse().unwrap());
+    let task: Task = value("--task").map_or(Task::HalfCheetah, |v| v.parse().unwrap());
+    // The one argument that is neither a flag nor a flag's value (cargo bench adds `--bench`).
+    let bag = args
+        .iter()
+        .enumerate()
+        .skip(1)
+        .find(|(i, a)| !a.starts_with('-') && !matches!(args[i - 1].as_str(), "--steps" | "--task"))
+        .map(|(_, a)| PathBuf::from(a))
+        .expect("a demonstration bag");
     let in_process = [
-        ("in process, 8 copies, 2 env threads, fused CPU update", config(steps, 2)),
-        ("in process, 8 copies, 1 env thread, fused CPU update", config(steps, 1)),
-        ("in process, 8 copies, 2 env threads, on libtorch", libtorch(config(steps, 2))),
-        ("in process, 8 copies, 1 env thread, on libtorch", libtorch(config(steps, 1))),
-        ("in process, 8 copies, 2 env threads, fused, plain D (no gradient penalty)", plain_d(config(steps, 2))),
+        ("in process, 8 copies, 2 env threads, fused CPU update", config(task, steps, 2)),
+        ("in process, 8 copies, 1 env thread, fused CPU update", config(task, steps, 1)),
+        ("in process, 8 copies, 2 env threads, on libtorch", libtorch(config(task, steps, 2))),
+        ("in process, 8 copies, 1 env thread, on libtorch", libtorch(config(task, steps, 1))),
+        ("in process, 8 copies, 2 env threads, fused, plain D (no gradient penalty)", plain_d(config(task, steps, 2))),
     ];
     for (label, config) in in_process {
         measure(label, bag.clone(), steps, config, None).await;
@@ -138,22 +142,17 @@ async fn main() {
         return;
     }
     let context = DdsConfig::loopback(DOMAIN).context().unwrap();
-    let mut stops = vec![sim("/bench_a", 8)];
-    let env =
-        LockstepEnv::connect(&context, &["/bench_a".into()], Task::HalfCheetah, Duration::from_secs(30)).await.unwrap();
-    measure("over ROS 2, one sim node with 8 copies", bag.clone(), steps, config(steps, 1), Some(env)).await;
-    stops.extend([sim("/bench_b", 4), sim("/bench_c", 4)]);
+    let mut stops = vec![sim(task, "/bench_a", 8)];
+    let env = LockstepEnv::connect(&context, &["/bench_a".into()], task, Duration::from_secs(30)).await.unwrap();
+    measure("over ROS 2, one sim node with 8 copies", bag.clone(), steps, config(task, steps, 1), Some(env)).await;
+    stops.extend([sim(task, "/bench_b", 4), sim(task, "/bench_c", 4)]);
     // One spinning node per participant: the second trainer gets a participant of its own.
     let context = DdsConfig::loopback(DOMAIN).context().unwrap();
-    let env = LockstepEnv::connect(
-        &context,
-        &["/bench_b".into(), "/bench_c".into()],
-        Task::HalfCheetah,
-        Duration::from_secs(30),
-    )
-    .await
-    .unwrap();
-    measure("over ROS 2, two sim nodes with 4 copies each", bag.clone(), steps, config(steps, 1), Some(env)).await;
+    let env = LockstepEnv::connect(&context, &["/bench_b".into(), "/bench_c".into()], task, Duration::from_secs(30))
+        .await
+        .unwrap();
+    measure("over ROS 2, two sim nodes with 4 copies each", bag.clone(), steps, config(task, steps, 1), Some(env))
+        .await;
 
     // SROS2, with the governance `wgail security` writes: sim node and trainer authenticated,
     // messages signed, submessages encrypted.
@@ -164,12 +163,10 @@ async fn main() {
     std::env::set_var("ROS_SECURITY_ENABLE", "true");
     std::env::set_var("ROS_SECURITY_STRATEGY", "Enforce");
     std::env::set_var("ROS_SECURITY_KEYSTORE", keystore_dir.path());
-    stops.push(sim_as("/bench_sros2", 8, Some(ENCLAVE)));
+    stops.push(sim_as(task, "/bench_sros2", 8, Some(ENCLAVE)));
     let secured = DdsConfig::loopback(DOMAIN).secured(enclave).context().unwrap();
-    let env = LockstepEnv::connect(&secured, &["/bench_sros2".into()], Task::HalfCheetah, Duration::from_secs(30))
-        .await
-        .unwrap();
-    measure("over ROS 2, one sim node with 8 copies, SROS2", bag, steps, config(steps, 1), Some(env)).await;
+    let env = LockstepEnv::connect(&secured, &["/bench_sros2".into()], task, Duration::from_secs(30)).await.unwrap();
+    measure("over ROS 2, one sim node with 8 copies, SROS2", bag, steps, config(task, steps, 1), Some(env)).await;
     for stop in stops {
         let _ = stop.send(());
     }
