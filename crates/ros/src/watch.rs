@@ -1,9 +1,10 @@
 //! Whether a participant's DDS threads still run. RustDDS 0.15.1 ends a participant's event-loop
 //! and discovery threads when their poll returns EINTR, which Linux does after the process is
-//! stopped and continued (SIGSTOP or Ctrl-Z, then SIGCONT or `fg`). The participant is then deaf and mute, and making an entity on it deadlocks, so a node
-//! watches its participant's threads and stops with an error that says so.
+//! stopped and continued (SIGSTOP or Ctrl-Z, then SIGCONT or `fg`). The participant is then
+//! deaf and mute, and making an entity on it deadlocks, so a node watches its participant's
+//! threads and stops with an error that says so.
 
-use std::collections::{BTreeMap, BTreeSet, HashMap};
+use std::collections::{BTreeSet, HashMap};
 use std::future::Future;
 use std::sync::{Mutex, MutexGuard, OnceLock};
 use std::time::Duration;
@@ -26,15 +27,15 @@ fn registry() -> MutexGuard<'static, HashMap<GUID, ParticipantWatch>> {
     REGISTRY.get_or_init(Default::default).lock().unwrap_or_else(|e| e.into_inner())
 }
 
-/// This process's RustDDS threads, by thread id: their names as Linux keeps them.
-fn rustdds_threads() -> BTreeMap<u32, String> {
-    let Ok(tasks) = std::fs::read_dir("/proc/self/task") else { return BTreeMap::new() };
+/// The thread ids of this process's RustDDS threads.
+fn rustdds_threads() -> BTreeSet<u32> {
+    let Ok(tasks) = std::fs::read_dir("/proc/self/task") else { return BTreeSet::new() };
     tasks
         .flatten()
         .filter_map(|task| {
             let tid = task.file_name().to_str()?.parse().ok()?;
             let name = std::fs::read_to_string(task.path().join("comm")).ok()?;
-            name.starts_with(THREAD_PREFIX).then(|| (tid, name.trim_end().to_owned()))
+            name.starts_with(THREAD_PREFIX).then_some(tid)
         })
         .collect()
 }
@@ -48,9 +49,9 @@ pub(crate) fn build_recorded<P: rustdds::RTPSEntity, E>(
 ) -> Result<P, E> {
     static BUILDING: Mutex<()> = Mutex::new(());
     let _one_at_a_time = BUILDING.lock().unwrap_or_else(|e| e.into_inner());
-    let before: BTreeSet<u32> = rustdds_threads().into_keys().collect();
+    let before = rustdds_threads();
     let participant = build()?;
-    let threads = rustdds_threads().into_keys().filter(|tid| !before.contains(tid)).collect();
+    let threads = rustdds_threads().difference(&before).copied().collect();
     registry().insert(participant.guid(), ParticipantWatch { threads, domain_id });
     Ok(participant)
 }
@@ -72,7 +73,7 @@ impl ParticipantWatch {
     /// Whether every thread the participant started is still running.
     pub fn running(&self) -> bool {
         let alive = rustdds_threads();
-        self.threads.iter().all(|tid| alive.contains_key(tid))
+        self.threads.iter().all(|tid| alive.contains(tid))
     }
 
     /// An error once the participant's threads have ended, `Ok` while they run.
@@ -114,11 +115,8 @@ mod tests {
     fn a_new_participant_records_its_threads_and_they_run() {
         let context = DdsConfig::loopback(206).context().unwrap();
         let watch = ParticipantWatch::new(&context);
-        assert!(!watch.threads.is_empty(), "no RustDDS threads recorded");
-        let names = rustdds_threads();
-        for tid in &watch.threads {
-            assert!(names[tid].starts_with(THREAD_PREFIX), "{}", names[tid]);
-        }
+        // The event loop and discovery.
+        assert_eq!(watch.threads.len(), 2, "{:?}", watch.threads);
         assert!(watch.running());
         watch.check().unwrap();
     }
