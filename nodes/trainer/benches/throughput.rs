@@ -1,7 +1,7 @@
 //! WGAIL training throughput (HalfCheetah-v5 unless `--task` names another): in process, and
 //! over ROS 2 on one and on two lockstep sim nodes (loopback DDS, all in this process), with the
-//! service round trips per iteration counted. Settings: 8 copies × 256 steps per update, batch 64, 10 epochs, demo
-//! batch 1,024, 4 discriminator steps per round.
+//! service round trips per iteration counted. Settings: 8 copies × 256 steps per update, batch
+//! 64, 10 epochs, demo batch 1,024, 4 discriminator steps per round.
 //!
 //! `cargo bench -p wgail-trainer-node --bench throughput -- [--steps N] [--task T] [--in-process-only] BAG`
 //!
