@@ -5,7 +5,8 @@ over seeds with the 95% confidence interval's half-width; WGAIL against each oth
 paired t-test over the seeds both have; and for the weighted methods the mean weight per source
 checkpoint and the ROC AUC of the weight for "from the best checkpoint in this stage"; then the
 ratio study (Figure 2, the stage2-ratio<α> stages): per α, WGAIL's and GAIL's final x, their
-paired difference and WGAIL's weight AUC."""
+paired difference and WGAIL's weight AUC. The paper's own figures (scripts/paper_reference.py)
+stand beside ours where it gives one."""
 
 import json
 import sys
@@ -14,6 +15,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from paired_stats import mean_sd_ci, paired_t  # noqa: E402
+import paper_reference as paper  # noqa: E402
 
 
 RATIO_STAGE = "stage2-ratio"
@@ -28,6 +30,10 @@ def spread(values, digits=1, interval=False):
         return f"{mean:,.{digits}f} (n=1)"
     ci = f" [95% CI ± {half_width:,.{digits}f}]" if interval else ""
     return f"{mean:,.{digits}f} ± {sd:,.{digits}f}{ci} (n={len(values)})"
+
+
+def figure(value) -> str:
+    return "-" if value is None else f"{value:,.2f}"
 
 
 def main() -> None:
@@ -47,15 +53,16 @@ def main() -> None:
     print(f"# Sweep results ({root})\n")
     if unfinished:
         print(f"Left out, unfinished: {', '.join(unfinished)}\n")
-    print("| task | stage | method | runs | env steps | final x | final return |")
-    print("|---|---|---|---:|---:|---|---|")
+    print("| task | stage | method | runs | env steps | final x | the paper's final x (-v2) | final return |")
+    print("|---|---|---|---:|---:|---|---:|---|")
     for (task, stage, method), summaries in sorted(runs.items()):
         steps = max(s["env_steps"] for s in summaries)
         print(f"| {task} | {stage} | {method} | {len(summaries)} | {steps:,} | "
-              f"{spread([s['final_x'] for s in summaries], 2, True)} | {spread([s['final_return'] for s in summaries], 1, True)} |")
+              f"{spread([s['final_x'] for s in summaries], 2, True)} | {figure(paper.final_x(task, stage, method))} | "
+              f"{spread([s['final_return'] for s in summaries], 1, True)} |")
     print("\nWGAIL against each method, paired by seed (two-sided paired t-test; a tie unless p < 0.05):\n")
-    print("| task | stage | method | seeds | final x: WGAIL − method | t | p | final return: WGAIL − method | t | p |")
-    print("|---|---|---|---:|---:|---:|---:|---:|---:|---:|")
+    print("| task | stage | method | seeds | final x: WGAIL − method | t | p | the paper's WGAIL − method | final return: WGAIL − method | t | p |")
+    print("|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|")
     for (task, stage, method), summaries in sorted(runs.items()):
         wgail = {s["seed"]: s for s in runs.get((task, stage, "wgail"), [])}
         if method == "wgail" or not wgail:
@@ -68,16 +75,20 @@ def main() -> None:
         for field in ("final_x", "final_return"):
             diff, t, _, p = paired_t([wgail[k][field] for k in seeds], [other[k][field] for k in seeds])
             cells.append(f"{diff:+,.2f} | {t:.2f} | {p:.3f}")
+        theirs, ours = paper.final_x(task, stage, "wgail"), paper.final_x(task, stage, method)
+        cells.insert(1, "-" if None in (theirs, ours) else f"{theirs - ours:+,.2f}")
         print(f"| {task} | {stage} | {method} | {len(seeds)} | {' | '.join(cells)} |")
-    print("\n| task | stage | method | mean weight per checkpoint | ROC AUC (best checkpoint vs rest) |")
-    print("|---|---|---|---|---|")
+    print("\n| task | stage | method | mean weight per checkpoint | the paper's Table 2 | ROC AUC (best checkpoint vs rest) |")
+    print("|---|---|---|---|---|---|")
     for (task, stage, method), summaries in sorted(runs.items()):
         if method in ("gail", "bc"):
             continue
         operators = sorted({op for s in summaries for op in s["operators"]})
         weights = ", ".join(f"{op} {spread([s['operators'][op]['mean_weight'] for s in summaries if op in s['operators']], 3)}"
                             for op in operators)
-        print(f"| {task} | {stage} | {method} | {weights} | {spread([s.get('best_operator_auc') for s in summaries], 3)} |")
+        theirs = paper.mean_weights(task, stage, method)
+        table2 = "-" if theirs is None else ", ".join(f"{op} {w:.3f}" for op, w in theirs.items())
+        print(f"| {task} | {stage} | {method} | {weights} | {table2} | {spread([s.get('best_operator_auc') for s in summaries], 3)} |")
     if ratios:
         print_ratio_study(ratios)
     print_remedies(runs)

@@ -1,0 +1,103 @@
+//! The sweep's tables rebuild from committed summaries with one command
+//! (`python3 scripts/sweep_table.py results/paper`), with the paper's own figures beside ours.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+use serde_json::{json, Value};
+
+fn repository() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).parent().unwrap().to_path_buf()
+}
+
+/// The tables `scripts/sweep_table.py` prints for the summaries under `results`.
+fn tables(results: &Path) -> String {
+    let output = Command::new("python3")
+        .arg(repository().join("scripts/sweep_table.py"))
+        .arg(results)
+        .output()
+        .expect("running python3 scripts/sweep_table.py");
+    assert!(output.status.success(), "sweep_table.py failed: {}", String::from_utf8_lossy(&output.stderr));
+    String::from_utf8(output.stdout).unwrap()
+}
+
+fn write_summary(results: &Path, cell: &str, summary: Value) {
+    let dir = results.join(cell);
+    std::fs::create_dir_all(&dir).unwrap();
+    std::fs::write(dir.join("summary.json"), summary.to_string()).unwrap();
+}
+
+fn summary(method: &str, seed: u64, final_x: f64, operators: &[(&str, f64)]) -> Value {
+    let operators: serde_json::Map<String, Value> =
+        operators.iter().map(|(name, weight)| (name.to_string(), json!({ "mean_weight": weight }))).collect();
+    json!({
+        "method": method, "task": "HalfCheetah-v5", "seed": seed, "env_steps": 1_001_472,
+        "final_return": final_x * 20.0, "final_x": final_x, "operators": operators,
+        "best_operator_auc": 0.75, "stopped_early": false,
+    })
+}
+
+#[test]
+fn every_committed_summary_is_counted_in_its_cell() {
+    let results = repository().join("results/paper");
+    let mut cells: BTreeMap<(String, String, String), usize> = BTreeMap::new();
+    for task in std::fs::read_dir(&results).unwrap().flatten().filter(|e| e.path().is_dir()) {
+        for stage in std::fs::read_dir(task.path()).unwrap().flatten().filter(|e| e.path().is_dir()) {
+            let stage_name = stage.file_name().to_string_lossy().into_owned();
+            if stage_name.starts_with("stage2-ratio") {
+                continue; // Figure 2's table, not Table 1's
+            }
+            for run in std::fs::read_dir(stage.path()).unwrap().flatten() {
+                let Ok(text) = std::fs::read_to_string(run.path().join("summary.json")) else { continue };
+                let summary: Value = serde_json::from_str(&text).unwrap();
+                if summary["stopped_early"] == json!(true) {
+                    continue;
+                }
+                let key = (
+                    task.file_name().to_string_lossy().into_owned(),
+                    stage_name.clone(),
+                    summary["method"].as_str().unwrap().to_owned(),
+                );
+                *cells.entry(key).or_default() += 1;
+            }
+        }
+    }
+    assert!(!cells.is_empty(), "no summaries under {}", results.display());
+    let printed = tables(&results);
+    for ((task, stage, method), runs) in &cells {
+        let row = format!("| {task} | {stage} | {method} | {runs} | ");
+        assert!(printed.contains(&row), "no row `{row}` in:\n{printed}");
+    }
+}
+
+#[test]
+fn the_papers_figures_stand_beside_ours() {
+    let dir = tempfile::tempdir().unwrap();
+    let results = dir.path();
+    let stage3 = [("ckpt1", 0.2), ("ckpt2", 0.8), ("ckpt3", 2.0)];
+    for seed in 1..=2 {
+        write_summary(results, &format!("HalfCheetah-v5/stage3/wgail-s{seed}"), summary("wgail", seed, 150.0, &stage3));
+        write_summary(results, &format!("HalfCheetah-v5/stage1/wgail-s{seed}"), summary("wgail", seed, 110.0, &[]));
+        let gail = summary("gail", seed, 100.0 + seed as f64, &[]);
+        write_summary(results, &format!("HalfCheetah-v5/stage1/gail-s{seed}"), gail);
+    }
+    let printed = tables(results);
+    let row =
+        |start: &str| printed.lines().find(|l| l.starts_with(start)).unwrap_or_else(|| panic!("{start}: {printed}"));
+    // Table 1 and Stage 3 (Section 5.1.1): the paper's final x of the same cell; the row of the
+    // first table comes first, the paired comparison's row of the same cell last.
+    assert!(row("| HalfCheetah-v5 | stage1 | wgail | 2 |").contains("| 120.66 |"), "{printed}");
+    assert!(row("| HalfCheetah-v5 | stage1 | gail | 2 |").contains("| 102.21 |"), "{printed}");
+    assert!(row("| HalfCheetah-v5 | stage3 | wgail | 2 |").contains("| 187.58 |"), "{printed}");
+    // The paired comparison: ours (110 against 101 and 102) beside the paper's 120.66 − 102.21.
+    let last = |start: &str| printed.lines().rfind(|l| l.starts_with(start)).unwrap();
+    let versus = last("| HalfCheetah-v5 | stage1 | gail | 2 |");
+    assert!(versus.contains("| +8.50 |") && versus.contains("| +18.45 |"), "{versus}");
+    // Table 2: the paper's mean weight per checkpoint beside WGAIL's on Stage 3.
+    let weights = last("| HalfCheetah-v5 | stage3 | wgail |");
+    assert!(
+        weights.contains("ckpt3 2.000 ± 0.000 (n=2)") && weights.contains("ckpt1 0.092, ckpt2 0.296, ckpt3 1.163"),
+        "{weights}"
+    );
+}
