@@ -5,13 +5,12 @@ use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
 use anyhow::{bail, Context as _, Result};
+use wgail_bridge_node::sensors::SensorSubscriptions;
 use wgail_control::check::Finding;
 use wgail_control::description::{CommandInterface, ResetMethod, RobotDescription};
 use wgail_control::sensors::Sensors;
 use wgail_msgs::controller_manager_msgs::SwitchController;
-use wgail_msgs::geometry_msgs::WrenchStamped;
-use wgail_msgs::nav_msgs::Odometry;
-use wgail_msgs::sensor_msgs::{Imu, JointState};
+use wgail_msgs::sensor_msgs::JointState;
 use wgail_msgs::std_msgs::Float64MultiArray;
 use wgail_msgs::std_srvs::Trigger;
 use wgail_msgs::{std_msgs::Header, DemoWeight, DemoWeights};
@@ -186,21 +185,8 @@ fn check_robot(path: &Path, dds: &DdsArgs, listen: f64) -> Result<()> {
         let commands =
             wgail_ros::publisher::<Float64MultiArray>(&mut node, &action.command_topic, &qos::reliable_stream(10))?;
         let parts = &description.observation;
-        let odometry = parts
-            .odometry
-            .as_ref()
-            .map(|p| wgail_ros::subscription::<Odometry>(&mut node, &p.topic, &qos::sensor_data()))
-            .transpose()?;
-        let imu = parts
-            .imu
-            .as_ref()
-            .map(|p| wgail_ros::subscription::<Imu>(&mut node, &p.topic, &qos::sensor_data()))
-            .transpose()?;
-        let wrench_topics = parts.wrenches.as_ref().map_or(&[][..], |w| &w.topics[..]);
-        let wrenches = wrench_topics
-            .iter()
-            .map(|topic| wgail_ros::subscription::<WrenchStamped>(&mut node, topic, &qos::sensor_data()))
-            .collect::<Result<Vec<_>, _>>()?;
+        let SensorSubscriptions { odometry, imu, wrenches, wrench_topics } =
+            SensorSubscriptions::subscribe(&mut node, parts)?;
         let wait = Duration::from_secs_f64(listen);
         let started = Instant::now();
         let (samples, odometry_samples, imu_samples, wrench_samples) = tokio::join!(
@@ -217,7 +203,7 @@ fn check_robot(path: &Path, dds: &DdsArgs, listen: f64) -> Result<()> {
                     None => Vec::new(),
                 }
             },
-            futures::future::join_all(wrenches.iter().zip(wrench_topics).map(|(s, t)| listen_to(s, t, started, wait))),
+            futures::future::join_all(wrenches.iter().zip(&wrench_topics).map(|(s, t)| listen_to(s, t, started, wait))),
         );
         let mut findings = wgail_control::check::joint_states(&description, &samples, listen);
         let timeout_s = description.joint_state_timeout_s();

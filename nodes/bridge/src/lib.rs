@@ -15,6 +15,7 @@
 
 mod args;
 mod node;
+pub mod sensors;
 
 pub use args::BridgeArgs;
 pub use node::run;

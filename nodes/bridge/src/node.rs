@@ -12,9 +12,7 @@ use wgail_control::description::{ResetMethod, RobotDescription};
 use wgail_control::WallNanos;
 use wgail_msgs::builtin_interfaces::{Duration as RosDuration, Time};
 use wgail_msgs::controller_manager_msgs::{SwitchController, SwitchControllerRequest, SwitchControllerResponse};
-use wgail_msgs::geometry_msgs::WrenchStamped;
-use wgail_msgs::nav_msgs::Odometry;
-use wgail_msgs::sensor_msgs::{Imu, JointState};
+use wgail_msgs::sensor_msgs::JointState;
 use wgail_msgs::std_msgs::{Bool, Float64MultiArray, Header};
 use wgail_msgs::std_srvs::{Trigger, TriggerRequest, TriggerResponse};
 use wgail_msgs::{EnvSpec, Observation, Reset, ResetRequest, ResetResponse, SimStatus, StepRecord};
@@ -24,6 +22,7 @@ use wgail_ros::{qos, RateLimitedWarning};
 
 use crate::args::BridgeArgs;
 use crate::leaf;
+use crate::sensors::SensorSubscriptions;
 
 /// How the bridge resets its robot.
 enum RobotReset {
@@ -237,21 +236,8 @@ pub async fn run(args: BridgeArgs, shutdown: impl Future<Output = ()>) -> Result
         wgail_ros::subscription::<Float64MultiArray>(&mut node, &name(streaming::COMMAND), &qos::reliable_stream(10))?;
     let estop = wgail_ros::subscription::<Bool>(&mut node, &estop_topic, &qos::reliable_stream(10))?;
     let parts = &description.observation;
-    let odometry = parts
-        .odometry
-        .as_ref()
-        .map(|p| wgail_ros::subscription::<Odometry>(&mut node, &p.topic, &qos::sensor_data()))
-        .transpose()?;
-    let imu = parts
-        .imu
-        .as_ref()
-        .map(|p| wgail_ros::subscription::<Imu>(&mut node, &p.topic, &qos::sensor_data()))
-        .transpose()?;
-    let wrench_topics = parts.wrenches.as_ref().map_or(&[][..], |w| &w.topics[..]);
-    let wrenches = wrench_topics
-        .iter()
-        .map(|topic| wgail_ros::subscription::<WrenchStamped>(&mut node, topic, &qos::sensor_data()))
-        .collect::<Result<Vec<_>, _>>()?;
+    let SensorSubscriptions { odometry, imu, wrenches, wrench_topics } =
+        SensorSubscriptions::subscribe(&mut node, parts)?;
     let clear = wgail_ros::server::<Trigger>(&mut node, &name(leaf::CLEAR_EMERGENCY_STOP))?;
     let resets = wgail_ros::server::<Reset>(&mut node, &name(streaming::RESET))?;
     let outputs = Outputs {
@@ -288,7 +274,7 @@ pub async fn run(args: BridgeArgs, shutdown: impl Future<Output = ()>) -> Result
         let (first, _) = first_sample(imu, &part.topic, wait).await?;
         bridge.imu(&first, 0.0)?;
     }
-    for (subscription, topic) in wrenches.iter().zip(wrench_topics) {
+    for (subscription, topic) in wrenches.iter().zip(&wrench_topics) {
         let (first, _) = first_sample(subscription, topic, wait).await?;
         bridge.wrench(topic, &first, 0.0)?;
     }
@@ -362,7 +348,7 @@ pub async fn run(args: BridgeArgs, shutdown: impl Future<Output = ()>) -> Result
                         taken.push(("an IMU sample", bridge.imu(&message, now)));
                     }
                 }
-                for (subscription, topic) in wrenches.iter().zip(wrench_topics) {
+                for (subscription, topic) in wrenches.iter().zip(&wrench_topics) {
                     while let Ok(Some((message, _))) = subscription.take() {
                         taken.push(("a wrench sample", bridge.wrench(topic, &message, now)));
                     }
