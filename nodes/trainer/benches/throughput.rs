@@ -117,6 +117,12 @@ async fn measure(label: &str, bag: PathBuf, steps: u64, config: TrainerConfig, e
 #[tokio::main(flavor = "multi_thread", worker_threads = 2)]
 async fn main() {
     let args: Vec<String> = std::env::args().collect();
+    const USAGE: &str =
+        "usage: cargo bench -p wgail-trainer-node --bench throughput -- [--steps N] [--task T] [--in-process-only] BAG";
+    if args.iter().any(|a| a == "--help" || a == "-h") {
+        println!("{USAGE}");
+        return;
+    }
     let value = |flag: &str| args.iter().position(|a| a == flag).map(|i| args[i + 1].clone());
     let steps = value("--steps").map_or(40_960, |v| v.parse().unwrap());
     let task: Task = value("--task").map_or(Task::HalfCheetah, |v| v.parse().unwrap());
@@ -126,8 +132,11 @@ async fn main() {
         .enumerate()
         .skip(1)
         .find(|(i, a)| !a.starts_with('-') && !matches!(args[i - 1].as_str(), "--steps" | "--task"))
-        .map(|(_, a)| PathBuf::from(a))
-        .expect("a demonstration bag");
+        .map(|(_, a)| PathBuf::from(a));
+    let Some(bag) = bag else {
+        eprintln!("throughput: no demonstration bag given (a directory or .mcap file the recorder wrote)\n{USAGE}");
+        std::process::exit(2);
+    };
     let in_process = [
         ("in process, 8 copies, 2 env threads, fused CPU update", config(task, steps, 2)),
         ("in process, 8 copies, 1 env thread, fused CPU update", config(task, steps, 1)),
