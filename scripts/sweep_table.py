@@ -1,6 +1,7 @@
 #!/usr/bin/env python3
 """Builds the sweep's tables from its runs' summary.json files (scripts/sweep writes them):
-final x-position and return per task, stage and method as mean ± sample standard deviation
+first Table 1 and Stage 3 as the paper lays them out, every cell (those still to run marked),
+then per task, stage and method the final x-position and return per task, stage and method as mean ± sample standard deviation
 over seeds with the 95% confidence interval's half-width; WGAIL against each other method by a
 paired t-test over the seeds both have; and for the weighted methods the mean weight per source
 checkpoint and the ROC AUC of the weight for "from the best checkpoint in this stage"; then the
@@ -53,6 +54,7 @@ def main() -> None:
     print(f"# Sweep results ({root})\n")
     if unfinished:
         print(f"Left out, unfinished: {', '.join(unfinished)}\n")
+    print_paper_layout(runs)
     print("| task | stage | method | runs | env steps | final x | the paper's final x (-v2) | final return |")
     print("|---|---|---|---:|---:|---|---:|---|")
     for (task, stage, method), summaries in sorted(runs.items()):
@@ -92,6 +94,33 @@ def main() -> None:
     if ratios:
         print_ratio_study(ratios)
     print_remedies(runs)
+
+
+# The paper's Table 1 layout: its tasks, in its order, and its methods, w = 1/D added.
+TABLE1_TASKS = ("Ant-v5", "HalfCheetah-v5", "Walker2d-v5", "Hopper-v5")
+TABLE1_METHODS = ("wgail", "gail", "bc", "drex", "trex", "2iwil", "inverse_d")
+
+
+def print_paper_layout(runs) -> None:
+    """Table 1 (Stages 1 and 2) and Stage 3 as the paper lays them out: final x, mean ± sample SD
+    (seeds), with the paper's figure after the slash; a cell with no finished run says so."""
+    def cell(task, stage, method):
+        finals = [s["final_x"] for s in runs.get((task, stage, method), [])]
+        ours = "to run" if not finals else spread(finals, 2).replace(" (n=", " (")
+        return f"{ours} / {figure(paper.final_x(task, stage, method))}"
+
+    columns = [(task, stage) for task in TABLE1_TASKS for stage in ("stage1", "stage2")]
+    print("Table 1, final x: ours, mean ± sample SD (seeds) / the paper's (-v2):\n")
+    print("| method | " + " | ".join(f"{task} {stage}" for task, stage in columns) + " |")
+    print("|---|" + "---|" * len(columns))
+    for method in TABLE1_METHODS:
+        print(f"| {method} | " + " | ".join(cell(task, stage, method) for task, stage in columns) + " |")
+    print("\nStage 3, final x: ours / the paper's (-v2):\n")
+    print("| method | " + " | ".join(TABLE1_TASKS) + " |")
+    print("|---|" + "---|" * len(TABLE1_TASKS))
+    for method in ("wgail", "gail"):
+        print(f"| {method} | " + " | ".join(cell(task, "stage3", method) for task in TABLE1_TASKS) + " |")
+    print()
 
 
 def print_remedies(runs) -> None:

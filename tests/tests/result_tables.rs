@@ -94,6 +94,12 @@ fn the_papers_figures_stand_beside_ours() {
     let last = |start: &str| printed.lines().rfind(|l| l.starts_with(start)).unwrap();
     let versus = last("| HalfCheetah-v5 | stage1 | gail | 2 |");
     assert!(versus.contains("| +8.50 |") && versus.contains("| +18.45 |"), "{versus}");
+    // The paper's layout: every cell of Table 1 and Stage 3, ours / the paper's, the empty ones
+    // marked as still to run.
+    let grid = row("| wgail | ");
+    assert!(grid.starts_with("| wgail | to run / 111.81 | to run / 182.00 | 110.00 ± 0.00 (2) / 120.66 |"), "{grid}");
+    let stage3 = last("| wgail | ");
+    assert!(stage3.contains("| 150.00 ± 0.00 (2) / 187.58 |") && stage3.contains("to run / 15.56"), "{stage3}");
     // Table 2: the paper's mean weight per checkpoint beside WGAIL's on Stage 3.
     let weights = last("| HalfCheetah-v5 | stage3 | wgail |");
     assert!(
