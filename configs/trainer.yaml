@@ -66,6 +66,7 @@ ppo:
   hidden: [64, 64]
   adam_epsilon: 0.00001
   env_threads: 2
+  choose_env_threads: true # step on 1 of them where the steps measure that faster (a busy machine)
   fused_cpu_update: true   # the PPO update without libtorch on the CPU (false: on libtorch; BENCHMARKS.md)
   eval_interval_steps: 5000 # the paper's evaluation: 3 episodes every 5,000 steps (at the first
   eval_episodes: 3          # round past each multiple), the run's figure the mean of the last 50

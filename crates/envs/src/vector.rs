@@ -36,6 +36,8 @@ pub struct VecEnvSnapshot {
 pub struct VecEnv {
     envs: Vec<Env>,
     pool: Option<rayon::ThreadPool>,
+    /// Whether `step` uses the pool; stepping in the caller's thread gives the same results.
+    parallel: bool,
     last: VecStep,
 }
 
@@ -57,7 +59,27 @@ impl VecEnv {
             final_observations: vec![0.0; num_envs * obs_dim],
             infos: vec![StepInfo::default(); num_envs],
         };
-        Ok(VecEnv { envs, pool, last })
+        Ok(VecEnv { envs, pool, parallel: true, last })
+    }
+
+    /// Its worker threads (1: it steps in the caller's thread).
+    pub fn threads(&self) -> usize {
+        self.pool.as_ref().map_or(1, rayon::ThreadPool::current_num_threads)
+    }
+
+    /// Steps on the worker threads (`true`, the default) or in the caller's thread. The results
+    /// are the same either way; which is faster depends on the machine and its load.
+    pub fn set_parallel(&mut self, parallel: bool) {
+        self.parallel = parallel;
+    }
+
+    /// The threads `step` uses now.
+    pub fn threads_in_use(&self) -> usize {
+        if self.parallel {
+            self.threads()
+        } else {
+            1
+        }
     }
 
     pub fn num_envs(&self) -> usize {
@@ -77,6 +99,11 @@ impl VecEnv {
             env.observe(row).expect("row has the observation's length");
         }
         &self.last.observations
+    }
+
+    /// The last step's result (after a reset, its rows are the reset's, with default infos).
+    pub fn last_step(&self) -> &VecStep {
+        &self.last
     }
 
     /// The observations to act on next: after `reset`, `step` or `restore`.
@@ -131,7 +158,7 @@ impl VecEnv {
             }
             Ok(())
         };
-        match &self.pool {
+        match self.pool.as_ref().filter(|_| self.parallel) {
             None => self
                 .envs
                 .iter_mut()

@@ -161,7 +161,8 @@ fn truncates_at_1000_steps() {
     }
 }
 
-/// The vector env steps each copy exactly as a lone env would, auto-resetting in the same step.
+/// The vector env steps each copy exactly as a lone env would, auto-resetting in the same step,
+/// on its threads and in the caller's alike (it switches every 50 steps here).
 #[test]
 fn the_vector_env_matches_lone_envs_including_auto_resets() {
     let (task, copies, steps) = (Task::Hopper, 3, 400);
@@ -176,6 +177,8 @@ fn the_vector_env_matches_lone_envs_including_auto_resets() {
     let mut resets = 0;
     for t in 0..steps {
         let actions: Vec<f64> = (0..copies * act_dim).map(|k| ((t * 7 + k * 13) % 17) as f64 / 8.0 - 1.0).collect();
+        vector.set_parallel(t / 50 % 2 == 0);
+        assert_eq!(vector.threads_in_use(), if t / 50 % 2 == 0 { 2 } else { 1 });
         let result = vector.step(&actions).unwrap().clone();
         for (i, env) in lone.iter_mut().enumerate() {
             let info = env.step(&actions[i * act_dim..(i + 1) * act_dim], &mut obs).unwrap();

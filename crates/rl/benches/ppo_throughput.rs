@@ -31,6 +31,7 @@ fn main() {
         num_envs: 8,
         steps_per_env: 256,
         env_threads,
+        choose_env_threads: false,
         fused_cpu_update,
         algorithm,
         ..PpoConfig::default()

@@ -50,6 +50,9 @@ pub struct PpoConfig {
     pub adam_epsilon: f64,
     /// Threads stepping the env copies (1: in the training thread).
     pub env_threads: usize,
+    /// With `env_threads` above 1, step the copies in the training thread instead wherever the
+    /// env's steps measure that faster ([`crate::env_threads`]); the results are the same either way.
+    pub choose_env_threads: bool,
     /// On the CPU, run the update without libtorch ([`crate::fused`]): the same arithmetic,
     /// rounded differently, several times faster.
     pub fused_cpu_update: bool,
@@ -87,6 +90,7 @@ impl Default for PpoConfig {
             log_std_init: 0.0,
             adam_epsilon: 1e-5,
             env_threads: 1,
+            choose_env_threads: true,
             fused_cpu_update: false,
             eval_interval_steps: 20_480,
             eval_episodes: DEFAULT_EVAL_EPISODES,

@@ -14,6 +14,7 @@ use wgail_envs::{Env, EnvError, VecEnv};
 
 use crate::adam::Adam;
 use crate::config::{Algorithm, PpoConfig};
+use crate::env_threads::ChoosingEnv;
 use crate::eval::{evaluate, Evaluation};
 use crate::gae::{advantages, Next};
 use crate::inference::to_vec_f32;
@@ -56,7 +57,12 @@ impl OnPolicyLearner {
     /// `i` seeded `seed + i`.
     pub fn new(config: PpoConfig, device: Device) -> Result<OnPolicyLearner, StepError> {
         let env = VecEnv::new(config.task, config.num_envs, config.env_threads)?;
-        OnPolicyLearner::with_env(config, Box::new(env), device)
+        let env: Box<dyn VectorEnv> = if config.choose_env_threads && env.threads() > 1 {
+            Box::new(ChoosingEnv::new(env))
+        } else {
+            Box::new(env)
+        };
+        OnPolicyLearner::with_env(config, env, device)
     }
 
     /// A fresh run on `env`, which must be `config.num_envs` copies of `config.task`.

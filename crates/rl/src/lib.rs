@@ -14,6 +14,7 @@ pub mod bc;
 pub mod checkpoint;
 pub mod config;
 pub mod drex;
+pub mod env_threads;
 pub mod eval;
 pub mod fused;
 pub mod gae;

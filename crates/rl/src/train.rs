@@ -51,6 +51,10 @@ pub struct MetricsRow {
     pub update_stats: UpdateStats,
     /// Env steps per second of training: the rollout and the update phases.
     pub steps_per_s: f64,
+    /// The threads the copies step on at the rollout's end, where the env chooses them
+    /// (`ppo.choose_env_threads`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub env_threads: Option<usize>,
     #[serde(flatten)]
     pub phases: PhaseSeconds,
     /// The reward source's own figures (the discriminator's, for GAIL).
@@ -262,6 +266,7 @@ pub fn train<R: RewardSource>(
             eval_final_x: evaluation.as_ref().map(Evaluation::mean_final_x),
             update_stats,
             steps_per_s: rollout.len() as f64 / phases.training_s(),
+            env_threads: learner.env.chosen_threads(),
             phases,
             reward: reward.metrics(),
         };

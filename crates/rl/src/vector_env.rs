@@ -26,6 +26,11 @@ pub trait VectorEnv: Send {
     /// (a remote sim), and a resumed run then starts new episodes.
     fn snapshot(&self) -> Option<VecEnvSnapshot>;
     fn restore(&mut self, snapshot: &VecEnvSnapshot) -> Result<(), StepError>;
+    /// The threads it steps its copies on now, where it chooses them itself
+    /// ([`crate::env_threads::ChoosingEnv`]).
+    fn chosen_threads(&self) -> Option<usize> {
+        None
+    }
 }
 
 impl VectorEnv for VecEnv {

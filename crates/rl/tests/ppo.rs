@@ -70,6 +70,36 @@ fn a_seed_fixes_the_run_and_another_seed_changes_it() {
     assert_eq!(strip_timing(metrics(&dirs[0])), strip_timing(metrics(&dirs[1])));
 }
 
+/// The copies step on the env's threads or in the training thread, as configured or as the
+/// env chooses them from its steps' times, with the same result.
+#[test]
+fn the_env_threads_chosen_or_fixed_do_not_change_the_run() {
+    tch::set_num_threads(1);
+    let settings = [(1, false), (2, false), (2, true)];
+    let dirs: Vec<_> = settings.iter().map(|_| tempfile::tempdir().unwrap()).collect();
+    let mut runs: Vec<OnPolicyLearner> = settings
+        .iter()
+        .map(|&(env_threads, choose_env_threads)| {
+            let config = PpoConfig { env_threads, choose_env_threads, ..small(Task::Hopper, 3, 768) };
+            OnPolicyLearner::new(config, Device::Cpu).unwrap()
+        })
+        .collect();
+    for (ppo, dir) in runs.iter_mut().zip(&dirs) {
+        run(ppo, dir.path());
+    }
+    assert_eq!(first_difference(&params(&runs[0]), &params(&runs[1])), None);
+    assert_eq!(first_difference(&params(&runs[0]), &params(&runs[2])), None);
+    let threads = |d: &tempfile::TempDir| -> Vec<Option<usize>> {
+        read_metrics(&d.path().join(train::METRICS_FILE)).unwrap().iter().map(|r| r.env_threads).collect()
+    };
+    assert!(threads(&dirs[1]).iter().all(Option::is_none), "{:?}", threads(&dirs[1]));
+    // Each row says what the env chose; the first probe (vector steps 16 to 271) took both modes,
+    // and which won depends on this machine's speed.
+    let chosen = threads(&dirs[2]);
+    assert_eq!(chosen.len(), 6);
+    assert!(chosen.iter().all(|t| matches!(t, Some(1 | 2))), "{chosen:?}");
+}
+
 fn read_metrics_text(text: &str) -> Vec<train::MetricsRow> {
     text.lines().map(|l| serde_json::from_str(l).unwrap()).collect()
 }

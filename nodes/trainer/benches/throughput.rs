@@ -7,7 +7,8 @@
 //!
 //! In process, it runs the trainer's settings with the fused CPU update (the PPO update and D's
 //! steps off libtorch: `ppo.fused_cpu_update` and `discriminator.fused_cpu_update`) on 2 and on
-//! 1 env thread, the same on libtorch, and without D's gradient penalty; over ROS 2, fused, on one
+//! 1 env thread, and on whichever of the two the learner measures faster (`ppo.choose_env_threads`,
+//! the default), the same on libtorch, and without D's gradient penalty; over ROS 2, fused, on one
 //! and two sim nodes and on one under SROS2 (authenticated, signed, encrypted). Each row gives
 //! the seconds of each phase, summed over the run, from the run's metrics.
 
@@ -36,6 +37,13 @@ fn config(task: Task, steps: u64, env_threads: usize) -> TrainerConfig {
     config.checkpoint_interval_steps = u64::MAX / 2;
     config.ppo.fused_cpu_update = true;
     config.discriminator.fused_cpu_update = true;
+    config.ppo.choose_env_threads = false;
+    config
+}
+
+/// With the env choosing between its threads and one from its steps' times (the default).
+fn chosen_threads(mut config: TrainerConfig) -> TrainerConfig {
+    config.ppo.choose_env_threads = true;
     config
 }
 
@@ -140,6 +148,10 @@ async fn main() {
     let in_process = [
         ("in process, 8 copies, 2 env threads, fused CPU update", config(task, steps, 2)),
         ("in process, 8 copies, 1 env thread, fused CPU update", config(task, steps, 1)),
+        (
+            "in process, 8 copies, 2 env threads or 1 as measured faster (the default), fused",
+            chosen_threads(config(task, steps, 2)),
+        ),
         ("in process, 8 copies, 2 env threads, on libtorch", libtorch(config(task, steps, 2))),
         ("in process, 8 copies, 1 env thread, on libtorch", libtorch(config(task, steps, 1))),
         ("in process, 8 copies, 2 env threads, fused, plain D (no gradient penalty)", plain_d(config(task, steps, 2))),
