@@ -101,7 +101,7 @@ impl VecEnv {
         &self.last.observations
     }
 
-    /// The last step's result (after a reset, its rows are the reset's, with default infos).
+    /// The last step's result; after a reset or a restore only its `observations` are new.
     pub fn last_step(&self) -> &VecStep {
         &self.last
     }
