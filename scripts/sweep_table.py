@@ -2,8 +2,8 @@
 """Builds the sweep's tables from its runs' summary.json files (scripts/sweep writes them):
 first Table 1 and Stage 3 as the paper lays them out, every cell (those still to run marked);
 then the final x-position and return per task, stage and method as mean ± sample standard
-deviation over seeds with the 95% confidence interval's half-width; WGAIL against each other method by a
-paired t-test over the seeds both have; and for the weighted methods the mean weight per source
+deviation over seeds with the 95% confidence interval's half-width; WGAIL against each other
+method by a paired t-test over the seeds both have; and for the weighted methods the mean weight per source
 checkpoint and the ROC AUC of the weight for "from the best checkpoint in this stage"; then the
 ratio study (Figure 2, the stage2-ratio<α> stages): per α, WGAIL's and GAIL's final x, their
 paired difference and WGAIL's weight AUC. The paper's own figures (scripts/paper_reference.py)
