@@ -3,9 +3,13 @@
 //! Where the weights rank operators unexpectedly, this says which term does it; the per-pair AUC
 //! of each term alone says which one mixes the most confident operator's pairs with the rest.
 //!
-//! cargo run --release -p wgail-experiment --example eq19_terms -- CHECKPOINT BAG...
+//! cargo run --release -p wgail-experiment --example eq19_terms -- [--pairs OUT.jsonl] CHECKPOINT BAG...
+//!
+//! `--pairs` also writes every pair's terms, with its operator and its step within its
+//! demonstration, to say where in a demonstration a term parts the operators.
 
 use std::collections::BTreeMap;
+use std::io::Write;
 use std::path::PathBuf;
 
 use wgail_experiment::run::Trainer;
@@ -13,8 +17,14 @@ use wgail_experiment::summary::best_operator_auc;
 use wgail_rl::inference::to_vec_f32;
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
-    let args: Vec<String> = std::env::args().skip(1).collect();
-    let [checkpoint, bags @ ..] = &args[..] else { return Err("usage: eq19_terms CHECKPOINT BAG...".into()) };
+    let mut args: Vec<String> = std::env::args().skip(1).collect();
+    let pairs_out = match args.first().map(String::as_str) {
+        Some("--pairs") if args.len() > 1 => Some(PathBuf::from(args.drain(..2).nth(1).unwrap_or_default())),
+        _ => None,
+    };
+    let [checkpoint, bags @ ..] = &args[..] else {
+        return Err("usage: eq19_terms [--pairs OUT.jsonl] CHECKPOINT BAG...".into());
+    };
     let bags: Vec<PathBuf> = bags.iter().map(PathBuf::from).collect();
     let trainer = Trainer::resume(checkpoint.as_ref(), &bags, None, None)?;
     let gail = trainer.gail.as_ref().ok_or("a BC run has no discriminator")?;
@@ -22,6 +32,21 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let log_pi = to_vec_f32(&gail.demo_log_probs(&learner.net, &learner.observation_normalizer));
     let logits = to_vec_f32(&gail.demo_logits());
     let beta = trainer.config.beta;
+    if let Some(path) = &pairs_out {
+        let mut out = std::io::BufWriter::new(std::fs::File::create(path)?);
+        let mut step_in_demo = vec![0usize; gail.demos.demos.len()];
+        for (pair, &demo) in gail.demos.demo_of_pair.iter().enumerate() {
+            let info = &gail.demos.demos[demo as usize];
+            let step = step_in_demo[demo as usize];
+            step_in_demo[demo as usize] += 1;
+            writeln!(
+                out,
+                r#"{{"operator":"{}","demo_id":"{}","step":{step},"log_pi":{},"neg_logit_d":{}}}"#,
+                info.operator_name, info.demo_id, log_pi[pair], -logits[pair]
+            )?;
+        }
+        out.flush()?;
+    }
     let mut by_operator: BTreeMap<&str, (f64, f64, usize)> = BTreeMap::new();
     for (pair, &demo) in gail.demos.demo_of_pair.iter().enumerate() {
         let entry = by_operator.entry(&gail.demos.demos[demo as usize].operator_name).or_default();

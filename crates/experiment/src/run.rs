@@ -305,7 +305,6 @@ impl Trainer {
         }
         let gail = new_gail(&config, &data.demos, learner.device, Some(checkpoint_dir))?;
         let learned_reward = new_learned_reward(&config, &data.demos, Some(checkpoint_dir))?;
-        keep_rows_up_to(&run_dir.join(layout::WEIGHTS_HISTORY_FILE), learner.counters.env_steps)?;
         Ok(Trainer { config, run_dir, data, learner, gail, learned_reward, provenance })
     }
 
@@ -320,11 +319,14 @@ impl Trainer {
         PairWeighting::of(self.gail.as_ref(), self.learned_reward.as_ref())
     }
 
-    /// Trains until the budget or `stop`, then writes the outputs.
+    /// Trains until the budget or `stop`, then writes the outputs. A resumed run first drops
+    /// the history rows written after its checkpoint; opening a run alone changes nothing.
     pub fn run(&mut self, stop: Arc<AtomicBool>, mut on_event: impl FnMut(Event)) -> Result<Summary> {
         let initial = self.weights_update();
-        if self.learner.counters.env_steps == 0 {
-            append_json_line(&self.run_dir.join(layout::WEIGHTS_HISTORY_FILE), &initial)?;
+        let history = self.run_dir.join(layout::WEIGHTS_HISTORY_FILE);
+        match self.learner.counters.env_steps {
+            0 => append_json_line(&history, &initial)?,
+            steps => keep_rows_up_to(&history, steps)?,
         }
         on_event(Event::Weights(&initial));
         match self.config.method {

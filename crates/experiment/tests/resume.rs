@@ -104,6 +104,11 @@ fn stopped_and_resumed_equals_uninterrupted(config: TrainerConfig) {
     std::fs::remove_dir_all(&latest).unwrap();
     let latest = resolve_checkpoint(&cut).unwrap();
     assert_eq!(latest, checkpoint_dir(&cut, 256));
+    let history = |run: &std::path::Path| std::fs::read_to_string(run.join(WEIGHTS_HISTORY_FILE)).unwrap();
+    let before = history(&cut);
+    // Opening a checkpoint, as an analysis does, leaves the run's files alone.
+    drop(Trainer::resume(&latest, &bags, None, None).unwrap());
+    assert_eq!(history(&cut), before, "opening a checkpoint changed the weights history");
     let mut resumed = Trainer::resume(&latest, &bags, None, None).unwrap();
     resumed.run(Arc::new(AtomicBool::new(false)), |_| {}).unwrap();
 
@@ -115,7 +120,6 @@ fn stopped_and_resumed_equals_uninterrupted(config: TrainerConfig) {
     }
     assert_eq!(straight.weights_update(), resumed.weights_update(), "the published weights differ after resuming");
     assert_eq!(straight.learner.net.params_to_vec(), resumed.learner.net.params_to_vec(), "the policy differs");
-    let history = |run: &std::path::Path| std::fs::read_to_string(run.join(WEIGHTS_HISTORY_FILE)).unwrap();
     assert_eq!(history(&cut), history(&dir.path().join("straight")), "the weights history differs");
 
     // A finished run given a larger budget trains on to it.
