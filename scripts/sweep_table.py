@@ -124,8 +124,8 @@ def print_paper_layout(runs) -> None:
 
 
 def print_remedies(runs) -> None:
-    """Each remedy's WGAIL runs (stage<k>-remedy-<name>) against the paper's WGAIL on the same stage, by seed."""
-    remedies = sorted(key for key in runs if "-remedy-" in key[1] and key[2] == "wgail")
+    """Each remedy's runs (stage<k>-remedy-<name>) against the paper's WGAIL on the same stage, by seed."""
+    remedies = sorted(key for key in runs if "-remedy-" in key[1])
     if not remedies:
         return
     print("\nThe remedies for the weights against the paper's WGAIL on the same bags, paired by seed:\n")
