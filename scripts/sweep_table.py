@@ -47,6 +47,7 @@ def main() -> None:
             unfinished.append(str(path.parent))  # interrupted: the sweep resumes it
             continue
         task, stage, method = path.parts[-4], path.parts[-3], summary["method"]
+        summary["history_path"] = path.parent / "weights_history.jsonl"
         if stage.startswith(RATIO_STAGE):
             ratios[(task, float(stage[len(RATIO_STAGE):]), method)].append(summary)
         else:
@@ -91,9 +92,50 @@ def main() -> None:
         theirs = paper.mean_weights(task, stage, method)
         table2 = "-" if theirs is None else ", ".join(f"{op} {w:.3f}" for op, w in theirs.items())
         print(f"| {task} | {stage} | {method} | {weights} | {table2} | {spread([s.get('best_operator_auc') for s in summaries], 3)} |")
+    print_weights_over_training(runs)
     if ratios:
         print_ratio_study(ratios)
     print_remedies(runs)
+
+
+HISTORY_STEPS = (100_000, 500_000, 1_000_000)
+
+
+def best_operator_ratio(row, operators) -> float:
+    """The most confident operator's mean weight over the other operators', each over its pairs."""
+    best = max(operators, key=lambda op: operators[op].get("confidence") or 0.0)
+    sums = defaultdict(lambda: [0.0, 0])
+    for demo in row["demos"]:
+        side = sums[demo["operator_name"] == best]
+        side[0] += demo["mean_weight"] * demo["steps"]
+        side[1] += demo["steps"]
+    (rest, rest_pairs), (ours, our_pairs) = sums[False], sums[True]
+    return (ours / our_pairs) / (rest / rest_pairs)
+
+
+def print_weights_over_training(runs) -> None:
+    """Per weighted run with its weights history kept: the most confident operator's mean weight
+    over the rest's at the estimations nearest 100k, 500k and 1M steps (above 1: the right way)."""
+    rows = []
+    for (task, stage, method), summaries in sorted(runs.items()):
+        for summary in sorted(summaries, key=lambda s: s["seed"]):
+            path = summary["history_path"]
+            if method in ("gail", "bc", "2iwil") or not path.exists():
+                continue
+            history = [json.loads(line) for line in path.open()]
+            estimated = [row for row in history if row["estimation"] > 0]
+            if not estimated:
+                continue
+            nearest = [min(estimated, key=lambda row: abs(row["env_steps"] - steps)) for steps in HISTORY_STEPS]
+            ratios = " | ".join(f"{best_operator_ratio(row, summary['operators']):.2f}" for row in nearest)
+            rows.append(f"| {task} | {stage} | {method} | {summary['seed']} | {ratios} | {len(estimated)} |")
+    if not rows:
+        return
+    print("\nThe weights over training: the most confident operator's mean weight over the rest's, at the "
+          "estimation nearest each step count (above 1 is the right way round):\n")
+    print("| task | stage | method | seed | 100k | 500k | 1M | estimations |")
+    print("|---|---|---|---:|---:|---:|---:|---:|")
+    print("\n".join(rows))
 
 
 # The paper's Table 1 layout: its tasks, in its order, and its methods, w = 1/D added.

@@ -107,3 +107,37 @@ fn the_papers_figures_stand_beside_ours() {
         "{weights}"
     );
 }
+
+#[test]
+fn the_weights_over_training_compare_the_most_confident_operator_with_the_rest() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut wgail = summary("wgail", 1, 110.0, &[]);
+    wgail["operators"] = json!({
+        "good": { "mean_weight": 1.5, "confidence": 0.9 },
+        "poor": { "mean_weight": 0.5, "confidence": 0.2 },
+    });
+    write_summary(dir.path(), "Hopper-v5/stage2/wgail-s1", wgail);
+    // Two poor demonstrations of different lengths: the rest's mean weight is over its pairs.
+    let row = |steps: u64, estimation: u64, good: f64, poor: [f64; 2]| {
+        json!({ "env_steps": steps, "estimation": estimation, "demos": [
+            { "operator_name": "good", "steps": 100, "mean_weight": good },
+            { "operator_name": "poor", "steps": 300, "mean_weight": poor[0] },
+            { "operator_name": "poor", "steps": 100, "mean_weight": poor[1] },
+        ]})
+        .to_string()
+    };
+    let history = [
+        row(0, 0, 1.0, [1.0, 1.0]),
+        row(100_352, 1, 2.0, [1.0, 1.0]),
+        row(501_760, 5, 1.0, [1.0, 3.0]),
+        row(1_001_472, 10, 0.5, [2.0, 2.0]),
+    ];
+    std::fs::write(dir.path().join("Hopper-v5/stage2/wgail-s1/weights_history.jsonl"), history.join("\n")).unwrap();
+    let printed = tables(dir.path());
+    let line = printed
+        .lines()
+        .find(|l| l.starts_with("| Hopper-v5 | stage2 | wgail | 1 | 2.00"))
+        .unwrap_or_else(|| panic!("{printed}"));
+    // 2 / 1, then 1 / ((300 + 300) / 400) = 0.67, then 0.5 / 2 = 0.25, over 3 estimations.
+    assert_eq!(line, "| Hopper-v5 | stage2 | wgail | 1 | 2.00 | 0.67 | 0.25 | 3 |");
+}
