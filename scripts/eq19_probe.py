@@ -56,7 +56,7 @@ def collect(runs: Path, out: Path):
                     capture_output=True, text=True, check=True,
                 ).stdout
                 rows = [json.loads(line) for line in open(pairs.name)]
-            aucs = AUC_LINE.search(printed)
+            aucs = AUC_LINE.search(printed) or [None, "n/a", "n/a", "n/a"]
             log_pi = [r["log_pi"] for r in rows]
             neg_logit_d = [r["neg_logit_d"] for r in rows]
             line = {

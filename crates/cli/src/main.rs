@@ -75,6 +75,13 @@ enum Command {
         /// against it, in plain words, and fail when it misses.
         #[arg(long, value_name = "CHECKPOINT")]
         skill: Option<std::path::PathBuf>,
+        /// Also open the run's last checkpoint (or --checkpoint) on its bags and print Eq. 19's
+        /// two terms per operator, log π_θ(a|s) and −logit D(s,a): which one the weights follow.
+        #[arg(long)]
+        terms: bool,
+        /// The checkpoint for --terms, instead of the last one.
+        #[arg(long, value_name = "DIR", requires = "terms")]
+        checkpoint: Option<std::path::PathBuf>,
     },
 }
 
@@ -124,7 +131,7 @@ fn main() -> std::process::ExitCode {
         Command::Ppo(command) => ppo::run(command),
         Command::Train(args) => train::train(args),
         Command::Weights(args) => train::watch(args),
-        Command::Report { run, skill } => train::report(run, skill),
+        Command::Report { run, skill, terms, checkpoint } => train::report(run, skill, terms, checkpoint),
     };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,

@@ -203,14 +203,18 @@ pub fn watch(args: WeightsArgs) -> Result<()> {
     })
 }
 
-/// Redraws a trainer run's plots into `<run>/report/` and prints its summary.
-pub fn report(run: PathBuf, skill: Option<PathBuf>) -> Result<()> {
+/// Redraws a trainer run's plots into `<run>/report/` and prints its summary, with Eq. 19's
+/// terms where asked (at `checkpoint`, or the last one).
+pub fn report(run: PathBuf, skill: Option<PathBuf>, terms: bool, checkpoint: Option<PathBuf>) -> Result<()> {
     wgail_experiment::report::write(&run).with_context(|| format!("drawing the report of {}", run.display()))?;
     let path = run.join(SUMMARY_FILE);
     let text = std::fs::read_to_string(&path).with_context(|| format!("reading {}", path.display()))?;
     let summary: Summary =
         serde_json::from_str(&text).with_context(|| format!("{}: not a trainer summary", path.display()))?;
     let evaluation = print_summary(&summary, &run);
+    if terms {
+        print_terms(&run, checkpoint)?;
+    }
     let Some(skill) = skill else { return Ok(()) };
     // The skill's figure, by the protocol operator skills are judged by.
     let loaded = wgail_rl::checkpoint::load_policy(&wgail_rl::train::resolve_checkpoint(&skill)?)?;
@@ -233,6 +237,31 @@ pub fn report(run: PathBuf, skill: Option<PathBuf>) -> Result<()> {
     }
     println!("verdict: the skill is {} ({episodes} sampled episodes)", skill.display());
     anyhow::ensure!(!verdict.failed, "this run missed the bar (see the verdict lines above)");
+    Ok(())
+}
+
+/// Eq. 19's terms at one of the run's checkpoints (its last by default), on the bags it was
+/// trained on, as its provenance names them.
+fn print_terms(run: &Path, checkpoint: Option<PathBuf>) -> Result<()> {
+    let checkpoint = match checkpoint {
+        Some(dir) => dir,
+        None => wgail_rl::train::resolve_checkpoint(run)?,
+    };
+    let path = run.join(PROVENANCE_FILE);
+    let text = std::fs::read_to_string(&path).with_context(|| format!("reading {}", path.display()))?;
+    let provenance: serde_json::Value =
+        serde_json::from_str(&text).with_context(|| format!("{}: not a trainer provenance file", path.display()))?;
+    let bags: Vec<wgail_bag::weights::BagRef> = serde_json::from_value(provenance["bags"].clone())
+        .with_context(|| format!("{}: no list of bags", path.display()))?;
+    let bags: Vec<PathBuf> = bags.into_iter().map(|bag| PathBuf::from(bag.path)).collect();
+    if let Some(bag) = bags.iter().find(|bag| !bag.exists()) {
+        anyhow::bail!("the run's bag {} is not there (run from where it was trained)", bag.display());
+    }
+    let trainer = wgail_experiment::run::Trainer::resume(&checkpoint, &bags, None, None)
+        .with_context(|| format!("opening {}", checkpoint.display()))?;
+    let terms = wgail_experiment::eq19::Eq19Terms::of(&trainer)?;
+    print!("at {}: {}", checkpoint.display(), terms.table());
+    println!("{}", terms.reading());
     Ok(())
 }
 

@@ -226,3 +226,38 @@ fn a_timeout_that_is_not_a_number_of_seconds_is_refused_by_name() {
         assert!(stderr.contains(option) && stderr.contains("is not a number of seconds"), "{args:?}: {stderr}");
     }
 }
+
+#[test]
+fn report_terms_prints_eq19s_terms_per_operator_and_names_a_bag_that_moved() {
+    let dir = tempfile::tempdir().unwrap();
+    let shipped = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../bags/hopper-good-poor");
+    let bag = dir.path().join("bag");
+    std::fs::create_dir(&bag).unwrap();
+    for file in std::fs::read_dir(&shipped).unwrap().flatten() {
+        std::fs::copy(file.path(), bag.join(file.file_name())).unwrap();
+    }
+    let run = dir.path().join("run");
+    let (bag_arg, run_arg) = (bag.to_str().unwrap(), run.to_str().unwrap());
+    let schedule = ["--set", "schedule.warmup_steps=1024", "--set", "schedule.interval_steps=1024"];
+    let mut train = vec!["train", "--bag", bag_arg, "--out", run_arg, "--steps", "2048", "--quiet"];
+    train.extend(schedule);
+    train.extend(["--loopback", "--domain", "214"]);
+    let output = wgail(&train);
+    assert!(output.status.success(), "{}", String::from_utf8_lossy(&output.stderr));
+
+    let output = wgail(&["report", run_arg, "--terms"]);
+    let text = stdout(&output);
+    assert!(output.status.success(), "{}", String::from_utf8_lossy(&output.stderr));
+    assert!(text.contains("Eq. 19's terms (β = 1), means over each operator's pairs:"), "{text}");
+    assert!(text.contains("| good | 2090 |") && text.contains("| poor | 580 |"), "{text}");
+    assert!(text.contains("per-pair AUC for the most confident operator against the rest: log π_θ alone"), "{text}");
+
+    let moved = dir.path().join("moved");
+    std::fs::rename(&bag, &moved).unwrap();
+    let output = wgail(&["report", run_arg, "--terms"]);
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert!(!output.status.success());
+    assert!(stderr.contains(&format!("the run's bag {bag_arg} is not there")), "{stderr}");
+    let output = wgail(&["report", run_arg, "--checkpoint", run_arg]);
+    assert!(!output.status.success() && String::from_utf8_lossy(&output.stderr).contains("--terms"));
+}

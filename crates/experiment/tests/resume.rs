@@ -10,7 +10,6 @@ use wgail_envs::Task;
 use wgail_experiment::config::{Method, TrainerConfig};
 use wgail_experiment::layout::WEIGHTS_HISTORY_FILE;
 use wgail_experiment::run::{Event, Trainer};
-use wgail_rl::config::PpoConfig;
 use wgail_rl::gail::{DiscriminatorConfig, WeightSchedule};
 use wgail_rl::train::{checkpoint_dir, resolve_checkpoint};
 
@@ -18,18 +17,7 @@ fn config() -> TrainerConfig {
     TrainerConfig {
         method: Method::Wgail,
         schedule: WeightSchedule { warmup_steps: 256, interval_steps: 256, stop_steps: 1024 },
-        ppo: PpoConfig {
-            task: Task::Hopper,
-            seed: 4,
-            total_steps: 1024,
-            num_envs: 2,
-            steps_per_env: 64,
-            minibatch_size: 64,
-            epochs: 2,
-            eval_interval_steps: 512,
-            eval_episodes: 1,
-            ..PpoConfig::default()
-        },
+        ppo: support::small_ppo(4, 1024),
         discriminator: DiscriminatorConfig { batch_size: 64, ..Default::default() },
         checkpoint_interval_steps: 256,
         ..TrainerConfig::default()

@@ -8,6 +8,7 @@ use wgail_bag::qos::{Durability, History, Reliability};
 use wgail_bag::{BagWriter, QosProfile, SplitPolicy, Stamps};
 use wgail_envs::{Env, Task};
 use wgail_msgs::{EnvSpec, EpisodeEvent, StepRecord};
+use wgail_rl::config::PpoConfig;
 
 /// The action an operator takes for an observation.
 pub type Act<'a> = Box<dyn Fn(&[f64]) -> Vec<f64> + 'a>;
@@ -83,4 +84,21 @@ pub fn write_bag(dir: &Path, task: Task, operators: &[Operator], seed: u64) -> P
 /// The repository root, for the shipped experts.
 pub fn repo_root() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../..").canonicalize().unwrap()
+}
+
+/// A small PPO on Hopper for the trainer's tests: 2 copies of 64 steps per update, 2 epochs,
+/// one evaluation episode every 512 steps.
+pub fn small_ppo(seed: u64, total_steps: u64) -> PpoConfig {
+    PpoConfig {
+        task: Task::Hopper,
+        seed,
+        total_steps,
+        num_envs: 2,
+        steps_per_env: 64,
+        minibatch_size: 64,
+        epochs: 2,
+        eval_interval_steps: 512,
+        eval_episodes: 1,
+        ..PpoConfig::default()
+    }
 }
