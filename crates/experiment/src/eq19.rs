@@ -4,6 +4,7 @@
 
 use serde::Serialize;
 
+use crate::config::Method;
 use crate::run::Trainer;
 use crate::summary::best_operator_auc;
 use crate::{ExperimentError, Result};
@@ -42,6 +43,8 @@ pub struct TermAucs {
 
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Eq19Terms {
+    /// The run's method: only WGAIL's weights come from Eq. 19.
+    pub method: String,
     pub beta: f64,
     pub operators: Vec<OperatorTerms>,
     /// Sample standard deviations over the pairs, in nats.
@@ -112,6 +115,7 @@ impl Eq19Terms {
             _ => None,
         };
         Ok(Eq19Terms {
+            method: trainer.config.method.name().to_owned(),
             beta,
             operators,
             sd_log_pi: sample_sd(&log_pi),
@@ -152,7 +156,13 @@ impl Eq19Terms {
     /// What the figures mean, in plain words: which term the weights follow.
     pub fn reading(&self) -> String {
         let ratio = self.sd_log_pi / self.sd_neg_logit_d;
-        if ratio > 5.0 {
+        if self.method != Method::Wgail.name() {
+            format!(
+                "this {} run's weights do not come from Eq. 19; the terms say what WGAIL's would follow here \
+                 (log π_θ varies {ratio:.1} times as much as −logit D over the pairs)",
+                self.method
+            )
+        } else if ratio > 5.0 {
             format!(
                 "log π_θ varies {ratio:.0} times as much as −logit D over the pairs, so the weights order the pairs by \
                  how likely the agent is to take them: they favour whichever operator the agent already imitates"

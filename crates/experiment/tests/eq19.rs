@@ -87,6 +87,7 @@ fn the_terms_add_up_to_the_trainers_log_weights_and_leave_the_run_alone() {
     assert_eq!(last_steps, terms.pairs.len(), "each demonstration's steps run 0, 1, … without a gap");
     assert!(terms.auc.is_some() && terms.sd_log_pi > 0.0 && terms.sd_neg_logit_d > 0.0);
     assert!(terms.table().contains(&format!("| steady | {} |", pairs_of("steady"))), "{}", terms.table());
+    assert!(!terms.reading().starts_with("this"), "{}", terms.reading());
 
     // Opening an earlier checkpoint, as `wgail report --terms` does, changes no file of the run.
     let files = |run: &std::path::Path| -> Vec<(String, Vec<u8>)> {
@@ -109,10 +110,14 @@ fn the_terms_add_up_to_the_trainers_log_weights_and_leave_the_run_alone() {
 }
 
 #[test]
-fn a_run_without_a_discriminator_is_refused_with_its_method_named() {
+fn a_run_without_a_discriminator_is_refused_and_another_methods_is_named() {
     let dir = tempfile::tempdir().unwrap();
     let bags = vec![support::write_bag(&dir.path().join("bag"), Task::Hopper, &operators(), 11)];
     let trainer = Trainer::new(config(Method::Bc), &bags, &dir.path().join("run"), None).unwrap();
     let err = Eq19Terms::of(&trainer).expect_err("BC has no discriminator");
     assert!(format!("{err}").contains("bc run has no discriminator"), "{err}");
+    // GAIL has a discriminator and a policy, but its weights are not Eq. 19's, and the reading says so.
+    let gail = Trainer::new(config(Method::Gail), &bags, &dir.path().join("gail"), None).unwrap();
+    let reading = Eq19Terms::of(&gail).unwrap().reading();
+    assert!(reading.starts_with("this gail run's weights do not come from Eq. 19"), "{reading}");
 }
