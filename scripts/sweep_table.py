@@ -170,9 +170,18 @@ def print_remedies(runs) -> None:
     remedies = sorted(key for key in runs if "-remedy-" in key[1])
     if not remedies:
         return
-    print("\nThe remedies for the weights against the paper's WGAIL on the same bags, paired by seed:\n")
-    print("| task | remedy | seeds | weight AUC: remedy | paper's | difference (p) | final x: remedy | paper's | difference (p) |")
-    print("|---|---|---:|---|---|---:|---|---|---:|")
+    print("\nThe remedies for the weights against the paper's WGAIL on the same bags, paired by seed, "
+          "and the remedy's final x against GAIL's:\n")
+    print("| task | remedy | seeds | weight AUC: remedy | paper's | difference (p) | final x: remedy | paper's | "
+          "difference (p) | GAIL's final x | remedy − GAIL (p) |")
+    print("|---|---|---:|---|---|---:|---|---|---:|---|---:|")
+
+    def versus(ours, theirs):
+        if len(ours) < 2 or None in ours + theirs:
+            return "-"
+        diff, _, _, p = paired_t(ours, theirs)
+        return f"{diff:+.3f} ({p:.3f})"
+
     for task, stage, method in remedies:
         base_stage, remedy = stage.split("-remedy-")
         remedy_runs = {s["seed"]: s for s in runs[(task, stage, method)]}
@@ -181,11 +190,11 @@ def print_remedies(runs) -> None:
         cells = []
         for field in ("best_operator_auc", "final_x"):
             ours, theirs = [remedy_runs[k][field] for k in seeds], [base[k][field] for k in seeds]
-            versus = "-"
-            if len(seeds) >= 2 and None not in ours + theirs:
-                diff, _, _, p = paired_t(ours, theirs)
-                versus = f"{diff:+.3f} ({p:.3f})"
-            cells.append(f"{spread(ours, 3)} | {spread(theirs, 3)} | {versus}")
+            cells.append(f"{spread(ours, 3)} | {spread(theirs, 3)} | {versus(ours, theirs)}")
+        gail = {s["seed"]: s for s in runs.get((task, base_stage, "gail"), [])}
+        both = sorted(set(remedy_runs) & set(gail))
+        ours, theirs = [remedy_runs[k]["final_x"] for k in both], [gail[k]["final_x"] for k in both]
+        cells.append(f"{spread(theirs, 3)} | {versus(ours, theirs)}")
         print(f"| {task} | {remedy} ({base_stage}) | {len(seeds)} | {' | '.join(cells)} |")
 
 
