@@ -11,15 +11,10 @@ import sys
 from collections import defaultdict
 from pathlib import Path
 
-# One-sided 95% quantiles of Student's t, by degrees of freedom.
-T95 = {1: 6.314, 2: 2.920, 3: 2.353, 4: 2.132, 5: 2.015, 6: 1.943, 7: 1.895, 8: 1.860, 9: 1.833,
-       10: 1.812, 11: 1.796, 12: 1.782, 13: 1.771, 14: 1.761, 15: 1.753, 16: 1.746, 17: 1.740,
-       18: 1.734, 19: 1.729, 20: 1.725, 25: 1.708, 30: 1.697}
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from paired_stats import one_sided_lower_bound_95  # noqa: E402
+
 MARGIN = -0.10
-
-
-def t95(df: int) -> float:
-    return T95.get(df) or T95[max(k for k in T95 if k <= df)]
 
 
 def main() -> None:
@@ -45,7 +40,7 @@ def main() -> None:
         diff = [b - a for a, b in zip(base, fused)]
         n = len(diff)
         mean_diff, sd_diff = statistics.fmean(diff), statistics.stdev(diff)
-        bound = mean_diff - t95(n - 1) * sd_diff / n ** 0.5
+        bound = one_sided_lower_bound_95(diff)
         base_mean = statistics.fmean(base)
         share = bound / abs(base_mean)
         print(f"| mean ± sd | {base_mean:,.1f} ± {statistics.stdev(base):,.1f} | "

@@ -43,13 +43,24 @@ def t_two_sided_p(t: float, df: int) -> float:
     return _incomplete_beta(df / 2.0, 0.5, df / (df + t * t))
 
 
-def t_quantile_975(df: int) -> float:
-    """The two-sided 95% quantile of Student's t, by bisection on its tail."""
+def t_quantile(df: int, two_sided_p: float) -> float:
+    """The t whose two-sided tail is two_sided_p under Student's t, by bisection."""
     low, high = 0.0, 100.0
     for _ in range(200):
         middle = (low + high) / 2.0
-        low, high = (middle, high) if t_two_sided_p(middle, df) > 0.05 else (low, middle)
+        low, high = (middle, high) if t_two_sided_p(middle, df) > two_sided_p else (low, middle)
     return (low + high) / 2.0
+
+
+def t_quantile_975(df: int) -> float:
+    """The two-sided 95% quantile of Student's t."""
+    return t_quantile(df, 0.05)
+
+
+def one_sided_lower_bound_95(differences):
+    """The one-sided 95% lower confidence bound of the mean of paired differences (paired t)."""
+    n = len(differences)
+    return statistics.fmean(differences) - t_quantile(n - 1, 0.10) * statistics.stdev(differences) / math.sqrt(n)
 
 
 def mean_sd_ci(values):
@@ -79,4 +90,5 @@ if __name__ == "__main__":
     for t, df, p in [(2.776, 4, 0.05), (2.228, 10, 0.05), (4.303, 2, 0.05), (12.706, 1, 0.05), (1.0, 5, 0.3632)]:
         assert abs(t_two_sided_p(t, df) - p) < 5e-4, (t, df, t_two_sided_p(t, df))
     assert abs(t_quantile_975(2) - 4.303) < 1e-3 and abs(t_quantile_975(9) - 2.262) < 1e-3
+    assert abs(t_quantile(9, 0.10) - 1.833) < 1e-3  # the one-sided 95% quantile at 9 df
     print("paired_stats: ok")

@@ -15,7 +15,7 @@ from collections import defaultdict
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from paired_stats import mean_sd_ci, paired_t  # noqa: E402
+from paired_stats import mean_sd_ci, one_sided_lower_bound_95, paired_t  # noqa: E402
 import paper_reference as paper  # noqa: E402
 
 
@@ -196,6 +196,34 @@ def print_remedies(runs) -> None:
         ours, theirs = [remedy_runs[k]["final_x"] for k in both], [gail[k]["final_x"] for k in both]
         cells.append(f"{spread(theirs, 3)} | {versus(ours, theirs)}")
         print(f"| {task} | {remedy} ({base_stage}) | {len(seeds)} | {' | '.join(cells)} |")
+    print_noninferiority(runs, remedies)
+
+
+NONINFERIORITY_SEEDS, NONINFERIORITY_MARGIN = 10, -0.10
+
+
+def print_noninferiority(runs, remedies) -> None:
+    """Whether a remedy loses final x against the paper's WGAIL, where they share 10 or more
+    seeds: the one-sided 95% lower bound of the paired mean difference, as a share of WGAIL's
+    mean, against a margin of −10%."""
+    rows = []
+    for task, stage, method in remedies:
+        base_stage, remedy = stage.split("-remedy-")
+        remedy_runs = {s["seed"]: s["final_x"] for s in runs[(task, stage, method)]}
+        base = {s["seed"]: s["final_x"] for s in runs.get((task, base_stage, "wgail"), [])}
+        seeds = sorted(set(remedy_runs) & set(base))
+        if len(seeds) < NONINFERIORITY_SEEDS:
+            continue
+        bound = one_sided_lower_bound_95([remedy_runs[k] - base[k] for k in seeds])
+        share = bound / abs(sum(base[k] for k in seeds) / len(seeds))
+        verdict = "non-inferior" if share > NONINFERIORITY_MARGIN else "not shown non-inferior"
+        rows.append(f"| {task} | {remedy} ({base_stage}) | {len(seeds)} | {bound:+.3f} | {share:+.1%} | {verdict} |")
+    if rows:
+        print("\nDoes a remedy lose final x against the paper's WGAIL? The one-sided 95% lower bound of the paired "
+              f"mean difference, as a share of WGAIL's mean, against a margin of {NONINFERIORITY_MARGIN:.0%}:\n")
+        print("| task | remedy | seeds | lower bound | share of WGAIL's mean | at the margin |")
+        print("|---|---|---:|---:|---:|---|")
+        print("\n".join(rows))
 
 
 def print_ratio_study(ratios) -> None:

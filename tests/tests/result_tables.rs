@@ -141,3 +141,28 @@ fn the_weights_over_training_compare_the_most_confident_operator_with_the_rest()
     // 2 / 1, then 1 / ((300 + 300) / 400) = 0.67, then 0.5 / 2 = 0.25, over 3 estimations.
     assert_eq!(line, "| Hopper-v5 | stage2 | wgail | 1 | 2.00 | 0.67 | 0.25 | 3 |");
 }
+
+#[test]
+fn a_remedy_with_ten_paired_seeds_is_judged_against_a_ten_percent_margin() {
+    let dir = tempfile::tempdir().unwrap();
+    // WGAIL at 100 + k; one remedy 2 below it in each seed (non-inferior), another 15 below.
+    for seed in 1..=10u64 {
+        let base = 100.0 + seed as f64;
+        write_summary(dir.path(), &format!("Hopper-v5/stage2/wgail-s{seed}"), summary("wgail", seed, base, &[]));
+        let near = summary("inverse_d", seed, base - 2.0 + 0.1 * (seed % 3) as f64, &[]);
+        write_summary(dir.path(), &format!("Hopper-v5/stage2-remedy-near/inverse-d-s{seed}"), near);
+        let far = summary("inverse_d", seed, base - 15.0, &[]);
+        write_summary(dir.path(), &format!("Hopper-v5/stage2-remedy-far/inverse-d-s{seed}"), far);
+    }
+    let printed = tables(dir.path());
+    let row = |remedy: &str| {
+        printed
+            .lines()
+            .rfind(|l| l.starts_with(&format!("| Hopper-v5 | {remedy} (stage2) | 10 |")))
+            .unwrap_or_else(|| panic!("{remedy}: {printed}"))
+            .to_owned()
+    };
+    assert!(row("near").ends_with("| non-inferior |"), "{}", row("near"));
+    // A constant difference of −15 has no spread: the bound is −15, 14% of WGAIL's mean 105.5.
+    assert!(row("far").ends_with("| -15.000 | -14.2% | not shown non-inferior |"), "{}", row("far"));
+}
