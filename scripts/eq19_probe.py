@@ -2,8 +2,8 @@
 """Eq. 19's two terms at the sweep's checkpoints (RESULTS.md, "Why the weights go backwards").
 
 `collect` opens each finished GAIL-type run of the sweep at three checkpoints (the first
-re-estimation at 100k steps, the middle, the end) with the `eq19_terms` example, and keeps one
-line per checkpoint in OUT: each term's per-pair AUC for the most confident operator against
+re-estimation at 100k steps, the middle, the end) with the `eq19_terms` example
+(`wgail_experiment::eq19`), and keeps one line per checkpoint in OUT: each term's per-pair AUC for the most confident operator against
 the rest, each term's spread over the pairs (sample SD), and their per-pair correlation.
 Opening a checkpoint changes nothing in the run. `table` prints what the lines say, per run and
 per cell, from the committed file alone.
@@ -14,11 +14,8 @@ per cell, from the committed file alone.
 """
 
 import json
-import re
-import statistics
 import subprocess
 import sys
-import tempfile
 from collections import defaultdict
 from pathlib import Path
 
@@ -30,7 +27,6 @@ EXAMPLE = ROOT / "target" / "release" / "examples" / "eq19_terms"
 DEFAULT_OUT = ROOT / "results" / "paper" / "eq19_terms.jsonl"
 METHODS = ("wgail", "gail", "inverse-d", "2iwil")
 STEPS = (100352, 501760, 1001472)  # the checkpoints nearest 100k, 500k and 1M steps
-AUC_LINE = re.compile(r"log π_θ alone ([\d.]+|n/a), −logit D alone ([\d.]+|n/a), log w ([\d.]+|n/a)")
 
 
 def collect(runs: Path, out: Path):
@@ -50,29 +46,21 @@ def collect(runs: Path, out: Path):
             checkpoint = run / "checkpoints" / f"step-{steps:09d}"
             if (name, steps) in done or not checkpoint.is_dir():
                 continue
-            with tempfile.NamedTemporaryFile(suffix=".jsonl") as pairs:
-                printed = subprocess.run(
-                    [str(EXAMPLE), "--pairs", pairs.name, str(checkpoint), str(bag)],
-                    capture_output=True, text=True, check=True,
-                ).stdout
-                rows = [json.loads(line) for line in open(pairs.name)]
-            aucs = AUC_LINE.search(printed) or [None, "n/a", "n/a", "n/a"]
-            log_pi = [r["log_pi"] for r in rows]
-            neg_logit_d = [r["neg_logit_d"] for r in rows]
+            printed = subprocess.run(
+                [str(EXAMPLE), "--json", str(checkpoint), str(bag)], capture_output=True, text=True, check=True
+            ).stdout
+            terms = json.loads(printed.splitlines()[-1])
+            auc = terms["auc"] or {}
             line = {
                 "run": name, "task": task, "stage": stage, "method": method, "env_steps": steps,
-                "auc_log_pi": number(aucs[1]), "auc_neg_logit_d": number(aucs[2]), "auc_log_w": number(aucs[3]),
-                "sd_log_pi": statistics.stdev(log_pi), "sd_neg_logit_d": statistics.stdev(neg_logit_d),
-                "correlation": statistics.correlation(log_pi, neg_logit_d),
+                "auc_log_pi": auc.get("log_pi"), "auc_neg_logit_d": auc.get("neg_logit_d"), "auc_log_w": auc.get("log_w"),
+                "sd_log_pi": terms["sd_log_pi"], "sd_neg_logit_d": terms["sd_neg_logit_d"],
+                "correlation": terms["correlation"],
                 "run_final_weight_auc": figures.get("best_operator_auc"), "run_final_x": figures["final_x"],
             }
             with out.open("a") as f:
                 f.write(json.dumps(line) + "\n")
             print(f"{name} at {steps}: AUC log π {line['auc_log_pi']}, −logit D {line['auc_neg_logit_d']}", flush=True)
-
-
-def number(text):
-    return None if text == "n/a" else float(text)
 
 
 def read(path: Path):

@@ -53,6 +53,8 @@ pub struct Eq19Terms {
     /// Pearson's correlation of the two terms over the pairs.
     pub correlation: f64,
     pub auc: Option<TermAucs>,
+    /// Every pair's terms; left out of the serialized summary for their size.
+    #[serde(skip)]
     pub pairs: Vec<PairTerms>,
 }
 
