@@ -247,13 +247,8 @@ fn print_terms(run: &Path, checkpoint: Option<PathBuf>) -> Result<()> {
         Some(dir) => dir,
         None => wgail_rl::train::resolve_checkpoint(run)?,
     };
-    let path = run.join(PROVENANCE_FILE);
-    let text = std::fs::read_to_string(&path).with_context(|| format!("reading {}", path.display()))?;
-    let provenance: serde_json::Value =
-        serde_json::from_str(&text).with_context(|| format!("{}: not a trainer provenance file", path.display()))?;
-    let bags: Vec<wgail_bag::weights::BagRef> = serde_json::from_value(provenance["bags"].clone())
-        .with_context(|| format!("{}: no list of bags", path.display()))?;
-    let bags: Vec<PathBuf> = bags.into_iter().map(|bag| PathBuf::from(bag.path)).collect();
+    let bags: Vec<PathBuf> = bags_of(run).into_iter().map(PathBuf::from).collect();
+    anyhow::ensure!(!bags.is_empty(), "{} names no bags the run was trained on", run.join(PROVENANCE_FILE).display());
     if let Some(bag) = bags.iter().find(|bag| !bag.exists()) {
         anyhow::bail!("the run's bag {} is not there (run from where it was trained)", bag.display());
     }
