@@ -7,8 +7,13 @@ method by a paired t-test over the seeds both have; and for the weighted methods
 checkpoint and the ROC AUC of the weight for "from the best checkpoint in this stage"; then the
 ratio study (Figure 2, the stage2-ratio<α> stages): per α, WGAIL's and GAIL's final x, their
 paired difference and WGAIL's weight AUC. The paper's own figures (scripts/paper_reference.py)
-stand beside ours where it gives one."""
+stand beside ours where it gives one.
 
+With `--into FILE` (RESULTS.md) the tables replace what stands between FILE's two marker
+lines instead of going to standard output, so a snapshot can be refreshed in place."""
+
+import contextlib
+import io
 import json
 import sys
 from collections import defaultdict
@@ -37,8 +42,33 @@ def figure(value) -> str:
     return "-" if value is None else f"{value:,.2f}"
 
 
+BEGIN_MARKER = "<!-- sweep_table.py: begin (generated; refresh with --into) -->"
+END_MARKER = "<!-- sweep_table.py: end -->"
+
+
+def replace_between_markers(path: Path, tables: str) -> None:
+    text = path.read_text()
+    begin, end = text.find(BEGIN_MARKER), text.find(END_MARKER)
+    if begin < 0 or end < begin:
+        sys.exit(f"sweep_table.py: {path} lacks the marker lines {BEGIN_MARKER!r} and then {END_MARKER!r}")
+    head, tail = text[: begin + len(BEGIN_MARKER)], text[end:]
+    path.write_text(f"{head}\n\n{tables.strip()}\n\n{tail}")
+
+
 def main() -> None:
-    root = Path(sys.argv[1])
+    args = sys.argv[1:]
+    if len(args) == 3 and args[1] == "--into":
+        tables = io.StringIO()
+        with contextlib.redirect_stdout(tables):
+            print_tables(Path(args[0]))
+        replace_between_markers(Path(args[2]), tables.getvalue())
+    elif len(args) == 1 and not args[0].startswith("-"):
+        print_tables(Path(args[0]))
+    else:
+        sys.exit("usage: sweep_table.py RESULTS_DIR [--into FILE]")
+
+
+def print_tables(root: Path) -> None:
     runs, ratios = defaultdict(list), defaultdict(list)
     unfinished = []
     for path in sorted(root.glob("*/stage*/*/summary.json")):

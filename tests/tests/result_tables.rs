@@ -166,3 +166,45 @@ fn a_remedy_with_ten_paired_seeds_is_judged_against_a_ten_percent_margin() {
     // A constant difference of −15 has no spread: the bound is −15, 14% of WGAIL's mean 105.5.
     assert!(row("far").ends_with("| -15.000 | -14.2% | not shown non-inferior |"), "{}", row("far"));
 }
+
+#[test]
+fn the_tables_refresh_in_place_between_their_markers_and_nowhere_else() {
+    let dir = tempfile::tempdir().unwrap();
+    let results = dir.path().join("results");
+    write_summary(&results, "HalfCheetah-v5/stage1/wgail-s1", summary("wgail", 1, 110.0, &[]));
+    let begin = "<!-- sweep_table.py: begin (generated; refresh with --into) -->";
+    let end = "<!-- sweep_table.py: end -->";
+    let file = dir.path().join("RESULTS.md");
+    let before = "# Results\n\nProse the tool must keep.\n\n";
+    let after = "\n## After the tables\n\nMore prose.\n";
+    std::fs::write(&file, format!("{before}{begin}\nstale tables\n{end}{after}")).unwrap();
+    let refresh = || {
+        Command::new("python3")
+            .arg(repository().join("scripts/sweep_table.py"))
+            .arg(&results)
+            .arg("--into")
+            .arg(&file)
+            .output()
+            .unwrap()
+    };
+    assert!(refresh().status.success());
+    let once = std::fs::read_to_string(&file).unwrap();
+    assert!(refresh().status.success());
+    assert_eq!(std::fs::read_to_string(&file).unwrap(), once, "a second refresh changes nothing");
+    assert!(once.starts_with(&format!("{before}{begin}\n")) && once.ends_with(&format!("{end}{after}")));
+    assert!(!once.contains("stale tables"));
+    assert!(once.contains(tables(&results).trim()), "the refreshed tables are the printed ones");
+
+    let unmarked = dir.path().join("NOTES.md");
+    std::fs::write(&unmarked, "no markers here\n").unwrap();
+    let output = Command::new("python3")
+        .arg(repository().join("scripts/sweep_table.py"))
+        .arg(&results)
+        .arg("--into")
+        .arg(&unmarked)
+        .output()
+        .unwrap();
+    assert!(!output.status.success());
+    assert!(String::from_utf8_lossy(&output.stderr).contains("lacks the marker lines"));
+    assert_eq!(std::fs::read_to_string(&unmarked).unwrap(), "no markers here\n", "an unmarked file is left alone");
+}
