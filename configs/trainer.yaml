@@ -71,6 +71,7 @@ ppo:
   eval_interval_steps: 5000 # the paper's evaluation: 3 episodes every 5,000 steps (at the first
   eval_episodes: 3          # round past each multiple), the run's figure the mean of the last 50
   final_evaluations: 50
+  early_eval_interval_steps: null # e.g. 50000: before the last 50's window, evaluate only this often (same figure)
 bc:                        # behavior cloning (method: bc)
   epochs: 50
   batch_size: 64

@@ -240,6 +240,7 @@ impl Trainer {
         env: Option<Box<dyn VectorEnv>>,
     ) -> Result<Trainer> {
         layout::refuse_occupied(run_dir, RESUME)?;
+        wgail_rl::eval::EvalSchedule::of(&config.ppo).map_err(ExperimentError::Refused)?;
         let data = match config.demo_pairs {
             Some(pairs) => data.subsample(pairs, config.ppo.seed),
             None => data,

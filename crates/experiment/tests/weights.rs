@@ -253,3 +253,15 @@ fn drex_ranks_held_out_noisy_snippets_and_trains_end_to_end() {
     assert!(err.to_string().contains("drex.noise_levels: 1.5"), "{err}");
     assert!(!refused.exists(), "a refused run left {}", refused.display());
 }
+
+#[test]
+fn an_early_evaluation_interval_off_the_interval_is_refused_before_the_run_directory_is_made() {
+    let dir = tempfile::tempdir().unwrap();
+    let bag = walker_bag(dir.path());
+    let mut bad = walker_config(4_096, 1_024);
+    bad.ppo.early_eval_interval_steps = Some(1_500);
+    let refused = dir.path().join("refused");
+    let err = Trainer::new(bad, std::slice::from_ref(&bag), &refused, None).err().expect("1,500 is refused");
+    assert!(err.to_string().contains("ppo.early_eval_interval_steps: 1500"), "{err}");
+    assert!(!refused.exists(), "a refused run left {}", refused.display());
+}

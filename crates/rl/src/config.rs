@@ -57,6 +57,10 @@ pub struct PpoConfig {
     /// rounded differently, several times faster.
     pub fused_cpu_update: bool,
     pub eval_interval_steps: u64,
+    /// Before the window at the budget's end that holds the final figure's evaluations, evaluate
+    /// only every this many steps (a multiple of `eval_interval_steps`): those evaluations draw
+    /// the learning curve alone, and the figure and the training are the same either way.
+    pub early_eval_interval_steps: Option<u64>,
     pub eval_episodes: usize,
     /// A run's final figure is the mean of its last this many evaluations.
     pub final_evaluations: usize,
@@ -93,6 +97,7 @@ impl Default for PpoConfig {
             choose_env_threads: true,
             fused_cpu_update: false,
             eval_interval_steps: 20_480,
+            early_eval_interval_steps: None,
             eval_episodes: DEFAULT_EVAL_EPISODES,
             final_evaluations: crate::eval::FINAL_EVALUATIONS,
         }

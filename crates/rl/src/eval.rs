@@ -11,6 +11,7 @@ use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 use wgail_envs::{Env, EnvError};
 
+use crate::config::PpoConfig;
 use crate::policy::PolicySnapshot;
 
 /// Far from the training seeds (which start at the run's seed), so evaluation never replays a
@@ -106,6 +107,45 @@ pub fn evaluate_with(
     Ok(evaluation)
 }
 
+/// When training evaluates: at the end of each iteration that passes a multiple of
+/// `eval_interval_steps`, and at the budget's end. With `early_eval_interval_steps`, iterations
+/// that end before the final figure's window evaluate only where they pass a multiple of that.
+/// Those are a subset of the dense schedule's evaluations, and the window holds all of the
+/// dense schedule's last `final_evaluations`, so the final figures are the same.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct EvalSchedule {
+    interval: u64,
+    early: Option<(u64, u64)>,
+}
+
+impl EvalSchedule {
+    pub fn of(config: &PpoConfig) -> Result<EvalSchedule, String> {
+        let interval = config.eval_interval_steps.max(1);
+        let Some(early) = config.early_eval_interval_steps else { return Ok(EvalSchedule { interval, early: None }) };
+        if early < interval || early % interval != 0 {
+            return Err(format!(
+                "ppo.early_eval_interval_steps: {early} is not a multiple of ppo.eval_interval_steps ({interval})"
+            ));
+        }
+        // How far apart consecutive evaluations lie at most: every iteration evaluates where a
+        // rollout is as long as the interval; otherwise each passes at most one multiple.
+        let rollout = config.rollout_len() as u64;
+        let gap = if rollout >= interval { rollout } else { interval + rollout };
+        let window = (config.final_evaluations as u64 + 1) * gap;
+        Ok(EvalSchedule { interval, early: Some((early, config.total_steps.saturating_sub(window))) })
+    }
+
+    /// Whether the iteration from `before` to `after` env steps ends with an evaluation (besides
+    /// the budget's last, which always does).
+    pub fn due(&self, before: u64, after: u64) -> bool {
+        let passes = |every: u64| after / every > before / every;
+        match self.early {
+            Some((early, dense_from)) if after < dense_from => passes(early),
+            _ => passes(self.interval),
+        }
+    }
+}
+
 /// Mean return and mean final x over the last `count` evaluations (a config's
 /// `final_evaluations`; [`FINAL_EVALUATIONS`] by default).
 pub fn final_figures(evaluations: &[Evaluation], count: usize) -> Option<(f64, f64)> {
@@ -115,4 +155,67 @@ pub fn final_figures(evaluations: &[Evaluation], count: usize) -> Option<(f64, f
         let xs: Vec<f64> = last.iter().map(Evaluation::mean_final_x).collect();
         (mean(&returns), mean(&xs))
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The env steps at which a run of `config` evaluates, as `train` decides it.
+    fn evaluated_at(config: &PpoConfig) -> Vec<u64> {
+        let schedule = EvalSchedule::of(config).unwrap();
+        let rollout = config.rollout_len() as u64;
+        let mut steps = vec![];
+        let mut before = 0;
+        while before < config.total_steps {
+            let after = before + rollout;
+            if schedule.due(before, after) || after >= config.total_steps {
+                steps.push(after);
+            }
+            before = after;
+        }
+        steps
+    }
+
+    #[test]
+    fn sparse_early_evaluations_keep_every_evaluation_the_final_figure_averages() {
+        // The paper's protocol at 1M and 5M steps, a rollout longer than the interval, and odd sizes.
+        for (total_steps, num_envs, steps_per_env, interval, early, finals) in [
+            (1_000_000, 8, 256, 5_000, 50_000, 50),
+            (5_000_000, 8, 256, 5_000, 50_000, 50),
+            (400_000, 4, 2_048, 5_000, 20_000, 10),
+            (30_001, 3, 100, 700, 2_100, 7),
+        ] {
+            let dense = PpoConfig {
+                total_steps,
+                num_envs,
+                steps_per_env,
+                eval_interval_steps: interval,
+                final_evaluations: finals,
+                ..PpoConfig::default()
+            };
+            let sparse = PpoConfig { early_eval_interval_steps: Some(early), ..dense.clone() };
+            let (all, some) = (evaluated_at(&dense), evaluated_at(&sparse));
+            assert!(some.iter().all(|s| all.contains(s)), "{total_steps}: a sparse evaluation the dense run lacks");
+            assert_eq!(
+                all[all.len() - finals..],
+                some[some.len() - finals..],
+                "{total_steps}: the final window differs"
+            );
+            assert!(some.len() < all.len() * 2 / 3, "{total_steps}: {} of {} evaluations kept", some.len(), all.len());
+        }
+    }
+
+    #[test]
+    fn an_early_interval_that_is_not_a_multiple_of_the_interval_is_refused() {
+        for early in [2_500, 7_500] {
+            let config = PpoConfig {
+                eval_interval_steps: 5_000,
+                early_eval_interval_steps: Some(early),
+                ..PpoConfig::default()
+            };
+            let refused = EvalSchedule::of(&config).unwrap_err();
+            assert!(refused.contains("ppo.early_eval_interval_steps") && refused.contains("5000"), "{refused}");
+        }
+    }
 }

@@ -11,7 +11,7 @@ use std::time::Instant;
 use serde::{Deserialize, Serialize};
 
 use crate::checkpoint::{self, CheckpointError, Provenance};
-use crate::eval::Evaluation;
+use crate::eval::{EvalSchedule, Evaluation};
 use crate::learner::{Counters, OnPolicyLearner};
 use crate::reward::RewardSource;
 use crate::rollout::EpisodeStats;
@@ -34,6 +34,8 @@ pub enum TrainError {
     RolloutFailed { source: crate::vector_env::StepError, env_steps: u64, checkpoint: PathBuf },
     #[error("{path}")] // the source follows in the error chain
     Io { path: PathBuf, source: std::io::Error },
+    #[error("{0}")]
+    Config(String),
 }
 
 /// One line of `metrics.jsonl`.
@@ -215,7 +217,7 @@ pub fn train<R: RewardSource>(
     let file = std::fs::OpenOptions::new().create(true).append(true).open(&metrics_path).map_err(io)?;
     let mut metrics = BufWriter::new(file);
 
-    let interval = learner.config.eval_interval_steps.max(1);
+    let schedule = EvalSchedule::of(&learner.config).map_err(TrainError::Config)?;
     let mut checkpoint_s = 0.0;
     while !learner.is_done() {
         let mut lap = Lap(Instant::now());
@@ -241,10 +243,8 @@ pub fn train<R: RewardSource>(
         reward.after_update(learner, before);
         let weight_estimation_s = lap.next();
         let steps = learner.counters.env_steps;
-        let evaluation = (steps / interval > before / interval || learner.is_done())
-            .then(|| learner.evaluate())
-            .transpose()?
-            .cloned();
+        let evaluation =
+            (schedule.due(before, steps) || learner.is_done()).then(|| learner.evaluate()).transpose()?.cloned();
         let evaluation_s = lap.next();
         let phases = PhaseSeconds {
             rollout_s,

@@ -393,3 +393,24 @@ fn a_remote_env_that_fails_mid_rollout_stops_training_with_a_checkpoint_of_the_l
     assert_eq!(resumed.net.params_to_vec(), ppo.net.params_to_vec(), "the saved policy is the last update's");
     assert_eq!(read_metrics(&dir.path().join(train::METRICS_FILE)).unwrap().len(), 2);
 }
+
+/// Sparse evaluations before the final figure's window leave the training and the figure as
+/// they are: evaluations read the policy and never feed back.
+#[test]
+fn sparse_early_evaluations_change_neither_the_run_nor_its_final_figure() {
+    tch::set_num_threads(1);
+    let dense = PpoConfig { final_evaluations: 3, ..small(Task::Hopper, 4, 4096) };
+    let sparse = PpoConfig { early_eval_interval_steps: Some(1024), ..dense.clone() };
+    let dirs = [tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap()];
+    let mut runs: Vec<OnPolicyLearner> =
+        [dense, sparse].into_iter().map(|config| OnPolicyLearner::new(config, Device::Cpu).unwrap()).collect();
+    for (ppo, dir) in runs.iter_mut().zip(&dirs) {
+        run(ppo, dir.path());
+    }
+    assert_eq!(first_difference(&params(&runs[0]), &params(&runs[1])), None);
+    let (all, some) = (&runs[0].evaluations, &runs[1].evaluations);
+    assert!(some.len() < all.len(), "{} evaluations against {}", some.len(), all.len());
+    assert_eq!(all[all.len() - 3..], some[some.len() - 3..]);
+    let figures = |ppo: &OnPolicyLearner| wgail_rl::eval::final_figures(&ppo.evaluations, 3);
+    assert_eq!(figures(&runs[0]), figures(&runs[1]));
+}
