@@ -1,8 +1,9 @@
-//! Many demonstrations: on an Ant-v5 bag of N pairs (written here, offline, with the bag writer
-//! from simulated episodes, and removed at the end), the time and peak resident memory of
+//! Many demonstrations: on an Ant-v5 bag of at least N pairs (written here, offline, with the bag
+//! writer from simulated episodes, and removed at the end), the time and peak resident memory of
 //! loading it, of the trainer's start and first round of 2,048 steps (with one weight
 //! estimation over every pair), and of `wgail bag filter --weights` on the run's per-pair
-//! weights file. One size per process, so the peak memory is that size's. Prints one JSON line.
+//! weights file. One size per process, so the peak memory is that size's: the trainer's at its
+//! run's end, and the whole process's after the filter. Prints one JSON line.
 //!
 //! `cargo bench -p wgail-experiment --bench large_bags -- --pairs N`
 
@@ -39,7 +40,7 @@ fn main() {
     let twitch = |scale: f64| -> support::Act<'static> {
         Box::new(move |obs: &[f64]| (0..8).map(|j| (obs[j % obs.len()] * 97.0 + j as f64).sin() * scale).collect())
     };
-    let demos = (pairs * 13 / 10).div_ceil(2000); // some episodes end early
+    let demos = (pairs * 16 / 10).div_ceil(2000); // some episodes end early: about 670 steps each
     let operators = [
         support::Operator { name: "steady", confidence: 0.9, demos, steps: 1000, act: twitch(0.2) },
         support::Operator { name: "shaky", confidence: 0.3, demos, steps: 1000, act: twitch(0.6) },
@@ -51,6 +52,7 @@ fn main() {
     let loaded = wgail_experiment::demos::load(std::slice::from_ref(&bag)).unwrap();
     let load_s = started.elapsed().as_secs_f64();
     let loaded_pairs = loaded.demos.len();
+    let load_peak_mb = peak_resident_mb();
     drop(loaded);
 
     let mut config = TrainerConfig::default();
@@ -62,6 +64,7 @@ fn main() {
     let started = Instant::now();
     let mut trainer = Trainer::new(config, std::slice::from_ref(&bag), &run, None).unwrap();
     let start_s = started.elapsed().as_secs_f64();
+    let start_peak_mb = peak_resident_mb();
     let mut first_round_s = f64::NAN;
     trainer
         .run(Arc::new(AtomicBool::new(false)), |event| {
@@ -71,6 +74,8 @@ fn main() {
         })
         .unwrap();
     let run_s = started.elapsed().as_secs_f64();
+    let trainer_peak_mb = peak_resident_mb();
+    drop(trainer);
     let row = read_metrics(&run.join(METRICS_FILE)).unwrap().pop().unwrap();
 
     let weights = run.join(wgail_experiment::layout::WEIGHTS_FILE);
@@ -81,7 +86,7 @@ fn main() {
     let filter_s = started.elapsed().as_secs_f64();
 
     println!(
-        "{{\"task\": \"Ant-v5\", \"pairs\": {loaded_pairs}, \"write_s\": {write_s:.2}, \"load_s\": {load_s:.3}, \"load_pairs_per_s\": {:.0}, \"trainer_start_s\": {start_s:.2}, \"first_round_done_s\": {first_round_s:.2}, \"weight_estimation_s\": {:.3}, \"run_with_outputs_s\": {run_s:.2}, \"filter_s\": {filter_s:.2}, \"filter_kept\": {}, \"peak_resident_mb\": {:.0}}}",
+        "{{\"task\": \"Ant-v5\", \"pairs\": {loaded_pairs}, \"write_s\": {write_s:.2}, \"load_s\": {load_s:.3}, \"load_pairs_per_s\": {:.0}, \"trainer_start_s\": {start_s:.2}, \"first_round_done_s\": {first_round_s:.2}, \"weight_estimation_s\": {:.3}, \"run_with_outputs_s\": {run_s:.2}, \"filter_s\": {filter_s:.2}, \"filter_kept\": {}, \"load_peak_resident_mb\": {load_peak_mb:.0}, \"trainer_start_peak_resident_mb\": {start_peak_mb:.0}, \"trainer_peak_resident_mb\": {trainer_peak_mb:.0}, \"peak_resident_mb\": {:.0}}}",
         loaded_pairs as f64 / load_s,
         row.phases.weight_estimation_s,
         filtered.kept.len(),

@@ -517,14 +517,22 @@ impl WeightedGail {
 
     /// D's logit on every demonstrated pair.
     pub fn demo_logits(&self) -> Tensor {
-        tch::no_grad(|| self.discriminator.logits(&self.demo_observations, &self.demo_actions))
+        in_row_blocks(self.demos.len(), |start, rows| {
+            let (observations, actions) =
+                (self.demo_observations.narrow(0, start, rows), self.demo_actions.narrow(0, start, rows));
+            tch::no_grad(|| self.discriminator.logits(&observations, &actions))
+        })
     }
 
     /// log π_θ(a|s) of every demonstrated pair under `policy`.
     pub fn demo_log_probs(&self, policy: &ActorCritic, normalizer: &ObservationNormalizer) -> Tensor {
-        let normalized = normalizer.normalize(&self.demos.observations.iter().map(|&x| x as f64).collect::<Vec<_>>());
-        let obs = Tensor::from_slice(&normalized).view([-1, self.demos.observation_dim as i64]).to_device(self.device);
-        tch::no_grad(|| policy.log_prob(&obs, &self.demo_actions))
+        let dim = self.demos.observation_dim;
+        in_row_blocks(self.demos.len(), |start, rows| {
+            let (first, end) = (start as usize * dim, (start + rows) as usize * dim);
+            let raw: Vec<f64> = self.demos.observations[first..end].iter().map(|&x| x as f64).collect();
+            let obs = Tensor::from_slice(&normalizer.normalize(&raw)).view([rows, dim as i64]).to_device(self.device);
+            tch::no_grad(|| policy.log_prob(&obs, &self.demo_actions.narrow(0, start, rows)))
+        })
     }
 
     /// Log-weights of every demonstrated pair under the current D (and policy, for WGAIL),
@@ -551,6 +559,21 @@ impl WeightedGail {
         }
         self.weights = weights_from_logs(&log_w, self.estimation.normalize);
     }
+}
+
+/// Rows a weight estimation's passes take at once: over a million Ant pairs in one pass, their
+/// inputs and activations took more than a gigabyte.
+const ESTIMATION_ROWS: i64 = 65_536;
+
+/// `pass(start, rows)` over `len` rows a block at a time, the results joined in order.
+fn in_row_blocks(len: usize, pass: impl Fn(i64, i64) -> Tensor) -> Tensor {
+    let len = len as i64;
+    let blocks: Vec<Tensor> =
+        (0..len).step_by(ESTIMATION_ROWS as usize).map(|start| pass(start, ESTIMATION_ROWS.min(len - start))).collect();
+    if blocks.is_empty() {
+        return Tensor::zeros([0], (Kind::Float, Device::Cpu));
+    }
+    Tensor::cat(&blocks, 0)
 }
 
 /// The pairs of one discriminator step, drawn with replacement: rows of the rollout, rows of the
@@ -715,6 +738,46 @@ mod tests {
 
     fn scalar_tensor(values: &[f32]) -> Tensor {
         Tensor::from_slice(values)
+    }
+
+    /// A weight estimation's passes, a block of rows at a time, give what one pass over every
+    /// pair gives, to the bit.
+    #[test]
+    fn the_estimation_passes_in_blocks_are_one_pass_over_every_pair() {
+        let (pairs, obs_dim, act_dim) = (2 * ESTIMATION_ROWS as usize + 1_234, 11, 3);
+        let mut rng = ChaCha8Rng::seed_from_u64(9);
+        let mut values =
+            |n: usize, scale: f32| -> Vec<f32> { (0..n).map(|_| (rng.random::<f32>() - 0.4) * scale).collect() };
+        let demos = Demonstrations {
+            observation_dim: obs_dim,
+            action_dim: act_dim,
+            observations: values(pairs * obs_dim, 3.0),
+            actions: values(pairs * act_dim, 1.0),
+            demo_of_pair: vec![0; pairs],
+            demos: vec![DemoInfo { demo_id: "d".into(), operator_name: "op".into(), confidence: None }],
+        };
+        let estimation = WeightEstimation { normalize: true, pooling: WeightPooling::Pair, average_estimates: false };
+        let gail = WeightedGail::unweighted(
+            demos,
+            Weighting::Wgail { beta: 1.0 },
+            WeightSchedule { warmup_steps: 1, interval_steps: 1, stop_steps: 2 },
+            estimation,
+            DiscriminatorConfig::default(),
+            4,
+            Device::Cpu,
+        );
+        let arch = crate::nets::Architecture { observation_dim: obs_dim, action_dim: act_dim, hidden: vec![64, 64] };
+        let policy = ActorCritic::new(arch, Device::Cpu, &mut ChaCha8Rng::seed_from_u64(5));
+        let mut normalizer = ObservationNormalizer::new(obs_dim);
+        let wide: Vec<f64> = gail.demos.observations.iter().map(|&x| x as f64).collect();
+        normalizer.stats.update(&wide[..500 * obs_dim]);
+
+        let whole_logits = tch::no_grad(|| gail.discriminator.logits(&gail.demo_observations, &gail.demo_actions));
+        let normalized = Tensor::from_slice(&normalizer.normalize(&wide)).view([-1, obs_dim as i64]);
+        let whole_log_probs = tch::no_grad(|| policy.log_prob(&normalized, &gail.demo_actions));
+        let bits = |t: &Tensor| to_vec_f32(t).iter().map(|v| v.to_bits()).collect::<Vec<_>>();
+        assert_eq!(bits(&gail.demo_logits()), bits(&whole_logits));
+        assert_eq!(bits(&gail.demo_log_probs(&policy, &normalizer)), bits(&whole_log_probs));
     }
 
     #[test]
