@@ -741,9 +741,12 @@ mod tests {
     }
 
     /// A weight estimation's passes, a block of rows at a time, give what one pass over every
-    /// pair gives, to the bit.
+    /// pair gives, to the bit, on one libtorch thread as the trainer runs them (with more, the
+    /// threads' shares of an elementwise op, and so which elements take its scalar tail, depend
+    /// on the tensor's size).
     #[test]
     fn the_estimation_passes_in_blocks_are_one_pass_over_every_pair() {
+        tch::set_num_threads(1);
         let (pairs, obs_dim, act_dim) = (2 * ESTIMATION_ROWS as usize + 1_234, 11, 3);
         let mut rng = ChaCha8Rng::seed_from_u64(9);
         let mut values =
