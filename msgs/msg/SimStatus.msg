@@ -11,6 +11,8 @@ uint64 command_timeouts      # steps that applied the zero action, no fresh comm
 uint64 commands_late         # written before the episode's first observation went out: ignored
 uint64 requests_rejected     # reset or step requests answered with success false
 float64 real_time_factor     # sim time over wall time in the last period (streaming)
+uint32 step_record_readers    # readers of <ns>/step_record this node has matched (a recorder's
+                             # among them): steps reach only readers matched when they are written
 # A robot bridge's safety interventions (a sim leaves them at zero):
 uint64 joint_states_rejected # malformed, missing a described joint, or no fresh sample of a described
                              # sensor; and malformed odometry or IMU samples: ignored

@@ -133,6 +133,7 @@ class SimStatus(IdlStruct, typename="wgail_msgs::msg::dds_::SimStatus_"):
     commands_late: uint64
     requests_rejected: uint64
     real_time_factor: float64
+    step_record_readers: uint32
     joint_states_rejected: uint64
     commands_rate_limited: uint64
     watchdog_trips: uint64

@@ -102,6 +102,7 @@ pub struct SimStatus {
     pub commands_late: u64,
     pub requests_rejected: u64,
     pub real_time_factor: f64,
+    pub step_record_readers: u32,
     pub joint_states_rejected: u64,
     pub commands_rate_limited: u64,
     pub watchdog_trips: u64,

@@ -157,7 +157,9 @@ struct StatusOut {
 }
 
 impl StatusOut {
-    async fn publish(&mut self, bridge: &Bridge) {
+    /// Publishes the bridge's counters, with the step records' matched readers (`node` made
+    /// `step_record`).
+    async fn publish(&mut self, bridge: &Bridge, node: &Node, step_record: &Publisher<StepRecord>) {
         let (at, stamp_then) = self.last;
         let stamp_now = bridge.latest_stamp();
         let real_time_factor = match (stamp_then, stamp_now) {
@@ -168,7 +170,9 @@ impl StatusOut {
         };
         self.last = (Instant::now(), stamp_now);
         let header = Header { stamp: Time::now(), frame_id: String::new() };
-        let _ = self.publisher.async_publish(SimStatus { header, real_time_factor, ..bridge.status.clone() }).await;
+        let step_record_readers = step_record.get_subscription_count(node) as u32;
+        let status = SimStatus { header, real_time_factor, step_record_readers, ..bridge.status.clone() };
+        let _ = self.publisher.async_publish(status).await;
     }
 }
 
@@ -310,7 +314,7 @@ pub async fn run(args: BridgeArgs, shutdown: impl Future<Output = ()>) -> Result
     loop {
         tokio::select! {
             _ = &mut shutdown => break,
-            _ = status_ticks.tick() => status_out.publish(&bridge).await,
+            _ = status_ticks.tick() => status_out.publish(&bridge, &node, &outputs.step_record).await,
             _ = ticks.tick() => {
                 let was_stale = bridge.stale();
                 if let Some(forward) = bridge.tick(clock.elapsed().as_secs_f64()) {
@@ -478,7 +482,7 @@ pub async fn run(args: BridgeArgs, shutdown: impl Future<Output = ()>) -> Result
             },
         }
     }
-    status_out.publish(&bridge).await;
+    status_out.publish(&bridge, &node, &outputs.step_record).await;
     tracing::info!(
         "bridge done: {} steps in {} episodes; {} rate-limited commands, {} watchdog trips, {} emergency stops",
         bridge.status.steps,

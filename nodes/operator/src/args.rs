@@ -49,7 +49,8 @@ pub struct OperatorArgs {
     #[arg(long, default_value_t = 15.0, value_parser = wgail_ros::seconds)]
     pub discovery_timeout: f64,
     /// Before the first demonstration, wait until something subscribes to the episode events
-    /// and step records (a recorder), so no demonstration goes unrecorded.
+    /// and step records (a recorder), and the sim's status counts those step-record readers as
+    /// matched, so no demonstration goes unrecorded.
     #[arg(long)]
     pub wait_for_recorder: bool,
     #[command(flatten)]

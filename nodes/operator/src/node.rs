@@ -8,10 +8,10 @@ use std::time::{Duration, Instant};
 use anyhow::{anyhow, Result};
 use futures::{FutureExt, StreamExt};
 use rand::RngExt;
-use ros2_client::{MessageInfo, Publisher};
+use ros2_client::{MessageInfo, Publisher, Subscription};
 use wgail_msgs::builtin_interfaces::Time;
 use wgail_msgs::std_msgs::Header;
-use wgail_msgs::{EpisodeEvent, Observation, ResetRequest, StepRecord};
+use wgail_msgs::{EpisodeEvent, Observation, ResetRequest, SimStatus, StepRecord};
 use wgail_rl::skill::Skill;
 use wgail_ros::topics::sim as leaf;
 use wgail_ros::{qos, RateLimitedWarning};
@@ -31,10 +31,11 @@ pub enum Progress<'a> {
 }
 
 /// The operator's side of the sim's interface (`msgs/README.md`): a driver's, plus the
-/// episode events that mark its demonstrations.
+/// episode events that mark its demonstrations and the sim's status.
 struct Graph {
     sim: StreamingClient,
     events: Publisher<EpisodeEvent>,
+    status: Subscription<SimStatus>,
 }
 
 impl Graph {
@@ -45,14 +46,17 @@ impl Graph {
         }
         let events_topic = sim.name(leaf::EPISODE_EVENTS);
         let events = wgail_ros::publisher(&mut sim.node, &events_topic, &qos::reliable_stream(100))?;
-        Ok(Graph { sim, events })
+        let status_topic = sim.name(leaf::STATUS);
+        let status = wgail_ros::subscription(&mut sim.node, &status_topic, &qos::reliable_stream(10))?;
+        Ok(Graph { sim, events, status })
     }
 
     fn name(&self, leaf: &str) -> String {
         self.sim.name(leaf)
     }
 
-    /// Waits until a recorder (anything) subscribes to the episode events and the step records.
+    /// Waits until a recorder (anything) subscribes to the episode events and the step records,
+    /// and the sim has matched those readers of its step records as well.
     async fn find_recorder(&self, wait: Duration) -> Result<()> {
         let started = Instant::now();
         let (events, records) = (self.name(leaf::EPISODE_EVENTS), self.name(leaf::STEP_RECORD));
@@ -65,7 +69,30 @@ impl Graph {
         if !self.sim.wait_for_reader(&records, wait.saturating_sub(started.elapsed())).await {
             return Err(missing());
         }
-        Ok(())
+        self.sim_matches_readers(&records, wait.saturating_sub(started.elapsed()), wait).await
+    }
+
+    /// Waits until the sim's status counts every reader of `records` this operator knows of, its
+    /// own included. Steps reach only the readers matched when they are written, and over SROS2
+    /// the sim may match the recorder seconds after the operator found it.
+    async fn sim_matches_readers(&self, records: &str, left: Duration, wait: Duration) -> Result<()> {
+        let started = Instant::now();
+        let status_topic = self.name(leaf::STATUS);
+        let mut last_seen = String::from("no status came");
+        loop {
+            let needed = self.sim.remote_readers(records) + 1;
+            match tokio::time::timeout(left.saturating_sub(started.elapsed()), self.status.async_take()).await {
+                Err(_) => {
+                    return Err(anyhow!(
+                        "the sim has not matched the readers of {records} within {wait:?}: {needed} known here, \
+                         and on {status_topic} {last_seen} (steps written before it does reach no recorder)"
+                    ));
+                }
+                Ok(Ok((status, _))) if status.step_record_readers as usize >= needed => return Ok(()),
+                Ok(Ok((status, _))) => last_seen = format!("the sim counted {}", status.step_record_readers),
+                Ok(Err(e)) => last_seen = format!("a status was undecodable ({e:?})"),
+            }
+        }
     }
 }
 

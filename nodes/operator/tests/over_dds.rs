@@ -142,6 +142,11 @@ struct StandInRecorder {
 
 impl StandInRecorder {
     fn new(ns: &str, domain: u16) -> StandInRecorder {
+        StandInRecorder::reading_records_with(ns, domain, &qos::reliable_stream(1000))
+    }
+
+    /// A stand-in whose reader of the step records asks for `records_qos`.
+    fn reading_records_with(ns: &str, domain: u16, records_qos: &ros2_client::QosProfile) -> StandInRecorder {
         let context = DdsConfig::loopback(domain).context().unwrap();
         let mut node = wgail_ros::spinning_node(&context, &format!("{ns}_recorder"), "recorder").unwrap();
         let subscription = wgail_ros::subscription::<EpisodeEvent>(
@@ -150,12 +155,9 @@ impl StandInRecorder {
             &qos::reliable_stream(100),
         )
         .unwrap();
-        let records = wgail_ros::subscription::<StepRecord>(
-            &mut node,
-            &topics::under(ns, leaf::STEP_RECORD),
-            &qos::reliable_stream(1000),
-        )
-        .unwrap();
+        let records =
+            wgail_ros::subscription::<StepRecord>(&mut node, &topics::under(ns, leaf::STEP_RECORD), records_qos)
+                .unwrap();
         let (sender, events) = futures::channel::mpsc::unbounded();
         let reader = tokio::spawn(async move {
             while let Ok((sample, _)) = subscription.async_take().await {
@@ -491,6 +493,43 @@ async fn an_operator_stops_when_the_recorder_it_waited_for_goes_away() {
         .to_string();
     assert!(err.contains("the recorder went away: nothing subscribes to /op_orphan/episode_events"), "{err}");
     assert!(err.contains("demonstration ") && err.contains(" of 20"), "{err}");
+    let _ = stop_sim.send(());
+    sim_task.await.unwrap().unwrap();
+}
+
+/// Steps reach only the readers the sim has matched when they are written, and the sim may match
+/// a recorder after the operator found it (seconds later over SROS2). An operator that waits for
+/// a recorder starts once the sim's status counts every reader of the step records it knows of.
+/// Here the sim never can (a transient-local reader of its volatile step records), so no
+/// demonstration starts, and the error says why.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn an_operator_starts_only_once_the_sim_has_matched_the_recorder() {
+    let domain = 106;
+    let ns = "/op_unmatched";
+    let dir = tempfile::tempdir().unwrap();
+    let checkpoint = untrained_checkpoint(Task::HalfCheetah, 4, dir.path());
+    let (stop_sim, sim_stopped) = wgail_ros::shutdown_trigger();
+    let sim_task = tokio::spawn(wgail_sim_node::run(sim_args(Task::HalfCheetah, ns, domain, 20.0), sim_stopped));
+    let mut recorder = StandInRecorder::reading_records_with(ns, domain, &qos::latched());
+
+    let mut args = operator_args(&checkpoint, ns, domain, "unheard");
+    (args.wait_for_recorder, args.discovery_timeout) = (true, 10.0);
+    let err = tokio::time::timeout(LIMIT, wgail_operator_node::run(args, std::future::pending()))
+        .await
+        .expect("the operator neither started nor gave up")
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("the sim has not matched the readers of /op_unmatched/step_record within 10s"), "{err}");
+    assert!(err.contains("2 known here") && err.contains("on /op_unmatched/status the sim counted "), "{err}");
+    assert!(recorder.events.try_recv().is_err(), "no episode event went out");
+
+    let node_context = DdsConfig::loopback(domain).context().unwrap();
+    let mut node = wgail_ros::spinning_node(&node_context, "/op_unmatched_check", "check").unwrap();
+    let status =
+        wgail_ros::subscription::<SimStatus>(&mut node, &topics::under(ns, leaf::STATUS), &qos::reliable_stream(10))
+            .unwrap();
+    let status = status_where(&status, |_| true).await;
+    assert_eq!((status.episodes, status.commands_received), (1, 0), "the sim was not driven: {status:?}");
     let _ = stop_sim.send(());
     sim_task.await.unwrap().unwrap();
 }

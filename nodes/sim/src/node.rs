@@ -36,14 +36,17 @@ impl Outputs {
         }
     }
 
-    /// Publishes the counters, with the real-time factor achieved since the last status.
-    async fn publish_status(&mut self, status: &SimStatus, sim_time_s: f64) {
+    /// Publishes the counters, with the real-time factor achieved since the last status and the
+    /// step records' matched readers (`node` made the publishers).
+    async fn publish_status(&mut self, node: &Node, status: &SimStatus, sim_time_s: f64) {
         let (at, sim_then) = self.last_status;
         let wall = at.elapsed().as_secs_f64();
         let real_time_factor = if wall > 0.0 { (sim_time_s - sim_then) / wall } else { 0.0 };
         self.last_status = (Instant::now(), sim_time_s);
         let header = Header { stamp: Time::now(), frame_id: String::new() };
-        let _ = self.status.async_publish(SimStatus { header, real_time_factor, ..status.clone() }).await;
+        let step_record_readers = self.step_record.get_subscription_count(node) as u32;
+        let status = SimStatus { header, real_time_factor, step_record_readers, ..status.clone() };
+        let _ = self.status.async_publish(status).await;
     }
 }
 
@@ -140,7 +143,7 @@ async fn run_streaming(
     loop {
         tokio::select! {
             _ = &mut shutdown => break,
-            _ = status_ticks.tick() => outputs.publish_status(&sim.status, sim.copy().sim_time_s()).await,
+            _ = status_ticks.tick() => outputs.publish_status(node, &sim.status, sim.copy().sim_time_s()).await,
             _ = ticks.tick() => {
                 for _ in 0..MAX_INPUTS_PER_TICK {
                     match commands.take() {
@@ -192,7 +195,7 @@ async fn run_streaming(
             }
         }
     }
-    outputs.publish_status(&sim.status, sim.copy().sim_time_s()).await;
+    outputs.publish_status(node, &sim.status, sim.copy().sim_time_s()).await;
     Ok(())
 }
 
@@ -299,7 +302,7 @@ async fn run_lockstep(
     loop {
         tokio::select! {
             _ = &mut shutdown => break,
-            _ = status_ticks.tick() => outputs.publish_status(&sim.status, sim.copies()[0].sim_time_s()).await,
+            _ = status_ticks.tick() => outputs.publish_status(node, &sim.status, sim.copies()[0].sim_time_s()).await,
             request = resets.async_receive_request() => match request {
                 Ok((id, request)) => {
                     let response = sim.reset(&request);
@@ -330,6 +333,6 @@ async fn run_lockstep(
             },
         }
     }
-    outputs.publish_status(&sim.status, sim.copies()[0].sim_time_s()).await;
+    outputs.publish_status(node, &sim.status, sim.copies()[0].sim_time_s()).await;
     Ok(())
 }
