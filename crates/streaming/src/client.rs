@@ -6,7 +6,7 @@ use std::time::{Duration, Instant};
 use ros2_client::{Client, Context, MessageInfo, Node, Publisher, Subscription};
 use tokio::time::timeout;
 use wgail_msgs::std_msgs::Float64MultiArray;
-use wgail_msgs::{EnvSpec, Observation, Reset, ResetRequest, ResetResponse, StepRecord};
+use wgail_msgs::{EnvSpec, Observation, Reset, ResetRequest, ResetResponse, SimStatus, StepRecord};
 use wgail_ros::topics::{self, sim as leaf};
 use wgail_ros::{qos, DdsArgs, DdsError};
 
@@ -38,6 +38,11 @@ pub enum ClientError {
     MarkRefused(String),
     #[error("publishing on {topic}: {message}")]
     Publish { topic: String, message: String },
+    #[error(
+        "the sim has not matched the readers of {topic} within {wait:?}: {needed} known here, and on {status_topic} \
+         {last_seen} (steps written before it does reach no recorder)"
+    )]
+    Unmatched { topic: String, status_topic: String, needed: usize, last_seen: String, wait: Duration },
 }
 
 /// A node's subscriptions, publisher and reset client on one sim namespace.
@@ -94,9 +99,7 @@ impl StreamingClient {
 
     /// Readers of `topic` in other participants, as discovery knows them.
     pub fn remote_readers(&self, topic: &str) -> usize {
-        let dds_name = format!("rt{topic}");
-        let readers = self.context.domain_participant().discovered_readers();
-        readers.iter().filter(|r| r.subscription_topic_data.topic_name == dds_name).count()
+        remote_readers(&self.context, topic)
     }
 
     /// Waits for the sim: its env spec, its reset service and its command subscription.
@@ -153,6 +156,52 @@ impl StreamingClient {
             tokio::time::sleep(Duration::from_millis(50)).await;
         }
         true
+    }
+}
+
+/// Readers of `topic` in participants other than `context`'s, as discovery knows them.
+pub fn remote_readers(context: &Context, topic: &str) -> usize {
+    let dds_name = format!("rt{topic}");
+    let readers = context.domain_participant().discovered_readers();
+    readers.iter().filter(|r| r.subscription_topic_data.topic_name == dds_name).count()
+}
+
+/// Waits until the sim's latest status on `status` counts every reader of `<namespace>/step_record`
+/// that `context`'s participant knows of, `own` of them its own. Steps reach only the readers
+/// matched when they are written, and over SROS2 the sim may match a recorder seconds after a
+/// driver found it.
+pub async fn wait_for_sim_to_match_readers(
+    context: &Context,
+    status: &Subscription<SimStatus>,
+    namespace: &str,
+    own: usize,
+    wait: Duration,
+) -> Result<(), ClientError> {
+    let started = Instant::now();
+    let (topic, status_topic) = (topics::under(namespace, leaf::STEP_RECORD), topics::under(namespace, leaf::STATUS));
+    let mut last_seen = String::from("no status came");
+    let mut latest = None;
+    loop {
+        // The newest status already here, else the next one: the sim publishes one a second.
+        while let Ok(Some((sample, _))) = status.take() {
+            latest = Some(sample);
+        }
+        let next = match latest.take() {
+            Some(sample) => Ok(Ok(sample)),
+            None => timeout(wait.saturating_sub(started.elapsed()), status.async_take())
+                .await
+                .map(|taken| taken.map(|(sample, _)| sample)),
+        };
+        let needed = remote_readers(context, &topic) + own;
+        match next {
+            Err(_) => return Err(ClientError::Unmatched { topic, status_topic, needed, last_seen, wait }),
+            Ok(Ok(sample)) if sample.step_record_readers as usize >= needed => return Ok(()),
+            Ok(Ok(sample)) => last_seen = format!("the sim counted {}", sample.step_record_readers),
+            Ok(Err(e)) => last_seen = format!("a status was undecodable ({e:?})"),
+        }
+        if started.elapsed() > wait {
+            return Err(ClientError::Unmatched { topic, status_topic, needed, last_seen, wait });
+        }
     }
 }
 

@@ -4,6 +4,8 @@
 //!
 //! - [`StreamingClient`]: a node's subscriptions, command publisher and reset client on one
 //!   namespace, and the screening of observations as they come off the wire;
+//! - [`wait_for_sim_to_match_readers`]: a recorder's step-record reader matched by the sim, as
+//!   its status counts them, before a demonstration starts;
 //! - [`LateSteps`]: which steps applied something else than the driver's answer;
 //! - [`MarkClient`]: a person's START, END and ABORT on a recorder's `<ns>/mark_demo`.
 
@@ -11,6 +13,8 @@ mod client;
 mod late;
 mod marks;
 
-pub use client::{observation_problem, screen_sample, ClientError, StreamingClient};
+pub use client::{
+    observation_problem, remote_readers, screen_sample, wait_for_sim_to_match_readers, ClientError, StreamingClient,
+};
 pub use late::LateSteps;
 pub use marks::{mark_demo, MarkClient};

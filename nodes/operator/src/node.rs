@@ -69,30 +69,16 @@ impl Graph {
         if !self.sim.wait_for_reader(&records, wait.saturating_sub(started.elapsed())).await {
             return Err(missing());
         }
-        self.sim_matches_readers(&records, wait.saturating_sub(started.elapsed()), wait).await
-    }
-
-    /// Waits until the sim's status counts every reader of `records` this operator knows of, its
-    /// own included. Steps reach only the readers matched when they are written, and over SROS2
-    /// the sim may match the recorder seconds after the operator found it.
-    async fn sim_matches_readers(&self, records: &str, left: Duration, wait: Duration) -> Result<()> {
-        let started = Instant::now();
-        let status_topic = self.name(leaf::STATUS);
-        let mut last_seen = String::from("no status came");
-        loop {
-            let needed = self.sim.remote_readers(records) + 1;
-            match tokio::time::timeout(left.saturating_sub(started.elapsed()), self.status.async_take()).await {
-                Err(_) => {
-                    return Err(anyhow!(
-                        "the sim has not matched the readers of {records} within {wait:?}: {needed} known here, \
-                         and on {status_topic} {last_seen} (steps written before it does reach no recorder)"
-                    ));
-                }
-                Ok(Ok((status, _))) if status.step_record_readers as usize >= needed => return Ok(()),
-                Ok(Ok((status, _))) => last_seen = format!("the sim counted {}", status.step_record_readers),
-                Ok(Err(e)) => last_seen = format!("a status was undecodable ({e:?})"),
-            }
-        }
+        let left = wait.saturating_sub(started.elapsed());
+        // Its own reader of the step records counts too.
+        Ok(wgail_streaming::wait_for_sim_to_match_readers(
+            &self.sim.context,
+            &self.status,
+            &self.sim.namespace,
+            1,
+            left,
+        )
+        .await?)
     }
 }
 

@@ -519,7 +519,7 @@ async fn an_operator_starts_only_once_the_sim_has_matched_the_recorder() {
         .expect("the operator neither started nor gave up")
         .unwrap_err()
         .to_string();
-    assert!(err.contains("the sim has not matched the readers of /op_unmatched/step_record within 10s"), "{err}");
+    assert!(err.contains("the sim has not matched the readers of /op_unmatched/step_record within "), "{err}");
     assert!(err.contains("2 known here") && err.contains("on /op_unmatched/status the sim counted "), "{err}");
     assert!(recorder.events.try_recv().is_err(), "no episode event went out");
 

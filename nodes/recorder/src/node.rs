@@ -12,9 +12,11 @@ use wgail_bag::{BagWriter, SplitPolicy, Stamps};
 use wgail_ros::raw;
 
 use rand::RngExt;
-use wgail_msgs::{cdr, EpisodeEvent, MarkDemo, MarkDemoRequest, MarkDemoResponse, Reset, ResetRequest, RosMessage};
+use wgail_msgs::{
+    cdr, EpisodeEvent, MarkDemo, MarkDemoRequest, MarkDemoResponse, Reset, ResetRequest, RosMessage, SimStatus,
+};
 use wgail_ros::topics::{self, sim as leaf};
-use wgail_ros::DdsArgs;
+use wgail_ros::{qos, DdsArgs};
 
 use crate::args::RecorderArgs;
 use crate::marks::Marks;
@@ -132,9 +134,10 @@ async fn serve_marks(dds: DdsArgs, namespace: String, events_index: usize, recor
         let mut node = wgail_ros::spinning_node(&context, &namespace, "recorder_marks")?;
         let server = wgail_ros::server::<MarkDemo>(&mut node, &name(leaf::MARK_DEMO))?;
         let reset = wgail_ros::client::<Reset>(&mut node, &name(leaf::RESET))?;
-        anyhow::Ok((context, node, server, reset))
+        let status = wgail_ros::subscription::<SimStatus>(&mut node, &name(leaf::STATUS), &qos::reliable_stream(10))?;
+        anyhow::Ok((context, node, server, reset, status))
     })();
-    let (context, node, server, reset) = match served {
+    let (context, node, server, reset, status) = match served {
         Ok(served) => served,
         Err(e) => return tracing::warn!("{}: not served: {e:#}", name(leaf::MARK_DEMO)),
     };
@@ -186,7 +189,18 @@ async fn serve_marks(dds: DdsArgs, namespace: String, events_index: usize, recor
         let outcome = match request.kind {
             MarkDemoRequest::START => match marks.check_start(&request, tag) {
                 Ok(demo_id) => {
-                    match call_reset(ResetRequest { demo_ids: vec![demo_id.clone()], ..Default::default() }).await {
+                    // The recording's reader of the step records is in the other participant.
+                    let started = match wgail_streaming::wait_for_sim_to_match_readers(
+                        &context, &status, &namespace, 0, MARK_WAIT,
+                    )
+                    .await
+                    {
+                        Ok(()) => {
+                            call_reset(ResetRequest { demo_ids: vec![demo_id.clone()], ..Default::default() }).await
+                        }
+                        Err(unmatched) => Err(unmatched.to_string()),
+                    };
+                    match started {
                         Ok(()) => {
                             let event = marks.started(&request, demo_id.clone());
                             let written = write(&event).await;
