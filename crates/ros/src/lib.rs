@@ -119,6 +119,33 @@ pub fn spinning_node(context: &ros2_client::Context, namespace: &str, name: &str
     Ok(node)
 }
 
+/// The readers one publisher has matched, as ros2-client's match table has them. Its
+/// `get_subscription_count` logs an error for a publisher that has never matched a reader, so
+/// until one has, a match wait that is ready at once tells that case apart, silently.
+#[derive(Debug, Default)]
+pub struct MatchedReaders {
+    ever_matched: bool,
+}
+
+impl MatchedReaders {
+    /// The readers `publisher` (made by `node`) has matched now.
+    pub fn count<M: serde::Serialize>(
+        &mut self,
+        publisher: &ros2_client::Publisher<M>,
+        node: &ros2_client::Node,
+    ) -> usize {
+        use futures::FutureExt as _;
+        if !self.ever_matched {
+            self.ever_matched = publisher.wait_for_subscription(node).now_or_never().is_some();
+        }
+        if self.ever_matched {
+            publisher.get_subscription_count(node)
+        } else {
+            0
+        }
+    }
+}
+
 /// How often [`matched_within`] re-arms a wait.
 const MATCH_RECHECK: Duration = Duration::from_millis(250);
 
@@ -259,6 +286,34 @@ mod tests {
         let started = tokio::time::Instant::now();
         assert!(!matched_within(Duration::from_millis(600), std::future::pending::<()>).await);
         assert!(started.elapsed() >= Duration::from_millis(600));
+    }
+
+    /// The count is zero before any reader, follows readers in other participants as they come
+    /// and go, and (unlike ros2-client's own before a first match) is always a plain number.
+    #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+    async fn matched_readers_follow_the_readers_that_come_and_go() {
+        use wgail_msgs::std_msgs::Float64MultiArray;
+        let domain = 107;
+        let context = DdsConfig::loopback(domain).context().unwrap();
+        let mut node = spinning_node(&context, "/matched", "writer").unwrap();
+        let publisher =
+            publisher::<Float64MultiArray>(&mut node, "/matched/values", &qos::reliable_stream(10)).unwrap();
+        let mut readers = MatchedReaders::default();
+        assert_eq!(readers.count(&publisher, &node), 0);
+        let count_becomes = async |readers: &mut MatchedReaders, n: usize| {
+            let deadline = std::time::Instant::now() + Duration::from_secs(30);
+            while readers.count(&publisher, &node) != n {
+                assert!(std::time::Instant::now() < deadline, "the count never became {n}");
+                tokio::time::sleep(Duration::from_millis(50)).await;
+            }
+        };
+        let reader_context = DdsConfig::loopback(domain).context().unwrap();
+        let mut reader_node = spinning_node(&reader_context, "/matched", "reader").unwrap();
+        let reader =
+            subscription::<Float64MultiArray>(&mut reader_node, "/matched/values", &qos::reliable_stream(10)).unwrap();
+        count_becomes(&mut readers, 1).await;
+        drop((reader, reader_node, reader_context));
+        count_becomes(&mut readers, 0).await;
     }
 
     #[tokio::test]

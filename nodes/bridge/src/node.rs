@@ -153,6 +153,7 @@ impl Outputs {
 /// `<ns>/status`, with the real-time factor the robot's joint-state stamps show since the last.
 struct StatusOut {
     publisher: Publisher<SimStatus>,
+    step_record_readers: wgail_ros::MatchedReaders,
     last: (Instant, Option<Time>),
 }
 
@@ -170,7 +171,7 @@ impl StatusOut {
         };
         self.last = (Instant::now(), stamp_now);
         let header = Header { stamp: Time::now(), frame_id: String::new() };
-        let step_record_readers = step_record.get_subscription_count(node) as u32;
+        let step_record_readers = self.step_record_readers.count(step_record, node) as u32;
         let status = SimStatus { header, real_time_factor, step_record_readers, ..bridge.status.clone() };
         let _ = self.publisher.async_publish(status).await;
     }
@@ -252,6 +253,7 @@ pub async fn run(args: BridgeArgs, shutdown: impl Future<Output = ()>) -> Result
     let own_writer = ros2_client::Gid::from(outputs.robot_commands.guid());
     let mut status_out = StatusOut {
         publisher: wgail_ros::publisher(&mut node, &name(streaming::STATUS), &qos::reliable_stream(10))?,
+        step_record_readers: wgail_ros::MatchedReaders::default(),
         last: (Instant::now(), None),
     };
     let env_spec_out = wgail_ros::publisher::<EnvSpec>(&mut node, &name(streaming::ENV_SPEC), &qos::latched())?;

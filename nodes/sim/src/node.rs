@@ -25,6 +25,7 @@ use crate::streaming::{StreamingSim, Tick};
 
 struct Outputs {
     step_record: Publisher<StepRecord>,
+    step_record_readers: wgail_ros::MatchedReaders,
     status: Publisher<SimStatus>,
     last_status: (Instant, f64),
 }
@@ -44,7 +45,7 @@ impl Outputs {
         let real_time_factor = if wall > 0.0 { (sim_time_s - sim_then) / wall } else { 0.0 };
         self.last_status = (Instant::now(), sim_time_s);
         let header = Header { stamp: Time::now(), frame_id: String::new() };
-        let step_record_readers = self.step_record.get_subscription_count(node) as u32;
+        let step_record_readers = self.step_record_readers.count(&self.step_record, node) as u32;
         let status = SimStatus { header, real_time_factor, step_record_readers, ..status.clone() };
         let _ = self.status.async_publish(status).await;
     }
@@ -92,6 +93,7 @@ async fn serve(args: SimArgs, context: &Context, shutdown: impl Future<Output = 
     let name = |l: &str| topics::under(&args.namespace, l);
     let outputs = Outputs {
         step_record: wgail_ros::publisher(&mut node, &name(leaf::STEP_RECORD), &qos::reliable_stream(1000))?,
+        step_record_readers: wgail_ros::MatchedReaders::default(),
         status: wgail_ros::publisher(&mut node, &name(leaf::STATUS), &qos::reliable_stream(10))?,
         last_status: (Instant::now(), 0.0),
     };
