@@ -40,7 +40,7 @@ pub enum ClientError {
     Publish { topic: String, message: String },
     #[error(
         "the sim has not matched the readers of {topic} within {wait:?}: {needed} known here, and on {status_topic} \
-         {last_seen} (steps written before it does reach no recorder)"
+         {last_seen} (a demonstration's steps would reach no recorder)"
     )]
     Unmatched { topic: String, status_topic: String, needed: usize, last_seen: String, wait: Duration },
 }

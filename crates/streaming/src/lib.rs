@@ -13,8 +13,6 @@ mod client;
 mod late;
 mod marks;
 
-pub use client::{
-    observation_problem, remote_readers, screen_sample, wait_for_sim_to_match_readers, ClientError, StreamingClient,
-};
+pub use client::{observation_problem, screen_sample, wait_for_sim_to_match_readers, ClientError, StreamingClient};
 pub use late::LateSteps;
 pub use marks::{mark_demo, MarkClient};
