@@ -82,6 +82,15 @@ pub fn ros_name(topic: &str) -> Result<Name, DdsError> {
     Name::new(namespace, base).map_err(|e| bad(&format!("{e:?}")))
 }
 
+/// Holds off every other endpoint this process makes. RustDDS 0.15.1 takes a secured
+/// participant's plugin lock and then its participant lock to make a reader or writer, but the
+/// two the other way round to make a topic: two threads making endpoints at once can hang the
+/// participant for good. So every topic, reader and writer made here is made under this lock.
+pub(crate) fn one_endpoint_at_a_time() -> std::sync::MutexGuard<'static, ()> {
+    static ENDPOINTS: std::sync::Mutex<()> = std::sync::Mutex::new(());
+    ENDPOINTS.lock().unwrap_or_else(|poisoned| poisoned.into_inner())
+}
+
 /// Creates the node `<namespace>/<name>` and spins it on the current tokio runtime, which
 /// discovery, services and graph events need.
 ///
@@ -100,15 +109,14 @@ pub fn spinning_node(context: &ros2_client::Context, namespace: &str, name: &str
     if !SPUN.get_or_init(Default::default).lock().unwrap_or_else(|e| e.into_inner()).insert(participant) {
         return Err(DdsError::SecondSpinner(format!("{namespace}/{name}")));
     }
+    let _endpoints = one_endpoint_at_a_time();
     let mut node = context
         .new_node(node_name, ros2_client::NodeOptions::new())
         .map_err(|e| DdsError::create(format!("node {namespace}/{name}"), e))?;
     let spinner = node.spinner().map_err(|e| DdsError::create(format!("spinner of {namespace}/{name}"), e))?;
     let mut spin = Box::pin(spinner.spin());
-    // The spinner makes its two readers on its first poll. Polled here, that happens before the
-    // caller makes any topic: RustDDS takes its security-plugin lock and the participant's lock
-    // in opposite orders when making a reader and a topic, so the two at once on two threads
-    // can deadlock a secured node at start.
+    // The spinner makes its two readers on its first poll: polled here, under the endpoint lock,
+    // rather than later on whichever thread runs the spawned task.
     use std::future::Future as _;
     use std::task::{Context, Poll, Waker};
     match spin.as_mut().poll(&mut Context::from_waker(Waker::noop())) {
@@ -211,19 +219,27 @@ pub fn message_type_name<T: RosMessage>() -> MessageTypeName {
 
 /// Creates the topic `name` for message type `T`.
 pub fn topic<T: RosMessage>(node: &Node, name: &str, qos: &QosProfile) -> Result<Topic, DdsError> {
+    let _endpoints = one_endpoint_at_a_time();
+    topic_held::<T>(node, name, qos)
+}
+
+/// [`topic`], for a caller that holds the endpoint lock.
+fn topic_held<T: RosMessage>(node: &Node, name: &str, qos: &QosProfile) -> Result<Topic, DdsError> {
     node.create_topic(&ros_name(name)?, message_type_name::<T>(), qos)
         .map_err(|e| DdsError::create(format!("topic {name}"), e))
 }
 
 /// Creates a publisher of `T` on `name` with the given QoS.
 pub fn publisher<T: RosMessage>(node: &mut Node, name: &str, qos: &QosProfile) -> Result<Publisher<T>, DdsError> {
-    let topic = topic::<T>(node, name, qos)?;
+    let _endpoints = one_endpoint_at_a_time();
+    let topic = topic_held::<T>(node, name, qos)?;
     node.create_publisher(&topic, Some(qos.clone())).map_err(|e| DdsError::create(format!("publisher on {name}"), e))
 }
 
 /// Creates a subscription to `T` on `name` with the given QoS.
 pub fn subscription<T: RosMessage>(node: &mut Node, name: &str, qos: &QosProfile) -> Result<Subscription<T>, DdsError> {
-    let topic = topic::<T>(node, name, qos)?;
+    let _endpoints = one_endpoint_at_a_time();
+    let topic = topic_held::<T>(node, name, qos)?;
     node.create_subscription(&topic, Some(qos.clone()))
         .map_err(|e| DdsError::create(format!("subscription to {name}"), e))
 }
@@ -243,6 +259,7 @@ where
     S::Response: ros2_client::Message,
 {
     let qos = qos::services();
+    let _endpoints = one_endpoint_at_a_time();
     node.create_server(SERVICE_MAPPING, &ros_name(name)?, &service_type_name::<S>(), qos.clone(), qos)
         .map_err(|e| DdsError::create(format!("server of {name}"), e))
 }
@@ -254,6 +271,7 @@ where
     S::Response: ros2_client::Message,
 {
     let qos = qos::services();
+    let _endpoints = one_endpoint_at_a_time();
     node.create_client(SERVICE_MAPPING, &ros_name(name)?, &service_type_name::<S>(), qos.clone(), qos)
         .map_err(|e| DdsError::create(format!("client of {name}"), e))
 }

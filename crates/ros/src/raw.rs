@@ -100,6 +100,7 @@ pub fn raw_reader(
     qos: &ros2_client::QosProfile,
 ) -> Result<SimpleDataReader<RawCdr, RawCdrAdapter>, DdsError> {
     let policies: QosPolicies = qos.into();
+    let _endpoints = crate::one_endpoint_at_a_time();
     let participant = context.domain_participant();
     let dds_topic = participant
         .create_topic(format!("rt{topic}"), dds_type_name(type_name)?, &policies, TopicKind::NoKey)

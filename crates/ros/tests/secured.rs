@@ -115,3 +115,40 @@ async fn the_spinner_makes_its_readers_before_spinning_node_returns() {
     };
     assert!(seen, "the spinner's ros_discovery_info reader was not made by the time spinning_node returned");
 }
+
+/// RustDDS takes a secured participant's plugin lock and its participant lock in opposite
+/// orders when it makes a topic and when it makes a reader or writer, so two threads making
+/// endpoints at once could hang the node for good (a recorder, which makes a reader per topic,
+/// did). Endpoints made by this crate are made one at a time.
+#[test]
+fn endpoints_made_on_many_threads_at_once_do_not_hang_a_secured_participant() {
+    const THREADS: usize = 4;
+    const READERS_PER_THREAD: usize = 40;
+    let domain = 213;
+    let tmp = tempfile::tempdir().unwrap();
+    let dirs = keystore(tmp.path(), domain, &["/wgail/recorder"]);
+    let context = DdsConfig::loopback(domain).secured(&dirs[0]).context().unwrap();
+    let (done, finished) = std::sync::mpsc::channel();
+    for thread in 0..THREADS {
+        let (context, done) = (context.clone(), done.clone());
+        std::thread::spawn(move || {
+            let qos = qos::reliable_stream(10);
+            let readers: Vec<_> = (0..READERS_PER_THREAD)
+                .map(|i| {
+                    let topic = format!("/many/t{thread}_{i}");
+                    wgail_ros::raw::raw_reader(&context, &topic, "std_msgs/msg/Header", &qos).unwrap()
+                })
+                .collect();
+            done.send(readers.len()).unwrap();
+        });
+    }
+    let deadline = std::time::Instant::now() + Duration::from_secs(120);
+    let mut made = 0;
+    for _ in 0..THREADS {
+        let left = deadline.saturating_duration_since(std::time::Instant::now());
+        made += finished.recv_timeout(left).unwrap_or_else(|_| {
+            panic!("{made} of {} readers made within 120 s: endpoint creation hung", THREADS * READERS_PER_THREAD)
+        });
+    }
+    assert_eq!(made, THREADS * READERS_PER_THREAD);
+}
