@@ -117,38 +117,67 @@ async fn the_spinner_makes_its_readers_before_spinning_node_returns() {
 }
 
 /// RustDDS takes a secured participant's plugin lock and its participant lock in opposite
-/// orders when it makes a topic and when it makes a reader or writer, so two threads making
-/// endpoints at once could hang the node for good (a recorder, which makes a reader per topic,
-/// did). Endpoints made by this crate are made one at a time.
+/// orders when it makes a topic and when it makes a reader or writer, so a topic and a reader
+/// made at once on two threads could hang the participant for good (a recorder, which makes a
+/// reader per topic, did). Endpoints made by this crate are made one at a time.
 #[test]
-fn endpoints_made_on_many_threads_at_once_do_not_hang_a_secured_participant() {
-    const THREADS: usize = 4;
-    const READERS_PER_THREAD: usize = 40;
+fn topics_and_readers_made_at_once_do_not_hang_a_secured_participant() {
+    // RustDDS queues at most 100 new readers for its event loop and refuses more, which a loaded
+    // machine can reach; 60 stay under it. Topics have no such queue.
+    const READER_THREADS: usize = 3;
+    const READERS_PER_THREAD: usize = 20;
+    const MAX_TOPICS: usize = 20_000;
     let domain = 213;
     let tmp = tempfile::tempdir().unwrap();
     let dirs = keystore(tmp.path(), domain, &["/wgail/recorder"]);
     let context = DdsConfig::loopback(domain).secured(&dirs[0]).context().unwrap();
+    let node =
+        context.new_node(ros2_client::NodeName::new("/", "many").unwrap(), ros2_client::NodeOptions::new()).unwrap();
+    let readers_made = std::sync::Arc::new(std::sync::atomic::AtomicUsize::new(0));
     let (done, finished) = std::sync::mpsc::channel();
-    for thread in 0..THREADS {
-        let (context, done) = (context.clone(), done.clone());
+    let topics = {
+        let readers_made = readers_made.clone();
+        std::thread::spawn(move || {
+            let qos = qos::reliable_stream(10);
+            let all_readers = READER_THREADS * READERS_PER_THREAD;
+            let mut made = 0;
+            while made < MAX_TOPICS && readers_made.load(std::sync::atomic::Ordering::Relaxed) < all_readers {
+                wgail_ros::topic::<Header>(&node, &format!("/many/topic_{made}"), &qos).unwrap();
+                made += 1;
+            }
+            made
+        })
+    };
+    for thread in 0..READER_THREADS {
+        let (context, done, readers_made) = (context.clone(), done.clone(), readers_made.clone());
         std::thread::spawn(move || {
             let qos = qos::reliable_stream(10);
             let readers: Vec<_> = (0..READERS_PER_THREAD)
                 .map(|i| {
-                    let topic = format!("/many/t{thread}_{i}");
-                    wgail_ros::raw::raw_reader(&context, &topic, "std_msgs/msg/Header", &qos).unwrap()
+                    let reader = wgail_ros::raw::raw_reader(
+                        &context,
+                        &format!("/many/reader_{thread}_{i}"),
+                        "std_msgs/msg/Header",
+                        &qos,
+                    );
+                    readers_made.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                    reader.unwrap()
                 })
                 .collect();
             done.send(readers.len()).unwrap();
         });
     }
     let deadline = std::time::Instant::now() + Duration::from_secs(120);
-    let mut made = 0;
-    for _ in 0..THREADS {
+    for _ in 0..READER_THREADS {
         let left = deadline.saturating_duration_since(std::time::Instant::now());
-        made += finished.recv_timeout(left).unwrap_or_else(|_| {
-            panic!("{made} of {} readers made within 120 s: endpoint creation hung", THREADS * READERS_PER_THREAD)
-        });
+        if finished.recv_timeout(left).is_err() {
+            let made = readers_made.load(std::sync::atomic::Ordering::Relaxed);
+            panic!(
+                "{made} of {} readers made within 120 s: endpoint creation hung",
+                READER_THREADS * READERS_PER_THREAD
+            );
+        }
     }
-    assert_eq!(made, THREADS * READERS_PER_THREAD);
+    let topics = topics.join().unwrap();
+    assert!(topics > 0, "no topic was made beside the readers");
 }
