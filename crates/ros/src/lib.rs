@@ -82,10 +82,10 @@ pub fn ros_name(topic: &str) -> Result<Name, DdsError> {
     Name::new(namespace, base).map_err(|e| bad(&format!("{e:?}")))
 }
 
-/// Holds off every other endpoint this process makes. RustDDS 0.15.1 takes a secured
-/// participant's plugin lock and then its participant lock to make a reader or writer, but the
-/// two the other way round to make a topic: two threads making endpoints at once can hang the
-/// participant for good. So every topic, reader and writer made here is made under this lock.
+/// The one lock under which every topic, reader and writer of this process is made. RustDDS
+/// 0.15.1 takes a secured participant's plugin lock and then its participant lock to make a
+/// reader or writer, but the other way round to make a topic, so two threads making endpoints
+/// at once can hang the participant for good.
 pub(crate) fn one_endpoint_at_a_time() -> std::sync::MutexGuard<'static, ()> {
     static ENDPOINTS: std::sync::Mutex<()> = std::sync::Mutex::new(());
     ENDPOINTS.lock().unwrap_or_else(|poisoned| poisoned.into_inner())

@@ -152,7 +152,7 @@ fn topics_and_readers_made_at_once_do_not_hang_a_secured_participant() {
         let (context, done, readers_made) = (context.clone(), done.clone(), readers_made.clone());
         std::thread::spawn(move || {
             let qos = qos::reliable_stream(10);
-            let readers: Vec<_> = (0..READERS_PER_THREAD)
+            let readers: Result<Vec<_>, _> = (0..READERS_PER_THREAD)
                 .map(|i| {
                     let reader = wgail_ros::raw::raw_reader(
                         &context,
@@ -161,21 +161,23 @@ fn topics_and_readers_made_at_once_do_not_hang_a_secured_participant() {
                         &qos,
                     );
                     readers_made.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-                    reader.unwrap()
+                    reader
                 })
                 .collect();
-            done.send(readers.len()).unwrap();
+            let _ = done.send(readers.map(|readers| readers.len()));
         });
     }
+    drop(done);
     let deadline = std::time::Instant::now() + Duration::from_secs(120);
     for _ in 0..READER_THREADS {
         let left = deadline.saturating_duration_since(std::time::Instant::now());
-        if finished.recv_timeout(left).is_err() {
-            let made = readers_made.load(std::sync::atomic::Ordering::Relaxed);
-            panic!(
-                "{made} of {} readers made within 120 s: endpoint creation hung",
+        match finished.recv_timeout(left) {
+            Ok(made) => assert_eq!(made.expect("a raw reader could not be made"), READERS_PER_THREAD),
+            Err(_) => panic!(
+                "{} of {} readers made within 120 s: endpoint creation hung",
+                readers_made.load(std::sync::atomic::Ordering::Relaxed),
                 READER_THREADS * READERS_PER_THREAD
-            );
+            ),
         }
     }
     let topics = topics.join().unwrap();
