@@ -13,6 +13,7 @@ With `--into FILE` (RESULTS.md) the tables replace what stands between FILE's tw
 lines instead of going to standard output, so a snapshot can be refreshed in place."""
 
 import contextlib
+import datetime
 import io
 import json
 import sys
@@ -36,6 +37,11 @@ def spread(values, digits=1, interval=False):
         return f"{mean:,.{digits}f} (n=1)"
     ci = f" [95% CI ± {half_width:,.{digits}f}]" if interval else ""
     return f"{mean:,.{digits}f} ± {sd:,.{digits}f}{ci} (n={len(values)})"
+
+
+def pair_key(summary) -> tuple:
+    """What pairs two runs: the same seed on the same recording of the bags."""
+    return summary["seed"], summary["recording"]
 
 
 def figure(value) -> str:
@@ -78,6 +84,9 @@ def print_tables(root: Path) -> None:
             continue
         task, stage, method = path.parts[-4], path.parts[-3], summary["method"]
         summary["history_path"] = path.parent / "weights_history.jsonl"
+        provenance = path.parent / "provenance.json"
+        bags = json.loads(provenance.read_text())["bags"] if provenance.exists() else []
+        summary["recording"] = tuple(bag["sha256"] for bag in bags)
         if stage.startswith(RATIO_STAGE):
             ratios[(task, float(stage[len(RATIO_STAGE):]), method)].append(summary)
         else:
@@ -93,14 +102,14 @@ def print_tables(root: Path) -> None:
         print(f"| {task} | {stage} | {method} | {len(summaries)} | {steps:,} | "
               f"{spread([s['final_x'] for s in summaries], 2, True)} | {figure(paper.final_x(task, stage, method))} | "
               f"{spread([s['final_return'] for s in summaries], 1, True)} |")
-    print("\nWGAIL against each method, paired by seed (two-sided paired t-test; a tie unless p < 0.05):\n")
+    print("\nWGAIL against each method, paired by seed on the same recording of the bags (two-sided paired t-test; a tie unless p < 0.05):\n")
     print("| task | stage | method | seeds | final x: WGAIL − method | t | p | the paper's WGAIL − method | final return: WGAIL − method | t | p |")
     print("|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|")
     for (task, stage, method), summaries in sorted(runs.items()):
-        wgail = {s["seed"]: s for s in runs.get((task, stage, "wgail"), [])}
+        wgail = {pair_key(s): s for s in runs.get((task, stage, "wgail"), [])}
         if method == "wgail" or not wgail:
             continue
-        other = {s["seed"]: s for s in summaries}
+        other = {pair_key(s): s for s in summaries}
         seeds = sorted(set(wgail) & set(other))
         if len(seeds) < 2:
             continue  # no paired test on fewer than two seeds
@@ -126,6 +135,27 @@ def print_tables(root: Path) -> None:
     if ratios:
         print_ratio_study(ratios)
     print_remedies(runs)
+    print_recordings(root)
+
+
+def print_recordings(root: Path) -> None:
+    """Which recording of each stage bag the kept runs trained on (a fresh machine records the bags
+    again, and a recording need not hash the same), by the SHA-256 in each run's provenance.json."""
+    used = defaultdict(lambda: defaultdict(list))
+    for path in sorted(root.glob("*/stage*/*/provenance.json")):
+        provenance = json.loads(path.read_text())
+        for bag in provenance["bags"]:
+            used[bag["path"]][bag["sha256"]].append(provenance["created_unix_s"])
+    print("\nThe recordings of the stage bags the kept runs trained on (SHA-256 from each run's provenance.json):\n")
+    print("| bag | recording (SHA-256, first 12) | runs | first run started (UTC) |")
+    print("|---|---|---:|---|")
+    for bag, recordings in sorted(used.items()):
+        for sha, started in sorted(recordings.items(), key=lambda item: min(item[1])):
+            print(f"| {bag} | {sha[:12]} | {len(started)} | {utc(min(started))} |")
+
+
+def utc(unix_s: float) -> str:
+    return datetime.datetime.fromtimestamp(unix_s, datetime.timezone.utc).strftime("%Y-%m-%d %H:%M")
 
 
 HISTORY_STEPS = (100_000, 500_000, 1_000_000)
@@ -214,14 +244,14 @@ def print_remedies(runs) -> None:
 
     for task, stage, method in remedies:
         base_stage, remedy = stage.split("-remedy-")
-        remedy_runs = {s["seed"]: s for s in runs[(task, stage, method)]}
-        base = {s["seed"]: s for s in runs.get((task, base_stage, "wgail"), [])}
+        remedy_runs = {pair_key(s): s for s in runs[(task, stage, method)]}
+        base = {pair_key(s): s for s in runs.get((task, base_stage, "wgail"), [])}
         seeds = sorted(set(remedy_runs) & set(base))
         cells = []
         for field in ("best_operator_auc", "final_x"):
             ours, theirs = [remedy_runs[k][field] for k in seeds], [base[k][field] for k in seeds]
             cells.append(f"{spread(ours, 3)} | {spread(theirs, 3)} | {versus(ours, theirs)}")
-        gail = {s["seed"]: s for s in runs.get((task, base_stage, "gail"), [])}
+        gail = {pair_key(s): s for s in runs.get((task, base_stage, "gail"), [])}
         both = sorted(set(remedy_runs) & set(gail))
         ours, theirs = [remedy_runs[k]["final_x"] for k in both], [gail[k]["final_x"] for k in both]
         cells.append(f"{spread(theirs, 3)} | {versus(ours, theirs)}")
@@ -239,8 +269,8 @@ def print_noninferiority(runs, remedies) -> None:
     rows = []
     for task, stage, method in remedies:
         base_stage, remedy = stage.split("-remedy-")
-        remedy_runs = {s["seed"]: s["final_x"] for s in runs[(task, stage, method)]}
-        base = {s["seed"]: s["final_x"] for s in runs.get((task, base_stage, "wgail"), [])}
+        remedy_runs = {pair_key(s): s["final_x"] for s in runs[(task, stage, method)]}
+        base = {pair_key(s): s["final_x"] for s in runs.get((task, base_stage, "wgail"), [])}
         seeds = sorted(set(remedy_runs) & set(base))
         if len(seeds) < NONINFERIORITY_SEEDS:
             continue
@@ -261,8 +291,8 @@ def print_ratio_study(ratios) -> None:
     print("| task | α | WGAIL final x | GAIL final x | WGAIL − GAIL (paired) | t | p | WGAIL weight AUC |")
     print("|---|---:|---|---|---:|---:|---:|---|")
     for task, alpha in sorted({(t, a) for t, a, _ in ratios}):
-        wgail = {s["seed"]: s for s in ratios.get((task, alpha, "wgail"), [])}
-        gail = {s["seed"]: s for s in ratios.get((task, alpha, "gail"), [])}
+        wgail = {pair_key(s): s for s in ratios.get((task, alpha, "wgail"), [])}
+        gail = {pair_key(s): s for s in ratios.get((task, alpha, "gail"), [])}
         seeds = sorted(set(wgail) & set(gail))
         versus = "- | - | -"
         if len(seeds) >= 2:

@@ -143,6 +143,42 @@ fn the_weights_over_training_compare_the_most_confident_operator_with_the_rest()
 }
 
 #[test]
+fn runs_pair_only_on_the_same_recording_of_the_bags() {
+    let dir = tempfile::tempdir().unwrap();
+    let provenance = |cell: &str, sha: &str, started: u64| {
+        let bags = json!([{ "path": "runs/stages/Hopper-v5/stage1", "sha256": sha }]);
+        let text = json!({ "bags": bags, "created_unix_s": started }).to_string();
+        std::fs::write(dir.path().join(cell).join("provenance.json"), text).unwrap();
+    };
+    let first = "a".repeat(64);
+    for seed in 1..=3u64 {
+        for (method, final_x) in [("wgail", 110.0 + seed as f64), ("gail", 100.0)] {
+            let cell = format!("Hopper-v5/stage1/{method}-s{seed}");
+            write_summary(dir.path(), &cell, summary(method, seed, final_x, &[]));
+            // GAIL's seed 3 trained on a recording of its own: it pairs with no WGAIL run.
+            let sha = if method == "gail" && seed == 3 { "b".repeat(64) } else { first.clone() };
+            provenance(&cell, &sha, 1_798_070_400 + seed);
+        }
+    }
+    let printed = tables(dir.path());
+    let versus = printed
+        .lines()
+        .rfind(|l| l.starts_with("| Hopper-v5 | stage1 | gail |"))
+        .unwrap_or_else(|| panic!("{printed}"));
+    // Seeds 1 and 2 only: 111 and 112 against 100.
+    assert!(versus.starts_with("| Hopper-v5 | stage1 | gail | 2 | +11.50 |"), "{versus}");
+    let recordings: Vec<&str> = printed.lines().filter(|l| l.starts_with("| runs/stages/Hopper-v5/stage1 |")).collect();
+    assert_eq!(
+        recordings,
+        [
+            "| runs/stages/Hopper-v5/stage1 | aaaaaaaaaaaa | 5 | 2026-12-24 00:00 |",
+            "| runs/stages/Hopper-v5/stage1 | bbbbbbbbbbbb | 1 | 2026-12-24 00:00 |"
+        ],
+        "{printed}"
+    );
+}
+
+#[test]
 fn a_remedy_with_ten_paired_seeds_is_judged_against_a_ten_percent_margin() {
     let dir = tempfile::tempdir().unwrap();
     // WGAIL at 100 + k; one remedy 2 below it in each seed (non-inferior), another 15 below.
