@@ -170,6 +170,19 @@ pub struct ResetRequest {
     pub demo_ids: Vec<String>,
 }
 
+impl ResetRequest {
+    pub const PROBE: u32 = u32::MAX;
+
+    /// A request that only asks whether the service answers.
+    pub fn probe() -> Self {
+        ResetRequest { env_indices: vec![Self::PROBE], ..Default::default() }
+    }
+
+    pub fn is_probe(&self) -> bool {
+        self.env_indices == [Self::PROBE]
+    }
+}
+
 /// `wgail_msgs/srv/Reset` response.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct ResetResponse {
@@ -177,6 +190,15 @@ pub struct ResetResponse {
     pub message: String,
     pub observation_dim: u32,
     pub observations: Vec<f64>,
+}
+
+/// What a server answers a probe (`ResetRequest::probe`, `StepRequest::probe`).
+pub const PROBE_ANSWER: &str = "a probe: nothing was done";
+
+impl ResetResponse {
+    pub fn to_probe() -> Self {
+        ResetResponse { success: false, message: PROBE_ANSWER.into(), ..Default::default() }
+    }
 }
 
 ros_service!(
@@ -220,6 +242,19 @@ pub struct StepRequest {
     pub actions: Vec<f64>,
 }
 
+impl StepRequest {
+    pub const PROBE: u32 = u32::MAX;
+
+    /// A request that only asks whether the service answers.
+    pub fn probe() -> Self {
+        StepRequest { env_indices: vec![Self::PROBE], actions: vec![] }
+    }
+
+    pub fn is_probe(&self) -> bool {
+        self.env_indices == [Self::PROBE]
+    }
+}
+
 /// `wgail_msgs/srv/Step` response.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct StepResponse {
@@ -231,6 +266,12 @@ pub struct StepResponse {
     pub x_positions: Vec<f64>,
     pub terminated: Vec<bool>,
     pub truncated: Vec<bool>,
+}
+
+impl StepResponse {
+    pub fn to_probe() -> Self {
+        StepResponse { success: false, message: PROBE_ANSWER.into(), ..Default::default() }
+    }
 }
 
 ros_service!(

@@ -148,6 +148,13 @@ fn constants_match_their_definitions() {
     let marks: Vec<(&str, &str)> = request.constants.iter().map(|c| (c.name.as_str(), c.value.as_str())).collect();
     assert_eq!(constants, marks, "MarkDemo's kinds are EpisodeEvent's");
     assert_eq!([MarkDemoRequest::START, MarkDemoRequest::END, MarkDemoRequest::ABORT], [0, 1, 2]);
+
+    for (name, rust) in [("Reset", ResetRequest::PROBE), ("Step", StepRequest::PROBE)] {
+        let file = INTERFACE_FILES.iter().find(|f| f.name == name).unwrap();
+        let (request, _) = idl::parse_service(file.package, file.name, file.text).unwrap();
+        let probes: Vec<(&str, &str)> = request.constants.iter().map(|c| (c.name.as_str(), c.value.as_str())).collect();
+        assert_eq!(probes, [("PROBE", rust.to_string().as_str())], "{name}'s probe index");
+    }
 }
 
 /// The comparison itself must catch drift, or the test above proves nothing.

@@ -5,7 +5,8 @@
 //!
 //! A request is taken whole or not at all: if any index is unknown or repeated, any action row
 //! is bad (see [`crate::command`]) or any listed copy's episode is over, nothing is stepped and
-//! the response says why. Out-of-bounds values are clipped, as in streaming mode.
+//! the response says why. Out-of-bounds values are clipped, as in streaming mode. A probe
+//! (`env_indices` = `[PROBE]`) is refused without being counted.
 
 use rayon::prelude::*;
 use wgail_envs::{EnvError, Task};
@@ -85,6 +86,9 @@ impl LockstepSim {
     }
 
     pub fn reset(&mut self, request: &ResetRequest) -> ResetResponse {
+        if request.is_probe() {
+            return ResetResponse::to_probe();
+        }
         match self.try_reset(request) {
             Ok(response) => response,
             Err(message) => {
@@ -114,6 +118,9 @@ impl LockstepSim {
 
     /// Steps the listed copies, appending one record per copy to `records`.
     pub fn step(&mut self, request: &StepRequest, records: &mut Vec<StepRecord>) -> StepResponse {
+        if request.is_probe() {
+            return StepResponse::to_probe();
+        }
         match self.try_step(request, records) {
             Ok(response) => response,
             Err(message) => {
@@ -249,6 +256,26 @@ mod tests {
         assert_eq!(sim.status.requests_rejected, 4);
         let response = sim.reset(&ResetRequest { env_indices: vec![0], seeds: vec![1, 2], ..Default::default() });
         assert!(response.message.contains("2 seeds for 1 copies"), "{}", response.message);
+    }
+
+    #[test]
+    fn a_probe_is_refused_without_acting_or_being_counted() {
+        let mut sim = LockstepSim::new(Task::InvertedPendulum, 2, 2, 0).unwrap();
+        let mut records = Vec::new();
+        let before = sim.copies()[1].observation().to_vec();
+        let (episodes, steps) = (sim.status.episodes, sim.status.steps);
+        let step = sim.step(&StepRequest::probe(), &mut records);
+        let reset = sim.reset(&ResetRequest::probe());
+        for (success, message) in [(step.success, &step.message), (reset.success, &reset.message)] {
+            assert!(!success && message == wgail_msgs::PROBE_ANSWER, "{message}");
+        }
+        assert_eq!(sim.copies()[1].observation(), &before[..]);
+        assert!(records.is_empty());
+        assert_eq!((sim.status.requests_rejected, sim.status.episodes, sim.status.steps), (0, episodes, steps));
+        // An unknown index beside the probe's is bad input like any other.
+        let mixed = StepRequest { env_indices: vec![StepRequest::PROBE, 0], actions: vec![0.0, 0.0] };
+        assert!(sim.step(&mixed, &mut records).message.contains("env index 4294967295 is unknown"));
+        assert_eq!(sim.status.requests_rejected, 1);
     }
 
     #[test]

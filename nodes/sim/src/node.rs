@@ -167,7 +167,7 @@ async fn run_streaming(
                     match resets.receive_request() {
                         Ok(Some((id, request))) => {
                             let response = sim.reset(&request, wall_nanos());
-                            if !response.success {
+                            if !response.success && !request.is_probe() {
                                 bad_input.warn(|| format!("rejected a reset: {}", response.message));
                             }
                             let _ = resets.async_send_response(id, response).await;
@@ -308,7 +308,7 @@ async fn run_lockstep(
             request = resets.async_receive_request() => match request {
                 Ok((id, request)) => {
                     let response = sim.reset(&request);
-                    if !response.success {
+                    if !response.success && !request.is_probe() {
                         bad_input.warn(|| format!("rejected a reset: {}", response.message));
                     }
                     let _ = resets.async_send_response(id, response).await;
@@ -322,7 +322,7 @@ async fn run_lockstep(
                 Ok((id, request)) => {
                     let mut records = Vec::with_capacity(sim.copies().len());
                     let response = sim.step(&request, &mut records);
-                    if !response.success {
+                    if !response.success && !request.is_probe() {
                         bad_input.warn(|| format!("rejected a step: {}", response.message));
                     }
                     let _ = steps.async_send_response(id, response).await;

@@ -50,6 +50,9 @@ impl StreamingSim {
     /// A request to `<ns>/reset`, served at `now`. Streaming mode serves one copy: `env_indices`
     /// is empty or `[0]`.
     pub fn reset(&mut self, request: &ResetRequest, now: WallNanos) -> ResetResponse {
+        if request.is_probe() {
+            return ResetResponse::to_probe();
+        }
         let rejected = |status: &mut SimStatus, message: String| {
             status.requests_rejected += 1;
             ResetResponse { success: false, message, ..Default::default() }
@@ -187,6 +190,13 @@ mod tests {
         let response = sim.reset(&ResetRequest { env_indices: vec![1], ..Default::default() }, 0);
         assert!(!response.success && response.message.contains("one copy, index 0"), "{}", response.message);
         assert_eq!(sim.status.requests_rejected, 1);
+        let probe = sim.reset(&ResetRequest::probe(), 0);
+        assert!(!probe.success && probe.message == wgail_msgs::PROBE_ANSWER, "{}", probe.message);
+        assert_eq!(
+            (sim.status.requests_rejected, sim.status.episodes),
+            (1, 1),
+            "a probe is neither bad input nor a reset"
+        );
     }
 
     #[test]

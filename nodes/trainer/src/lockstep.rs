@@ -118,14 +118,12 @@ impl LockstepEnv {
                 bail!(missing("step"));
             }
             // A new client's first replies can be lost while its endpoints are still being matched
-            // (under SROS2 each pair also exchanges keys), so each service is asked, with requests
-            // the sim refuses without acting (an env index it does not have), until it answers.
-            let no_copy = vec![u32::MAX];
-            let reset_probe = ResetRequest { env_indices: no_copy.clone(), seeds: vec![], demo_ids: vec![] };
-            if !answered_within(&reset, reset_probe, discovery).await {
+            // (under SROS2 each pair also exchanges keys), so each service is asked, with probes
+            // the sim refuses without acting, until it answers.
+            if !answered_within(&reset, ResetRequest::probe(), discovery).await {
                 bail!("sim {namespace}: its reset service never answered within {} s", discovery.as_secs());
             }
-            if !answered_within(&step, StepRequest { env_indices: no_copy, actions: vec![] }, discovery).await {
+            if !answered_within(&step, StepRequest::probe(), discovery).await {
                 bail!("sim {namespace}: its step service never answered within {} s", discovery.as_secs());
             }
             sims.push(Sim { namespace: namespace.clone(), copies: spec.num_envs as usize, reset, step });
