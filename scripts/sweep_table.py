@@ -39,9 +39,27 @@ def spread(values, digits=1, interval=False):
     return f"{mean:,.{digits}f} ± {sd:,.{digits}f}{ci} (n={len(values)})"
 
 
-def pair_key(summary) -> tuple:
-    """What pairs two runs: the same seed on the same recording of the bags."""
-    return summary["seed"], summary["recording"]
+def pair_key(summary) -> int:
+    """What pairs two runs: the same seed. Their bags may be two recordings of the same operators
+    (a fresh machine records them again); `MIXED` notes each comparison where they are."""
+    return summary["seed"]
+
+
+MIXED = []
+
+
+def note_mixed(label: str, ours: dict, theirs: dict, seeds) -> None:
+    """Notes a paired comparison whose pairs trained on different recordings of the bags."""
+    mixed = sum(ours[k]["recording"] != theirs[k]["recording"] for k in seeds)
+    if mixed:
+        MIXED.append(f"{label}: {mixed} of {len(seeds)} pairs")
+
+
+def print_mixed(table: str) -> None:
+    if MIXED:
+        print(f"\nPairs of the {table} above whose two runs trained on different recordings of the bags: "
+              + "; ".join(MIXED) + ".")
+        MIXED.clear()
 
 
 def figure(value) -> str:
@@ -102,7 +120,7 @@ def print_tables(root: Path) -> None:
         print(f"| {task} | {stage} | {method} | {len(summaries)} | {steps:,} | "
               f"{spread([s['final_x'] for s in summaries], 2, True)} | {figure(paper.final_x(task, stage, method))} | "
               f"{spread([s['final_return'] for s in summaries], 1, True)} |")
-    print("\nWGAIL against each method, paired by seed on the same recording of the bags (two-sided paired t-test; a tie unless p < 0.05):\n")
+    print("\nWGAIL against each method, paired by seed (two-sided paired t-test; a tie unless p < 0.05):\n")
     print("| task | stage | method | seeds | final x: WGAIL − method | t | p | the paper's WGAIL − method | final return: WGAIL − method | t | p |")
     print("|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|")
     for (task, stage, method), summaries in sorted(runs.items()):
@@ -113,6 +131,7 @@ def print_tables(root: Path) -> None:
         seeds = sorted(set(wgail) & set(other))
         if len(seeds) < 2:
             continue  # no paired test on fewer than two seeds
+        note_mixed(f"{task} {stage} {method}", wgail, other, seeds)
         cells = []
         for field in ("final_x", "final_return"):
             diff, t, _, p = paired_t([wgail[k][field] for k in seeds], [other[k][field] for k in seeds])
@@ -120,6 +139,7 @@ def print_tables(root: Path) -> None:
         theirs, ours = paper.final_x(task, stage, "wgail"), paper.final_x(task, stage, method)
         cells.insert(1, "-" if None in (theirs, ours) else f"{theirs - ours:+,.2f}")
         print(f"| {task} | {stage} | {method} | {len(seeds)} | {' | '.join(cells)} |")
+    print_mixed("comparisons")
     print("\n| task | stage | method | mean weight per checkpoint | the paper's Table 2 | ROC AUC (best checkpoint vs rest) |")
     print("|---|---|---|---|---|---|")
     for (task, stage, method), summaries in sorted(runs.items()):
@@ -247,15 +267,18 @@ def print_remedies(runs) -> None:
         remedy_runs = {pair_key(s): s for s in runs[(task, stage, method)]}
         base = {pair_key(s): s for s in runs.get((task, base_stage, "wgail"), [])}
         seeds = sorted(set(remedy_runs) & set(base))
+        note_mixed(f"{task} {remedy} ({base_stage}) against WGAIL", remedy_runs, base, seeds)
         cells = []
         for field in ("best_operator_auc", "final_x"):
             ours, theirs = [remedy_runs[k][field] for k in seeds], [base[k][field] for k in seeds]
             cells.append(f"{spread(ours, 3)} | {spread(theirs, 3)} | {versus(ours, theirs)}")
         gail = {pair_key(s): s for s in runs.get((task, base_stage, "gail"), [])}
         both = sorted(set(remedy_runs) & set(gail))
+        note_mixed(f"{task} {remedy} ({base_stage}) against GAIL", remedy_runs, gail, both)
         ours, theirs = [remedy_runs[k]["final_x"] for k in both], [gail[k]["final_x"] for k in both]
         cells.append(f"{spread(theirs, 3)} | {versus(ours, theirs)}")
         print(f"| {task} | {remedy} ({base_stage}) | {len(seeds)} | {' | '.join(cells)} |")
+    print_mixed("remedies' comparisons")
     print_noninferiority(runs, remedies)
 
 
@@ -294,6 +317,7 @@ def print_ratio_study(ratios) -> None:
         wgail = {pair_key(s): s for s in ratios.get((task, alpha, "wgail"), [])}
         gail = {pair_key(s): s for s in ratios.get((task, alpha, "gail"), [])}
         seeds = sorted(set(wgail) & set(gail))
+        note_mixed(f"{task} α = {alpha:g}", wgail, gail, seeds)
         versus = "- | - | -"
         if len(seeds) >= 2:
             diff, t, _, p = paired_t([wgail[k]["final_x"] for k in seeds], [gail[k]["final_x"] for k in seeds])
@@ -301,6 +325,7 @@ def print_ratio_study(ratios) -> None:
         aucs = [s.get("best_operator_auc") for s in wgail.values()]
         print(f"| {task} | {alpha:g} | {spread([s['final_x'] for s in wgail.values()], 2)} | "
               f"{spread([s['final_x'] for s in gail.values()], 2)} | {versus} | {spread(aucs, 3)} |")
+    print_mixed("ratio study")
 
 
 if __name__ == "__main__":

@@ -143,7 +143,7 @@ fn the_weights_over_training_compare_the_most_confident_operator_with_the_rest()
 }
 
 #[test]
-fn runs_pair_only_on_the_same_recording_of_the_bags() {
+fn pairs_across_two_recordings_of_the_bags_are_named() {
     let dir = tempfile::tempdir().unwrap();
     let provenance = |cell: &str, sha: &str, started: u64| {
         let bags = json!([{ "path": "runs/stages/Hopper-v5/stage1", "sha256": sha }]);
@@ -155,7 +155,7 @@ fn runs_pair_only_on_the_same_recording_of_the_bags() {
         for (method, final_x) in [("wgail", 110.0 + seed as f64), ("gail", 100.0)] {
             let cell = format!("Hopper-v5/stage1/{method}-s{seed}");
             write_summary(dir.path(), &cell, summary(method, seed, final_x, &[]));
-            // GAIL's seed 3 trained on a recording of its own: it pairs with no WGAIL run.
+            // GAIL's seed 3 trained on a second recording.
             let sha = if method == "gail" && seed == 3 { "b".repeat(64) } else { first.clone() };
             provenance(&cell, &sha, 1_798_070_400 + seed);
         }
@@ -165,8 +165,9 @@ fn runs_pair_only_on_the_same_recording_of_the_bags() {
         .lines()
         .rfind(|l| l.starts_with("| Hopper-v5 | stage1 | gail |"))
         .unwrap_or_else(|| panic!("{printed}"));
-    // Seeds 1 and 2 only: 111 and 112 against 100.
-    assert!(versus.starts_with("| Hopper-v5 | stage1 | gail | 2 | +11.50 |"), "{versus}");
+    // Paired by seed, all three: 111, 112 and 113 against 100.
+    assert!(versus.starts_with("| Hopper-v5 | stage1 | gail | 3 | +12.00 |"), "{versus}");
+    assert!(printed.contains("different recordings of the bags: Hopper-v5 stage1 gail: 1 of 3 pairs."), "{printed}");
     let recordings: Vec<&str> = printed.lines().filter(|l| l.starts_with("| runs/stages/Hopper-v5/stage1 |")).collect();
     assert_eq!(
         recordings,

@@ -217,6 +217,8 @@ async fn the_safety_rules_act_over_dds_and_every_intervention_is_counted() {
     assert!(wgail_ros::matched_within(LIMIT, || clear.wait_for_service(&node)).await, "no clear service");
     assert!(wgail_ros::matched_within(LIMIT, || commands.wait_for_subscription(&node)).await);
     assert!(wgail_ros::matched_within(LIMIT, || estop.wait_for_subscription(&node)).await);
+    let probe = tokio::time::timeout(LIMIT, reset.async_call_service(ResetRequest::probe())).await.unwrap().unwrap();
+    assert_eq!((probe.success, probe.message.as_str()), (false, wgail_msgs::PROBE_ANSWER));
     let request = ResetRequest { demo_ids: vec!["policy-0001".into()], ..Default::default() };
     let response = tokio::time::timeout(LIMIT, reset.async_call_service(request)).await.unwrap().unwrap();
     assert!(response.success, "{}", response.message);
@@ -251,6 +253,7 @@ async fn the_safety_rules_act_over_dds_and_every_intervention_is_counted() {
     stop(robot).await;
     let tripped = wait_for_status(&status, |s| s.watchdog_trips > 0).await;
     assert!(tripped.commands_rate_limited >= 1 && tripped.commands_clipped >= 1, "{tripped:?}");
+    assert_eq!(tripped.requests_rejected, 0, "the probe is not bad input");
     stop(bridge).await;
 }
 
