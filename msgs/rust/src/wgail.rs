@@ -196,7 +196,7 @@ pub struct ResetResponse {
 pub const PROBE_ANSWER: &str = "a probe: nothing was done";
 
 impl ResetResponse {
-    pub fn to_probe() -> Self {
+    pub fn probe_answer() -> Self {
         ResetResponse { success: false, message: PROBE_ANSWER.into(), ..Default::default() }
     }
 }
@@ -269,7 +269,7 @@ pub struct StepResponse {
 }
 
 impl StepResponse {
-    pub fn to_probe() -> Self {
+    pub fn probe_answer() -> Self {
         StepResponse { success: false, message: PROBE_ANSWER.into(), ..Default::default() }
     }
 }

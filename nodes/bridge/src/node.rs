@@ -458,11 +458,11 @@ pub async fn run(args: BridgeArgs, shutdown: impl Future<Output = ()>) -> Result
             },
             Some(request) = reset_stream.next() => match request {
                 Ok((id, request)) => {
-                    let wait = Duration::from_secs_f64(args.reset_timeout);
                     if request.is_probe() {
-                        let _ = resets.async_send_response(id, ResetResponse::to_probe()).await;
+                        let _ = resets.async_send_response(id, ResetResponse::probe_answer()).await;
                         continue;
                     }
+                    let wait = Duration::from_secs_f64(args.reset_timeout);
                     let started = match demo_id_of(&request) {
                         Ok(_) if pending.is_some() => Err("a reset is already under way".to_owned()),
                         Ok(demo_id) => {

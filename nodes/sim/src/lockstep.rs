@@ -87,7 +87,7 @@ impl LockstepSim {
 
     pub fn reset(&mut self, request: &ResetRequest) -> ResetResponse {
         if request.is_probe() {
-            return ResetResponse::to_probe();
+            return ResetResponse::probe_answer();
         }
         match self.try_reset(request) {
             Ok(response) => response,
@@ -119,7 +119,7 @@ impl LockstepSim {
     /// Steps the listed copies, appending one record per copy to `records`.
     pub fn step(&mut self, request: &StepRequest, records: &mut Vec<StepRecord>) -> StepResponse {
         if request.is_probe() {
-            return StepResponse::to_probe();
+            return StepResponse::probe_answer();
         }
         match self.try_step(request, records) {
             Ok(response) => response,

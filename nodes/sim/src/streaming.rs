@@ -51,7 +51,7 @@ impl StreamingSim {
     /// is empty or `[0]`.
     pub fn reset(&mut self, request: &ResetRequest, now: WallNanos) -> ResetResponse {
         if request.is_probe() {
-            return ResetResponse::to_probe();
+            return ResetResponse::probe_answer();
         }
         let rejected = |status: &mut SimStatus, message: String| {
             status.requests_rejected += 1;
