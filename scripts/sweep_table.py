@@ -39,27 +39,18 @@ def spread(values, digits=1, interval=False):
     return f"{mean:,.{digits}f} ± {sd:,.{digits}f}{ci} (n={len(values)})"
 
 
-def pair_key(summary) -> int:
-    """What pairs two runs: the same seed. Their bags may be two recordings of the same operators
-    (a fresh machine records them again); `MIXED` notes each comparison where they are."""
-    return summary["seed"]
-
-
-MIXED = []
-
-
-def note_mixed(label: str, ours: dict, theirs: dict, seeds) -> None:
-    """Notes a paired comparison whose pairs trained on different recordings of the bags."""
+def note_mixed(notes: list, label: str, ours: dict, theirs: dict, seeds) -> None:
+    """Runs pair by seed, though their bags may be two recordings of the same operators (a fresh
+    machine records them again): notes a comparison where some pairs' recordings differ."""
     mixed = sum(ours[k]["recording"] != theirs[k]["recording"] for k in seeds)
     if mixed:
-        MIXED.append(f"{label}: {mixed} of {len(seeds)} pairs")
+        notes.append(f"{label}: {mixed} of {len(seeds)} pairs")
 
 
-def print_mixed(table: str) -> None:
-    if MIXED:
+def print_mixed(notes: list, table: str) -> None:
+    if notes:
         print(f"\nPairs of the {table} above whose two runs trained on different recordings of the bags: "
-              + "; ".join(MIXED) + ".")
-        MIXED.clear()
+              + "; ".join(notes) + ".")
 
 
 def figure(value) -> str:
@@ -103,8 +94,8 @@ def print_tables(root: Path) -> None:
         task, stage, method = path.parts[-4], path.parts[-3], summary["method"]
         summary["history_path"] = path.parent / "weights_history.jsonl"
         provenance = path.parent / "provenance.json"
-        bags = json.loads(provenance.read_text())["bags"] if provenance.exists() else []
-        summary["recording"] = tuple(bag["sha256"] for bag in bags)
+        summary["provenance"] = json.loads(provenance.read_text()) if provenance.exists() else {"bags": []}
+        summary["recording"] = tuple(bag["sha256"] for bag in summary["provenance"]["bags"])
         if stage.startswith(RATIO_STAGE):
             ratios[(task, float(stage[len(RATIO_STAGE):]), method)].append(summary)
         else:
@@ -123,15 +114,16 @@ def print_tables(root: Path) -> None:
     print("\nWGAIL against each method, paired by seed (two-sided paired t-test; a tie unless p < 0.05):\n")
     print("| task | stage | method | seeds | final x: WGAIL − method | t | p | the paper's WGAIL − method | final return: WGAIL − method | t | p |")
     print("|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|")
+    mixed = []
     for (task, stage, method), summaries in sorted(runs.items()):
-        wgail = {pair_key(s): s for s in runs.get((task, stage, "wgail"), [])}
+        wgail = {s["seed"]: s for s in runs.get((task, stage, "wgail"), [])}
         if method == "wgail" or not wgail:
             continue
-        other = {pair_key(s): s for s in summaries}
+        other = {s["seed"]: s for s in summaries}
         seeds = sorted(set(wgail) & set(other))
         if len(seeds) < 2:
             continue  # no paired test on fewer than two seeds
-        note_mixed(f"{task} {stage} {method}", wgail, other, seeds)
+        note_mixed(mixed, f"{task} {stage} {method}", wgail, other, seeds)
         cells = []
         for field in ("final_x", "final_return"):
             diff, t, _, p = paired_t([wgail[k][field] for k in seeds], [other[k][field] for k in seeds])
@@ -139,7 +131,7 @@ def print_tables(root: Path) -> None:
         theirs, ours = paper.final_x(task, stage, "wgail"), paper.final_x(task, stage, method)
         cells.insert(1, "-" if None in (theirs, ours) else f"{theirs - ours:+,.2f}")
         print(f"| {task} | {stage} | {method} | {len(seeds)} | {' | '.join(cells)} |")
-    print_mixed("comparisons")
+    print_mixed(mixed, "comparisons")
     print("\n| task | stage | method | mean weight per checkpoint | the paper's Table 2 | ROC AUC (best checkpoint vs rest) |")
     print("|---|---|---|---|---|---|")
     for (task, stage, method), summaries in sorted(runs.items()):
@@ -155,17 +147,16 @@ def print_tables(root: Path) -> None:
     if ratios:
         print_ratio_study(ratios)
     print_remedies(runs)
-    print_recordings(root)
+    print_recordings([s for group in (runs, ratios) for summaries in group.values() for s in summaries])
 
 
-def print_recordings(root: Path) -> None:
-    """Which recording of each stage bag the kept runs trained on (a fresh machine records the bags
-    again, and a recording need not hash the same), by the SHA-256 in each run's provenance.json."""
+def print_recordings(summaries) -> None:
+    """Which recording of each stage bag the finished runs trained on (a fresh machine records the
+    bags again, and a recording need not hash the same), by the SHA-256 in each run's provenance.json."""
     used = defaultdict(lambda: defaultdict(list))
-    for path in sorted(root.glob("*/stage*/*/provenance.json")):
-        provenance = json.loads(path.read_text())
-        for bag in provenance["bags"]:
-            used[bag["path"]][bag["sha256"]].append(provenance["created_unix_s"])
+    for summary in summaries:
+        for bag in summary["provenance"]["bags"]:
+            used[bag["path"]][bag["sha256"]].append(summary["provenance"]["created_unix_s"])
     print("\nThe recordings of the stage bags the kept runs trained on (SHA-256 from each run's provenance.json):\n")
     print("| bag | recording (SHA-256, first 12) | runs | first run started (UTC) |")
     print("|---|---|---:|---|")
@@ -262,23 +253,24 @@ def print_remedies(runs) -> None:
         diff, _, _, p = paired_t(ours, theirs)
         return f"{diff:+.3f} ({p:.3f})"
 
+    mixed = []
     for task, stage, method in remedies:
         base_stage, remedy = stage.split("-remedy-")
-        remedy_runs = {pair_key(s): s for s in runs[(task, stage, method)]}
-        base = {pair_key(s): s for s in runs.get((task, base_stage, "wgail"), [])}
+        remedy_runs = {s["seed"]: s for s in runs[(task, stage, method)]}
+        base = {s["seed"]: s for s in runs.get((task, base_stage, "wgail"), [])}
         seeds = sorted(set(remedy_runs) & set(base))
-        note_mixed(f"{task} {remedy} ({base_stage}) against WGAIL", remedy_runs, base, seeds)
+        note_mixed(mixed, f"{task} {remedy} ({base_stage}) against WGAIL", remedy_runs, base, seeds)
         cells = []
         for field in ("best_operator_auc", "final_x"):
             ours, theirs = [remedy_runs[k][field] for k in seeds], [base[k][field] for k in seeds]
             cells.append(f"{spread(ours, 3)} | {spread(theirs, 3)} | {versus(ours, theirs)}")
-        gail = {pair_key(s): s for s in runs.get((task, base_stage, "gail"), [])}
+        gail = {s["seed"]: s for s in runs.get((task, base_stage, "gail"), [])}
         both = sorted(set(remedy_runs) & set(gail))
-        note_mixed(f"{task} {remedy} ({base_stage}) against GAIL", remedy_runs, gail, both)
+        note_mixed(mixed, f"{task} {remedy} ({base_stage}) against GAIL", remedy_runs, gail, both)
         ours, theirs = [remedy_runs[k]["final_x"] for k in both], [gail[k]["final_x"] for k in both]
         cells.append(f"{spread(theirs, 3)} | {versus(ours, theirs)}")
         print(f"| {task} | {remedy} ({base_stage}) | {len(seeds)} | {' | '.join(cells)} |")
-    print_mixed("remedies' comparisons")
+    print_mixed(mixed, "remedies' comparisons")
     print_noninferiority(runs, remedies)
 
 
@@ -292,8 +284,8 @@ def print_noninferiority(runs, remedies) -> None:
     rows = []
     for task, stage, method in remedies:
         base_stage, remedy = stage.split("-remedy-")
-        remedy_runs = {pair_key(s): s["final_x"] for s in runs[(task, stage, method)]}
-        base = {pair_key(s): s["final_x"] for s in runs.get((task, base_stage, "wgail"), [])}
+        remedy_runs = {s["seed"]: s["final_x"] for s in runs[(task, stage, method)]}
+        base = {s["seed"]: s["final_x"] for s in runs.get((task, base_stage, "wgail"), [])}
         seeds = sorted(set(remedy_runs) & set(base))
         if len(seeds) < NONINFERIORITY_SEEDS:
             continue
@@ -313,11 +305,12 @@ def print_ratio_study(ratios) -> None:
     print("\nFigure 2, the ratio α of optimal pairs in Stage 2 (ckpt3's share; the rest from ckpt1):\n")
     print("| task | α | WGAIL final x | GAIL final x | WGAIL − GAIL (paired) | t | p | WGAIL weight AUC |")
     print("|---|---:|---|---|---:|---:|---:|---|")
+    mixed = []
     for task, alpha in sorted({(t, a) for t, a, _ in ratios}):
-        wgail = {pair_key(s): s for s in ratios.get((task, alpha, "wgail"), [])}
-        gail = {pair_key(s): s for s in ratios.get((task, alpha, "gail"), [])}
+        wgail = {s["seed"]: s for s in ratios.get((task, alpha, "wgail"), [])}
+        gail = {s["seed"]: s for s in ratios.get((task, alpha, "gail"), [])}
         seeds = sorted(set(wgail) & set(gail))
-        note_mixed(f"{task} α = {alpha:g}", wgail, gail, seeds)
+        note_mixed(mixed, f"{task} α = {alpha:g}", wgail, gail, seeds)
         versus = "- | - | -"
         if len(seeds) >= 2:
             diff, t, _, p = paired_t([wgail[k]["final_x"] for k in seeds], [gail[k]["final_x"] for k in seeds])
@@ -325,7 +318,7 @@ def print_ratio_study(ratios) -> None:
         aucs = [s.get("best_operator_auc") for s in wgail.values()]
         print(f"| {task} | {alpha:g} | {spread([s['final_x'] for s in wgail.values()], 2)} | "
               f"{spread([s['final_x'] for s in gail.values()], 2)} | {versus} | {spread(aucs, 3)} |")
-    print_mixed("ratio study")
+    print_mixed(mixed, "ratio study")
 
 
 if __name__ == "__main__":
