@@ -147,6 +147,7 @@ def print_tables(root: Path) -> None:
     if ratios:
         print_ratio_study(ratios)
     print_remedies(runs)
+    print_ablations(runs)
     print_recordings([s for group in (runs, ratios) for summaries in group.values() for s in summaries])
 
 
@@ -236,6 +237,38 @@ def print_paper_layout(runs) -> None:
     print()
 
 
+def versus(ours, theirs) -> str:
+    """The paired mean difference and its two-sided t-test's p, where there are two pairs or more."""
+    if len(ours) < 2 or None in ours + theirs:
+        return "-"
+    diff, _, _, p = paired_t(ours, theirs)
+    return f"{diff:+.3f} ({p:.3f})"
+
+
+def print_ablations(runs) -> None:
+    """Each ablation's runs (stage<k>-ablation-<name>) against the same method on stage<k>, by seed."""
+    ablations = sorted(key for key in runs if "-ablation-" in key[1])
+    if not ablations:
+        return
+    print("\nThe ablations against the same method's runs on the same bags, paired by seed:\n")
+    print("| task | method | ablation | seeds | final x: ablation | as run | difference (p) | "
+          "final return: ablation | as run | difference (p) |")
+    print("|---|---|---|---:|---|---|---:|---|---|---:|")
+    mixed = []
+    for task, stage, method in ablations:
+        base_stage, ablation = stage.split("-ablation-")
+        ablated = {s["seed"]: s for s in runs[(task, stage, method)]}
+        base = {s["seed"]: s for s in runs.get((task, base_stage, method), [])}
+        seeds = sorted(set(ablated) & set(base))
+        note_mixed(mixed, f"{task} {method} {ablation} ({base_stage})", ablated, base, seeds)
+        cells = []
+        for field in ("final_x", "final_return"):
+            ours, theirs = [ablated[k][field] for k in seeds], [base[k][field] for k in seeds]
+            cells.append(f"{spread(ours, 2)} | {spread(theirs, 2)} | {versus(ours, theirs)}")
+        print(f"| {task} | {method} | {ablation} ({base_stage}) | {len(seeds)} | {' | '.join(cells)} |")
+    print_mixed(mixed, "ablations' comparisons")
+
+
 def print_remedies(runs) -> None:
     """Each remedy's runs (stage<k>-remedy-<name>) against the paper's WGAIL on the same stage, by seed."""
     remedies = sorted(key for key in runs if "-remedy-" in key[1])
@@ -246,12 +279,6 @@ def print_remedies(runs) -> None:
     print("| task | remedy | seeds | weight AUC: remedy | paper's | difference (p) | final x: remedy | paper's | "
           "difference (p) | GAIL's final x | remedy − GAIL (p) |")
     print("|---|---|---:|---|---|---:|---|---|---:|---|---:|")
-
-    def versus(ours, theirs):
-        if len(ours) < 2 or None in ours + theirs:
-            return "-"
-        diff, _, _, p = paired_t(ours, theirs)
-        return f"{diff:+.3f} ({p:.3f})"
 
     mixed = []
     for task, stage, method in remedies:

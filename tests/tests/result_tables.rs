@@ -205,6 +205,33 @@ fn a_remedy_with_ten_paired_seeds_is_judged_against_a_ten_percent_margin() {
 }
 
 #[test]
+fn an_ablation_pairs_with_the_same_methods_runs_on_its_base_stage() {
+    let dir = tempfile::tempdir().unwrap();
+    // T-REX at 10·k on stage1, its ablation 3 higher in every seed but one pair short.
+    for seed in 1..=3u64 {
+        let base = 10.0 * seed as f64;
+        write_summary(dir.path(), &format!("HalfCheetah-v5/stage1/trex-s{seed}"), summary("trex", seed, base, &[]));
+        if seed < 3 {
+            let ablated = summary("trex", seed, base + 3.0 + 0.5 * seed as f64, &[]);
+            write_summary(dir.path(), &format!("HalfCheetah-v5/stage1-ablation-no-cost/trex-s{seed}"), ablated);
+        }
+    }
+    let printed = tables(dir.path());
+    let row = printed
+        .lines()
+        .find(|l| l.starts_with("| HalfCheetah-v5 | trex | no-cost (stage1) |"))
+        .unwrap_or_else(|| panic!("no ablation row: {printed}"));
+    // Seeds 1 and 2: 13.5 and 24 against 10 and 20, so +3.75 final x and 20 times that in return.
+    assert!(
+        row.starts_with(
+            "| HalfCheetah-v5 | trex | no-cost (stage1) | 2 | 18.75 ± 7.42 (n=2) | 15.00 ± 7.07 (n=2) | +3.750 ("
+        ),
+        "{row}"
+    );
+    assert!(row.contains("| +75.000 ("), "{row}");
+}
+
+#[test]
 fn the_tables_refresh_in_place_between_their_markers_and_nowhere_else() {
     let dir = tempfile::tempdir().unwrap();
     let results = dir.path().join("results");

@@ -35,6 +35,16 @@ impl Task {
         self == Task::Ant
     }
 
+    /// The weight of the action's squared norm in the task's reward (`ctrl_cost_weight`).
+    pub fn control_cost_weight(self) -> f64 {
+        match self {
+            Task::HalfCheetah => 0.1,
+            Task::Hopper | Task::Walker2d => 1e-3,
+            Task::Ant => 0.5,
+            Task::InvertedPendulum => 0.0,
+        }
+    }
+
     /// The model file Gymnasium 1.4.0 loads for this id by default.
     pub fn xml_file(self) -> &'static str {
         match self {
@@ -199,18 +209,16 @@ fn sum_of_squares(values: impl IntoIterator<Item = f64>) -> f64 {
 
 /// Reward, reward terms and termination after a step.
 pub(crate) fn outcome(task: Task, data: &Data, action: &[f64], x_velocity: f64, observation: &[f64]) -> Outcome {
-    let control = sum_of_squares(action.iter().copied());
+    let ctrl_cost = task.control_cost_weight() * sum_of_squares(action.iter().copied());
     match task {
         Task::HalfCheetah => {
             let forward = 1.0 * x_velocity;
-            let ctrl_cost = 0.1 * control;
             Outcome { reward: forward - ctrl_cost, reward_terms: [forward, -ctrl_cost, 0.0, 0.0], terminated: false }
         }
         Task::Hopper | Task::Walker2d => {
             let healthy = if task == Task::Hopper { hopper_is_healthy(data) } else { walker2d_is_healthy(data) };
             let forward = 1.0 * x_velocity;
             let survive = if healthy { 1.0 } else { 0.0 };
-            let ctrl_cost = 1e-3 * control;
             Outcome {
                 reward: forward + survive - ctrl_cost,
                 reward_terms: [forward, -ctrl_cost, survive, 0.0],
@@ -221,7 +229,6 @@ pub(crate) fn outcome(task: Task, data: &Data, action: &[f64], x_velocity: f64, 
             let healthy = ant_is_healthy(data);
             let forward = x_velocity * 1.0;
             let survive = if healthy { 1.0 } else { 0.0 };
-            let ctrl_cost = 0.5 * control;
             let (low, high) = ANT_CONTACT_FORCE_RANGE;
             let contact_cost = 5e-4 * sum_of_squares(data.cfrc_ext().iter().flatten().map(|f| f.clamp(low, high)));
             Outcome {

@@ -146,8 +146,10 @@ fn new_learned_reward(
         Method::Drex => &config.drex.trex,
         _ => return Ok(None),
     };
+    let control_cost_weight = trex_config.control_cost_weight.unwrap_or(config.ppo.task.control_cost_weight());
     if let Some(checkpoint) = checkpoint {
-        return Ok(Some(LearnedReward::load(checkpoint, demos.observation_dim, trex_config)?));
+        let reward = LearnedReward::load(checkpoint, demos.observation_dim, trex_config)?;
+        return Ok(Some(reward.with_control_cost(control_cost_weight)?));
     }
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(config.ppo.seed);
     let method = config.method.name();
@@ -173,13 +175,14 @@ fn new_learned_reward(
     };
     let report = &reward.report;
     log::info!(
-        "{method}: {} nets on {} snippet pairs in {:.0} s; held-out ranking accuracy {:?}",
+        "{method}: {} nets on {} snippet pairs in {:.0} s; held-out ranking accuracy {:?}; PPO's reward \
+         less {control_cost_weight}·|a|²",
         report.validation_accuracy.len(),
         report.training_pairs,
         report.seconds,
         report.validation_accuracy
     );
-    Ok(Some(reward))
+    Ok(Some(reward.with_control_cost(control_cost_weight)?))
 }
 
 /// D-REX's ranked trajectories: BC on the demonstrations, then its rollouts at each noise level.

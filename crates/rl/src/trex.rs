@@ -10,6 +10,10 @@
 //! and each net's reward is scaled by its standard deviation over the observations it learned
 //! from, a fixed scale, where T-REX divides by a running one over the agent's rewards (PPO
 //! normalizes the rewards it gets in any case).
+//!
+//! PPO maximizes the learned reward less a control cost, w·|a|², as both codes' MuJoCo runs do
+//! (`--ctrl_coeff`). By default w is the task's own control cost weight, which is what the D-REX
+//! code uses on HalfCheetah (0.1) and Hopper (0.001). T-REX's example on Hopper uses 0.1.
 
 use std::path::Path;
 
@@ -51,6 +55,8 @@ pub struct TrexConfig {
     pub hidden: Vec<i64>,
     /// The share of pairs held out to report each net's ranking accuracy.
     pub validation_fraction: f64,
+    /// w of the control cost w·|a|² that PPO's reward subtracts; unset, the task's own weight.
+    pub control_cost_weight: Option<f64>,
 }
 
 impl Default for TrexConfig {
@@ -65,6 +71,7 @@ impl Default for TrexConfig {
             l2: 0.01,
             hidden: vec![256, 256],
             validation_fraction: 0.2,
+            control_cost_weight: None,
         }
     }
 }
@@ -79,6 +86,8 @@ pub enum TrexError {
     NoPairs(f64),
     #[error("T-REX needs {what} of at least 1, got {value}")]
     Setting { what: &'static str, value: String },
+    #[error("T-REX's control_cost_weight must be a finite number of 0 or more, got {0}")]
+    ControlCostWeight(f64),
 }
 
 /// A trajectory's rows in the observation matrix, in time order, and its rank: of two
@@ -184,6 +193,8 @@ pub struct LearnedReward {
     observation_std: Tensor,
     /// Each net's standard deviation over the demonstrations.
     scales: Tensor,
+    /// w of the control cost w·|a|² subtracted from the reward PPO maximizes.
+    control_cost_weight: f64,
     pub report: TrexReport,
 }
 
@@ -226,7 +237,7 @@ impl LearnedReward {
         let observation_std = root.ones_no_train("observation_std", &[observation_dim as i64]);
         let scales = root.ones_no_train("scales", &[config.models as i64]);
         let report = TrexReport { validation_accuracy: vec![], training_pairs: 0, validation_pairs: 0, seconds: 0.0 };
-        LearnedReward { store, nets, observation_mean, observation_std, scales, report }
+        LearnedReward { store, nets, observation_mean, observation_std, scales, control_cost_weight: 0.0, report }
     }
 
     /// Learns the ensemble from `trajectories`, whose rows index `observations`, on snippet
@@ -315,6 +326,14 @@ impl LearnedReward {
             seconds: started.elapsed().as_secs_f64(),
         };
         Ok(reward)
+    }
+
+    /// The same reward, with PPO's reward less `weight`·|a|².
+    pub fn with_control_cost(self, weight: f64) -> Result<LearnedReward, TrexError> {
+        if !(weight.is_finite() && weight >= 0.0) {
+            return Err(TrexError::ControlCostWeight(weight));
+        }
+        Ok(LearnedReward { control_cost_weight: weight, ..self })
     }
 
     fn standardize(&self, observations: &Tensor) -> Tensor {
@@ -413,7 +432,16 @@ pub fn ensemble_ranking_accuracy(
 impl RewardSource for LearnedReward {
     fn rewards(&mut self, rollout: &Rollout) -> Vec<f64> {
         let observations = Tensor::from_slice(&rollout.raw_observations).view([-1, rollout.observation_dim as i64]);
-        to_vec_f32(&self.of_observations(&observations)).into_iter().map(f64::from).collect()
+        let learned = to_vec_f32(&self.of_observations(&observations));
+        // The actions the env applied, and its own control cost charged.
+        let actions = rollout.applied_actions.chunks(rollout.action_dim);
+        learned
+            .into_iter()
+            .zip(actions)
+            .map(|(r, a)| {
+                f64::from(r) - self.control_cost_weight * a.iter().map(|&x| f64::from(x).powi(2)).sum::<f64>()
+            })
+            .collect()
     }
 
     fn save(&self, checkpoint: &Path) -> Result<(), CheckpointError> {
@@ -447,6 +475,40 @@ mod tests {
             actions,
             demo_of_pair,
             demos: confidences.iter().enumerate().map(|(d, &c)| info(d, c)).collect(),
+        }
+    }
+
+    #[test]
+    fn ppo_reward_is_the_learned_reward_less_the_control_cost_of_the_applied_action() {
+        let mut rng = ChaCha8Rng::seed_from_u64(3);
+        let demos = drifting(&[0.0, 1.0], 200, &mut rng);
+        let config = TrexConfig { models: 2, pairs: 200, iterations: 50, hidden: vec![8], ..Default::default() };
+        let trajectories = ranked_by_confidence(&demos).unwrap();
+        let observations = demos.observation_tensor(Device::Cpu);
+        let learn = || LearnedReward::learn(&observations, &trajectories, 0.0, &config, &mut rng.clone()).unwrap();
+        let rollout = Rollout {
+            num_envs: 1,
+            observation_dim: 2,
+            action_dim: 2,
+            raw_observations: vec![0.5, -0.2, 1.5, 0.3],
+            observations: vec![0.0; 4],
+            actions: vec![3.0, -0.5, 0.0, 2.0],
+            applied_actions: vec![1.0, -0.5, 0.0, 1.0],
+            env_rewards: vec![0.0; 2],
+            terminated: vec![false; 2],
+            truncated: vec![false; 2],
+            truncated_observations: vec![],
+            last_observations: vec![0.0; 2],
+            finished_episodes: vec![],
+        };
+        let learned = learn().rewards(&rollout);
+        let charged = learn().with_control_cost(0.1).unwrap().rewards(&rollout);
+        for (got, want) in charged.iter().zip([learned[0] - 0.1 * 1.25, learned[1] - 0.1 * 1.0]) {
+            assert!((got - want).abs() < 1e-12, "{got} against {want}");
+        }
+        for bad in [-0.1, f64::NAN, f64::INFINITY] {
+            let err = learn().with_control_cost(bad).err().expect("a bad weight was taken");
+            assert!(err.to_string().contains("control_cost_weight"), "{err}");
         }
     }
 
