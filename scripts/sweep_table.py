@@ -245,9 +245,26 @@ def versus(ours, theirs) -> str:
     return f"{diff:+.3f} ({p:.3f})"
 
 
+def paired_columns(ours: dict, theirs: dict, fields, digits: int):
+    """The seeds both sides ran (runs by seed), and per field "ours | theirs | difference (p)"."""
+    seeds = sorted(set(ours) & set(theirs))
+    cells = []
+    for field in fields:
+        a, b = [ours[k][field] for k in seeds], [theirs[k][field] for k in seeds]
+        cells.append(f"{spread(a, digits)} | {spread(b, digits)} | {versus(a, b)}")
+    return seeds, cells
+
+
+def variants(runs, kind: str):
+    """Each stage<k>-<kind>-<name> cell: its task, method, base stage, name, and runs by seed."""
+    for task, stage, method in sorted(key for key in runs if f"-{kind}-" in key[1]):
+        base_stage, name = stage.split(f"-{kind}-")
+        yield task, method, base_stage, name, {s["seed"]: s for s in runs[(task, stage, method)]}
+
+
 def print_ablations(runs) -> None:
     """Each ablation's runs (stage<k>-ablation-<name>) against the same method on stage<k>, by seed."""
-    ablations = sorted(key for key in runs if "-ablation-" in key[1])
+    ablations = list(variants(runs, "ablation"))
     if not ablations:
         return
     print("\nThe ablations against the same method's runs on the same bags, paired by seed:\n")
@@ -255,23 +272,17 @@ def print_ablations(runs) -> None:
           "final return: ablation | as run | difference (p) |")
     print("|---|---|---|---:|---|---|---:|---|---|---:|")
     mixed = []
-    for task, stage, method in ablations:
-        base_stage, ablation = stage.split("-ablation-")
-        ablated = {s["seed"]: s for s in runs[(task, stage, method)]}
+    for task, method, base_stage, ablation, ablated in ablations:
         base = {s["seed"]: s for s in runs.get((task, base_stage, method), [])}
-        seeds = sorted(set(ablated) & set(base))
+        seeds, cells = paired_columns(ablated, base, ("final_x", "final_return"), 2)
         note_mixed(mixed, f"{task} {method} {ablation} ({base_stage})", ablated, base, seeds)
-        cells = []
-        for field in ("final_x", "final_return"):
-            ours, theirs = [ablated[k][field] for k in seeds], [base[k][field] for k in seeds]
-            cells.append(f"{spread(ours, 2)} | {spread(theirs, 2)} | {versus(ours, theirs)}")
         print(f"| {task} | {method} | {ablation} ({base_stage}) | {len(seeds)} | {' | '.join(cells)} |")
     print_mixed(mixed, "ablations' comparisons")
 
 
 def print_remedies(runs) -> None:
     """Each remedy's runs (stage<k>-remedy-<name>) against the paper's WGAIL on the same stage, by seed."""
-    remedies = sorted(key for key in runs if "-remedy-" in key[1])
+    remedies = list(variants(runs, "remedy"))
     if not remedies:
         return
     print("\nThe remedies for the weights against the paper's WGAIL on the same bags, paired by seed, "
@@ -281,16 +292,10 @@ def print_remedies(runs) -> None:
     print("|---|---|---:|---|---|---:|---|---|---:|---|---:|")
 
     mixed = []
-    for task, stage, method in remedies:
-        base_stage, remedy = stage.split("-remedy-")
-        remedy_runs = {s["seed"]: s for s in runs[(task, stage, method)]}
+    for task, _, base_stage, remedy, remedy_runs in remedies:
         base = {s["seed"]: s for s in runs.get((task, base_stage, "wgail"), [])}
-        seeds = sorted(set(remedy_runs) & set(base))
+        seeds, cells = paired_columns(remedy_runs, base, ("best_operator_auc", "final_x"), 3)
         note_mixed(mixed, f"{task} {remedy} ({base_stage}) against WGAIL", remedy_runs, base, seeds)
-        cells = []
-        for field in ("best_operator_auc", "final_x"):
-            ours, theirs = [remedy_runs[k][field] for k in seeds], [base[k][field] for k in seeds]
-            cells.append(f"{spread(ours, 3)} | {spread(theirs, 3)} | {versus(ours, theirs)}")
         gail = {s["seed"]: s for s in runs.get((task, base_stage, "gail"), [])}
         both = sorted(set(remedy_runs) & set(gail))
         note_mixed(mixed, f"{task} {remedy} ({base_stage}) against GAIL", remedy_runs, gail, both)
@@ -309,14 +314,12 @@ def print_noninferiority(runs, remedies) -> None:
     seeds: the one-sided 95% lower bound of the paired mean difference, as a share of WGAIL's
     mean, against a margin of −10%."""
     rows = []
-    for task, stage, method in remedies:
-        base_stage, remedy = stage.split("-remedy-")
-        remedy_runs = {s["seed"]: s["final_x"] for s in runs[(task, stage, method)]}
+    for task, _, base_stage, remedy, remedy_runs in remedies:
         base = {s["seed"]: s["final_x"] for s in runs.get((task, base_stage, "wgail"), [])}
         seeds = sorted(set(remedy_runs) & set(base))
         if len(seeds) < NONINFERIORITY_SEEDS:
             continue
-        bound = one_sided_lower_bound_95([remedy_runs[k] - base[k] for k in seeds])
+        bound = one_sided_lower_bound_95([remedy_runs[k]["final_x"] - base[k] for k in seeds])
         share = bound / abs(sum(base[k] for k in seeds) / len(seeds))
         verdict = "non-inferior" if share > NONINFERIORITY_MARGIN else "not shown non-inferior"
         rows.append(f"| {task} | {remedy} ({base_stage}) | {len(seeds)} | {bound:+.3f} | {share:+.1%} | {verdict} |")
