@@ -336,6 +336,11 @@ impl LearnedReward {
         Ok(LearnedReward { control_cost_weight: weight, ..self })
     }
 
+    /// w of the control cost w·|a|² that PPO's reward subtracts.
+    pub fn control_cost_weight(&self) -> f64 {
+        self.control_cost_weight
+    }
+
     fn standardize(&self, observations: &Tensor) -> Tensor {
         (observations - &self.observation_mean) / &self.observation_std
     }
