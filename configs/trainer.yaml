@@ -5,6 +5,7 @@ beta: 1.0                  # Eq. 19's β (the reference code's default)
 normalize_weights: true    # rescale the weights to mean 1 after each estimation
 weight_pooling: pair       # pair (the paper's) | demonstration: each pair its demonstration's mean log-weight
 average_estimates: false   # true: weights from the mean of every estimation's log-weights so far
+first_estimate_from_d: false # true: WGAIL's first estimate is w = 1/D, then Eq. 19 from the second
 schedule:                  # in env steps: w = 1 until warmup, then every interval, until stop
   warmup_steps: 100000
   interval_steps: 100000

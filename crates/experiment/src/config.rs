@@ -81,6 +81,8 @@ pub struct TrainerConfig {
     pub weight_pooling: WeightPooling,
     /// Weights from the mean of every estimation's log-weights so far, not the latest alone.
     pub average_estimates: bool,
+    /// WGAIL's first estimate is w = 1/D (early D's), and Eq. 19 takes over from the second.
+    pub first_estimate_from_d: bool,
     pub schedule: WeightSchedule,
     /// 2IWIL's labelled share of the pairs and its classifier's training.
     pub two_iwil: TwoIwilConfig,
@@ -108,6 +110,7 @@ impl Default for TrainerConfig {
             normalize_weights: true,
             weight_pooling: WeightPooling::Pair,
             average_estimates: false,
+            first_estimate_from_d: false,
             schedule: WeightSchedule { warmup_steps: 100_000, interval_steps: 100_000, stop_steps: 1_000_000 },
             two_iwil: TwoIwilConfig::default(),
             trex: TrexConfig::default(),

@@ -122,6 +122,7 @@ fn new_gail(
         normalize: config.normalize_weights,
         pooling: config.weight_pooling,
         average_estimates: config.average_estimates,
+        first_from_discriminator: config.first_estimate_from_d,
     };
     let demos = demos.clone();
     Ok(Some(match checkpoint {

@@ -75,12 +75,20 @@ pub struct WeightEstimation {
     /// Weights from the mean of every estimation's log-weights so far, not the latest alone
     /// (a remedy beyond the paper).
     pub average_estimates: bool,
+    /// WGAIL's first estimate is w = 1/D, without the policy term, and Eq. 19 takes over from
+    /// the second (a remedy beyond the paper: at the warm-up's end D alone ranks the operators).
+    pub first_from_discriminator: bool,
 }
 
 impl WeightEstimation {
     /// Per pair, from the latest estimate, normalized or not.
     pub fn per_pair(normalize: bool) -> Self {
-        WeightEstimation { normalize, pooling: WeightPooling::Pair, average_estimates: false }
+        WeightEstimation {
+            normalize,
+            pooling: WeightPooling::Pair,
+            average_estimates: false,
+            first_from_discriminator: false,
+        }
     }
 }
 
@@ -542,6 +550,9 @@ impl WeightedGail {
         let log_w = match self.weighting {
             Weighting::Unit | Weighting::GivenConfidence | Weighting::TwoIwil { .. } => return None,
             Weighting::InverseDiscriminator => (-&logits).softplus(),
+            Weighting::Wgail { .. } if self.estimation.first_from_discriminator && self.estimations == 0 => {
+                (-&logits).softplus()
+            }
             Weighting::Wgail { beta } => wgail_log_weights(&self.demo_log_probs(policy, normalizer), &logits, beta),
         };
         Some(to_vec_f32(&log_w).into_iter().map(f64::from).collect())
@@ -759,7 +770,7 @@ mod tests {
             demo_of_pair: vec![0; pairs],
             demos: vec![DemoInfo { demo_id: "d".into(), operator_name: "op".into(), confidence: None }],
         };
-        let estimation = WeightEstimation { normalize: true, pooling: WeightPooling::Pair, average_estimates: false };
+        let estimation = WeightEstimation::per_pair(true);
         let gail = WeightedGail::unweighted(
             demos,
             Weighting::Wgail { beta: 1.0 },
@@ -830,6 +841,49 @@ mod tests {
         let pooled = pooled_by_demonstration(&[1.0, -2.0, 3.0, 0.5, 4.0], &[1, 0, 1, 2, 0]);
         assert_eq!(pooled, [2.0, 1.0, 2.0, 0.5, 1.0]);
         assert!(pooled_by_demonstration(&[], &[]).is_empty());
+    }
+
+    #[test]
+    fn a_first_estimate_from_d_is_early_ds_and_eq_19_takes_over_after_it() {
+        let (pairs, obs_dim, act_dim) = (300, 5, 2);
+        let mut rng = ChaCha8Rng::seed_from_u64(2);
+        let mut values = |n: usize| -> Vec<f32> { (0..n).map(|_| rng.random::<f32>() - 0.5).collect() };
+        let demos = Demonstrations {
+            observation_dim: obs_dim,
+            action_dim: act_dim,
+            observations: values(pairs * obs_dim),
+            actions: values(pairs * act_dim),
+            demo_of_pair: (0..pairs as u32).map(|row| row % 3).collect(),
+            demos: (0..3)
+                .map(|d| DemoInfo { demo_id: format!("d{d}"), operator_name: "op".into(), confidence: None })
+                .collect(),
+        };
+        let gail = |weighting, first_from_discriminator| {
+            WeightedGail::unweighted(
+                demos.clone(),
+                weighting,
+                WeightSchedule { warmup_steps: 1, interval_steps: 1, stop_steps: 2 },
+                WeightEstimation { first_from_discriminator, ..WeightEstimation::per_pair(true) },
+                DiscriminatorConfig::default(),
+                4,
+                Device::Cpu,
+            )
+        };
+        let arch = crate::nets::Architecture { observation_dim: obs_dim, action_dim: act_dim, hidden: vec![16] };
+        let policy = ActorCritic::new(arch, Device::Cpu, &mut ChaCha8Rng::seed_from_u64(5));
+        let normalizer = ObservationNormalizer::new(obs_dim);
+        let estimate = |mut gail: WeightedGail, times: usize| {
+            for _ in 0..times {
+                gail.reestimate(&policy, &normalizer);
+            }
+            gail.weights
+        };
+        let wgail = Weighting::Wgail { beta: 1.0 };
+        let (early_d, eq19) =
+            (estimate(gail(Weighting::InverseDiscriminator, false), 1), estimate(gail(wgail, false), 1));
+        assert_ne!(early_d, eq19, "the two estimates must differ for the test to tell them apart");
+        assert_eq!(estimate(gail(wgail, true), 1), early_d);
+        assert_eq!(estimate(gail(wgail, true), 2), eq19);
     }
 
     #[test]
