@@ -4,7 +4,7 @@
 //!
 //! cargo run --release -p wgail-experiment --example learned_reward_check -- CHECKPOINT BAG... [--policy DIR]...
 //!
-//! Each policy acts by its mean action for 3 episodes from the evaluation seeds. The learned
+//! Each policy acts by its mean action for 3 episodes, from seeds of their own. The learned
 //! reward is shown per step, without the control cost PPO's reward subtracts; that cost is
 //! shown apart, at the run's weight.
 

@@ -81,7 +81,8 @@ pub struct TrainerConfig {
     pub weight_pooling: WeightPooling,
     /// Weights from the mean of every estimation's log-weights so far, not the latest alone.
     pub average_estimates: bool,
-    /// WGAIL's first estimate is w = 1/D (early D's), and Eq. 19 takes over from the second.
+    /// WGAIL's first estimate is w = 1/D (early D's), and Eq. 19 takes over from the second
+    /// (WGAIL only: the other methods do not use Eq. 19).
     pub first_estimate_from_d: bool,
     pub schedule: WeightSchedule,
     /// 2IWIL's labelled share of the pairs and its classifier's training.

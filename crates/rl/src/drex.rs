@@ -5,8 +5,8 @@
 //! Settings follow the D-REX code's MuJoCo runs: ε from 0 to 0.95 in steps of 0.05, 5 episodes
 //! per level, pairs only of levels at least 0.3 apart, 5,000 snippet pairs of 50 steps, 3 nets
 //! of 3,000 steps each, and PPO's reward less the task's control cost (D-REX's `--ctrl_coeff`,
-//! 0.1 on HalfCheetah and 0.001 on Hopper). Where this departs: the BC policy is the trainer's own (`bc`), and it
-//! acts by its mean action; D-REX's is a deterministic MLP.
+//! 0.1 on HalfCheetah and 0.001 on Hopper). Where this departs: the BC policy is the trainer's
+//! own (`bc`), and it acts by its mean action; D-REX's is a deterministic MLP.
 
 use rand::RngExt;
 use rand_chacha::ChaCha8Rng;
