@@ -207,7 +207,7 @@ fn a_remedy_with_ten_paired_seeds_is_judged_against_a_ten_percent_margin() {
 #[test]
 fn an_ablation_pairs_with_the_same_methods_runs_on_its_base_stage() {
     let dir = tempfile::tempdir().unwrap();
-    // T-REX at 10·k on stage1, its ablation 3 higher in every seed but one pair short.
+    // T-REX at 10·k on stage1; its ablation 3.5 and 4 higher in seeds 1 and 2, and no seed 3.
     for seed in 1..=3u64 {
         let base = 10.0 * seed as f64;
         write_summary(dir.path(), &format!("HalfCheetah-v5/stage1/trex-s{seed}"), summary("trex", seed, base, &[]));
