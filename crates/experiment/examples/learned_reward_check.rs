@@ -54,7 +54,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             .iter()
             .map(|&row| {
                 let action = &demos.actions[row * demos.action_dim..(row + 1) * demos.action_dim];
-                weight * action.iter().map(|&a| f64::from(a).powi(2)).sum::<f64>()
+                reward.control_cost(action.iter().map(|&a| f64::from(a)))
             })
             .collect();
         let episodes = demos.demos.iter().filter(|d| d.operator_name == operator).count();
@@ -79,7 +79,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             loop {
                 observations.extend(observation.iter().map(|&x| x as f32));
                 let action = skill.policy.mean_action(&observation);
-                costs.push(weight * action.iter().map(|a| a * a).sum::<f64>());
+                costs.push(reward.control_cost(action.iter().copied()));
                 let info = env.step(&action, &mut observation)?;
                 total += info.reward;
                 if info.done() {

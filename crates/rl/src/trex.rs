@@ -341,6 +341,11 @@ impl LearnedReward {
         self.control_cost_weight
     }
 
+    /// The control cost w·|a|² of one action.
+    pub fn control_cost(&self, action: impl IntoIterator<Item = f64>) -> f64 {
+        self.control_cost_weight * action.into_iter().map(|x| x.powi(2)).sum::<f64>()
+    }
+
     fn standardize(&self, observations: &Tensor) -> Tensor {
         (observations - &self.observation_mean) / &self.observation_std
     }
@@ -443,9 +448,7 @@ impl RewardSource for LearnedReward {
         learned
             .into_iter()
             .zip(actions)
-            .map(|(r, a)| {
-                f64::from(r) - self.control_cost_weight * a.iter().map(|&x| f64::from(x).powi(2)).sum::<f64>()
-            })
+            .map(|(r, a)| f64::from(r) - self.control_cost(a.iter().map(|&x| f64::from(x))))
             .collect()
     }
 
