@@ -6,10 +6,13 @@
 //! Settings follow the T-REX code's MuJoCo runs: observations only, 256-256 ReLU nets,
 //! snippets of 40 steps with independent random starts, Adam at 1e-4, batches of 64 pairs, an
 //! L2 term of 0.01 on the squared parameters, 80% of the pairs to train on. Where this departs:
-//! 5,000 pairs and 3,000 steps per net (the D-REX code's, against T-REX's 10,000 and 10,000),
-//! and each net's reward is scaled by its standard deviation over the observations it learned
-//! from, a fixed scale, where T-REX divides by a running one over the agent's rewards (PPO
-//! normalizes the rewards it gets in any case).
+//! 5,000 pairs and 3,000 steps per net (the D-REX code's, against T-REX's 10,000 and 10,000);
+//! the observations standardized by the demonstrations' statistics, where the codes feed raw
+//! ones (`standardize_observations: false`); each net's reward scaled by its standard deviation
+//! over the observations it learned from, a fixed scale, where T-REX divides by a running one
+//! over the agent's rewards (PPO normalizes the rewards it gets in any case); and the nets
+//! initialized as PyTorch's `Linear` is, as the WGAIL authors' T-REX code (SAIL) has it, where
+//! T-REX's draws N(0, 0.02).
 //!
 //! PPO maximizes the learned reward less a control cost, w·|a|², as both codes' MuJoCo runs do
 //! (`--ctrl_coeff`). By default w is the task's own control cost weight, which is what the D-REX
@@ -57,6 +60,9 @@ pub struct TrexConfig {
     pub validation_fraction: f64,
     /// w of the control cost w·|a|² that PPO's reward subtracts; unset, the task's own weight.
     pub control_cost_weight: Option<f64>,
+    /// Standardize the nets' inputs by the demonstrations' mean and standard deviation; the
+    /// reference codes feed raw observations (false).
+    pub standardize_observations: bool,
 }
 
 impl Default for TrexConfig {
@@ -72,6 +78,7 @@ impl Default for TrexConfig {
             hidden: vec![256, 256],
             validation_fraction: 0.2,
             control_cost_weight: None,
+            standardize_observations: true,
         }
     }
 }
@@ -264,10 +271,12 @@ impl LearnedReward {
         }
         let started = std::time::Instant::now();
         let mut reward = LearnedReward::empty(observations.size()[1] as usize, config);
-        tch::no_grad(|| {
-            reward.observation_mean.copy_(&observations.mean_dim(0, false, Kind::Float));
-            reward.observation_std.copy_(&(observations.std_dim(0, false, false) + 1e-6));
-        });
+        if config.standardize_observations {
+            tch::no_grad(|| {
+                reward.observation_mean.copy_(&observations.mean_dim(0, false, Kind::Float));
+                reward.observation_std.copy_(&(observations.std_dim(0, false, false) + 1e-6));
+            });
+        }
         let inputs = reward.standardize(observations);
 
         let mut pairs = snippet_pairs(trajectories, config.pairs, config.snippet_steps, min_rank_gap, rng);
@@ -518,6 +527,33 @@ mod tests {
             let err = learn().with_control_cost(bad).err().expect("a bad weight was taken");
             assert!(err.to_string().contains("control_cost_weight"), "{err}");
         }
+    }
+
+    #[test]
+    fn only_standardized_inputs_make_the_reward_blind_to_each_observations_units() {
+        let mut rng = ChaCha8Rng::seed_from_u64(5);
+        let demos = drifting(&[0.0, 1.0], 100, &mut rng);
+        let trajectories = ranked_by_confidence(&demos).unwrap();
+        let observations = demos.observation_tensor(Device::Cpu);
+        let rescaled = &observations * Tensor::from_slice(&[10.0f32, 0.1]) + 3.0;
+        let rewards = |standardize_observations| {
+            let config = TrexConfig {
+                models: 1,
+                pairs: 100,
+                iterations: 20,
+                hidden: vec![8],
+                standardize_observations,
+                ..Default::default()
+            };
+            [&observations, &rescaled].map(|inputs| {
+                let reward = LearnedReward::learn(inputs, &trajectories, 0.0, &config, &mut rng.clone()).unwrap();
+                reward.of_observations(inputs)
+            })
+        };
+        let [original, rescaled] = rewards(true);
+        assert!(original.allclose(&rescaled, 1e-3, 1e-4, false), "standardized inputs saw the units");
+        let [original, rescaled] = rewards(false);
+        assert!(!original.allclose(&rescaled, 1e-3, 1e-4, false), "raw inputs did not see the units");
     }
 
     #[test]
