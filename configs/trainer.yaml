@@ -26,6 +26,7 @@ trex:                      # T-REX (method trex): a reward from snippets ranked 
   validation_fraction: 0.2 # pairs held out to report each net's ranking accuracy
   control_cost_weight: null # PPO's reward is the learned one less this times |a|² (null: the task's own weight)
   standardize_observations: true # by the demonstrations' statistics (false: raw, as the reference codes)
+  include_action: false    # the nets see the action too (the WGAIL authors' T-REX baseline does)
 drex:                      # D-REX (method drex): T-REX on a BC policy's noisy rollouts (BC: bc below)
   noise_levels: [0.0, 0.05, 0.1, 0.15, 0.2, 0.25, 0.3, 0.35, 0.4, 0.45, 0.5, 0.55, 0.6, 0.65, 0.7, 0.75, 0.8, 0.85, 0.9, 0.95]
   episodes_per_level: 5    # each a full episode, ε-greedy: a uniform random action with probability ε
@@ -42,6 +43,7 @@ drex:                      # D-REX (method drex): T-REX on a BC policy's noisy r
     validation_fraction: 0.2
     control_cost_weight: null
     standardize_observations: true
+    include_action: false
 discriminator:             # D(s, a): tanh MLP on (s, a) scaled by the demonstrations' statistics
   hidden: [100, 100]
   learning_rate: 0.001

@@ -34,8 +34,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let reward = trainer.learned_reward.as_ref().ok_or("the checkpoint is not a T-REX or D-REX run's")?;
     let weight = reward.control_cost_weight();
     let demos = &trainer.data.demos;
-    let per_row =
-        wgail_rl::inference::to_vec_f32(&reward.of_observations(&demos.observation_tensor(wgail_rl::Device::Cpu)));
+    let (observations, actions) =
+        (demos.observation_tensor(wgail_rl::Device::Cpu), demos.action_tensor(wgail_rl::Device::Cpu));
+    let per_row = wgail_rl::inference::to_vec_f32(&reward.of_steps(&observations, &actions));
 
     println!(
         "{checkpoint}: the learned reward per step (without the control cost), and the control cost at w = {weight}\n"
@@ -70,7 +71,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let skill = Skill::load_latest(dir.as_ref())?;
         let mut env = Env::new(skill.task)?;
         let dim = env.spec().observation_dim();
-        let (mut observations, mut costs, mut returns, mut final_x) = (vec![], vec![], vec![], vec![]);
+        let (mut observations, mut actions, mut costs, mut returns, mut final_x) =
+            (vec![], vec![], vec![], vec![], vec![]);
         let mut observation = vec![0.0; dim];
         for episode in 0..EPISODES {
             env.reset(Some(SEED_BASE + episode));
@@ -80,6 +82,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 observations.extend(observation.iter().map(|&x| x as f32));
                 let action = skill.policy.mean_action(&observation);
                 costs.push(reward.control_cost(action.iter().copied()));
+                actions.extend(action.iter().map(|&a| a as f32));
                 let info = env.step(&action, &mut observation)?;
                 total += info.reward;
                 if info.done() {
@@ -89,9 +92,12 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             }
             returns.push(total);
         }
-        let tensor = Tensor::from_slice(&observations).view([-1, dim as i64]);
-        let learned: Vec<f64> =
-            wgail_rl::inference::to_vec_f32(&reward.of_observations(&tensor)).into_iter().map(f64::from).collect();
+        let observations = Tensor::from_slice(&observations).view([-1, dim as i64]);
+        let actions = Tensor::from_slice(&actions).view([observations.size()[0], -1]);
+        let learned: Vec<f64> = wgail_rl::inference::to_vec_f32(&reward.of_steps(&observations, &actions))
+            .into_iter()
+            .map(f64::from)
+            .collect();
         println!(
             "| policy {dir} | {EPISODES} | {} | {:.3} | {:.3} | {:.1} | {:.2} |",
             learned.len(),

@@ -149,7 +149,7 @@ fn new_learned_reward(
     };
     let control_cost_weight = trex_config.control_cost_weight.unwrap_or(config.ppo.task.control_cost_weight());
     if let Some(checkpoint) = checkpoint {
-        let reward = LearnedReward::load(checkpoint, demos.observation_dim, trex_config)?;
+        let reward = LearnedReward::load(checkpoint, demos.observation_dim, demos.action_dim, trex_config)?;
         return Ok(Some(reward.with_control_cost(control_cost_weight)?));
     }
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(config.ppo.seed);
@@ -162,12 +162,14 @@ fn new_learned_reward(
     );
     let reward = if config.method == Method::Trex {
         let trajectories = trex::ranked_by_confidence(demos)?;
-        let observations = demos.observation_tensor(wgail_rl::Device::Cpu);
-        LearnedReward::learn(&observations, &trajectories, 0.0, trex_config, &mut rng)?
+        let (observations, actions) =
+            (demos.observation_tensor(wgail_rl::Device::Cpu), demos.action_tensor(wgail_rl::Device::Cpu));
+        let inputs = trex::reward_inputs(trex_config.include_action, &observations, &actions);
+        LearnedReward::learn(&inputs, &trajectories, 0.0, trex_config, &mut rng)?
     } else {
         let rollouts = drex_rollouts(config, demos, &mut rng)?;
         LearnedReward::learn(
-            &rollouts.observations,
+            &trex::reward_inputs(trex_config.include_action, &rollouts.observations, &rollouts.actions),
             &rollouts.trajectories,
             config.drex.min_noise_gap,
             trex_config,

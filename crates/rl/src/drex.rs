@@ -44,10 +44,12 @@ impl Default for DrexConfig {
     }
 }
 
-/// The noisy rollouts: their observations, one row per step, and each episode as a trajectory
-/// ranked by −ε.
+/// The noisy rollouts: their observations and actions, one row per step, and each episode as a
+/// trajectory ranked by −ε.
 pub struct NoisyRollouts {
     pub observations: Tensor,
+    /// Within the action bounds, as the env applied them.
+    pub actions: Tensor,
     pub trajectories: Vec<RankedTrajectory>,
     /// Each episode's return under the env's reward, for reporting only.
     pub returns: Vec<f64>,
@@ -64,7 +66,7 @@ pub fn noisy_rollouts(
     let (low, high) = (env.spec().action_low.clone(), env.spec().action_high.clone());
     let dim = env.spec().observation_dim();
     let mut observation = vec![0.0; dim];
-    let (mut rows, mut trajectories, mut returns) = (Vec::<f32>::new(), vec![], vec![]);
+    let (mut rows, mut actions, mut trajectories, mut returns) = (Vec::<f32>::new(), vec![], vec![], vec![]);
     for (level, &epsilon) in config.noise_levels.iter().enumerate() {
         for episode in 0..config.episodes_per_level {
             env.reset(Some(ROLLOUT_SEED_BASE + (level * config.episodes_per_level + episode) as u64));
@@ -77,6 +79,7 @@ pub fn noisy_rollouts(
                 } else {
                     policy.mean_action(&observation)
                 };
+                actions.extend(action.iter().map(|&a| a as f32));
                 let info = env.step(&action, &mut observation)?;
                 total += info.reward;
                 if info.done() {
@@ -89,5 +92,6 @@ pub fn noisy_rollouts(
         }
     }
     let observations = Tensor::from_slice(&rows).view([-1, dim as i64]);
-    Ok(NoisyRollouts { observations, trajectories, returns })
+    let actions = Tensor::from_slice(&actions).view([-1, low.len() as i64]);
+    Ok(NoisyRollouts { observations, actions, trajectories, returns })
 }

@@ -3,7 +3,8 @@
 //! of reward nets learns, by the Bradley–Terry loss on the snippets' summed rewards, to give the
 //! better-ranked snippet the larger return.
 //!
-//! Settings follow the T-REX code's MuJoCo runs: observations only, 256-256 ReLU nets,
+//! Settings follow the T-REX code's MuJoCo runs: observations only (`include_action` adds the
+//! action, as its `--include_action` does), 256-256 ReLU nets,
 //! snippets of 40 steps with independent random starts, Adam at 1e-4, batches of 64 pairs, an
 //! L2 term of 0.01 on the squared parameters, 80% of the pairs to train on. Where this departs:
 //! 5,000 pairs and 3,000 steps per net (the D-REX code's, against T-REX's 10,000 and 10,000);
@@ -63,6 +64,9 @@ pub struct TrexConfig {
     /// Standardize the nets' inputs by the demonstrations' mean and standard deviation; the
     /// reference codes feed raw observations (false).
     pub standardize_observations: bool,
+    /// The nets see each step's action beside its observation, as T-REX's `--include_action`
+    /// and the WGAIL authors' own T-REX baseline have it.
+    pub include_action: bool,
 }
 
 impl Default for TrexConfig {
@@ -79,6 +83,7 @@ impl Default for TrexConfig {
             validation_fraction: 0.2,
             control_cost_weight: None,
             standardize_observations: true,
+            include_action: false,
         }
     }
 }
@@ -191,13 +196,22 @@ pub struct TrexReport {
     pub seconds: f64,
 }
 
-/// The ensemble's learned reward of an observation: each net's output over its scale, averaged,
-/// then clipped.
+/// Each step's input to the reward nets: its observation, and its action where they see it.
+pub fn reward_inputs(include_action: bool, observations: &Tensor, actions: &Tensor) -> Tensor {
+    match include_action {
+        true => Tensor::cat(&[observations, actions], 1),
+        false => observations.shallow_clone(),
+    }
+}
+
+/// The ensemble's learned reward of a step: each net's output over its scale, averaged, then
+/// clipped.
 pub struct LearnedReward {
     store: nn::VarStore,
     nets: Vec<nn::Sequential>,
-    observation_mean: Tensor,
-    observation_std: Tensor,
+    include_action: bool,
+    input_mean: Tensor,
+    input_std: Tensor,
     /// Each net's standard deviation over the demonstrations.
     scales: Tensor,
     /// w of the control cost w·|a|² subtracted from the reward PPO maximizes.
@@ -234,23 +248,33 @@ fn initialize(parameters: &std::collections::HashMap<String, Tensor>, rng: &mut 
 }
 
 impl LearnedReward {
-    fn empty(observation_dim: usize, config: &TrexConfig) -> LearnedReward {
+    fn empty(input_dim: usize, config: &TrexConfig) -> LearnedReward {
         let store = nn::VarStore::new(Device::Cpu);
         let root = store.root();
         let nets = (0..config.models)
-            .map(|k| reward_net(&(&root / format!("net{k}")), observation_dim as i64, &config.hidden))
+            .map(|k| reward_net(&(&root / format!("net{k}")), input_dim as i64, &config.hidden))
             .collect();
-        let observation_mean = root.zeros_no_train("observation_mean", &[observation_dim as i64]);
-        let observation_std = root.ones_no_train("observation_std", &[observation_dim as i64]);
+        // Named as when the inputs were observations only, so that older checkpoints load.
+        let input_mean = root.zeros_no_train("observation_mean", &[input_dim as i64]);
+        let input_std = root.ones_no_train("observation_std", &[input_dim as i64]);
         let scales = root.ones_no_train("scales", &[config.models as i64]);
         let report = TrexReport { validation_accuracy: vec![], training_pairs: 0, validation_pairs: 0, seconds: 0.0 };
-        LearnedReward { store, nets, observation_mean, observation_std, scales, control_cost_weight: 0.0, report }
+        LearnedReward {
+            store,
+            nets,
+            include_action: config.include_action,
+            input_mean,
+            input_std,
+            scales,
+            control_cost_weight: 0.0,
+            report,
+        }
     }
 
-    /// Learns the ensemble from `trajectories`, whose rows index `observations`, on snippet
-    /// pairs whose ranks differ by at least `min_rank_gap`.
+    /// Learns the ensemble from `trajectories`, whose rows index `inputs` (from
+    /// [`reward_inputs`]), on snippet pairs whose ranks differ by at least `min_rank_gap`.
     pub fn learn(
-        observations: &Tensor,
+        inputs: &Tensor,
         trajectories: &[RankedTrajectory],
         min_rank_gap: f64,
         config: &TrexConfig,
@@ -270,14 +294,14 @@ impl LearnedReward {
             return Err(TrexError::NoPairs(min_rank_gap));
         }
         let started = std::time::Instant::now();
-        let mut reward = LearnedReward::empty(observations.size()[1] as usize, config);
+        let mut reward = LearnedReward::empty(inputs.size()[1] as usize, config);
         if config.standardize_observations {
             tch::no_grad(|| {
-                reward.observation_mean.copy_(&observations.mean_dim(0, false, Kind::Float));
-                reward.observation_std.copy_(&(observations.std_dim(0, false, false) + 1e-6));
+                reward.input_mean.copy_(&inputs.mean_dim(0, false, Kind::Float));
+                reward.input_std.copy_(&(inputs.std_dim(0, false, false) + 1e-6));
             });
         }
-        let inputs = reward.standardize(observations);
+        let inputs = reward.standardize(inputs);
 
         let mut pairs = snippet_pairs(trajectories, config.pairs, config.snippet_steps, min_rank_gap, rng);
         pairs.shuffle(rng);
@@ -355,23 +379,28 @@ impl LearnedReward {
         self.control_cost_weight * action.into_iter().map(|x| x.powi(2)).sum::<f64>()
     }
 
-    fn standardize(&self, observations: &Tensor) -> Tensor {
-        (observations - &self.observation_mean) / &self.observation_std
+    fn standardize(&self, inputs: &Tensor) -> Tensor {
+        (inputs - &self.input_mean) / &self.input_std
     }
 
-    /// The learned reward of each row of `observations`.
-    pub fn of_observations(&self, observations: &Tensor) -> Tensor {
+    /// The learned reward of each row of `inputs` (from [`reward_inputs`]).
+    pub fn of_inputs(&self, inputs: &Tensor) -> Tensor {
         tch::no_grad(|| {
-            let inputs = self.standardize(observations);
+            let inputs = self.standardize(inputs);
             let each: Vec<Tensor> = self.nets.iter().map(|net| net.forward(&inputs).view([-1])).collect();
             (Tensor::stack(&each, 1) / &self.scales).mean_dim(1, false, Kind::Float).clamp(-REWARD_CLIP, REWARD_CLIP)
         })
     }
 
+    /// The learned reward of each step, its observation and action a row of each.
+    pub fn of_steps(&self, observations: &Tensor, actions: &Tensor) -> Tensor {
+        self.of_inputs(&reward_inputs(self.include_action, observations, actions))
+    }
+
     /// A score per demonstrated pair from the learned reward, exp(r) over its mean: the
     /// Bradley–Terry model's per-step preference, on the scale of a weight.
     pub fn pair_scores(&self, demos: &Demonstrations) -> Vec<f64> {
-        let reward = self.of_observations(&demos.observation_tensor(Device::Cpu));
+        let reward = self.of_steps(&demos.observation_tensor(Device::Cpu), &demos.action_tensor(Device::Cpu));
         let preference = (&reward - reward.max()).exp();
         let scores = &preference / preference.mean(Kind::Float);
         to_vec_f32(&scores).into_iter().map(f64::from).collect()
@@ -387,9 +416,16 @@ impl LearnedReward {
         std::fs::write(&path, json).map_err(|source| CheckpointError::Io { path, source })
     }
 
-    /// Reads an ensemble that [`LearnedReward::save`] wrote, for `observation_dim` observations.
-    pub fn load(dir: &Path, observation_dim: usize, config: &TrexConfig) -> Result<LearnedReward, CheckpointError> {
-        let mut reward = LearnedReward::empty(observation_dim, config);
+    /// Reads an ensemble that [`LearnedReward::save`] wrote, for steps of `observation_dim`
+    /// observations and `action_dim` actions.
+    pub fn load(
+        dir: &Path,
+        observation_dim: usize,
+        action_dim: usize,
+        config: &TrexConfig,
+    ) -> Result<LearnedReward, CheckpointError> {
+        let input_dim = observation_dim + if config.include_action { action_dim } else { 0 };
+        let mut reward = LearnedReward::empty(input_dim, config);
         let path = dir.join(TREX_REPORT_FILE);
         let bytes = std::fs::read(&path).map_err(|source| CheckpointError::Io { path: path.clone(), source })?;
         reward.report = serde_json::from_slice(&bytes).map_err(|source| CheckpointError::State { path, source })?;
@@ -436,11 +472,11 @@ fn ranking_accuracy(
 /// The share of `pairs` whose better snippet the ensemble's reward ranks higher.
 pub fn ensemble_ranking_accuracy(
     reward: &LearnedReward,
-    observations: &Tensor,
+    inputs: &Tensor,
     trajectories: &[RankedTrajectory],
     pairs: &[SnippetPair],
 ) -> f64 {
-    let per_row = reward.of_observations(observations);
+    let per_row = reward.of_inputs(inputs);
     let sum = |s: Snippet| {
         let rows = &trajectories[s.trajectory].rows[s.start..s.start + s.steps];
         per_row.index_select(0, &Tensor::from_slice(rows)).sum(Kind::Float).double_value(&[])
@@ -451,8 +487,9 @@ pub fn ensemble_ranking_accuracy(
 impl RewardSource for LearnedReward {
     fn rewards(&mut self, rollout: &Rollout) -> Vec<f64> {
         let observations = Tensor::from_slice(&rollout.raw_observations).view([-1, rollout.observation_dim as i64]);
-        let learned = to_vec_f32(&self.of_observations(&observations));
-        // The actions the env applied, and its own control cost charged.
+        // The actions the env applied, which the reward may see, and its own control cost charged.
+        let applied = Tensor::from_slice(&rollout.applied_actions).view([-1, rollout.action_dim as i64]);
+        let learned = to_vec_f32(&self.of_steps(&observations, &applied));
         let actions = rollout.applied_actions.chunks(rollout.action_dim);
         learned
             .into_iter()
@@ -547,7 +584,7 @@ mod tests {
             };
             [&observations, &rescaled].map(|inputs| {
                 let reward = LearnedReward::learn(inputs, &trajectories, 0.0, &config, &mut rng.clone()).unwrap();
-                reward.of_observations(inputs)
+                reward.of_inputs(inputs)
             })
         };
         let [original, rescaled] = rewards(true);
@@ -599,6 +636,59 @@ mod tests {
     }
 
     #[test]
+    fn a_reward_that_sees_the_action_ranks_by_it_and_reads_the_applied_action() {
+        // The rank shows in the action alone: swap `drifting`'s first observation column into the action.
+        let mut rng = ChaCha8Rng::seed_from_u64(4);
+        let mut demos = drifting(&[0.0, 1.0], 300, &mut rng);
+        for (row, action) in demos.actions.iter_mut().enumerate() {
+            *action = std::mem::replace(&mut demos.observations[2 * row], rng.random_range(-1.0..1.0));
+        }
+        let trajectories = ranked_by_confidence(&demos).unwrap();
+        let (observations, actions) = (demos.observation_tensor(Device::Cpu), demos.action_tensor(Device::Cpu));
+        let held_out = snippet_pairs(&trajectories, 200, 40, 0.0, &mut ChaCha8Rng::seed_from_u64(9));
+        let accuracy = |include_action| {
+            let config = TrexConfig {
+                models: 1,
+                pairs: 300,
+                iterations: 200,
+                hidden: vec![16],
+                include_action,
+                ..Default::default()
+            };
+            let inputs = reward_inputs(include_action, &observations, &actions);
+            let reward = LearnedReward::learn(&inputs, &trajectories, 0.0, &config, &mut rng.clone()).unwrap();
+            (ensemble_ranking_accuracy(&reward, &inputs, &trajectories, &held_out), reward)
+        };
+        let (blind, _) = accuracy(false);
+        let (seeing, mut reward) = accuracy(true);
+        assert!(blind < 0.75 && seeing >= 0.9, "ranked {blind:.3} without the action and {seeing:.3} with it");
+
+        let rollout = Rollout {
+            num_envs: 1,
+            observation_dim: 2,
+            action_dim: 1,
+            raw_observations: vec![0.1, 0.2, 0.3, 0.4],
+            observations: vec![0.0; 4],
+            actions: vec![5.0, -5.0],
+            applied_actions: vec![1.0, -1.0],
+            env_rewards: vec![0.0; 2],
+            terminated: vec![false; 2],
+            truncated: vec![false; 2],
+            truncated_observations: vec![],
+            last_observations: vec![0.0; 2],
+            finished_episodes: vec![],
+        };
+        let want = reward.of_steps(
+            &Tensor::from_slice(&rollout.raw_observations).view([2, 2]),
+            &Tensor::from_slice(&rollout.applied_actions).view([2, 1]),
+        );
+        let got = reward.rewards(&rollout);
+        for (got, want) in got.iter().zip(to_vec_f32(&want)) {
+            assert!((got - f64::from(want)).abs() < 1e-6, "{got} against {want}");
+        }
+    }
+
+    #[test]
     fn the_learned_reward_ranks_held_out_snippets_and_survives_a_save() {
         let mut rng = ChaCha8Rng::seed_from_u64(3);
         let demos = drifting(&[0.0, 0.5, 1.0], 300, &mut rng);
@@ -617,8 +707,8 @@ mod tests {
 
         let dir = tempfile::tempdir().unwrap();
         reward.save(dir.path()).unwrap();
-        let loaded = LearnedReward::load(dir.path(), 2, &config).unwrap();
-        assert!(loaded.of_observations(&observations).equal(&reward.of_observations(&observations)));
+        let loaded = LearnedReward::load(dir.path(), 2, 1, &config).unwrap();
+        assert!(loaded.of_inputs(&observations).equal(&reward.of_inputs(&observations)));
         assert_eq!(loaded.report, reward.report);
         let scores = reward.pair_scores(&demos);
         let mean = scores.iter().sum::<f64>() / scores.len() as f64;
