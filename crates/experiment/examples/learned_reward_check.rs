@@ -2,12 +2,14 @@
 //! as the T-REX paper checks a learned reward against the true one: per operator over the
 //! demonstrations, and over episodes of any policies (the run's own, the experts).
 //!
-//! cargo run --release -p wgail-experiment --example learned_reward_check -- CHECKPOINT BAG... [--policy DIR]...
+//! cargo run --release -p wgail-experiment --example learned_reward_check -- CHECKPOINT BAG... [--policy DIR]... [--steps-out FILE]
 //!
 //! Each policy acts by its mean action for 3 episodes, from seeds of their own. The learned
 //! reward is shown per step, without the control cost PPO's reward subtracts; that cost is
-//! shown apart, at the run's weight.
+//! shown apart, at the run's weight. `--steps-out` writes each policy's steps as JSON lines
+//! (policy, observation, action), for scoring them with another reward.
 
+use std::io::Write;
 use std::path::PathBuf;
 
 use tch::Tensor;
@@ -24,8 +26,14 @@ fn mean(values: &[f64]) -> f64 {
 }
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
-    let usage = "usage: learned_reward_check CHECKPOINT BAG... [--policy DIR]...";
-    let args: Vec<String> = std::env::args().skip(1).collect();
+    let usage = "usage: learned_reward_check CHECKPOINT BAG... [--policy DIR]... [--steps-out FILE]";
+    let mut args: Vec<String> = std::env::args().skip(1).collect();
+    let mut steps_out = match args.iter().position(|a| a == "--steps-out") {
+        Some(i) if i + 1 < args.len() => Some(std::io::BufWriter::new(std::fs::File::create(args.remove(i + 1))?)),
+        Some(_) => return Err(usage.into()),
+        None => None,
+    };
+    args.retain(|a| a != "--steps-out");
     let split = args.iter().position(|a| a == "--policy").unwrap_or(args.len());
     let [checkpoint, bags @ ..] = &args[..split] else { return Err(usage.into()) };
     let policies: Vec<&String> = args[split..].iter().filter(|a| *a != "--policy").collect();
@@ -83,6 +91,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 let action = skill.policy.mean_action(&observation);
                 costs.push(reward.control_cost(action.iter().copied()));
                 actions.extend(action.iter().map(|&a| a as f32));
+                if let Some(out) = steps_out.as_mut() {
+                    let line = serde_json::json!({"policy": dir, "observation": observation, "action": action});
+                    writeln!(out, "{line}")?;
+                }
                 let info = env.step(&action, &mut observation)?;
                 total += info.reward;
                 if info.done() {
