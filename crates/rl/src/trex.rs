@@ -532,29 +532,47 @@ mod tests {
         }
     }
 
+    /// A one-env rollout of `raw_observations`, whose policy sampled `actions` and whose env applied
+    /// `applied_actions`.
+    fn one_env_rollout(
+        observation_dim: usize,
+        raw_observations: Vec<f32>,
+        actions: Vec<f32>,
+        applied_actions: Vec<f32>,
+    ) -> Rollout {
+        let steps = raw_observations.len() / observation_dim;
+        Rollout {
+            num_envs: 1,
+            observation_dim,
+            action_dim: actions.len() / steps,
+            observations: vec![0.0; raw_observations.len()],
+            raw_observations,
+            actions,
+            applied_actions,
+            env_rewards: vec![0.0; steps],
+            terminated: vec![false; steps],
+            truncated: vec![false; steps],
+            truncated_observations: vec![],
+            last_observations: vec![0.0; observation_dim],
+            finished_episodes: vec![],
+        }
+    }
+
+    /// A small ensemble that learns in moments.
+    fn small(models: usize, pairs: usize, iterations: u64, hidden: Vec<i64>) -> TrexConfig {
+        TrexConfig { models, pairs, iterations, hidden, ..Default::default() }
+    }
+
     #[test]
     fn ppo_reward_is_the_learned_reward_less_the_control_cost_of_the_applied_action() {
         let mut rng = ChaCha8Rng::seed_from_u64(3);
         let demos = drifting(&[0.0, 1.0], 200, &mut rng);
-        let config = TrexConfig { models: 2, pairs: 200, iterations: 50, hidden: vec![8], ..Default::default() };
+        let config = small(2, 200, 50, vec![8]);
         let trajectories = ranked_by_confidence(&demos).unwrap();
         let observations = demos.observation_tensor(Device::Cpu);
         let learn = || LearnedReward::learn(&observations, &trajectories, 0.0, &config, &mut rng.clone()).unwrap();
-        let rollout = Rollout {
-            num_envs: 1,
-            observation_dim: 2,
-            action_dim: 2,
-            raw_observations: vec![0.5, -0.2, 1.5, 0.3],
-            observations: vec![0.0; 4],
-            actions: vec![3.0, -0.5, 0.0, 2.0],
-            applied_actions: vec![1.0, -0.5, 0.0, 1.0],
-            env_rewards: vec![0.0; 2],
-            terminated: vec![false; 2],
-            truncated: vec![false; 2],
-            truncated_observations: vec![],
-            last_observations: vec![0.0; 2],
-            finished_episodes: vec![],
-        };
+        let rollout =
+            one_env_rollout(2, vec![0.5, -0.2, 1.5, 0.3], vec![3.0, -0.5, 0.0, 2.0], vec![1.0, -0.5, 0.0, 1.0]);
         let learned = learn().rewards(&rollout);
         let charged = learn().with_control_cost(0.1).unwrap().rewards(&rollout);
         for (got, want) in charged.iter().zip([learned[0] - 0.1 * 1.25, learned[1] - 0.1 * 1.0]) {
@@ -574,14 +592,7 @@ mod tests {
         let observations = demos.observation_tensor(Device::Cpu);
         let rescaled = &observations * Tensor::from_slice(&[10.0f32, 0.1]) + 3.0;
         let rewards = |standardize_observations| {
-            let config = TrexConfig {
-                models: 1,
-                pairs: 100,
-                iterations: 20,
-                hidden: vec![8],
-                standardize_observations,
-                ..Default::default()
-            };
+            let config = TrexConfig { standardize_observations, ..small(1, 100, 20, vec![8]) };
             [&observations, &rescaled].map(|inputs| {
                 let reward = LearnedReward::learn(inputs, &trajectories, 0.0, &config, &mut rng.clone()).unwrap();
                 reward.of_inputs(inputs)
@@ -647,14 +658,7 @@ mod tests {
         let (observations, actions) = (demos.observation_tensor(Device::Cpu), demos.action_tensor(Device::Cpu));
         let held_out = snippet_pairs(&trajectories, 200, 40, 0.0, &mut ChaCha8Rng::seed_from_u64(9));
         let accuracy = |include_action| {
-            let config = TrexConfig {
-                models: 1,
-                pairs: 300,
-                iterations: 200,
-                hidden: vec![16],
-                include_action,
-                ..Default::default()
-            };
+            let config = TrexConfig { include_action, ..small(1, 300, 200, vec![16]) };
             let inputs = reward_inputs(include_action, &observations, &actions);
             let reward = LearnedReward::learn(&inputs, &trajectories, 0.0, &config, &mut rng.clone()).unwrap();
             (ensemble_ranking_accuracy(&reward, &inputs, &trajectories, &held_out), reward)
@@ -663,21 +667,7 @@ mod tests {
         let (seeing, mut reward) = accuracy(true);
         assert!(blind < 0.75 && seeing >= 0.9, "ranked {blind:.3} without the action and {seeing:.3} with it");
 
-        let rollout = Rollout {
-            num_envs: 1,
-            observation_dim: 2,
-            action_dim: 1,
-            raw_observations: vec![0.1, 0.2, 0.3, 0.4],
-            observations: vec![0.0; 4],
-            actions: vec![5.0, -5.0],
-            applied_actions: vec![1.0, -1.0],
-            env_rewards: vec![0.0; 2],
-            terminated: vec![false; 2],
-            truncated: vec![false; 2],
-            truncated_observations: vec![],
-            last_observations: vec![0.0; 2],
-            finished_episodes: vec![],
-        };
+        let rollout = one_env_rollout(2, vec![0.1, 0.2, 0.3, 0.4], vec![5.0, -5.0], vec![1.0, -1.0]);
         let want = reward.of_steps(
             &Tensor::from_slice(&rollout.raw_observations).view([2, 2]),
             &Tensor::from_slice(&rollout.applied_actions).view([2, 1]),
@@ -693,7 +683,7 @@ mod tests {
         let mut rng = ChaCha8Rng::seed_from_u64(3);
         let demos = drifting(&[0.0, 0.5, 1.0], 300, &mut rng);
         let trajectories = ranked_by_confidence(&demos).unwrap();
-        let config = TrexConfig { models: 2, pairs: 400, iterations: 300, hidden: vec![32, 32], ..Default::default() };
+        let config = small(2, 400, 300, vec![32, 32]);
         let observations = demos.observation_tensor(Device::Cpu);
         let reward = LearnedReward::learn(&observations, &trajectories, 0.0, &config, &mut rng).unwrap();
         assert_eq!(reward.report.validation_accuracy.len(), 2);
