@@ -86,14 +86,26 @@ def reward_net(state):
 def main():
     if len(sys.argv) not in (3, 4):
         sys.exit(__doc__)
-    reward = reward_net(load_state_dict(sys.argv[1]))
+    try:
+        reward = reward_net(load_state_dict(sys.argv[1]))
+    except (OSError, pickle.UnpicklingError, KeyError, EOFError, struct.error) as e:
+        sys.exit(f'authors_reward_score: {sys.argv[1]} is not a readable legacy torch.save of a '
+                 f'fc1/fc2/fc3 reward net: {e!r}')
     every = int(sys.argv[3]) if len(sys.argv) == 4 else 10
     sums, counts = collections.defaultdict(float), collections.Counter()
-    with open(sys.argv[2]) as lines:
+    try:
+        lines = open(sys.argv[2])
+    except OSError as e:
+        sys.exit(f'authors_reward_score: cannot read the steps file {sys.argv[2]}: {e!r}')
+    with lines:
         for i, line in enumerate(lines):
             if i % every == 0:
-                step = json.loads(line)
-                sums[step['policy']] += reward(step['observation'] + step['action'])
+                try:
+                    step = json.loads(line)
+                    sums[step['policy']] += reward(step['observation'] + step['action'])
+                except (ValueError, KeyError, TypeError) as e:
+                    sys.exit(f'authors_reward_score: {sys.argv[2]} line {i + 1} is not a step '
+                             f'(policy, observation, action): {e!r}')
                 counts[step['policy']] += 1
     print('| policy | steps scored | the authors\' reward per step |\n|---|---:|---:|')
     for policy in sums:
