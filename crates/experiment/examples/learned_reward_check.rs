@@ -29,7 +29,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let usage = "usage: learned_reward_check CHECKPOINT BAG... [--policy DIR]... [--steps-out FILE]";
     let mut args: Vec<String> = std::env::args().skip(1).collect();
     let mut steps_out = match args.iter().position(|a| a == "--steps-out") {
-        Some(i) if i + 1 < args.len() => Some(std::io::BufWriter::new(std::fs::File::create(args.remove(i + 1))?)),
+        Some(i) if i + 1 < args.len() => {
+            let path = args.remove(i + 1);
+            let file = std::fs::File::create(&path).map_err(|e| format!("--steps-out {path}: {e}"))?;
+            Some(std::io::BufWriter::new(file))
+        }
         Some(_) => return Err(usage.into()),
         None => None,
     };
