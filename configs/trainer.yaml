@@ -27,6 +27,7 @@ trex:                      # T-REX (method trex): a reward from snippets ranked 
   control_cost_weight: null # PPO's reward is the learned one less this times |a|² (null: the task's own weight)
   standardize_observations: true # by the demonstrations' statistics (false: raw, as the reference codes)
   include_action: false    # the nets see the action too (the WGAIL authors' T-REX baseline does)
+  center_rewards: false    # PPO's reward less its running mean over the agent's steps (D-REX's code does)
 drex:                      # D-REX (method drex): T-REX on a BC policy's noisy rollouts (BC: bc below)
   noise_levels: [0.0, 0.05, 0.1, 0.15, 0.2, 0.25, 0.3, 0.35, 0.4, 0.45, 0.5, 0.55, 0.6, 0.65, 0.7, 0.75, 0.8, 0.85, 0.9, 0.95]
   episodes_per_level: 5    # each a full episode, ε-greedy: a uniform random action with probability ε
@@ -44,6 +45,7 @@ drex:                      # D-REX (method drex): T-REX on a BC policy's noisy r
     control_cost_weight: null
     standardize_observations: true
     include_action: false
+    center_rewards: true     # as the D-REX code's MuJoCo runs
 discriminator:             # D(s, a): tanh MLP on (s, a) scaled by the demonstrations' statistics
   hidden: [100, 100]
   learning_rate: 0.001

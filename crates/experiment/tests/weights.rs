@@ -218,6 +218,7 @@ fn drex_ranks_held_out_noisy_snippets_and_trains_end_to_end() {
                 iterations: 600,
                 hidden: vec![64, 64],
                 snippet_steps: 40,
+                center_rewards: true,
                 ..Default::default()
             },
         },
@@ -244,6 +245,10 @@ fn drex_ranks_held_out_noisy_snippets_and_trains_end_to_end() {
     let summary: serde_json::Value =
         serde_json::from_slice(&std::fs::read(dir.path().join("run/summary.json")).unwrap()).unwrap();
     assert_eq!((summary["method"].as_str(), summary["env_steps"].as_u64()), (Some("drex"), Some(4_096)));
+    // PPO's reward is centred on its running mean, which each metrics row reports.
+    let metrics = std::fs::read_to_string(dir.path().join("run/metrics.jsonl")).unwrap();
+    let last: serde_json::Value = serde_json::from_str(metrics.lines().last().unwrap()).unwrap();
+    assert!(last["learned_reward_mean"].as_f64().is_some_and(f64::is_finite), "{last}");
 
     // A noise level that is no probability is refused by name, and no run directory is left.
     let mut bad = TrainerConfig { method: Method::Drex, ..walker_config(4_096, 4_096) };

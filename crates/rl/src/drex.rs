@@ -5,8 +5,11 @@
 //! Settings follow the D-REX code's MuJoCo runs: ε from 0 to 0.95 in steps of 0.05, 5 episodes
 //! per level, pairs only of levels at least 0.3 apart, 5,000 snippet pairs of 50 steps, 3 nets
 //! of 3,000 steps each, and PPO's reward less the task's control cost (D-REX's `--ctrl_coeff`,
-//! 0.1 on HalfCheetah and 0.001 on Hopper). Where this departs: the BC policy is the trainer's
-//! own (`bc`), and it acts by its mean action; D-REX's is a deterministic MLP.
+//! 0.1 on HalfCheetah and 0.001 on Hopper), centred on its running mean over the agent's steps
+//! (D-REX's `preference_normalized_v2`). Where this departs: the BC policy is the trainer's own
+//! (`bc`), and it acts by its mean action, where D-REX's is a deterministic MLP; and the reward's
+//! scale is fixed, as T-REX's is here (the `trex` module), where D-REX divides by a running
+//! standard deviation, clips at 100 and, by a slip its code marks, keeps only the last net's reward.
 
 use rand::RngExt;
 use rand_chacha::ChaCha8Rng;
@@ -39,7 +42,7 @@ impl Default for DrexConfig {
             noise_levels: (0..20).map(|k| k as f64 / 20.0).collect(),
             episodes_per_level: 5,
             min_noise_gap: 0.3,
-            trex: TrexConfig { models: 3, snippet_steps: 50, ..TrexConfig::default() },
+            trex: TrexConfig { models: 3, snippet_steps: 50, center_rewards: true, ..TrexConfig::default() },
         }
     }
 }

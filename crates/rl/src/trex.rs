@@ -18,6 +18,8 @@
 //! PPO maximizes the learned reward less a control cost, w·|a|², as both codes' MuJoCo runs do
 //! (`--ctrl_coeff`). By default w is the task's own control cost weight, which is what the D-REX
 //! code uses on HalfCheetah (0.1) and Hopper (0.001). T-REX's example on Hopper uses 0.1.
+//! The reward's offset is free under the Bradley–Terry loss; T-REX's code leaves it as learned,
+//! and D-REX's subtracts the reward's running mean over the agent's steps (`center_rewards`).
 
 use std::path::Path;
 
@@ -37,6 +39,8 @@ use crate::rollout::Rollout;
 /// Where a checkpoint keeps the learned reward.
 pub const TREX_TENSORS_FILE: &str = "trex.safetensors";
 pub const TREX_REPORT_FILE: &str = "trex.json";
+/// Where a checkpoint keeps the running mean that PPO's reward is centred on.
+pub const TREX_RUNNING_MEAN_FILE: &str = "trex_running_mean.json";
 /// The learned reward is clipped to this many of its standard deviations.
 const REWARD_CLIP: f64 = 10.0;
 
@@ -67,6 +71,9 @@ pub struct TrexConfig {
     /// The nets see each step's action beside its observation, as T-REX's `--include_action`
     /// and the WGAIL authors' own T-REX baseline have it.
     pub include_action: bool,
+    /// PPO's reward is the learned one less its running mean over the agent's steps, as the
+    /// D-REX code's MuJoCo runs have it (`preference_normalized_v2`); T-REX's code does not.
+    pub center_rewards: bool,
 }
 
 impl Default for TrexConfig {
@@ -84,6 +91,7 @@ impl Default for TrexConfig {
             control_cost_weight: None,
             standardize_observations: true,
             include_action: false,
+            center_rewards: false,
         }
     }
 }
@@ -100,6 +108,25 @@ pub enum TrexError {
     Setting { what: &'static str, value: String },
     #[error("T-REX's control_cost_weight must be a finite number of 0 or more, got {0}")]
     ControlCostWeight(f64),
+}
+
+/// The mean of every learned reward the agent has been paid so far.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+pub struct RunningMean {
+    pub mean: f64,
+    pub count: u64,
+}
+
+impl RunningMean {
+    /// Takes in a batch of rewards.
+    pub fn update(&mut self, values: &[f64]) {
+        if values.is_empty() {
+            return;
+        }
+        let batch_mean = values.iter().sum::<f64>() / values.len() as f64;
+        self.count += values.len() as u64;
+        self.mean += (batch_mean - self.mean) * values.len() as f64 / self.count as f64;
+    }
 }
 
 /// A trajectory's rows in the observation matrix, in time order, and its rank: of two
@@ -216,6 +243,8 @@ pub struct LearnedReward {
     scales: Tensor,
     /// w of the control cost w·|a|² subtracted from the reward PPO maximizes.
     control_cost_weight: f64,
+    /// What PPO's reward is centred on, where the config centres it.
+    running_mean: Option<RunningMean>,
     pub report: TrexReport,
 }
 
@@ -267,6 +296,7 @@ impl LearnedReward {
             input_std,
             scales,
             control_cost_weight: 0.0,
+            running_mean: config.center_rewards.then(RunningMean::default),
             report,
         }
     }
@@ -385,11 +415,21 @@ impl LearnedReward {
 
     /// The learned reward of each row of `inputs` (from [`reward_inputs`]).
     pub fn of_inputs(&self, inputs: &Tensor) -> Tensor {
+        self.unclipped(inputs).clamp(-REWARD_CLIP, REWARD_CLIP)
+    }
+
+    /// The ensemble's mean of each net's reward over its scale.
+    fn unclipped(&self, inputs: &Tensor) -> Tensor {
         tch::no_grad(|| {
             let inputs = self.standardize(inputs);
             let each: Vec<Tensor> = self.nets.iter().map(|net| net.forward(&inputs).view([-1])).collect();
-            (Tensor::stack(&each, 1) / &self.scales).mean_dim(1, false, Kind::Float).clamp(-REWARD_CLIP, REWARD_CLIP)
+            (Tensor::stack(&each, 1) / &self.scales).mean_dim(1, false, Kind::Float)
         })
+    }
+
+    /// The running mean PPO's reward is centred on, where the config centres it.
+    pub fn running_mean(&self) -> Option<RunningMean> {
+        self.running_mean
     }
 
     /// The learned reward of each step, its observation and action a row of each.
@@ -413,7 +453,14 @@ impl LearnedReward {
         let path = dir.join(TREX_REPORT_FILE);
         let json = serde_json::to_vec_pretty(&self.report)
             .map_err(|source| CheckpointError::State { path: path.clone(), source })?;
-        std::fs::write(&path, json).map_err(|source| CheckpointError::Io { path, source })
+        std::fs::write(&path, json).map_err(|source| CheckpointError::Io { path, source })?;
+        if let Some(running_mean) = &self.running_mean {
+            let path = dir.join(TREX_RUNNING_MEAN_FILE);
+            let json = serde_json::to_vec_pretty(running_mean)
+                .map_err(|source| CheckpointError::State { path: path.clone(), source })?;
+            std::fs::write(&path, json).map_err(|source| CheckpointError::Io { path, source })?;
+        }
+        Ok(())
     }
 
     /// Reads an ensemble that [`LearnedReward::save`] wrote, for steps of `observation_dim`
@@ -431,6 +478,18 @@ impl LearnedReward {
         reward.report = serde_json::from_slice(&bytes).map_err(|source| CheckpointError::State { path, source })?;
         let path = dir.join(TREX_TENSORS_FILE);
         reward.store.load(&path).map_err(|e| CheckpointError::Tensors { path, message: e.to_string() })?;
+        if config.center_rewards {
+            let path = dir.join(TREX_RUNNING_MEAN_FILE);
+            if !path.exists() {
+                let what = "no running mean of the learned reward, so the run did not centre it: set center_rewards \
+                            to false in the run's config.yaml to resume it as it was trained"
+                    .to_string();
+                return Err(CheckpointError::Mismatch { path, what });
+            }
+            let bytes = std::fs::read(&path).map_err(|source| CheckpointError::Io { path: path.clone(), source })?;
+            reward.running_mean =
+                Some(serde_json::from_slice(&bytes).map_err(|source| CheckpointError::State { path, source })?);
+        }
         Ok(reward)
     }
 }
@@ -489,13 +548,29 @@ impl RewardSource for LearnedReward {
         let observations = Tensor::from_slice(&rollout.raw_observations).view([-1, rollout.observation_dim as i64]);
         // The actions the env applied, which the reward may see, and its own control cost charged.
         let applied = Tensor::from_slice(&rollout.applied_actions).view([-1, rollout.action_dim as i64]);
-        let learned = to_vec_f32(&self.of_steps(&observations, &applied));
+        let inputs = reward_inputs(self.include_action, &observations, &applied);
+        let learned: Vec<f64> = to_vec_f32(&self.unclipped(&inputs)).into_iter().map(f64::from).collect();
+        // As D-REX's code does: the running mean takes in this batch first, then centres it.
+        let center = self.running_mean.as_mut().map_or(0.0, |running| {
+            running.update(&learned);
+            running.mean
+        });
         let actions = rollout.applied_actions.chunks(rollout.action_dim);
         learned
             .into_iter()
             .zip(actions)
-            .map(|(r, a)| f64::from(r) - self.control_cost(a.iter().map(|&x| f64::from(x))))
+            .map(|(r, a)| {
+                (r - center).clamp(-REWARD_CLIP, REWARD_CLIP) - self.control_cost(a.iter().map(|&x| f64::from(x)))
+            })
             .collect()
+    }
+
+    fn metrics(&self) -> serde_json::Map<String, serde_json::Value> {
+        let mut row = serde_json::Map::new();
+        if let Some(running) = &self.running_mean {
+            row.insert("learned_reward_mean".into(), running.mean.into());
+        }
+        row
     }
 
     fn save(&self, checkpoint: &Path) -> Result<(), CheckpointError> {
@@ -703,5 +778,55 @@ mod tests {
         let scores = reward.pair_scores(&demos);
         let mean = scores.iter().sum::<f64>() / scores.len() as f64;
         assert!((mean - 1.0).abs() < 1e-4, "{mean}");
+    }
+
+    #[test]
+    fn a_centred_reward_is_less_its_running_mean_over_every_step_paid_and_resumes_with_it() {
+        let mut rng = ChaCha8Rng::seed_from_u64(4);
+        let demos = drifting(&[0.0, 1.0], 100, &mut rng);
+        let trajectories = ranked_by_confidence(&demos).unwrap();
+        let observations = demos.observation_tensor(Device::Cpu);
+        let learn = |center_rewards| {
+            let config = TrexConfig { center_rewards, ..small(1, 100, 20, vec![8]) };
+            LearnedReward::learn(&observations, &trajectories, 0.0, &config, &mut rng.clone()).unwrap()
+        };
+        let first = one_env_rollout(2, vec![0.0, 0.0, 1.0, 0.0, 2.0, 0.0], vec![0.0; 3], vec![0.0; 3]);
+        let second = one_env_rollout(2, vec![-1.0, 0.0, 3.0, 0.0], vec![0.0; 2], vec![0.0; 2]);
+        let (mut plain, mut centred) = (learn(false), learn(true));
+        assert_eq!((plain.running_mean(), centred.running_mean()), (None, Some(RunningMean::default())));
+        let learned: Vec<f64> = [&first, &second].iter().flat_map(|r| plain.rewards(r)).collect();
+        let spread = learned.iter().cloned().fold(f64::NEG_INFINITY, f64::max)
+            - learned.iter().cloned().fold(f64::INFINITY, f64::min);
+        assert!(spread > 1e-3, "the rollouts' learned rewards are all alike: {learned:?}");
+
+        let mean_of = |values: &[f64]| values.iter().sum::<f64>() / values.len() as f64;
+        let got = centred.rewards(&first);
+        let center = mean_of(&learned[..3]);
+        assert!((center - mean_of(&learned)).abs() > 1e-4, "the two batches' means are alike, so the test cannot tell");
+        for (got, want) in got.iter().zip(&learned[..3]) {
+            assert!((got - (want - center)).abs() < 1e-9, "{got} against {want} less {center}");
+        }
+        let dir = tempfile::tempdir().unwrap();
+        centred.save(dir.path()).unwrap();
+        let config = TrexConfig { center_rewards: true, ..small(1, 100, 20, vec![8]) };
+        let mut resumed = LearnedReward::load(dir.path(), 2, 1, &config).unwrap();
+        let center = mean_of(&learned);
+        for reward in [&mut centred, &mut resumed] {
+            let got = reward.rewards(&second);
+            for (got, want) in got.iter().zip(&learned[3..]) {
+                assert!((got - (want - center)).abs() < 1e-9, "{got} against {want} less {center}");
+            }
+            assert_eq!(reward.running_mean().unwrap().count, 5);
+        }
+        assert!(centred.metrics().contains_key("learned_reward_mean") && plain.metrics().is_empty());
+
+        // A checkpoint of a run that did not centre its reward is not resumed as one that does.
+        let uncentred = tempfile::tempdir().unwrap();
+        plain.save(uncentred.path()).unwrap();
+        let err = LearnedReward::load(uncentred.path(), 2, 1, &config).err().expect("resumed as centred");
+        assert!(
+            err.to_string().contains(TREX_RUNNING_MEAN_FILE) && err.to_string().contains("center_rewards"),
+            "{err}"
+        );
     }
 }
