@@ -40,12 +40,21 @@ fn a_resumed_run_with_pooled_and_averaged_weights_equals_an_uninterrupted_one() 
     stopped_and_resumed_equals_uninterrupted(config);
 }
 
-/// T-REX's reward is learned once: a resumed run reads it from the checkpoint.
+/// T-REX's reward is learned once: a resumed run reads it from the checkpoint, and the
+/// running mean a centred reward is paid less of.
 #[test]
 fn a_resumed_trex_run_equals_an_uninterrupted_one() {
-    let trex =
-        wgail_rl::trex::TrexConfig { models: 2, pairs: 200, iterations: 50, hidden: vec![16], ..Default::default() };
-    stopped_and_resumed_equals_uninterrupted(TrainerConfig { method: Method::Trex, trex, ..config() });
+    for center_rewards in [false, true] {
+        let trex = wgail_rl::trex::TrexConfig {
+            models: 2,
+            pairs: 200,
+            iterations: 50,
+            hidden: vec![16],
+            center_rewards,
+            ..Default::default()
+        };
+        stopped_and_resumed_equals_uninterrupted(TrainerConfig { method: Method::Trex, trex, ..config() });
+    }
 }
 
 fn stopped_and_resumed_equals_uninterrupted(config: TrainerConfig) {
