@@ -450,17 +450,11 @@ impl LearnedReward {
     pub fn save(&self, dir: &Path) -> Result<(), CheckpointError> {
         let path = dir.join(TREX_TENSORS_FILE);
         self.store.save(&path).map_err(|e| CheckpointError::Tensors { path, message: e.to_string() })?;
-        let path = dir.join(TREX_REPORT_FILE);
-        let json = serde_json::to_vec_pretty(&self.report)
-            .map_err(|source| CheckpointError::State { path: path.clone(), source })?;
-        std::fs::write(&path, json).map_err(|source| CheckpointError::Io { path, source })?;
-        if let Some(running_mean) = &self.running_mean {
-            let path = dir.join(TREX_RUNNING_MEAN_FILE);
-            let json = serde_json::to_vec_pretty(running_mean)
-                .map_err(|source| CheckpointError::State { path: path.clone(), source })?;
-            std::fs::write(&path, json).map_err(|source| CheckpointError::Io { path, source })?;
+        write_json(dir.join(TREX_REPORT_FILE), &self.report)?;
+        match &self.running_mean {
+            Some(running_mean) => write_json(dir.join(TREX_RUNNING_MEAN_FILE), running_mean),
+            None => Ok(()),
         }
-        Ok(())
     }
 
     /// Reads an ensemble that [`LearnedReward::save`] wrote, for steps of `observation_dim`
@@ -473,9 +467,7 @@ impl LearnedReward {
     ) -> Result<LearnedReward, CheckpointError> {
         let input_dim = observation_dim + if config.include_action { action_dim } else { 0 };
         let mut reward = LearnedReward::empty(input_dim, config);
-        let path = dir.join(TREX_REPORT_FILE);
-        let bytes = std::fs::read(&path).map_err(|source| CheckpointError::Io { path: path.clone(), source })?;
-        reward.report = serde_json::from_slice(&bytes).map_err(|source| CheckpointError::State { path, source })?;
+        reward.report = read_json(dir.join(TREX_REPORT_FILE))?;
         let path = dir.join(TREX_TENSORS_FILE);
         reward.store.load(&path).map_err(|e| CheckpointError::Tensors { path, message: e.to_string() })?;
         if config.center_rewards {
@@ -486,12 +478,21 @@ impl LearnedReward {
                     .to_string();
                 return Err(CheckpointError::Mismatch { path, what });
             }
-            let bytes = std::fs::read(&path).map_err(|source| CheckpointError::Io { path: path.clone(), source })?;
-            reward.running_mean =
-                Some(serde_json::from_slice(&bytes).map_err(|source| CheckpointError::State { path, source })?);
+            reward.running_mean = Some(read_json(path)?);
         }
         Ok(reward)
     }
+}
+
+fn write_json(path: std::path::PathBuf, value: &impl Serialize) -> Result<(), CheckpointError> {
+    let json =
+        serde_json::to_vec_pretty(value).map_err(|source| CheckpointError::State { path: path.clone(), source })?;
+    std::fs::write(&path, json).map_err(|source| CheckpointError::Io { path, source })
+}
+
+fn read_json<T: serde::de::DeserializeOwned>(path: std::path::PathBuf) -> Result<T, CheckpointError> {
+    let bytes = std::fs::read(&path).map_err(|source| CheckpointError::Io { path: path.clone(), source })?;
+    serde_json::from_slice(&bytes).map_err(|source| CheckpointError::State { path, source })
 }
 
 /// Each pair's two summed rewards, `[pairs, 2]`, the better snippet's first.
