@@ -29,6 +29,8 @@ pub const WEIGHTS_HISTORY_FILE: &str = "weights_history.jsonl";
 pub const SUMMARY_FILE: &str = "summary.json";
 pub const REPORT_DIR: &str = "report";
 pub const EVALUATION_FILE: &str = "evaluation.json";
+/// Where a T-REX or D-REX run keeps its reward nets as each finishes, until its training starts.
+pub const REWARD_LEARNING_DIR: &str = "reward_learning";
 
 /// Every demonstration's weight at one point of training: a row of the weights history.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

@@ -13,7 +13,7 @@ use wgail_rl::eval::final_figures;
 use wgail_rl::gail::{per_demo_summary, Demonstrations, WeightEstimation, WeightedGail};
 use wgail_rl::learner::OnPolicyLearner;
 use wgail_rl::train::{self, keep_rows_up_to, IterationReport, TrainOptions};
-use wgail_rl::trex::{self, LearnedReward};
+use wgail_rl::trex::{self, LearnedReward, LearningProgress};
 use wgail_rl::vector_env::VectorEnv;
 
 use crate::config::{Method, TrainerConfig};
@@ -136,11 +136,13 @@ fn new_gail(
     }))
 }
 
-/// T-REX's or D-REX's reward: learned afresh, or read from a resumed `checkpoint`.
+/// T-REX's or D-REX's reward: learned afresh (keeping its `progress`), or read from a resumed
+/// `checkpoint`.
 fn new_learned_reward(
     config: &TrainerConfig,
     demos: &Demonstrations,
     checkpoint: Option<&Path>,
+    progress: Option<&LearningProgress>,
 ) -> Result<Option<LearnedReward>> {
     let trex_config = match config.method {
         Method::Trex => &config.trex,
@@ -165,7 +167,7 @@ fn new_learned_reward(
         let (observations, actions) =
             (demos.observation_tensor(wgail_rl::Device::Cpu), demos.action_tensor(wgail_rl::Device::Cpu));
         let inputs = trex::reward_inputs(trex_config.include_action, &observations, &actions);
-        LearnedReward::learn(&inputs, &trajectories, 0.0, trex_config, &mut rng)?
+        LearnedReward::learn(&inputs, &trajectories, 0.0, trex_config, &mut rng, progress)?
     } else {
         let rollouts = drex_rollouts(config, demos, &mut rng)?;
         LearnedReward::learn(
@@ -174,6 +176,7 @@ fn new_learned_reward(
             config.drex.min_noise_gap,
             trex_config,
             &mut rng,
+            progress,
         )?
     };
     let report = &reward.report;
@@ -245,6 +248,19 @@ impl Trainer {
         run_dir: &Path,
         env: Option<Box<dyn VectorEnv>>,
     ) -> Result<Trainer> {
+        Trainer::on_demonstrations_until(config, data, run_dir, env, &AtomicBool::new(false))
+    }
+
+    /// [`Trainer::on_demonstrations`], whose reward learning (T-REX, D-REX) stops when `stop`
+    /// is set. Each net is kept in the run directory as it finishes, and the same run started
+    /// again goes on from there.
+    pub fn on_demonstrations_until(
+        config: TrainerConfig,
+        data: BagDemonstrations,
+        run_dir: &Path,
+        env: Option<Box<dyn VectorEnv>>,
+        stop: &AtomicBool,
+    ) -> Result<Trainer> {
         layout::refuse_occupied(run_dir, RESUME)?;
         wgail_rl::eval::EvalSchedule::of(&config.ppo).map_err(ExperimentError::Refused)?;
         let data = match config.demo_pairs {
@@ -268,8 +284,17 @@ impl Trainer {
             )));
         }
         // Learned first, so that demonstrations or settings it refuses leave no run directory.
-        let learned_reward = new_learned_reward(&config, &data.demos, None)?;
+        let progress = LearningProgress {
+            dir: run_dir.join(layout::REWARD_LEARNING_DIR),
+            key: serde_json::to_string(&(&config, hashes(&data.bags))).expect("a config is JSON"),
+            stop,
+        };
+        let learned_reward = new_learned_reward(&config, &data.demos, None, Some(&progress))?;
         layout::create_run_dir(run_dir, &config, RESUME)?;
+        if progress.dir.exists() {
+            // From here the run's checkpoints hold the reward.
+            std::fs::remove_dir_all(&progress.dir).map_err(ExperimentError::io(&progress.dir))?;
+        }
         let gail = new_gail(&config, &data.demos, device, None)?;
         let dataset = DatasetRef { bags: data.bags.clone(), run: run_dir.display().to_string() };
         let provenance =
@@ -311,7 +336,7 @@ impl Trainer {
             )));
         }
         let gail = new_gail(&config, &data.demos, learner.device, Some(checkpoint_dir))?;
-        let learned_reward = new_learned_reward(&config, &data.demos, Some(checkpoint_dir))?;
+        let learned_reward = new_learned_reward(&config, &data.demos, Some(checkpoint_dir), None)?;
         Ok(Trainer { config, run_dir, data, learner, gail, learned_reward, provenance })
     }
 

@@ -8,7 +8,7 @@ use std::sync::Arc;
 
 use wgail_envs::Task;
 use wgail_experiment::config::{Method, TrainerConfig};
-use wgail_experiment::layout::WEIGHTS_HISTORY_FILE;
+use wgail_experiment::layout::{CONFIG_FILE, REWARD_LEARNING_DIR, WEIGHTS_HISTORY_FILE};
 use wgail_experiment::run::{Event, Trainer};
 use wgail_rl::gail::{DiscriminatorConfig, WeightSchedule};
 use wgail_rl::train::{checkpoint_dir, resolve_checkpoint};
@@ -57,9 +57,61 @@ fn a_resumed_trex_run_equals_an_uninterrupted_one() {
     }
 }
 
-fn stopped_and_resumed_equals_uninterrupted(config: TrainerConfig) {
+/// A T-REX run stopped while it learns its reward keeps the nets it finished, and the same run
+/// started again goes on from them to the run an uninterrupted one is.
+#[test]
+fn a_trex_run_stopped_in_its_reward_learning_goes_on_from_its_finished_nets() {
+    let trex =
+        wgail_rl::trex::TrexConfig { models: 4, pairs: 400, iterations: 300, hidden: vec![64], ..Default::default() };
+    let config = TrainerConfig { method: Method::Trex, trex, ..config() };
     let dir = tempfile::tempdir().unwrap();
-    let operators = [
+    let bags = vec![support::write_bag(&dir.path().join("bag"), Task::Hopper, &operators(), 7)];
+    let mut straight = Trainer::new(config.clone(), &bags, &dir.path().join("straight"), None).unwrap();
+    straight.run(Arc::new(AtomicBool::new(false)), |_| {}).unwrap();
+
+    // Stopped once the first net is kept, as Ctrl-C would.
+    let cut = dir.path().join("cut");
+    let progress = cut.join(REWARD_LEARNING_DIR).join("progress.json");
+    let stop = Arc::new(AtomicBool::new(false));
+    let watcher = {
+        let (stop, progress) = (stop.clone(), progress.clone());
+        std::thread::spawn(move || {
+            let deadline = std::time::Instant::now() + std::time::Duration::from_secs(300);
+            while !progress.exists() && std::time::Instant::now() < deadline {
+                std::thread::sleep(std::time::Duration::from_millis(1));
+            }
+            stop.store(true, Ordering::SeqCst);
+        })
+    };
+    let data = || wgail_experiment::demos::load(&bags).unwrap();
+    let err = Trainer::on_demonstrations_until(config.clone(), data(), &cut, None, &stop).err().expect("not stopped");
+    watcher.join().unwrap();
+    let message = format!("{err:#}");
+    assert!(message.contains("reward learning stopped after") && message.contains("of 4 nets"), "{message}");
+    assert!(progress.exists() && !cut.join(CONFIG_FILE).exists(), "the stopped run left more than its kept nets");
+
+    let mut other = config.clone();
+    other.trex.iterations += 1;
+    let err = Trainer::new(other, &bags, &cut, None).err().expect("went on with other settings");
+    assert!(format!("{err:#}").contains("other settings"), "{err:#}");
+
+    // Marked, the kept nets' record shows that they are read, not learned again.
+    let mut record: serde_json::Value = serde_json::from_slice(&std::fs::read(&progress).unwrap()).unwrap();
+    record["validation_accuracy"][0] = (-1.0).into();
+    std::fs::write(&progress, serde_json::to_vec(&record).unwrap()).unwrap();
+    let mut went_on = Trainer::new(config, &bags, &cut, None).unwrap();
+    assert!(!cut.join(REWARD_LEARNING_DIR).exists(), "the kept nets outlived the run's start");
+    went_on.run(Arc::new(AtomicBool::new(false)), |_| {}).unwrap();
+    let (a, b) = (straight.learned_reward.as_ref().unwrap(), went_on.learned_reward.as_ref().unwrap());
+    assert_eq!(
+        (b.report.validation_accuracy[0], &b.report.validation_accuracy[1..]),
+        (-1.0, &a.report.validation_accuracy[1..])
+    );
+    assert_eq!(straight.learner.net.params_to_vec(), went_on.learner.net.params_to_vec(), "the policy differs");
+}
+
+fn operators() -> [support::Operator<'static>; 2] {
+    [
         support::Operator {
             name: "steady",
             confidence: 0.9,
@@ -74,7 +126,12 @@ fn stopped_and_resumed_equals_uninterrupted(config: TrainerConfig) {
             steps: 80,
             act: Box::new(|o: &[f64]| o[..3].iter().map(|x| (x * 9.0).sin()).collect()),
         },
-    ];
+    ]
+}
+
+fn stopped_and_resumed_equals_uninterrupted(config: TrainerConfig) {
+    let dir = tempfile::tempdir().unwrap();
+    let operators = operators();
     let bags = vec![support::write_bag(&dir.path().join("bag"), Task::Hopper, &operators, 7)];
 
     let mut straight = Trainer::new(config.clone(), &bags, &dir.path().join("straight"), None).unwrap();

@@ -176,7 +176,8 @@ fn trex_ranks_held_out_real_snippets_and_trains_end_to_end() {
     assert_ne!(held_out[0].rank, held_out[1].rank, "one held-out demonstration of each operator");
     let observations = demos.observation_tensor(tch::Device::Cpu);
     let reward =
-        LearnedReward::learn(&observations, &training, 0.0, &trex_config, &mut ChaCha8Rng::seed_from_u64(1)).unwrap();
+        LearnedReward::learn(&observations, &training, 0.0, &trex_config, &mut ChaCha8Rng::seed_from_u64(1), None)
+            .unwrap();
     let snippets =
         trex::snippet_pairs(&held_out, 500, trex_config.snippet_steps, 0.0, &mut ChaCha8Rng::seed_from_u64(2));
     let accuracy = trex::ensemble_ranking_accuracy(&reward, &observations, &held_out, &snippets);

@@ -21,12 +21,14 @@
 //! The reward's offset is free under the Bradley–Terry loss; T-REX's code leaves it as learned,
 //! and D-REX's subtracts the reward's running mean over the agent's steps (`center_rewards`).
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
 
 use rand::seq::SliceRandom;
 use rand::RngExt;
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
+use sha2::{Digest, Sha256};
 use tch::nn::{self, Module, OptimizerConfig};
 use tch::{Device, Kind, Tensor};
 
@@ -108,6 +110,94 @@ pub enum TrexError {
     Setting { what: &'static str, value: String },
     #[error("T-REX's control_cost_weight must be a finite number of 0 or more, got {0}")]
     ControlCostWeight(f64),
+    #[error(
+        "reward learning stopped after {nets_done} of {models} nets, which are kept in {}; the same command goes on \
+         from there",
+        dir.display()
+    )]
+    Stopped { nets_done: usize, models: usize, dir: PathBuf },
+    #[error("{}: reward learning of other settings or data; remove it to learn afresh", dir.display())]
+    OtherProgress { dir: PathBuf },
+    #[error("the reward learning kept in {}", dir.display())]
+    Progress { dir: PathBuf, source: CheckpointError },
+}
+
+/// Where [`LearnedReward::learn`] keeps each net as it finishes, so that a stopped or killed
+/// learning goes on from the next net with the same result.
+pub struct LearningProgress<'a> {
+    pub dir: PathBuf,
+    /// What is learned (the settings and data): progress kept under another key is refused.
+    pub key: String,
+    /// Set, the learning stops before its next Adam step, keeping the nets it has finished.
+    pub stop: &'a AtomicBool,
+}
+
+/// The files of a [`LearningProgress`] directory.
+const PROGRESS_TENSORS_FILE: &str = "nets.safetensors";
+const PROGRESS_FILE: &str = "progress.json";
+
+/// How far a learning has come: its first `nets_done` nets are in the tensors file.
+#[derive(Debug, Serialize, Deserialize)]
+struct SavedProgress {
+    key: String,
+    /// Of the inputs and the trajectories' ranks and rows.
+    data_sha256: String,
+    nets_done: usize,
+    validation_accuracy: Vec<f64>,
+    seconds: f64,
+    /// The generator after the last finished net.
+    rng: ChaCha8Rng,
+}
+
+impl LearningProgress<'_> {
+    fn read(&self, data_sha256: &str) -> Result<Option<SavedProgress>, TrexError> {
+        let path = self.dir.join(PROGRESS_FILE);
+        if !path.exists() {
+            return Ok(None);
+        }
+        let saved: SavedProgress = read_json(path).map_err(|source| self.error(source))?;
+        if saved.key != self.key || saved.data_sha256 != data_sha256 {
+            return Err(TrexError::OtherProgress { dir: self.dir.clone() });
+        }
+        Ok(Some(saved))
+    }
+
+    /// Writes the tensors, then the record that names how many of them are finished: a kill
+    /// between the two leaves the record of the net before, which is still whole.
+    fn write(&self, store: &nn::VarStore, saved: &SavedProgress) -> Result<(), TrexError> {
+        let write = || -> Result<(), CheckpointError> {
+            std::fs::create_dir_all(&self.dir)
+                .map_err(|source| CheckpointError::Io { path: self.dir.clone(), source })?;
+            let (path, staged) = (self.dir.join(PROGRESS_TENSORS_FILE), self.dir.join("nets.staged.safetensors"));
+            store
+                .save(&staged)
+                .map_err(|e| CheckpointError::Tensors { path: staged.clone(), message: e.to_string() })?;
+            std::fs::rename(&staged, &path).map_err(|source| CheckpointError::Io { path, source })?;
+            let staged = self.dir.join("progress.staged.json");
+            write_json(staged.clone(), saved)?;
+            let path = self.dir.join(PROGRESS_FILE);
+            std::fs::rename(&staged, &path).map_err(|source| CheckpointError::Io { path, source })
+        };
+        write().map_err(|source| self.error(source))
+    }
+
+    fn error(&self, source: CheckpointError) -> TrexError {
+        TrexError::Progress { dir: self.dir.clone(), source }
+    }
+}
+
+/// What the nets learn from, as a digest: a progress kept on other data is not gone on with.
+fn data_sha256(inputs: &Tensor, trajectories: &[RankedTrajectory]) -> String {
+    let mut hash = Sha256::new();
+    for value in to_vec_f32(&inputs.contiguous().view([-1])) {
+        hash.update(value.to_le_bytes());
+    }
+    for trajectory in trajectories {
+        hash.update(trajectory.rank.to_le_bytes());
+        hash.update((trajectory.rows.len() as u64).to_le_bytes());
+        trajectory.rows.iter().for_each(|row| hash.update(row.to_le_bytes()));
+    }
+    hash.finalize().iter().map(|byte| format!("{byte:02x}")).collect()
 }
 
 /// The mean of every learned reward the agent has been paid so far.
@@ -302,13 +392,28 @@ impl LearnedReward {
     }
 
     /// Learns the ensemble from `trajectories`, whose rows index `inputs` (from
-    /// [`reward_inputs`]), on snippet pairs whose ranks differ by at least `min_rank_gap`.
+    /// [`reward_inputs`]), on snippet pairs whose ranks differ by at least `min_rank_gap`;
+    /// with `progress`, each net is kept as it finishes, and kept nets are not learned again.
     pub fn learn(
         inputs: &Tensor,
         trajectories: &[RankedTrajectory],
         min_rank_gap: f64,
         config: &TrexConfig,
         rng: &mut ChaCha8Rng,
+        progress: Option<&LearningProgress>,
+    ) -> Result<LearnedReward, TrexError> {
+        LearnedReward::learn_nets(inputs, trajectories, min_rank_gap, config, rng, progress, config.models)
+    }
+
+    /// [`LearnedReward::learn`], stopping as if asked to once `last_net` nets are finished.
+    fn learn_nets(
+        inputs: &Tensor,
+        trajectories: &[RankedTrajectory],
+        min_rank_gap: f64,
+        config: &TrexConfig,
+        rng: &mut ChaCha8Rng,
+        progress: Option<&LearningProgress>,
+        last_net: usize,
     ) -> Result<LearnedReward, TrexError> {
         for (what, value) in [
             ("models", config.models),
@@ -324,6 +429,11 @@ impl LearnedReward {
             return Err(TrexError::NoPairs(min_rank_gap));
         }
         let started = std::time::Instant::now();
+        let data_sha256 = match progress {
+            Some(_) => data_sha256(inputs, trajectories),
+            None => String::new(),
+        };
+        let saved = progress.map(|p| p.read(&data_sha256)).transpose()?.flatten();
         let mut reward = LearnedReward::empty(inputs.size()[1] as usize, config);
         if config.standardize_observations {
             tch::no_grad(|| {
@@ -338,8 +448,26 @@ impl LearnedReward {
         let held_out = ((pairs.len() as f64 * config.validation_fraction).round() as usize).min(pairs.len() - 1);
         let (validation, training) = pairs.split_at(held_out);
 
-        let mut accuracy = Vec::with_capacity(config.models);
-        for (k, net) in reward.nets.iter().enumerate() {
+        let (mut accuracy, mut seconds_before, mut first_net) = (Vec::with_capacity(config.models), 0.0, 0);
+        if let (Some(saved), Some(progress)) = (saved, progress) {
+            let path = progress.dir.join(PROGRESS_TENSORS_FILE);
+            reward
+                .store
+                .load(&path)
+                .map_err(|e| progress.error(CheckpointError::Tensors { path: path.clone(), message: e.to_string() }))?;
+            (accuracy, seconds_before, first_net, *rng) =
+                (saved.validation_accuracy, saved.seconds, saved.nets_done, saved.rng);
+            log::info!(
+                "reward learning: {first_net} of {} nets kept in {}, going on from there",
+                config.models,
+                progress.dir.display()
+            );
+        }
+        let seconds = || seconds_before + started.elapsed().as_secs_f64();
+        for (k, net) in reward.nets.iter().enumerate().skip(first_net) {
+            if let Some(progress) = progress.filter(|_| k >= last_net) {
+                return Err(TrexError::Stopped { nets_done: k, models: config.models, dir: progress.dir.clone() });
+            }
             let path = format!("net{k}.");
             let mut variables = reward.store.variables();
             variables.retain(|name, _| name.starts_with(&path));
@@ -357,8 +485,11 @@ impl LearnedReward {
                         config.models,
                         config.iterations,
                         100.0 * done,
-                        started.elapsed().as_secs_f64()
+                        seconds()
                     );
+                }
+                if let Some(progress) = progress.filter(|p| p.stop.load(Ordering::SeqCst)) {
+                    return Err(TrexError::Stopped { nets_done: k, models: config.models, dir: progress.dir.clone() });
                 }
                 let batch: Vec<SnippetPair> =
                     (0..config.batch_pairs).map(|_| training[rng.random_range(0..training.len())]).collect();
@@ -374,19 +505,30 @@ impl LearnedReward {
                 "reward learning: net {} of {} done after {:.0} s, ranking {:.3} of its held-out pairs right",
                 k + 1,
                 config.models,
-                started.elapsed().as_secs_f64(),
+                seconds(),
                 accuracy[k]
             );
             let scale = tch::no_grad(|| net.forward(&inputs).std(false).double_value(&[]));
             tch::no_grad(|| {
                 let _ = reward.scales.get(k as i64).fill_(scale.max(1e-6));
             });
+            if let Some(progress) = progress {
+                let saved = SavedProgress {
+                    key: progress.key.clone(),
+                    data_sha256: data_sha256.clone(),
+                    nets_done: k + 1,
+                    validation_accuracy: accuracy.clone(),
+                    seconds: seconds(),
+                    rng: rng.clone(),
+                };
+                progress.write(&reward.store, &saved)?;
+            }
         }
         reward.report = TrexReport {
             validation_accuracy: accuracy,
             training_pairs: training.len(),
             validation_pairs: validation.len(),
-            seconds: started.elapsed().as_secs_f64(),
+            seconds: seconds(),
         };
         Ok(reward)
     }
@@ -646,7 +788,8 @@ mod tests {
         let config = small(2, 200, 50, vec![8]);
         let trajectories = ranked_by_confidence(&demos).unwrap();
         let observations = demos.observation_tensor(Device::Cpu);
-        let learn = || LearnedReward::learn(&observations, &trajectories, 0.0, &config, &mut rng.clone()).unwrap();
+        let learn =
+            || LearnedReward::learn(&observations, &trajectories, 0.0, &config, &mut rng.clone(), None).unwrap();
         let rollout =
             one_env_rollout(2, vec![0.5, -0.2, 1.5, 0.3], vec![3.0, -0.5, 0.0, 2.0], vec![1.0, -0.5, 0.0, 1.0]);
         let learned = learn().rewards(&rollout);
@@ -670,7 +813,7 @@ mod tests {
         let rewards = |standardize_observations| {
             let config = TrexConfig { standardize_observations, ..small(1, 100, 20, vec![8]) };
             [&observations, &rescaled].map(|inputs| {
-                let reward = LearnedReward::learn(inputs, &trajectories, 0.0, &config, &mut rng.clone()).unwrap();
+                let reward = LearnedReward::learn(inputs, &trajectories, 0.0, &config, &mut rng.clone(), None).unwrap();
                 reward.of_inputs(inputs)
             })
         };
@@ -736,7 +879,7 @@ mod tests {
         let accuracy = |include_action| {
             let config = TrexConfig { include_action, ..small(1, 300, 200, vec![16]) };
             let inputs = reward_inputs(include_action, &observations, &actions);
-            let reward = LearnedReward::learn(&inputs, &trajectories, 0.0, &config, &mut rng.clone()).unwrap();
+            let reward = LearnedReward::learn(&inputs, &trajectories, 0.0, &config, &mut rng.clone(), None).unwrap();
             (ensemble_ranking_accuracy(&reward, &inputs, &trajectories, &held_out), reward)
         };
         let (blind, _) = accuracy(false);
@@ -761,14 +904,14 @@ mod tests {
         let trajectories = ranked_by_confidence(&demos).unwrap();
         let config = small(2, 400, 300, vec![32, 32]);
         let observations = demos.observation_tensor(Device::Cpu);
-        let reward = LearnedReward::learn(&observations, &trajectories, 0.0, &config, &mut rng).unwrap();
+        let reward = LearnedReward::learn(&observations, &trajectories, 0.0, &config, &mut rng, None).unwrap();
         assert_eq!(reward.report.validation_accuracy.len(), 2);
         let held_out = snippet_pairs(&trajectories, 200, 40, 0.0, &mut ChaCha8Rng::seed_from_u64(9));
         let accuracy = ensemble_ranking_accuracy(&reward, &observations, &trajectories, &held_out);
         assert!(accuracy >= 0.9, "the learned reward ranked {accuracy:.3} of the snippet pairs right");
 
         let one_level = [trajectories[0].clone()];
-        let refused = LearnedReward::learn(&observations, &one_level, 0.0, &config, &mut rng);
+        let refused = LearnedReward::learn(&observations, &one_level, 0.0, &config, &mut rng, None);
         assert!(matches!(refused, Err(TrexError::NoPairs(_))), "one rank alone gave no error");
 
         let dir = tempfile::tempdir().unwrap();
@@ -782,6 +925,52 @@ mod tests {
     }
 
     #[test]
+    fn a_learning_stopped_between_nets_goes_on_to_the_same_reward_and_not_on_other_data() {
+        let mut rng = ChaCha8Rng::seed_from_u64(6);
+        let demos = drifting(&[0.0, 0.5, 1.0], 100, &mut rng);
+        let trajectories = ranked_by_confidence(&demos).unwrap();
+        let observations = demos.observation_tensor(Device::Cpu);
+        let config = small(3, 200, 30, vec![8]);
+        let learn = |inputs: &Tensor, progress: Option<&LearningProgress>, last_net| {
+            LearnedReward::learn_nets(inputs, &trajectories, 0.0, &config, &mut rng.clone(), progress, last_net)
+        };
+        let whole = learn(&observations, None, 3).unwrap();
+
+        let dir = tempfile::tempdir().unwrap();
+        let (go_on, stop) = (AtomicBool::new(false), AtomicBool::new(true));
+        let progress =
+            |name: &str, key: &str, stop| LearningProgress { dir: dir.path().join(name), key: key.into(), stop };
+        let kept = progress("kept", "run", &go_on);
+        let stopped = learn(&observations, Some(&kept), 1).err().expect("went on past the first net");
+        assert!(matches!(stopped, TrexError::Stopped { nets_done: 1, models: 3, .. }), "{stopped}");
+        assert!(stopped.to_string().contains("1 of 3 nets") && stopped.to_string().contains("kept"), "{stopped}");
+        // The kept net is read, not learned again: its recorded accuracy, marked, comes back.
+        let record = kept.dir.join(PROGRESS_FILE);
+        let mut saved: serde_json::Value = serde_json::from_slice(&std::fs::read(&record).unwrap()).unwrap();
+        saved["validation_accuracy"][0] = (-1.0).into();
+        std::fs::write(&record, serde_json::to_vec(&saved).unwrap()).unwrap();
+        let mut accuracy = whole.report.validation_accuracy.clone();
+        accuracy[0] = -1.0;
+        // Gone on with, and once more with every net kept, as when a run is killed after learning.
+        for _ in 0..2 {
+            let went_on = learn(&observations, Some(&kept), 3).unwrap();
+            assert!(went_on.of_inputs(&observations).equal(&whole.of_inputs(&observations)));
+            assert_eq!(went_on.report.validation_accuracy, accuracy);
+        }
+
+        let asked = progress("asked", "run", &stop);
+        let err = learn(&observations, Some(&asked), 3).err().expect("a stop was not heard");
+        assert!(matches!(err, TrexError::Stopped { nets_done: 0, .. }), "{err}");
+        assert!(!asked.dir.exists(), "no net was finished, yet something was kept");
+
+        let other_settings = progress("kept", "another run", &go_on);
+        let err = learn(&observations, Some(&other_settings), 3).err().expect("went on with other settings");
+        assert!(matches!(err, TrexError::OtherProgress { .. }) && err.to_string().contains("kept"), "{err}");
+        let err = learn(&(&observations * 2.0), Some(&kept), 3).err().expect("went on with other data");
+        assert!(matches!(err, TrexError::OtherProgress { .. }), "{err}");
+    }
+
+    #[test]
     fn a_centred_reward_is_less_its_running_mean_over_every_step_paid_and_resumes_with_it() {
         let mut rng = ChaCha8Rng::seed_from_u64(4);
         let demos = drifting(&[0.0, 1.0], 100, &mut rng);
@@ -789,7 +978,7 @@ mod tests {
         let observations = demos.observation_tensor(Device::Cpu);
         let learn = |center_rewards| {
             let config = TrexConfig { center_rewards, ..small(1, 100, 20, vec![8]) };
-            LearnedReward::learn(&observations, &trajectories, 0.0, &config, &mut rng.clone()).unwrap()
+            LearnedReward::learn(&observations, &trajectories, 0.0, &config, &mut rng.clone(), None).unwrap()
         };
         let first = one_env_rollout(2, vec![0.0, 0.0, 1.0, 0.0, 2.0, 0.0], vec![0.0; 3], vec![0.0; 3]);
         let second = one_env_rollout(2, vec![-1.0, 0.0, 3.0, 0.0], vec![0.0; 2], vec![0.0; 2]);

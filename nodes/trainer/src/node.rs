@@ -1,7 +1,8 @@
 //! The ROS 2 adapter: runs a [`Trainer`] on a worker thread and publishes its weights on
 //! `/wgail/demo_weights` (after each re-estimation and every `publish_period_s`) and its
 //! progress on `/wgail/trainer_status`. SIGINT or SIGTERM stops training after the current
-//! iteration, with a checkpoint and all outputs written.
+//! iteration, with a checkpoint and all outputs written; during T-REX's or D-REX's reward
+//! learning, before its next step, keeping the nets it has finished.
 
 use std::future::Future;
 use std::path::PathBuf;
@@ -94,17 +95,30 @@ pub async fn run(
     }
     // Off the runtime's threads: a lockstep env blocks on its service calls, from the first reset.
     let bags = args.bags.clone();
-    let trainer = tokio::task::spawn_blocking(move || match start {
+    let stop = Arc::new(AtomicBool::new(false));
+    let setup_stop = stop.clone();
+    let setup = tokio::task::spawn_blocking(move || match start {
         Start::Resume(checkpoint) => Trainer::resume(&checkpoint, &bags, args.steps, env),
-        Start::New(out, data) => Trainer::on_demonstrations(config, *data, &out, env),
-    })
-    .await
-    .context("the trainer's set-up panicked")??;
+        Start::New(out, data) => Trainer::on_demonstrations_until(config, *data, &out, env, &setup_stop),
+    });
+    tokio::pin!(setup);
+    tokio::pin!(shutdown);
+    let mut shutting_down = false;
+    // A stop asked for during the set-up ends T-REX's and D-REX's reward learning early.
+    let trainer = loop {
+        tokio::select! {
+            result = &mut setup => break result.context("the trainer's set-up panicked")??,
+            _ = &mut shutdown, if !shutting_down => {
+                tracing::info!("stopping; a reward being learned keeps the nets it has finished");
+                stop.store(true, Ordering::SeqCst);
+                shutting_down = true;
+            }
+        }
+    };
     let run_dir = trainer.run_dir.clone();
     let publish_period = Duration::from_secs_f64(trainer.config.publish_period_s.max(0.1));
 
     let (sender, mut receiver) = tokio::sync::mpsc::unbounded_channel();
-    let stop = Arc::new(AtomicBool::new(false));
     let worker_stop = stop.clone();
     let mut on_progress = on_progress;
     let worker = tokio::task::spawn_blocking(move || {
@@ -122,11 +136,9 @@ pub async fn run(
         })
     });
     tokio::pin!(worker);
-    tokio::pin!(shutdown);
 
     let mut latest: Option<DemoWeights> = None;
     let mut period = tokio::time::interval(publish_period);
-    let mut shutting_down = false;
     let summary = loop {
         tokio::select! {
             result = &mut worker => break result.context("the training thread panicked")??,
