@@ -48,13 +48,25 @@ pub fn read_history(run: &Path) -> Result<Vec<WeightsUpdate>> {
     Ok(wgail_rl::train::read_jsonl(&run.join(WEIGHTS_HISTORY_FILE))?)
 }
 
-/// Refuses a directory that already holds a run, saying how to `resume` it.
+/// Refuses a directory that already holds a run, saying how to `resume` it. A run killed before
+/// its first checkpoint holds nothing to resume: its rows are removed, and it starts again.
 pub(crate) fn refuse_occupied(dir: &Path, resume: &str) -> Result<()> {
-    if dir.join(wgail_rl::train::METRICS_FILE).exists() || dir.join(SUMMARY_FILE).exists() {
-        let dir = dir.display();
-        return Err(ExperimentError::Refused(format!("{dir} already holds a run; {resume}, or choose another --out")));
+    let metrics = dir.join(wgail_rl::train::METRICS_FILE);
+    if !metrics.exists() && !dir.join(SUMMARY_FILE).exists() {
+        return Ok(());
     }
-    Ok(())
+    // A run killed before its first checkpoint holds nothing to resume: it starts again.
+    if !dir.join(SUMMARY_FILE).exists() && wgail_rl::train::checkpoints(dir).map_or(true, |c| c.is_empty()) {
+        log::info!("{}: its run stopped before its first checkpoint, so it starts again", dir.display());
+        for stale in [metrics, dir.join(WEIGHTS_HISTORY_FILE), dir.join(WEIGHTS_FILE)] {
+            if stale.exists() {
+                std::fs::remove_file(&stale).map_err(ExperimentError::io(&stale))?;
+            }
+        }
+        return Ok(());
+    }
+    let dir = dir.display();
+    Err(ExperimentError::Refused(format!("{dir} already holds a run; {resume}, or choose another --out")))
 }
 
 /// Makes `dir` a run directory with `config` in its `config.yaml`; refuses one that holds a run.

@@ -8,10 +8,10 @@ use std::sync::Arc;
 
 use wgail_envs::Task;
 use wgail_experiment::config::{Method, TrainerConfig};
-use wgail_experiment::layout::{CONFIG_FILE, REWARD_LEARNING_DIR, WEIGHTS_HISTORY_FILE};
+use wgail_experiment::layout::{CONFIG_FILE, REWARD_LEARNING_DIR, SUMMARY_FILE, WEIGHTS_HISTORY_FILE};
 use wgail_experiment::run::{Event, Trainer};
 use wgail_rl::gail::{DiscriminatorConfig, WeightSchedule};
-use wgail_rl::train::{checkpoint_dir, resolve_checkpoint};
+use wgail_rl::train::{checkpoint_dir, resolve_checkpoint, METRICS_FILE};
 
 fn config() -> TrainerConfig {
     TrainerConfig {
@@ -55,6 +55,33 @@ fn a_resumed_trex_run_equals_an_uninterrupted_one() {
         };
         stopped_and_resumed_equals_uninterrupted(TrainerConfig { method: Method::Trex, trex, ..config() });
     }
+}
+
+/// A run killed before its first checkpoint, which holds nothing to resume, starts again from
+/// the same command, and its rows are not repeated.
+#[test]
+fn a_run_killed_before_its_first_checkpoint_starts_again() {
+    let dir = tempfile::tempdir().unwrap();
+    let bags = vec![support::write_bag(&dir.path().join("bag"), Task::Hopper, &operators(), 7)];
+    let mut straight = Trainer::new(config(), &bags, &dir.path().join("straight"), None).unwrap();
+    straight.run(Arc::new(AtomicBool::new(false)), |_| {}).unwrap();
+
+    let killed = dir.path().join("killed");
+    let stop = Arc::new(AtomicBool::new(true));
+    Trainer::new(config(), &bags, &killed, None).unwrap().run(stop, |_| {}).unwrap();
+    std::fs::remove_dir_all(killed.join("checkpoints")).unwrap();
+    std::fs::remove_file(killed.join(SUMMARY_FILE)).unwrap();
+    let mut again = Trainer::new(config(), &bags, &killed, None).unwrap();
+    again.run(Arc::new(AtomicBool::new(false)), |_| {}).unwrap();
+    let history = |run: &std::path::Path| std::fs::read_to_string(run.join(WEIGHTS_HISTORY_FILE)).unwrap();
+    assert_eq!(history(&killed), history(&dir.path().join("straight")), "the weights history differs");
+    let rows = |run: &std::path::Path| std::fs::read_to_string(run.join(METRICS_FILE)).unwrap().lines().count();
+    assert_eq!(rows(&killed), rows(&dir.path().join("straight")), "rows of the killed run were kept");
+    assert_eq!(straight.learner.net.params_to_vec(), again.learner.net.params_to_vec(), "the policy differs");
+
+    // A run with a checkpoint is not started again over it.
+    let err = Trainer::new(config(), &bags, &killed, None).err().expect("a finished run was started again");
+    assert!(format!("{err:#}").contains("already holds a run"), "{err:#}");
 }
 
 /// A T-REX run stopped while it learns its reward keeps the nets it finished, and the same run
