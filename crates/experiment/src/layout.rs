@@ -55,7 +55,6 @@ pub(crate) fn refuse_occupied(dir: &Path, resume: &str) -> Result<()> {
     if !metrics.exists() && !dir.join(SUMMARY_FILE).exists() {
         return Ok(());
     }
-    // A run killed before its first checkpoint holds nothing to resume: it starts again.
     if !dir.join(SUMMARY_FILE).exists() && wgail_rl::train::checkpoints(dir).map_or(true, |c| c.is_empty()) {
         log::info!("{}: its run stopped before its first checkpoint, so it starts again", dir.display());
         for stale in [metrics, dir.join(WEIGHTS_HISTORY_FILE), dir.join(WEIGHTS_FILE)] {
