@@ -51,11 +51,11 @@ pub fn read_history(run: &Path) -> Result<Vec<WeightsUpdate>> {
 /// Refuses a directory that already holds a run, saying how to `resume` it. A run killed before
 /// its first checkpoint holds nothing to resume: its rows are removed, and it starts again.
 pub(crate) fn refuse_occupied(dir: &Path, resume: &str) -> Result<()> {
-    let metrics = dir.join(wgail_rl::train::METRICS_FILE);
-    if !metrics.exists() && !dir.join(SUMMARY_FILE).exists() {
+    let (metrics, finished) = (dir.join(wgail_rl::train::METRICS_FILE), dir.join(SUMMARY_FILE).exists());
+    if !metrics.exists() && !finished {
         return Ok(());
     }
-    if !dir.join(SUMMARY_FILE).exists() && wgail_rl::train::checkpoints(dir).map_or(true, |c| c.is_empty()) {
+    if !finished && no_checkpoint(dir)? {
         log::info!("{}: its run stopped before its first checkpoint, so it starts again", dir.display());
         for stale in [metrics, dir.join(WEIGHTS_HISTORY_FILE), dir.join(WEIGHTS_FILE)] {
             if stale.exists() {
@@ -66,6 +66,18 @@ pub(crate) fn refuse_occupied(dir: &Path, resume: &str) -> Result<()> {
     }
     let dir = dir.display();
     Err(ExperimentError::Refused(format!("{dir} already holds a run; {resume}, or choose another --out")))
+}
+
+/// Whether the run in `dir` has no complete checkpoint; an unreadable checkpoints folder is an
+/// error, not taken for an empty one.
+fn no_checkpoint(dir: &Path) -> Result<bool> {
+    match wgail_rl::train::checkpoints(dir) {
+        Ok(found) => Ok(found.is_empty()),
+        Err(wgail_rl::train::TrainError::Io { source, .. }) if source.kind() == std::io::ErrorKind::NotFound => {
+            Ok(true)
+        }
+        Err(e) => Err(e.into()),
+    }
 }
 
 /// Makes `dir` a run directory with `config` in its `config.yaml`; refuses one that holds a run.

@@ -82,6 +82,16 @@ fn a_run_killed_before_its_first_checkpoint_starts_again() {
     // A run with a checkpoint is not started again over it.
     let err = Trainer::new(config(), &bags, &killed, None).err().expect("a finished run was started again");
     assert!(format!("{err:#}").contains("already holds a run"), "{err:#}");
+
+    // A checkpoints folder that cannot be read is not taken for an empty one: the rows stay.
+    let unreadable = dir.path().join("unreadable");
+    std::fs::create_dir(&unreadable).unwrap();
+    std::fs::copy(killed.join(METRICS_FILE), unreadable.join(METRICS_FILE)).unwrap();
+    std::fs::write(unreadable.join("checkpoints"), "not a folder").unwrap();
+    let err =
+        Trainer::new(config(), &bags, &unreadable, None).err().expect("an unreadable checkpoints was taken for none");
+    assert!(format!("{err:#}").contains("checkpoints"), "{err:#}");
+    assert_eq!(rows(&unreadable), rows(&killed), "the rows were removed");
 }
 
 /// A T-REX run stopped while it learns its reward keeps the nets it finished, and the same run
