@@ -148,7 +148,9 @@ def print_tables(root: Path) -> None:
         print_ratio_study(ratios)
     print_remedies(runs)
     print_ablations(runs)
-    print_recordings([s for group in (runs, ratios) for summaries in group.values() for s in summaries])
+    kept = [s for group in (runs, ratios) for summaries in group.values() for s in summaries]
+    print_recordings(kept)
+    print_cpus(kept)
 
 
 def print_recordings(summaries) -> None:
@@ -164,6 +166,21 @@ def print_recordings(summaries) -> None:
     for bag, recordings in sorted(used.items()):
         for sha, started in sorted(recordings.items(), key=lambda item: min(item[1])):
             print(f"| {bag} | {sha[:12]} | {len(started)} | {utc(min(started))} |")
+
+
+def print_cpus(summaries) -> None:
+    """Which CPUs the kept runs ran on: a seed fixes a run on one CPU type only, since libtorch
+    picks its kernels by instruction set. Runs made before provenance.json named the CPU say so."""
+    used = defaultdict(list)
+    for summary in summaries:
+        cpu = summary["provenance"].get("cpu")
+        key = ("not recorded", "-") if cpu is None else (cpu.get("model") or "unknown", cpu["vector_isa"])
+        used[key].append(summary["provenance"].get("created_unix_s", 0))
+    print("\nThe CPUs the kept runs ran on (from each run's provenance.json):\n")
+    print("| CPU | vector instructions | runs | first run started (UTC) | last run started (UTC) |")
+    print("|---|---|---:|---|---|")
+    for (model, isa), started in sorted(used.items(), key=lambda item: (min(item[1]), item[0])):
+        print(f"| {model} | {isa} | {len(started)} | {utc(min(started))} | {utc(max(started))} |")
 
 
 def utc(unix_s: float) -> str:

@@ -143,12 +143,16 @@ fn the_weights_over_training_compare_the_most_confident_operator_with_the_rest()
 }
 
 #[test]
-fn pairs_across_two_recordings_of_the_bags_are_named() {
+fn pairs_across_two_recordings_of_the_bags_and_the_cpus_of_the_runs_are_named() {
     let dir = tempfile::tempdir().unwrap();
     let provenance = |cell: &str, sha: &str, started: u64| {
         let bags = json!([{ "path": "runs/stages/Hopper-v5/stage1", "sha256": sha }]);
-        let text = json!({ "bags": bags, "created_unix_s": started }).to_string();
-        std::fs::write(dir.path().join(cell).join("provenance.json"), text).unwrap();
+        let mut text = json!({ "bags": bags, "created_unix_s": started });
+        // GAIL's runs name the CPU they ran on; the others predate that field.
+        if cell.contains("/gail-") {
+            text["cpu"] = json!({ "model": "AMD EPYC (family 26, model 2)", "vector_isa": "avx512" });
+        }
+        std::fs::write(dir.path().join(cell).join("provenance.json"), text.to_string()).unwrap();
     };
     let first = "a".repeat(64);
     for seed in 1..=3u64 {
@@ -157,7 +161,7 @@ fn pairs_across_two_recordings_of_the_bags_are_named() {
             write_summary(dir.path(), &cell, summary(method, seed, final_x, &[]));
             // GAIL's seed 3 trained on a second recording.
             let sha = if method == "gail" && seed == 3 { "b".repeat(64) } else { first.clone() };
-            provenance(&cell, &sha, 1_798_070_400 + seed);
+            provenance(&cell, &sha, 1_798_070_400 + seed + if method == "gail" { 60 } else { 0 });
         }
     }
     let printed = tables(dir.path());
@@ -173,7 +177,17 @@ fn pairs_across_two_recordings_of_the_bags_are_named() {
         recordings,
         [
             "| runs/stages/Hopper-v5/stage1 | aaaaaaaaaaaa | 5 | 2026-12-24 00:00 |",
-            "| runs/stages/Hopper-v5/stage1 | bbbbbbbbbbbb | 1 | 2026-12-24 00:00 |"
+            "| runs/stages/Hopper-v5/stage1 | bbbbbbbbbbbb | 1 | 2026-12-24 00:01 |"
+        ],
+        "{printed}"
+    );
+    let cpus: Vec<&str> =
+        printed.lines().filter(|l| l.starts_with("| not recorded |") || l.starts_with("| AMD")).collect();
+    assert_eq!(
+        cpus,
+        [
+            "| not recorded | - | 3 | 2026-12-24 00:00 | 2026-12-24 00:00 |",
+            "| AMD EPYC (family 26, model 2) | avx512 | 3 | 2026-12-24 00:01 | 2026-12-24 00:01 |"
         ],
         "{printed}"
     );

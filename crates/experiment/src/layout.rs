@@ -3,7 +3,7 @@
 //!
 //! ```text
 //! <run>/config.yaml             the trainer config the run started with
-//! <run>/provenance.json         commit, command line, seed, bags with their hashes
+//! <run>/provenance.json         commit, command line, seed, bags with their hashes, CPU
 //! <run>/metrics.jsonl           one row per iteration (wgail_rl::train::MetricsRow)
 //! <run>/weights_history.jsonl   every demonstration's weight after each re-estimation
 //! <run>/weights.jsonl           the final weight of every pair, for `wgail bag filter --weights`

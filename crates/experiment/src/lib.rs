@@ -7,7 +7,7 @@
 //! - [`eq19`]: Eq. 19's two terms at a checkpoint, to say why the weights rank as they do;
 //! - [`expert_run`]: training an expert on the env reward, and [`experts`]: picking the three
 //!   operator skills of a task from expert runs;
-//! - [`provenance`]: the commit a run was made by;
+//! - [`provenance`]: the commit a run was made by, and the CPU it ran on;
 //! - [`ratio_study`]: the paper's Figure 2 from a sweep's kept summaries.
 
 pub mod config;

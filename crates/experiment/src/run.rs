@@ -305,6 +305,7 @@ impl Trainer {
                 "git_commit": provenance.git_commit, "created_unix_s": provenance.created_unix_s,
                 "command": std::env::args().collect::<Vec<_>>(), "seed": config.ppo.seed, "bags": data.bags,
                 "pairs": data.demos.len(), "demonstrations": data.demos.demos.len(), "warnings": data.warnings,
+                "cpu": crate::provenance::cpu(),
             }),
         )?;
         Ok(Trainer { config, run_dir: run_dir.to_owned(), data, learner, gail, learned_reward, provenance })
