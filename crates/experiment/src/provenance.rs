@@ -30,6 +30,7 @@ fn cpu_model(info: &str) -> Option<String> {
     })
 }
 
+/// AVX-512 or AVX2, the widest the CPU has, or else the architecture's name.
 fn vector_isa() -> &'static str {
     #[cfg(target_arch = "x86_64")]
     {
